@@ -1,0 +1,194 @@
+"""Environment files: GeoJSON ``FeatureCollection`` in plane coordinates (SPEC §3).
+
+``load_environment`` reads and validates; ``dump_environment`` writes the original (unresolved)
+features back, so ``load ∘ dump`` is the identity on environments.
+
+Besides the properties of SPEC §3, a beam may carry ``pair``: the ``id`` of a parallel undirected
+beam that, together with this one, acts as one directed beam (SPEC §6, paper Fig. 4).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+from beamfilter.environment import Beam, Environment, Landmark, Obstacle, Point2, validate
+from beamfilter.errors import InvalidEnvironmentError
+
+__all__ = ["dump_environment", "environment_from_geojson", "environment_to_geojson",
+           "load_environment"]
+
+_KINDS = {"boundary": "Polygon", "obstacle": "Polygon", "beam": "LineString",
+          "landmark": "Point"}
+
+
+def load_environment(source: str | PathLike[str] | Mapping[str, Any]) -> Environment:
+    """Read an environment from a GeoJSON file path, a JSON text or a parsed mapping, validated.
+
+    Examples
+    --------
+    >>> env = load_environment('''{"type": "FeatureCollection", "features": [
+    ...   {"type": "Feature", "id": "a", "properties": {"kind": "beam", "directed": true},
+    ...    "geometry": {"type": "LineString", "coordinates": [[0, 0], [0, 1]]}}]}''')
+    >>> env.beams[0].label, env.beams[0].directed, env.bounded
+    ('a', True, False)
+    """
+    if isinstance(source, Mapping):
+        data: Any = source
+        name = "<mapping>"
+    else:
+        text = str(source)
+        if isinstance(source, str) and text.lstrip().startswith("{"):
+            name = "<text>"
+        else:
+            path = Path(source)
+            name = str(path)
+            try:
+                text = path.read_text(encoding="utf-8")
+            except OSError as exc:
+                raise InvalidEnvironmentError(None, f"cannot read {name}: {exc.strerror}") from exc
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InvalidEnvironmentError(
+                None, f"{name} is not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+            ) from exc
+    return validate(environment_from_geojson(data))
+
+
+def environment_from_geojson(data: Any) -> Environment:
+    """Build an (unvalidated) :class:`Environment` from parsed GeoJSON."""
+    if not isinstance(data, Mapping) or data.get("type") != "FeatureCollection":
+        raise InvalidEnvironmentError(None, "expected a GeoJSON FeatureCollection")
+    features = data.get("features")
+    if not isinstance(features, list):
+        raise InvalidEnvironmentError(None, "FeatureCollection has no 'features' list")
+    boundary: tuple[Point2, ...] | None = None
+    obstacles: list[Obstacle] = []
+    beams: list[Beam] = []
+    landmarks: list[Landmark] = []
+    seen: set[str] = set()
+    for n, feat in enumerate(features):
+        fid, kind, geom, props = _feature_parts(feat, n)
+        if fid in seen:
+            raise InvalidEnvironmentError(fid, "duplicate feature id")
+        seen.add(fid)
+        if kind == "boundary":
+            if boundary is not None:
+                raise InvalidEnvironmentError(fid, "more than one boundary")
+            boundary = _ring(fid, geom)
+        elif kind == "obstacle":
+            anchor = props.get("anchor")
+            obstacles.append(Obstacle(fid, _ring(fid, geom),
+                                      None if anchor is None else _point(fid, anchor, "anchor")))
+        elif kind == "beam":
+            beams.append(_beam(fid, geom, props))
+        else:
+            landmarks.append(Landmark(fid, _point(fid, geom.get("coordinates"), "Point")))
+    return Environment(boundary=boundary, obstacles=tuple(obstacles), beams=tuple(beams),
+                       landmarks=tuple(landmarks))
+
+
+def _feature_parts(feat: Any, n: int) -> tuple[str, str, Mapping[str, Any], Mapping[str, Any]]:
+    if not isinstance(feat, Mapping) or feat.get("type") != "Feature":
+        raise InvalidEnvironmentError(None, f"features[{n}] is not a GeoJSON Feature")
+    fid = feat.get("id")
+    if not isinstance(fid, str) or not fid:
+        raise InvalidEnvironmentError(None, f"features[{n}] needs a non-empty string 'id'")
+    props = feat.get("properties") or {}
+    if not isinstance(props, Mapping):
+        raise InvalidEnvironmentError(fid, "'properties' must be an object")
+    kind = props.get("kind")
+    if kind not in _KINDS:
+        raise InvalidEnvironmentError(
+            fid, f"unknown kind {kind!r} (expected one of {', '.join(sorted(_KINDS))})")
+    geom = feat.get("geometry")
+    if not isinstance(geom, Mapping) or geom.get("type") != _KINDS[kind]:
+        got = geom.get("type") if isinstance(geom, Mapping) else geom
+        raise InvalidEnvironmentError(fid, f"a {kind} needs a {_KINDS[kind]} geometry, got {got!r}")
+    return fid, kind, geom, props
+
+
+def _point(fid: str, value: Any, what: str) -> Point2:
+    if (not isinstance(value, list | tuple) or len(value) != 2
+            or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in value)):
+        raise InvalidEnvironmentError(fid, f"{what} must be a pair of numbers, got {value!r}")
+    x, y = float(value[0]), float(value[1])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InvalidEnvironmentError(fid, f"{what} has a non-finite coordinate")
+    return (x, y)
+
+
+def _ring(fid: str, geom: Mapping[str, Any]) -> tuple[Point2, ...]:
+    rings = geom.get("coordinates")
+    if not isinstance(rings, list) or not rings:
+        raise InvalidEnvironmentError(fid, "Polygon has no coordinates")
+    if len(rings) > 1:
+        raise InvalidEnvironmentError(fid, "polygons with holes are not allowed")
+    if not isinstance(rings[0], list):
+        raise InvalidEnvironmentError(fid, "Polygon ring must be a list of positions")
+    pts = [_point(fid, p, "vertex") for p in rings[0]]
+    if len(pts) >= 2 and pts[0] == pts[-1]:
+        pts = pts[:-1]
+    return tuple(pts)
+
+
+def _beam(fid: str, geom: Mapping[str, Any], props: Mapping[str, Any]) -> Beam:
+    coords = geom.get("coordinates")
+    if not isinstance(coords, list) or len(coords) != 2:
+        n = len(coords) if isinstance(coords, list) else coords
+        raise InvalidEnvironmentError(fid, f"a beam LineString needs exactly two points, got {n}")
+    p, q = (_point(fid, c, "beam point") for c in coords)
+    label = props.get("label", fid)
+    if not isinstance(label, str):
+        raise InvalidEnvironmentError(fid, f"label must be a string, got {label!r}")
+    flags = {}
+    for key in ("directed", "ray"):
+        value = props.get(key, False)
+        if not isinstance(value, bool):
+            raise InvalidEnvironmentError(fid, f"{key!r} must be true or false, got {value!r}")
+        flags[key] = value
+    pair = props.get("pair")
+    if pair is not None and not isinstance(pair, str):
+        raise InvalidEnvironmentError(fid, f"'pair' must be a beam id, got {pair!r}")
+    return Beam(fid, p, q, label=label, directed=flags["directed"], ray=flags["ray"], pair=pair)
+
+
+def environment_to_geojson(env: Environment) -> dict[str, Any]:
+    """The GeoJSON form of ``env`` (resolved environments write their resolved beams)."""
+    feats: list[dict[str, Any]] = []
+
+    def feature(fid: str, kind: str, geometry: dict[str, Any], **props: Any) -> None:
+        feats.append({"type": "Feature", "id": fid, "properties": {"kind": kind, **props},
+                      "geometry": geometry})
+
+    if env.boundary is not None:
+        ring = [list(p) for p in env.boundary]
+        feature("boundary", "boundary", {"type": "Polygon", "coordinates": [ring + ring[:1]]})
+    for o in env.obstacles:
+        ring = [list(p) for p in o.polygon]
+        extra = {} if o.anchor is None else {"anchor": list(o.anchor)}
+        feature(o.id, "obstacle", {"type": "Polygon", "coordinates": [ring + ring[:1]]}, **extra)
+    for b in env.beams:
+        props: dict[str, Any] = {"label": b.label, "directed": b.directed}
+        if b.ray:
+            props["ray"] = True
+        if b.pair is not None:
+            props["pair"] = b.pair
+        feature(b.id, "beam", {"type": "LineString", "coordinates": [list(b.p), list(b.q)]},
+                **props)
+    for lm in env.landmarks:
+        feature(lm.id, "landmark", {"type": "Point", "coordinates": list(lm.point)})
+    return {"type": "FeatureCollection", "features": feats}
+
+
+def dump_environment(env: Environment, path: str | PathLike[str] | None = None) -> str:
+    """Write ``env`` as GeoJSON text; to ``path`` too when given. Returns the text."""
+    text = json.dumps(environment_to_geojson(env), indent=1)
+    if path is not None:
+        Path(path).write_text(text + "\n", encoding="utf-8")
+    return text
