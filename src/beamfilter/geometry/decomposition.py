@@ -248,8 +248,8 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
     out = []
     for r in regions:
         cuts = inner.get(r.index, [])
-        sample = _sample_point(r.polygon if r.bounded else r.polygon.intersection(view),
-                               cuts, env.tolerance)
+        near = r.polygon if r.bounded else r.polygon.intersection(view)
+        sample = _sample_point(r.polygon if near.is_empty else near, cuts, env.tolerance)
         holes = _enclosing_holes(r.polygon, cuts, env.tolerance)
         encloses = _obstacles_in(env, holes, obstacles)
         out.append(Region(id=r.id, index=r.index, polygon=r.polygon, sample=sample,

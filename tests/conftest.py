@@ -1,0 +1,30 @@
+"""Test configuration shared by every test folder."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+# Environments are built from seeds and decomposed with GEOS, so examples are slower than
+# hypothesis assumes; CI runs a few more examples than local runs, derandomised for stability.
+settings.register_profile(
+    "default", max_examples=30, deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+settings.register_profile(
+    "ci", max_examples=40, deadline=None, derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+settings.load_profile("ci" if os.environ.get("CI") else "default")
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.fixture
+def examples_dir() -> Path:
+    """The folder of the shipped example environments."""
+    return EXAMPLES
