@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import shapely
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import LinearRing, LineString, Point, Polygon
 
 from beamfilter.errors import InvalidEnvironmentError
 
@@ -124,6 +124,7 @@ class Environment:
     obstacles: tuple[Obstacle, ...] = ()
     beams: tuple[Beam, ...] = ()
     landmarks: tuple[Landmark, ...] = ()
+    boundary_id: str = "boundary"
     resolved: bool = field(default=False, compare=False)
     # (xmin, ymin, xmax, ymax, diameter) fixed at validation, so that resolving rays (whose ends
     # then count as points of the environment) cannot move the virtual wall they end on.
@@ -231,7 +232,7 @@ def validate(env: Environment) -> Environment:
     _check_ids(env)
     wall = env.wall
     if env.boundary is not None:
-        _check_polygon("boundary", env.boundary, "the boundary")
+        _check_polygon(env.boundary_id, env.boundary, "the boundary")
     for o in env.obstacles:
         _check_polygon(o.id, o.polygon, "obstacle")
     tol = env.tolerance
@@ -247,7 +248,7 @@ def validate(env: Environment) -> Environment:
 
 
 def _check_ids(env: Environment) -> None:
-    seen: set[str] = set()
+    seen: set[str] = {env.boundary_id} if env.boundary is not None else set()
     for fid in [o.id for o in env.obstacles] + [b.id for b in env.beams] + [
         lm.id for lm in env.landmarks
     ]:
@@ -261,6 +262,12 @@ def _check_polygon(fid: str, ring: tuple[Point2, ...], what: str) -> None:
         raise InvalidEnvironmentError(fid, f"{what} needs at least 3 vertices, got {len(ring)}")
     if any(not (math.isfinite(x) and math.isfinite(y)) for x, y in ring):
         raise InvalidEnvironmentError(fid, f"{what} has a non-finite coordinate")
+    x0, y0 = ring[0]
+    if all(abs((x - x0) * (ring[1][1] - y0) - (y - y0) * (ring[1][0] - x0)) == 0
+           for x, y in ring) or len(set(ring)) < 3:
+        raise InvalidEnvironmentError(fid, f"{what} is degenerate (zero area)")
+    if not LinearRing(ring).is_simple:
+        raise InvalidEnvironmentError(fid, f"{what} is not a simple polygon (it crosses itself)")
     poly = Polygon(ring)
     if poly.area <= 0:
         raise InvalidEnvironmentError(fid, f"{what} is degenerate (zero area)")
@@ -284,7 +291,7 @@ def _check_obstacles(env: Environment, wall: Polygon, tol: float) -> None:
     for i, j in zip(left.tolist(), right.tolist(), strict=True):
         if i < j:
             a, b = env.obstacles[i].id, env.obstacles[j].id
-            verb = "overlaps" if shapes[i].intersects(shapes[j]) else "touches"
+            verb = "overlaps" if shapes[i].intersection(shapes[j]).area > 0 else "touches"
             raise InvalidEnvironmentError(b, f"obstacle {verb} obstacle {a!r}")
 
 

@@ -98,7 +98,8 @@ def _obstacles(rng: np.random.Generator, n: int) -> list[Obstacle]:
         k = int(rng.integers(3, 7))
         angles = np.sort(rng.uniform(0, 2 * math.pi, size=k))
         radii = r * rng.uniform(0.6, 1.0, size=k)
-        ring = tuple((round(float(cx + rr * math.cos(a)), 3), round(float(cy + rr * math.sin(a)), 3))
+        ring = tuple((round(float(cx + rr * math.cos(a)), 3),
+                      round(float(cy + rr * math.sin(a)), 3))
                      for a, rr in zip(angles, radii, strict=True))
         poly = Polygon(ring)
         if not poly.is_valid or poly.area < 0.2:
@@ -186,9 +187,9 @@ def _acceptable(seg: tuple[Point2, Point2], others: list[tuple[Point2, Point2, b
         if Point(a).distance(line) < _NEAR or Point(b).distance(line) < _NEAR:
             return False
         if line.intersects(other):
-            v1 = np.subtract(q, p)
-            v2 = np.subtract(b, a)
-            sin = abs(float(np.cross(v1, v2))) / (np.linalg.norm(v1) * np.linalg.norm(v2))
+            v1 = (q[0] - p[0], q[1] - p[1])
+            v2 = (b[0] - a[0], b[1] - a[1])
+            sin = abs(v1[0] * v2[1] - v1[1] * v2[0]) / (math.hypot(*v1) * math.hypot(*v2))
             if sin < 0.2:
                 return False
     return True

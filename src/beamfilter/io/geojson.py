@@ -68,6 +68,7 @@ def environment_from_geojson(data: Any) -> Environment:
     if not isinstance(features, list):
         raise InvalidEnvironmentError(None, "FeatureCollection has no 'features' list")
     boundary: tuple[Point2, ...] | None = None
+    boundary_id = "boundary"
     obstacles: list[Obstacle] = []
     beams: list[Beam] = []
     landmarks: list[Landmark] = []
@@ -81,6 +82,7 @@ def environment_from_geojson(data: Any) -> Environment:
             if boundary is not None:
                 raise InvalidEnvironmentError(fid, "more than one boundary")
             boundary = _ring(fid, geom)
+            boundary_id = fid
         elif kind == "obstacle":
             anchor = props.get("anchor")
             obstacles.append(Obstacle(fid, _ring(fid, geom),
@@ -90,7 +92,7 @@ def environment_from_geojson(data: Any) -> Environment:
         else:
             landmarks.append(Landmark(fid, _point(fid, geom.get("coordinates"), "Point")))
     return Environment(boundary=boundary, obstacles=tuple(obstacles), beams=tuple(beams),
-                       landmarks=tuple(landmarks))
+                       landmarks=tuple(landmarks), boundary_id=boundary_id)
 
 
 def _feature_parts(feat: Any, n: int) -> tuple[str, str, Mapping[str, Any], Mapping[str, Any]]:
@@ -168,7 +170,8 @@ def environment_to_geojson(env: Environment) -> dict[str, Any]:
 
     if env.boundary is not None:
         ring = [list(p) for p in env.boundary]
-        feature("boundary", "boundary", {"type": "Polygon", "coordinates": [ring + ring[:1]]})
+        feature(env.boundary_id, "boundary",
+                {"type": "Polygon", "coordinates": [ring + ring[:1]]})
     for o in env.obstacles:
         ring = [list(p) for p in o.polygon]
         extra = {} if o.anchor is None else {"anchor": list(o.anchor)}

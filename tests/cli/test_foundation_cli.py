@@ -1,0 +1,115 @@
+"""CLI: validate, regions, locate, plot, graph, simulate — outputs, JSON shapes, exit codes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from beamfilter.cli import app
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+runner = CliRunner()
+
+
+def run(*args: str, input: str | None = None):
+    return runner.invoke(app, list(args), input=input)
+
+
+def test_validate_ok_and_bad(tmp_path: Path) -> None:
+    ok = run("validate", str(EXAMPLES / "fig3b.geojson"))
+    assert ok.exit_code == 0 and "8 regions" in ok.stdout
+    bad = tmp_path / "bad.geojson"
+    bad.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "id": "z1", "properties": {"kind": "beam"},
+         "geometry": {"type": "LineString", "coordinates": [[0, 0], [0, 0]]}}]}))
+    res = run("validate", str(bad))
+    assert res.exit_code == 1
+    assert "z1" in res.stderr and "zero-length" in res.stderr
+    assert "Traceback" not in res.stderr + res.stdout
+
+
+def test_missing_file_exit_1() -> None:
+    res = run("regions", "does-not-exist.geojson")
+    assert res.exit_code == 1 and "does not exist" in res.stderr
+
+
+def test_regions_json_shape() -> None:
+    res = run("regions", str(EXAMPLES / "insufficient.geojson"), "--json")
+    assert res.exit_code == 0
+    data = json.loads(res.stdout)
+    assert [r["id"] for r in data["regions"]] == ["r1", "r2"]
+    assert data["regions"][1]["encloses"] == ["o2"]
+    assert data["regions"][1]["simply_connected"] is False
+    assert {tuple(sorted(e)) for e in data["edges"]} == {
+        ("beam", "interval", "observation", "source", "target")}
+
+
+def test_regions_json_unbounded_area_is_null() -> None:
+    data = json.loads(run("regions", str(EXAMPLES / "unbounded_rays.geojson"), "--json").stdout)
+    assert all(r["area"] is None for r in data["regions"])
+
+
+def test_regions_from_stdin() -> None:
+    text = (EXAMPLES / "fig7.geojson").read_text()
+    res = run("regions", "-", "--json", input=text)
+    assert res.exit_code == 0 and len(json.loads(res.stdout)["regions"]) == 4
+
+
+def test_locate_prints_region_or_fails() -> None:
+    assert run("locate", str(EXAMPLES / "fig7.geojson"), "1", "5").stdout.strip() == "r2"
+    res = run("locate", str(EXAMPLES / "fig7.geojson"), "3", "1")
+    assert res.exit_code == 1 and "on beam 'b'" in res.stderr
+
+
+def test_bad_usage_exits_2() -> None:
+    assert run("locate", str(EXAMPLES / "fig7.geojson"), "x", "1").exit_code == 2
+    assert run("graph", str(EXAMPLES / "fig7.geojson"), "--format", "xml").exit_code == 2
+    assert run("simulate", str(EXAMPLES / "fig7.geojson"), "--start", "1;2").exit_code == 2
+
+
+def test_graph_dot_and_json() -> None:
+    dot = run("graph", str(EXAMPLES / "fig11.geojson"), "--format", "dot")
+    assert dot.exit_code == 0 and dot.stdout.count("->") == 6
+    js = json.loads(run("graph", str(EXAMPLES / "fig11.geojson"), "--format", "json").stdout)
+    assert len(js["edges"]) == 6
+
+
+def test_simulate_json_is_reproducible() -> None:
+    args = ("simulate", str(EXAMPLES / "fig1.geojson"), "--steps", "8", "--seed", "5", "--json")
+    a, b = json.loads(run(*args).stdout), json.loads(run(*args).stdout)
+    assert a == b
+    assert set(a) == {"path", "word", "regions"}
+    assert len(a["regions"]) == len(a["word"]) + 1
+
+
+def test_simulate_start_in_obstacle_is_bad_input() -> None:
+    res = run("simulate", str(EXAMPLES / "fig11.geojson"), "--start", "5,5")
+    assert res.exit_code == 1 and "obstacle" in res.stderr
+
+
+@pytest.mark.parametrize("suffix", [".png", ".svg"])
+def test_plot_writes_picture(tmp_path: Path, suffix: str) -> None:
+    out = tmp_path / f"plan{suffix}"
+    res = run("plot", str(EXAMPLES / "fig3b.geojson"), "-o", str(out), "--highlight", "r1,r5")
+    assert res.exit_code == 0, res.stderr
+    assert out.stat().st_size > 1000
+    graph = tmp_path / f"graph{suffix}"
+    assert run("plot", str(EXAMPLES / "fig3b.geojson"), "-o", str(graph), "--graph").exit_code == 0
+    assert graph.stat().st_size > 1000
+
+
+def test_plot_unknown_region_is_bad_input(tmp_path: Path) -> None:
+    res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(tmp_path / "x.png"),
+              "--highlight", "r9")
+    assert res.exit_code == 1 and "r9" in res.stderr
+
+
+def test_plot_with_path(tmp_path: Path) -> None:
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps([[1, 1], [5, 1], [5, 5]]))
+    out = tmp_path / "p.png"
+    res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(out), "--path", str(path))
+    assert res.exit_code == 0 and out.exists()

@@ -1,0 +1,129 @@
+"""Regions, intervals and point location on the shipped examples (SPEC §5)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from beamfilter.errors import LocationError
+from beamfilter.geometry.decomposition import Decomposition, decompose
+from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.io.geojson import load_environment
+
+EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
+
+
+def load(name: str) -> tuple[Decomposition, RegionGraph]:
+    d = decompose(load_environment(EXAMPLES / f"{name}.geojson"))
+    return d, region_graph(d)
+
+
+def edges_between(g: RegionGraph, a: str, b: str) -> list[str]:
+    ia, ib = g.decomposition.index_of(a), g.decomposition.index_of(b)
+    return sorted(str(e.observation) for e in g.edges if e.source == ia and e.target == ib)
+
+
+def test_fig7_two_crossing_beams_give_four_quadrants() -> None:
+    d, g = load("fig7")
+    assert len(d.regions) == 4
+    quadrant = {(x, y): d.locate(x, y).id for x in (1, 5) for y in (1, 5)}
+    # a is directed left to right along y = 3: crossing upwards is positive
+    assert edges_between(g, quadrant[(1, 1)], quadrant[(1, 5)]) == ["a"]
+    assert edges_between(g, quadrant[(1, 5)], quadrant[(1, 1)]) == ["a'"]
+    # b is undirected: both ways observe b
+    assert edges_between(g, quadrant[(1, 1)], quadrant[(5, 1)]) == ["b"]
+    assert edges_between(g, quadrant[(5, 1)], quadrant[(1, 1)]) == ["b"]
+    assert edges_between(g, quadrant[(1, 1)], quadrant[(5, 5)]) == []
+    assert len(g.edges) == 8
+
+
+def test_fig11_ring_has_three_regions_in_a_cycle() -> None:
+    d, g = load("fig11")
+    assert len(d.regions) == 3
+    labels = Counter(str(e.observation) for e in g.edges)
+    assert labels == {"a": 2, "b": 2, "c": 2}
+    for r in range(3):
+        assert len({e.target for e in g.edges if e.source == r}) == 2  # both other regions
+
+
+def test_fig3b_has_eight_regions_with_a_dangling_self_loop() -> None:
+    d, g = load("fig3b")
+    assert len(d.regions) == 8
+    loops = [e for e in g.edges if e.source == e.target]
+    assert {str(e.observation) for e in loops} == {"e"}
+    assert len(loops) == 2  # one per direction of the single interval of e
+    # indistinguishable beams: two beams labelled b give b-edges between different pairs
+    b_pairs = {frozenset((e.source, e.target)) for e in g.edges if e.observation.label == "b"}
+    assert len(b_pairs) == 4
+    # a1 is cut into five intervals by b1, d, b2 and c2
+    a1 = [iv for iv in d.intervals if iv.beam == "a1"]
+    assert len(a1) == 5
+
+
+def test_fig1_six_undirected_beams_five_regions() -> None:
+    d, g = load("fig1")
+    assert len(d.regions) == 5
+    assert {b.label for b in d.environment.beams} == set("abcdef")
+    assert all(not e.observation.negative for e in g.edges)
+    assert len(g.edges) == 12
+
+
+def test_perfect_collection_is_one_simply_connected_region() -> None:
+    d, g = load("perfect")
+    assert len(d.regions) == 1
+    assert d.regions[0].simply_connected and d.sufficient
+    # every beam is a cut with the same region on both sides: self-loops a and a'
+    assert all(e.source == e.target == 0 for e in g.edges)
+    assert len(g.edges) == 2 * len(d.environment.beams)
+
+
+def test_sufficient_tree_regions_are_simply_connected() -> None:
+    d, _ = load("sufficient_tree")
+    env = d.environment
+    assert d.sufficient
+    assert len(d.regions) == 1 + len(env.beams) - len(env.obstacles)
+
+
+def test_insufficient_region_reports_the_enclosed_obstacle() -> None:
+    d, _ = load("insufficient")
+    enclosing = [r for r in d.regions if r.encloses]
+    assert len(enclosing) == 1 and enclosing[0].encloses == ("o2",)
+    assert not enclosing[0].simply_connected
+    assert not d.sufficient
+    # o1 also appears as a hole of its face polygon, but beam a cuts it open: not enclosed
+    other = next(r for r in d.regions if not r.encloses)
+    assert other.simply_connected
+
+
+def test_unbounded_rays_regions_are_unbounded_and_ordered() -> None:
+    d, _ = load("unbounded_rays")
+    assert len(d.regions) == 3
+    assert all(not r.bounded for r in d.regions)
+    assert all(r.area == float("inf") for r in d.regions)
+    assert [r.id for r in d.regions] == ["r1", "r2", "r3"]
+
+
+def test_point_location_errors() -> None:
+    d, _ = load("insufficient")
+    with pytest.raises(LocationError, match="outside"):
+        d.locate(20, 20)
+    with pytest.raises(LocationError, match="obstacle 'o1'"):
+        d.locate(3, 4)
+    with pytest.raises(LocationError, match="on beam 'b'"):
+        d.locate(6, 4)
+    assert d.locate(1, 1).id == "r1"
+
+
+def test_region_ids_follow_the_documented_order() -> None:
+    d, _ = load("fig7")
+    # lowest-leftmost vertex first: (0, 0) quadrant, then (0, 3), then (3, 0), then (3, 3)
+    assert [d.locate(x, y).id for x, y in [(1, 1), (1, 5), (5, 1), (5, 5)]] == [
+        "r1", "r2", "r3", "r4"]
+
+
+def test_index_of_rejects_unknown_ids() -> None:
+    d, _ = load("fig7")
+    with pytest.raises(KeyError, match="r9"):
+        d.index_of("r9")
