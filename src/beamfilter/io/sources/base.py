@@ -1,0 +1,152 @@
+"""What every live source shares: the items it yields, the polling protocol and debouncing.
+
+A source is polled: :meth:`Source.poll` waits at most ``timeout`` seconds and returns every item
+available by then, in arrival order. An item is either :class:`Received` (an event, not yet checked
+against the environment's labels) or :class:`Rejected` (bytes, a line or a message that could not be
+read, with where it was and why). Nothing a source reads is ever fatal: bad input becomes a
+:class:`Rejected` item.
+
+Sources that can redeliver (MQTT with QoS 1) hold back their acknowledgement until the consumer
+calls :meth:`Source.commit` with the items it has made durable; for the other sources ``commit``
+does nothing.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from types import TracebackType
+from typing import Any
+
+from beamfilter.errors import BeamfilterError
+from beamfilter.io.logs import Event
+
+__all__ = [
+    "Debouncer",
+    "Item",
+    "Received",
+    "Rejected",
+    "Source",
+    "SourceError",
+]
+
+
+class SourceError(BeamfilterError, ValueError):
+    """A source specification that cannot be opened (bad syntax, missing file, bad option)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Received:
+    """An event read from a source.
+
+    ``event.source`` is always set (the event's own ``source`` field, else the source's name);
+    ``position`` says where in the stream it was (``"line 3"``, ``"byte 17"``, ``"message 5"``);
+    ``received`` is the wall-clock time it was read; ``token`` is the source's private handle for
+    acknowledging it.
+    """
+
+    event: Event
+    received: float
+    position: str
+    token: Any = field(default=None, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Rejected:
+    """Input that is not an event: garbage bytes, a malformed line or message, a dropped repeat.
+
+    ``count`` is how many inputs this record stands for (a run of garbage bytes is one record
+    with ``count`` the number of bytes).
+    """
+
+    source: str
+    position: str
+    raw: str
+    reason: str
+    received: float
+    count: int = 1
+    token: Any = field(default=None, compare=False)
+
+
+Item = Received | Rejected
+
+
+class Source:
+    """Base class of the live sources (see the module docstring for the protocol).
+
+    Subclasses implement :meth:`poll` and may override :meth:`commit` and :meth:`close`.
+    ``finished`` becomes true when the source can never yield anything again (end of a file that
+    is not followed, end of standard input).
+    """
+
+    name: str = "source"
+    finished: bool = False
+
+    def poll(self, timeout: float) -> list[Item]:  # pragma: no cover - abstract
+        """Wait at most ``timeout`` seconds; return every item available, in arrival order."""
+        raise NotImplementedError
+
+    def commit(self, items: Sequence[Item]) -> None:
+        """Acknowledge items the consumer has made durable (no-op unless the source redelivers)."""
+
+    def close(self) -> None:
+        """Release the underlying port, connection or file."""
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """Counters of the source itself (bytes read, messages, reconnects, ...)."""
+        return {}
+
+    def __enter__(self) -> Source:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+def stamp(event: Event, source: str) -> Event:
+    """``event`` with its ``source`` filled in when it has none."""
+    return event if event.source is not None else replace(event, source=source)
+
+
+class Debouncer:
+    """Drop a repeat of the same label within ``window`` seconds, as the paper's CPLD did.
+
+    The rule is a lockout per ``(source, label)``: an event is dropped when the last *kept* event
+    of the same label from the same source is less than ``window`` seconds older; the direction is
+    not looked at (a real body cannot cross a beam and come back within a debounce window, so
+    ``a a'`` that close is chatter too). Time is the event's ``t`` when it has one, else the time
+    it was received.
+
+    Examples
+    --------
+    >>> d = Debouncer(0.05)
+    >>> [d.check(Event("a", t=t), t) is None for t in (0.0, 0.01, 0.2)]
+    [True, False, True]
+    """
+
+    def __init__(self, window: float) -> None:
+        if window < 0:
+            raise SourceError(f"debounce window must be >= 0 seconds, got {window}")
+        self.window = window
+        self._last: dict[tuple[str | None, str], float] = {}
+
+    def check(self, event: Event, received: float) -> str | None:
+        """``None`` to keep the event, else the reason it is dropped."""
+        if self.window <= 0:
+            return None
+        now = event.t if event.t is not None else received
+        key = (event.source, event.label)
+        last = self._last.get(key)
+        if last is not None and 0 <= now - last < self.window:
+            return (f"debounced: repeat of {event.label!r} {1000 * (now - last):.1f} ms after "
+                    f"the last one (window {1000 * self.window:g} ms)")
+        self._last[key] = now
+        return None
+
+
+def now() -> float:
+    """Wall-clock seconds (one place, so that every item is stamped the same way)."""
+    return time.time()

@@ -1,0 +1,347 @@
+"""Files and standard input as live sources: JSON Lines, CSV or plain word text (SPEC §4).
+
+The format is chosen as in :func:`beamfilter.io.logs.read_events`: by the file suffix, else by the
+first non-blank line (``{`` → JSON Lines, a header with a ``label`` column → CSV, anything else a
+word). Lines are read one at a time and a bad line (or token) becomes a
+:class:`~beamfilter.io.sources.base.Rejected` item naming it; reading goes on.
+
+Sequence numbers: an event from a file without its own ``seq`` gets its line number (its token
+number in a word file) as ``seq``, so watching the same file again, or after a crash, applies no
+line twice. A file read without ``follow`` is read whole, and processed in ``seq`` order when every
+event carries its own ``seq`` (SPEC §4); a followed file is processed in the order lines appear.
+Events from standard input without a ``seq`` get one from the store (the next free number for the
+source), since a pipe cannot be told apart from the next one.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import queue
+import sys
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import BinaryIO
+
+from beamfilter.errors import ParseError
+from beamfilter.io.logs import Event, parse_event, sniff_format
+from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now, stamp
+from beamfilter.io.words import Alphabet, parse_word
+
+__all__ = ["FileSource", "LineParser", "StdinSource"]
+
+_FIELDS = ("t", "label", "dir", "seq", "source")
+_SUFFIXES = {".jsonl": "jsonl", ".json": "jsonl", ".ndjson": "jsonl", ".csv": "csv",
+             ".txt": "word", ".word": "word", ".words": "word"}
+_SHOWN = 80
+_FOLLOW_SLEEP = 0.02
+
+
+def _shown(text: str) -> str:
+    text = text.strip()
+    return text if len(text) <= _SHOWN else text[: _SHOWN - 1] + "…"
+
+
+class LineParser:
+    """Turn lines of a log, one at a time, into items.
+
+    Parameters
+    ----------
+    name
+        The source name put on events that do not name their own source.
+    format
+        ``"auto"``, ``"jsonl"``, ``"csv"`` or ``"word"``.
+    alphabet
+        For word text: parse exactly like :func:`~beamfilter.io.words.parse_word` (compact form,
+        direction marks checked). Without it a token ``a`` reads as ``dir=1``, ``a'`` as ``-1``.
+    number_lines
+        Give events without a ``seq`` their line (or token) number as ``seq``.
+    suffix_hint
+        A file name whose suffix may fix the format.
+
+    Examples
+    --------
+    >>> p = LineParser("demo")
+    >>> [type(i).__name__ for i in p.feed('{"label": "a", "dir": 1}', 0) + p.feed("{oops", 1)]
+    ['Received', 'Rejected']
+    """
+
+    def __init__(self, name: str, format: str = "auto", *, alphabet: Alphabet | None = None,
+                 number_lines: bool = True, suffix_hint: str | None = None) -> None:
+        if format not in ("auto", "jsonl", "csv", "word"):
+            raise SourceError(f"unknown log format {format!r} (known: auto, jsonl, csv, word)")
+        self.name = name
+        self.format = format
+        if format == "auto" and suffix_hint:
+            self.format = _SUFFIXES.get(Path(suffix_hint).suffix.lower(), "auto")
+        self.alphabet = alphabet
+        self.number_lines = number_lines
+        self._header: list[str] | None = None
+        self._tokens = 0
+        #: How many events got their line (token) number as seq.
+        self.numbered = 0
+
+    def feed(self, line: str, lineno: int, received: float | None = None) -> list[Item]:
+        """Items of one line (without its newline); ``lineno`` is 0-based."""
+        at = now() if received is None else received
+        stripped = line.strip()
+        if stripped.startswith("\ufeff"):
+            stripped = stripped[1:]
+        if not stripped:
+            return []
+        if self.format == "auto":
+            if stripped.startswith("#"):
+                return []
+            self.format = sniff_format(stripped)
+        if self.format == "jsonl":
+            return self._jsonl(stripped, lineno, at)
+        if self.format == "csv":
+            return self._csv(stripped, lineno, at)
+        return self._word(stripped, lineno, at)
+
+    def _received(self, event: Event, natural: int, position: str, at: float) -> Received:
+        if event.seq is None and self.number_lines:
+            event = replace(event, seq=natural)
+            self.numbered += 1
+        return Received(stamp(event, self.name), at, position)
+
+    def _jsonl(self, text: str, lineno: int, at: float) -> list[Item]:
+        if text.startswith("#"):
+            return []
+        try:
+            event = parse_event(text, lineno, source_name=self.name)
+        except ParseError as exc:
+            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at)]
+        return [self._received(event, lineno, f"line {lineno}", at)]
+
+    def _csv(self, text: str, lineno: int, at: float) -> list[Item]:
+        try:
+            row = next(csv.reader([text]))
+        except (csv.Error, StopIteration) as exc:
+            return [Rejected(self.name, f"line {lineno}", _shown(text), f"bad CSV ({exc})", at)]
+        if self._header is None:
+            header = [c.strip().lower() for c in row]
+            if "label" not in header:
+                return [Rejected(self.name, f"line {lineno}", _shown(text),
+                                 "CSV header has no 'label' column (waiting for one)", at)]
+            self._header = header
+            return []
+        if len(row) > len(self._header):
+            return [Rejected(self.name, f"line {lineno}", _shown(text),
+                             f"{len(row)} cells but the header has {len(self._header)}", at)]
+        record = {h: c for h, c in zip(self._header, row, strict=False) if h in _FIELDS}
+        try:
+            event = parse_event(record, lineno, source_name=self.name)
+        except ParseError as exc:
+            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at)]
+        return [self._received(event, lineno, f"line {lineno}", at)]
+
+    def _word(self, text: str, lineno: int, at: float) -> list[Item]:
+        out: list[Item] = []
+        for token in text.replace(",", " ").split():
+            pieces: list[tuple[str, int | None]] = []
+            problem = None
+            if self.alphabet is not None:
+                try:
+                    word = parse_word(token, self.alphabet)
+                except ParseError as exc:
+                    problem = exc.problem
+                else:
+                    for o in word:
+                        directed = self.alphabet.directed[o.label]
+                        pieces.append((o.label, (-1 if o.negative else 1) if directed else None))
+            else:
+                negative = token.endswith("'")
+                label = token[:-1] if negative else token
+                if not label or "'" in label:
+                    problem = "a token is a label, optionally followed by one '"
+                else:
+                    pieces.append((label, -1 if negative else 1))
+            if problem is not None:
+                out.append(Rejected(self.name, f"token {self._tokens} (line {lineno})",
+                                    _shown(token), problem, at))
+                self._tokens += 1
+                continue
+            for label, d in pieces:
+                k = self._tokens
+                self._tokens += 1
+                out.append(self._received(Event(label, d, index=k), k,
+                                          f"token {k} (line {lineno})", at))
+        return out
+
+
+class FileSource(Source):
+    """A log file, read once or followed as it grows (``tail -f``).
+
+    Parameters
+    ----------
+    path
+        The file. In follow mode it may not exist yet; it is opened when it appears.
+    follow
+        Keep reading as lines are appended; the source never finishes by itself.
+    format, alphabet
+        As for :class:`LineParser`.
+    name
+        Source name for events without one; default ``file:`` and the absolute path.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     p = os.path.join(tmp, "log.jsonl")
+    ...     _ = open(p, "w").write('{"label": "a", "dir": 1}\\nnot json\\n')
+    ...     src = FileSource(p)
+    ...     items = src.poll(0.1)
+    ...     src.close()
+    >>> [(type(i).__name__, i.position) for i in items], src.finished
+    ([('Received', 'line 0'), ('Rejected', 'line 1')], True)
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, follow: bool = False,
+                 format: str = "auto", alphabet: Alphabet | None = None,
+                 name: str | None = None) -> None:
+        self.path = Path(path)
+        self.follow = follow
+        self.name = name or f"file:{self.path.resolve()}"
+        if not follow and not self.path.exists():
+            raise SourceError(f"log file {str(self.path)!r} does not exist")
+        self.parser = LineParser(self.name, format, alphabet=alphabet,
+                                 suffix_hint=self.path.name)
+        self.finished = False
+        self._fh: BinaryIO | None = None
+        self._buffer = b""
+        self._lineno = 0
+        self._bytes = 0
+
+    def _open(self) -> bool:
+        if self._fh is None:
+            try:
+                self._fh = self.path.open("rb")
+            except FileNotFoundError:
+                return False
+        return True
+
+    def poll(self, timeout: float) -> list[Item]:
+        if self.finished:
+            return []
+        deadline = time.monotonic() + max(timeout, 0.0)
+        while True:
+            items = self._read_available()
+            if items or not self.follow:
+                if not self.follow:
+                    self.finished = True
+                    self.close()
+                    if self.parser.numbered == 0:
+                        items = _seq_order(items)
+                return items
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return []
+            time.sleep(min(_FOLLOW_SLEEP, left))
+
+    def _read_available(self) -> list[Item]:
+        if not self._open():
+            return []
+        assert self._fh is not None
+        chunk = self._fh.read()
+        if not chunk and not (not self.follow and self._buffer):
+            return []
+        self._bytes += len(chunk)
+        data = self._buffer + chunk
+        lines = data.split(b"\n")
+        if self.follow:
+            self._buffer = lines.pop()  # an unfinished last line waits for its newline
+        else:
+            self._buffer = b""
+            if lines and lines[-1] == b"":
+                lines.pop()
+        at = now()
+        out: list[Item] = []
+        for raw in lines:
+            n = self._lineno
+            self._lineno += 1
+            try:
+                text = raw.decode("utf-8").rstrip("\r")
+            except UnicodeDecodeError as exc:
+                out.append(Rejected(self.name, f"line {n}", _shown(raw.decode("utf-8", "replace")),
+                                    f"not UTF-8 (byte {exc.start})", at))
+                continue
+            out.extend(self.parser.feed(text, n, at))
+        return out
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    @property
+    def stats(self) -> dict[str, int]:
+        return {"bytes": self._bytes, "lines": self._lineno}
+
+
+def _seq_order(items: list[Item]) -> list[Item]:
+    """SPEC §4 for a whole file: seq order when every event carries its own seq."""
+    events = [i for i in items if isinstance(i, Received)]
+    ranked = sorted(events, key=lambda i: i.event.seq if i.event.seq is not None else 0)
+    rejected = [i for i in items if isinstance(i, Rejected)]
+    return [*ranked, *rejected]
+
+
+class StdinSource(Source):
+    """Standard input (or any binary stream) read line by line by a background thread.
+
+    Events without a ``seq`` get one from the store, so piping the same log twice into one state
+    file applies it twice; give events a ``seq`` (or use ``file:``) to make that idempotent.
+    """
+
+    def __init__(self, stream: BinaryIO | None = None, *, format: str = "auto",
+                 alphabet: Alphabet | None = None, name: str = "stdin") -> None:
+        self.name = name
+        self.finished = False
+        self.parser = LineParser(name, format, alphabet=alphabet, number_lines=False)
+        self._stream = stream if stream is not None else sys.stdin.buffer
+        self._lines: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._lineno = 0
+        self._thread = threading.Thread(target=self._pump, name="beamfilter-stdin", daemon=True)
+        self._thread.start()
+
+    def _pump(self) -> None:
+        try:
+            for raw in self._stream:
+                self._lines.put(raw)
+        except (OSError, ValueError):  # the stream was closed under us
+            pass
+        self._lines.put(None)
+
+    def poll(self, timeout: float) -> list[Item]:
+        if self.finished:
+            return []
+        out: list[Item] = []
+        try:
+            raw = self._lines.get(timeout=max(timeout, 0.0))
+        except queue.Empty:
+            return out
+        while True:
+            if raw is None:
+                self.finished = True
+                return out
+            n = self._lineno
+            self._lineno += 1
+            at = now()
+            try:
+                text = raw.decode("utf-8").rstrip("\r\n")
+            except UnicodeDecodeError as exc:
+                out.append(Rejected(self.name, f"line {n}", _shown(raw.decode("utf-8", "replace")),
+                                    f"not UTF-8 (byte {exc.start})", at))
+            else:
+                out.extend(self.parser.feed(text, n, at))
+            try:
+                raw = self._lines.get_nowait()
+            except queue.Empty:
+                return out
+
+    @property
+    def stats(self) -> dict[str, int]:
+        return {"lines": self._lineno}
