@@ -1,0 +1,809 @@
+"""Sets of homotopy classes as minimal automata over the generators (SPEC §8, paper Sec. 5.3).
+
+The general method maps every walk of the layered graph ``H`` (the walks of ``G`` that spell the
+sensor word) to the free-group word of its sample path. There can be exponentially many walks and
+exponentially many distinct classes, so a :class:`HomotopySet` never lists either: it holds the
+*reduced words* of all those classes as a minimal deterministic automaton, read left to right.
+
+Construction
+------------
+The input is a :class:`WalkLayers`: the alive states ``(layer, region)`` of ``H`` (those on some
+walk from a start state to an end state), the edges between consecutive layers, a free-group word
+per edge of ``G`` (the crossing word of its sample path), and a word for entering the walk at each
+start region and for leaving it at each end region (basepoint connectors, closing segment).
+
+Benois' theorem says that the reduced forms of a regular set of words are regular; the textbook
+construction saturates an NFA with ε-moves over cancelling factors and determinises the product
+with the "last letter" automaton. Here the NFA is a finite DAG, and that work can be done exactly
+and much more cheaply one layer at a time, from the last layer back to the first:
+
+- ``T_k(t)`` is the single reduced word leaving at end region ``t``;
+- ``T_i(v)`` is the union, over the edges ``e: v → v'`` of step ``i``, of ``red(w_e · T_{i+1}(v'))``.
+
+Each ``T_i(v)`` is a node of one shared, hash-consed DAG in which every node is a distinct finite
+set of reduced words (so a node is a state of the minimal DFA of its language, and equal sets are
+equal nodes). Prepending a letter ``x`` to a set ``R`` of reduced words is where free cancellation
+happens, and it costs ``O(alphabet)``, not ``O(|R|)``::
+
+    red(x · R) = { x·r : r ∈ R, r does not start with x⁻¹ }  ∪  { r : x⁻¹·r ∈ R }
+
+that is: the ``x⁻¹``-child of ``R``'s node, plus a new ``x``-edge to ``R``'s node without its
+``x⁻¹``-child. (The two parts never share a first letter, because ``x⁻¹·r`` reduced means ``r``
+does not start with ``x``.) Unions are memoised merges of nodes. The languages are minimised as
+they are built, layer by layer, so the automaton never holds more states than the minimal DFAs
+of the intermediate sets.
+
+From the DAG: the exact count (paths to accepting nodes, a Python int), membership in
+``O(len(word))``, shortlex enumeration (with a per-node bitmask of word lengths), uniform
+sampling, and a representative walk per class (greedy descent through the stored ``T_i``).
+
+Examples
+--------
+Two regions ``0`` and ``1`` joined by two edges observed alike; crossing by edge 0 reads nothing,
+by edge 1 (the far side of an obstacle ``o``) reads ``o`` one way and ``o^-1`` back:
+
+>>> from beamfilter.topology.freegroup import FreeWord
+>>> o, one = FreeWord.parse("o"), FreeWord.identity()
+>>> walks = WalkLayers.build(
+...     generators=("o",),
+...     edge_words=(one, o, one, o.inverse()),          # 0→1 twice, then 1→0 twice
+...     steps=[[(0, 1, 0), (0, 1, 1)], [(1, 0, 2), (1, 0, 3)]],
+...     starts={0: one}, ends={0: one})
+>>> s = HomotopySet.build(walks)
+>>> s.count(), [str(w) for w in s.enumerate()]
+(3, ['1', 'o', 'o^-1'])
+>>> "o" in s, "o o" in s
+(True, False)
+>>> s.representative_walk("o^-1")
+(0, 3)
+"""
+
+from __future__ import annotations
+
+import itertools
+import random
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from beamfilter.environment import Point2
+from beamfilter.errors import BeamfilterError
+from beamfilter.topology.freegroup import FreeWord
+
+__all__ = ["HomotopySet", "HomotopySetError", "WalkLayers"]
+
+Step = tuple[int, int, int]
+"""One edge of ``H`` between consecutive layers: ``(source region, target region, edge of G)``."""
+
+
+class HomotopySetError(BeamfilterError, ValueError):
+    """A homotopy set was asked something it cannot answer (e.g. a class it does not contain)."""
+
+
+# --------------------------------------------------------------------------------------------
+# The layered walk graph
+
+
+@dataclass(frozen=True, eq=False)
+class WalkLayers:
+    """The layered graph ``H`` of one sensor word, with a free-group word on every edge.
+
+    Only *alive* states are kept: those on some walk from a start region at layer 0 to an end
+    region at the last layer. Build it with :meth:`build`, which prunes.
+
+    Attributes
+    ----------
+    generators
+        The generators (obstacle ids) in basis order; they fix the shortlex order.
+    edge_words
+        ``edge_words[e]`` is the word of edge ``e`` of ``G`` (the crossing word of its sample
+        path); only the edges used by ``steps`` matter.
+    steps
+        ``steps[i]`` lists the edges of ``H`` from layer ``i`` to layer ``i + 1`` as
+        ``(u, v, e)``: region ``u`` to region ``v`` along edge ``e`` of ``G``.
+    starts
+        Start region at layer 0 → word read before the walk (basepoint to sample point).
+    ends
+        End region at the last layer → word read after the walk (sample point back to the
+        basepoint, closing segment included).
+    """
+
+    generators: tuple[str, ...]
+    edge_words: tuple[FreeWord, ...]
+    steps: tuple[tuple[Step, ...], ...]
+    starts: Mapping[int, FreeWord]
+    ends: Mapping[int, FreeWord]
+    layers: tuple[tuple[int, ...], ...] = field(default=())
+
+    @classmethod
+    def build(cls, generators: Sequence[str], edge_words: Sequence[FreeWord],
+              steps: Sequence[Iterable[Step]], starts: Mapping[int, FreeWord],
+              ends: Mapping[int, FreeWord]) -> WalkLayers:
+        """Prune ``steps`` to the states alive in both passes and freeze the result.
+
+        Parameters
+        ----------
+        generators
+            Generators in basis order.
+        edge_words
+            One word per edge of ``G``.
+        steps
+            Per observation, the candidate edges ``(u, v, e)``; anything not on a walk from
+            ``starts`` to ``ends`` is dropped.
+        starts, ends
+            Entry and exit words per region (see the class docstring).
+
+        Returns
+        -------
+        WalkLayers
+            Possibly with no walk at all (check :attr:`empty`).
+
+        Examples
+        --------
+        >>> one = FreeWord.identity()
+        >>> w = WalkLayers.build(("o",), (one,) * 3, [[(0, 1, 0), (2, 1, 2)], [(1, 0, 1)]],
+        ...                      {0: one}, {0: one})
+        >>> w.layers, w.steps
+        (((0,), (1,), (0,)), (((0, 1, 0),), ((1, 0, 1),)))
+        """
+        gens = tuple(generators)
+        for name, word in itertools.chain(starts.items(), ends.items()):
+            _check_word_generators(word, gens, f"the entry/exit word of region {name}")
+        raw = [tuple(dict.fromkeys(tuple(s) for s in layer)) for layer in steps]
+        k = len(raw)
+        forward: list[set[int]] = [set(starts)]
+        for i in range(k):
+            forward.append({v for u, v, _ in raw[i] if u in forward[i]})
+        backward: list[set[int]] = [set() for _ in range(k + 1)]
+        backward[k] = set(ends) & forward[k]
+        for i in range(k - 1, -1, -1):
+            backward[i] = {u for u, v, _ in raw[i] if v in backward[i + 1] and u in forward[i]}
+        kept = tuple(tuple(s for s in raw[i] if s[0] in backward[i] and s[1] in backward[i + 1])
+                     for i in range(k))
+        used = {e for layer in kept for _, _, e in layer}
+        for e in used:
+            _check_word_generators(edge_words[e], gens, f"the word of edge {e}")
+        layers = tuple(tuple(sorted(b)) for b in backward)
+        return cls(gens, tuple(edge_words), kept,
+                   {r: w for r, w in starts.items() if r in backward[0]},
+                   {r: w for r, w in ends.items() if r in backward[k]}, layers)
+
+    @property
+    def length(self) -> int:
+        """Number of observations (steps)."""
+        return len(self.steps)
+
+    @property
+    def empty(self) -> bool:
+        """True when no walk goes from a start region to an end region."""
+        return not self.layers or not self.layers[0]
+
+    def walk_count(self) -> int:
+        """The exact number of walks of ``H`` (parallel edges counted separately).
+
+        Examples
+        --------
+        >>> one = FreeWord.identity()
+        >>> WalkLayers.build(("o",), (one,) * 2, [[(0, 0, 0), (0, 0, 1)]] * 10,
+        ...                  {0: one}, {0: one}).walk_count()
+        1024
+        """
+        if self.empty:
+            return 0
+        ways = {r: 1 for r in self.ends}
+        for layer in reversed(self.steps):
+            nxt: dict[int, int] = {}
+            for u, v, _ in layer:
+                nxt[u] = nxt.get(u, 0) + ways.get(v, 0)
+            ways = nxt
+        return sum(ways.get(r, 0) for r in self.starts)
+
+    def visited_regions(self) -> frozenset[int]:
+        """Every region some walk of ``H`` passes through."""
+        return frozenset(r for layer in self.layers for r in layer)
+
+    def project(self, keep: Sequence[str]) -> WalkLayers:
+        """The same walks with every generator outside ``keep`` deleted from every word.
+
+        Deleting generators is a homomorphism of free groups (it kills their normal closure),
+        so the classes of the projected walks are the projections of the classes.
+
+        Examples
+        --------
+        >>> one, ab = FreeWord.identity(), FreeWord.parse("a b")
+        >>> w = WalkLayers.build(("a", "b"), (ab,), [[(0, 0, 0)]], {0: one}, {0: one})
+        >>> print(w.project(["b"]).edge_words[0])
+        b
+        """
+        from beamfilter.topology.freegroup import substitute
+
+        keep_t = tuple(g for g in self.generators if g in set(keep))
+        mapping = {g: FreeWord.generator(g) for g in keep_t}
+
+        def proj(w: FreeWord) -> FreeWord:
+            return substitute(w, mapping)
+
+        return WalkLayers(keep_t, tuple(proj(w) for w in self.edge_words), self.steps,
+                          {r: proj(w) for r, w in self.starts.items()},
+                          {r: proj(w) for r, w in self.ends.items()}, self.layers)
+
+
+def _check_word_generators(word: FreeWord, gens: tuple[str, ...], what: str) -> None:
+    if not isinstance(word, FreeWord):
+        raise TypeError(f"{what} is not a FreeWord: {word!r}")
+    extra = word.generators.difference(gens)
+    if extra:
+        raise HomotopySetError(f"{what} ({word}) uses generators {sorted(extra)!r} that are "
+                               f"not in the basis {list(gens)!r}")
+
+
+# --------------------------------------------------------------------------------------------
+# The hash-consed DAG of finite sets of reduced words
+
+# Letters are small ints: 2j is generator j, 2j + 1 its inverse; so ``x ^ 1`` is the inverse and
+# the natural order of ints is the shortlex letter order (g_1 < g_1^-1 < g_2 < …).
+EMPTY = 0  # the empty set of words
+EPS = 1  # the set holding only the empty word
+
+
+class _Dag:
+    """Nodes are finite sets of reduced words; equal sets are the same node (hash-consing).
+
+    A node is ``(final, kids)``: whether the empty word is in the set, and ``(letter, child)``
+    pairs sorted by letter. Children are always created before their parents, so node ids
+    increase from the leaves up: ascending id order is a topological order.
+    """
+
+    __slots__ = ("_table", "_union", "final", "kids")
+
+    def __init__(self) -> None:
+        self.final: list[bool] = [False, True]
+        self.kids: list[tuple[tuple[int, int], ...]] = [(), ()]
+        self._table: dict[tuple[bool, tuple[tuple[int, int], ...]], int] = {
+            (False, ()): EMPTY, (True, ()): EPS}
+        self._union: dict[tuple[int, int], int] = {}
+
+    def __len__(self) -> int:
+        return len(self.final)
+
+    def node(self, final: bool, kids: tuple[tuple[int, int], ...]) -> int:
+        key = (final, kids)
+        n = self._table.get(key)
+        if n is None:
+            n = len(self.final)
+            self.final.append(final)
+            self.kids.append(kids)
+            self._table[key] = n
+        return n
+
+    def child(self, n: int, letter: int) -> int:
+        for x, c in self.kids[n]:
+            if x == letter:
+                return c
+        return EMPTY
+
+    def word(self, letters: Sequence[int]) -> int:
+        """The node of the singleton ``{letters}`` (``letters`` must be reduced)."""
+        n = EPS
+        for x in reversed(letters):
+            n = self.node(False, ((x, n),))
+        return n
+
+    def prepend(self, x: int, n: int) -> int:
+        """``red(x · L(n))`` for a set ``L(n)`` of reduced words; ``O(alphabet)``."""
+        if n == EMPTY:
+            return EMPTY
+        xi = x ^ 1
+        kids = self.kids[n]
+        cancel = EMPTY
+        rest: list[tuple[int, int]] = []
+        for pair in kids:
+            if pair[0] == xi:
+                cancel = pair[1]
+            else:
+                rest.append(pair)
+        keep = n if cancel == EMPTY else self.node(self.final[n], tuple(rest))
+        if keep == EMPTY:
+            return cancel
+        # ``cancel`` holds words r with x^-1 r reduced, so none starts with x: no merge needed.
+        merged = sorted((*self.kids[cancel], (x, keep)))
+        return self.node(self.final[cancel], tuple(merged))
+
+    def prepend_word(self, letters: Sequence[int], n: int) -> int:
+        for x in reversed(letters):
+            n = self.prepend(x, n)
+        return n
+
+    def union(self, a: int, b: int) -> int:
+        """The node of ``L(a) ∪ L(b)``; an iterative memoised merge."""
+        memo = self._union
+        a0, b0 = a, b
+        stack = [(a, b)]
+        while stack:
+            a, b = stack[-1]
+            if a == b or b == EMPTY or a == EMPTY:
+                stack.pop()
+                continue
+            key = (a, b) if a < b else (b, a)
+            if key in memo:
+                stack.pop()
+                continue
+            ka, kb = self.kids[a], self.kids[b]
+            pending = False
+            i = j = 0
+            while i < len(ka) and j < len(kb):
+                if ka[i][0] == kb[j][0]:
+                    ca, cb = ka[i][1], kb[j][1]
+                    if ca != cb and ((ca, cb) if ca < cb else (cb, ca)) not in memo:
+                        stack.append((ca, cb))
+                        pending = True
+                    i += 1
+                    j += 1
+                elif ka[i][0] < kb[j][0]:
+                    i += 1
+                else:
+                    j += 1
+            if pending:
+                continue
+            stack.pop()
+            memo[key] = self.node(self.final[a] or self.final[b], self._merge(ka, kb))
+        return self._union_of(a0, b0)
+
+    def _union_of(self, a: int, b: int) -> int:
+        if a == b or b == EMPTY:
+            return a
+        if a == EMPTY:
+            return b
+        return self._union[(a, b) if a < b else (b, a)]
+
+    def _merge(self, ka: tuple[tuple[int, int], ...],
+               kb: tuple[tuple[int, int], ...]) -> tuple[tuple[int, int], ...]:
+        out: list[tuple[int, int]] = []
+        i = j = 0
+        while i < len(ka) and j < len(kb):
+            if ka[i][0] == kb[j][0]:
+                out.append((ka[i][0], self._union_of(ka[i][1], kb[j][1])))
+                i += 1
+                j += 1
+            elif ka[i][0] < kb[j][0]:
+                out.append(ka[i])
+                i += 1
+            else:
+                out.append(kb[j])
+                j += 1
+        out.extend(ka[i:])
+        out.extend(kb[j:])
+        return tuple(out)
+
+    def reachable(self, root: int) -> list[int]:
+        """Nodes reachable from ``root``, in ascending (topological, leaves first) order."""
+        seen = {root}
+        todo = [root]
+        while todo:
+            n = todo.pop()
+            for _, c in self.kids[n]:
+                if c not in seen:
+                    seen.add(c)
+                    todo.append(c)
+        return sorted(seen)
+
+    def contains(self, n: int, letters: Iterable[int]) -> bool:
+        for x in letters:
+            n = self.child(n, x)
+            if n == EMPTY:
+                return False
+        return self.final[n]
+
+
+# --------------------------------------------------------------------------------------------
+# The set
+
+
+@dataclass(frozen=True, eq=False)
+class PathContext:
+    """What a :class:`HomotopySet` needs to turn walks into polylines and polylines into classes.
+
+    ``closing`` is the fixed polyline from the end point back to the basepoint (for an open
+    path), or ``()`` for a loop.
+    """
+
+    graph: Any
+    basis: Any
+    start: Point2
+    end: Point2
+    closing: tuple[Point2, ...] = ()
+
+
+class HomotopySet:
+    """A finite set of homotopy classes (reduced words), held as a minimal automaton.
+
+    Build one with :meth:`build` from a :class:`WalkLayers`, or with :meth:`of_words` from
+    explicit classes. Membership accepts a :class:`~beamfilter.topology.freegroup.FreeWord`,
+    its text form (``"o1 o2^-1"``, ``"1"``) or its JSON form (``["o1", "o2^-1"]``).
+
+    Examples
+    --------
+    >>> s = HomotopySet.of_words(["o1 o2", "1", "o2^-1"], generators=("o1", "o2"))
+    >>> len(s), [str(w) for w in s]
+    (3, ['1', 'o2^-1', 'o1 o2'])
+    >>> ["o1", "o2^-1"] in s, FreeWord.parse("o1 o2") in s
+    (False, True)
+    """
+
+    def __init__(self, generators: Sequence[str], dag: _Dag, root: int,
+                 walks: WalkLayers | None = None, nodes: Sequence[Mapping[int, int]] = (),
+                 context: PathContext | None = None) -> None:
+        self._generators = tuple(generators)
+        self._index = {g: i for i, g in enumerate(self._generators)}
+        self._dag = dag
+        self._root = root
+        self._walks = walks
+        self._nodes = tuple(nodes)
+        self._context = context
+        self._counts: dict[int, int] | None = None
+        self._lens: dict[int, int] | None = None
+
+    # --- construction -------------------------------------------------------------------
+
+    @classmethod
+    def build(cls, walks: WalkLayers, context: PathContext | None = None) -> HomotopySet:
+        """The set of reduced words of the walks of ``walks`` (see the module docstring).
+
+        Parameters
+        ----------
+        walks
+            The layered graph with words on its edges.
+        context
+            Optional geometry, for :meth:`representative_path` and :meth:`contains_path`.
+
+        Returns
+        -------
+        HomotopySet
+            Empty when ``walks`` has no walk.
+
+        Examples
+        --------
+        >>> a = FreeWord.parse("a")
+        >>> w = WalkLayers.build(("a",), (a, a.inverse()), [[(0, 0, 0), (0, 0, 1)]] * 3,
+        ...                      {0: FreeWord.identity()}, {0: FreeWord.identity()})
+        >>> sorted(str(x) for x in HomotopySet.build(w))
+        ['a', 'a a a', 'a^-1', 'a^-1 a^-1 a^-1']
+        """
+        gens = walks.generators
+        dag = _Dag()
+        index = {g: i for i, g in enumerate(gens)}
+        k = walks.length
+        nodes: list[dict[int, int]] = [{} for _ in range(k + 1)]
+        if walks.empty:
+            return cls(gens, dag, EMPTY, walks, nodes, context)
+        for r, w in walks.ends.items():
+            nodes[k][r] = dag.word(_letters(w, index))
+        edge_letters: dict[int, tuple[int, ...]] = {}
+        for i in range(k - 1, -1, -1):
+            here: dict[int, int] = {}
+            cache: dict[tuple[int, int], int] = {}
+            for u, v, e in walks.steps[i]:
+                letters = edge_letters.get(e)
+                if letters is None:
+                    letters = edge_letters[e] = _letters(walks.edge_words[e], index)
+                key = (e, nodes[i + 1][v])
+                n = cache.get(key)
+                if n is None:
+                    n = cache[key] = dag.prepend_word(letters, key[1])
+                here[u] = dag.union(here.get(u, EMPTY), n)
+            nodes[i] = here
+        root = EMPTY
+        for r, w in walks.starts.items():
+            root = dag.union(root, dag.prepend_word(_letters(w, index), nodes[0][r]))
+        return cls(gens, dag, root, walks, nodes, context)
+
+    @classmethod
+    def of_words(cls, words: Iterable[FreeWord | str | Sequence[str]],
+                 generators: Sequence[str]) -> HomotopySet:
+        """The set of the given classes (text, JSON or :class:`FreeWord`).
+
+        Raises
+        ------
+        HomotopySetError
+            If a word uses a generator that is not in ``generators``.
+        """
+        gens = tuple(generators)
+        index = {g: i for i, g in enumerate(gens)}
+        dag = _Dag()
+        root = EMPTY
+        for item in words:
+            w = _as_word(item)
+            _check_word_generators(w, gens, f"class {w}")
+            root = dag.union(root, dag.word(_letters(w, index)))
+        return cls(gens, dag, root)
+
+    # --- queries ------------------------------------------------------------------------
+
+    @property
+    def generators(self) -> tuple[str, ...]:
+        """The generators in basis order (the shortlex letter order)."""
+        return self._generators
+
+    @property
+    def walks(self) -> WalkLayers | None:
+        """The layered graph the set was built from, if any."""
+        return self._walks
+
+    @property
+    def states(self) -> int:
+        """Number of states of the minimal automaton (accepting sink included, dead excluded)."""
+        return len(self._dag.reachable(self._root)) if self._root != EMPTY else 0
+
+    def _count_table(self) -> dict[int, int]:
+        if self._counts is None:
+            dag = self._dag
+            counts: dict[int, int] = {EMPTY: 0}
+            for n in dag.reachable(self._root):
+                counts[n] = int(dag.final[n]) + sum(counts[c] for _, c in dag.kids[n])
+            self._counts = counts
+        return self._counts
+
+    def _length_table(self) -> dict[int, int]:
+        if self._lens is None:
+            dag = self._dag
+            lens: dict[int, int] = {EMPTY: 0}
+            for n in dag.reachable(self._root):
+                bits = int(dag.final[n])
+                for _, c in dag.kids[n]:
+                    bits |= lens[c] << 1
+                lens[n] = bits
+            self._lens = lens
+        return self._lens
+
+    def count(self) -> int:
+        """The exact number of distinct classes (a Python int, however large)."""
+        return self._count_table()[self._root]
+
+    def __len__(self) -> int:
+        return self.count()
+
+    def __bool__(self) -> bool:
+        return self._root != EMPTY
+
+    def __contains__(self, item: object) -> bool:
+        try:
+            w = _as_word(item)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return False
+        if not w.generators <= set(self._index):
+            return False
+        return self._dag.contains(self._root, _letters(w, self._index))
+
+    def contains_path(self, polyline: Sequence[Point2]) -> bool:
+        """Whether the class of a path is in the set.
+
+        The path must start at the basepoint; for an open path (end point given when the set
+        was built) it must end at the end point, and it is closed with the set's fixed closing
+        path. A closed polyline is read as it is.
+
+        Raises
+        ------
+        HomotopySetError
+            If the set was built without geometry, or the path does not start at the basepoint.
+        """
+        return self.path_class(polyline) in self
+
+    def path_class(self, polyline: Sequence[Point2]) -> FreeWord:
+        """The class this set would give the path (see :meth:`contains_path`)."""
+        from beamfilter.topology.basis import crossing_word
+
+        ctx = self._need_context()
+        pts = [(float(p[0]), float(p[1])) for p in polyline]
+        if not pts:
+            raise HomotopySetError("the path has no points")
+        tol = _tolerance(ctx)
+        if _far(pts[0], ctx.start, tol):
+            raise HomotopySetError(f"the path starts at ({pts[0][0]:g}, {pts[0][1]:g}), not at "
+                                   f"the basepoint ({ctx.start[0]:g}, {ctx.start[1]:g})")
+        if _far(pts[-1], ctx.end, tol):
+            raise HomotopySetError(f"the path ends at ({pts[-1][0]:g}, {pts[-1][1]:g}), not at "
+                                   f"({ctx.end[0]:g}, {ctx.end[1]:g})")
+        full = pts + list(ctx.closing[1:])
+        word = crossing_word(ctx.basis, full)
+        return word
+
+    def __iter__(self) -> Iterator[FreeWord]:
+        return self.enumerate()
+
+    def enumerate(self, limit: int | None = None) -> Iterator[FreeWord]:
+        """The classes in shortlex order (shorter first; ``g1 < g1^-1 < g2 < …``), lazily.
+
+        Parameters
+        ----------
+        limit
+            Stop after this many classes (all when ``None``).
+
+        Examples
+        --------
+        >>> s = HomotopySet.of_words(["b", "a", "a^-1 b", "1"], generators=("a", "b"))
+        >>> [str(w) for w in s.enumerate(limit=3)]
+        ['1', 'a', 'b']
+        """
+        if limit is not None and limit <= 0:
+            return
+        lens = self._length_table()
+        dag = self._dag
+        gens = self._generators
+        bits = lens.get(self._root, 0)
+        produced = 0
+        length = 0
+        while bits >> length:
+            if (bits >> length) & 1:
+                # depth-first in letter order, only into children with a word of the right length
+                stack: list[tuple[int, int, tuple[int, ...]]] = [(self._root, length, ())]
+                while stack:
+                    n, left, prefix = stack.pop()
+                    if left == 0:
+                        yield _word_of(prefix, gens)
+                        produced += 1
+                        if limit is not None and produced >= limit:
+                            return
+                        continue
+                    for x, c in reversed(dag.kids[n]):
+                        if (lens[c] >> (left - 1)) & 1:
+                            stack.append((c, left - 1, (*prefix, x)))
+            length += 1
+
+    def shortest(self) -> FreeWord | None:
+        """The first class in shortlex order, or ``None`` for the empty set."""
+        return next(self.enumerate(1), None)
+
+    def sample(self, rng: random.Random | int | None = None) -> FreeWord:
+        """A class drawn uniformly at random from the set.
+
+        Raises
+        ------
+        HomotopySetError
+            If the set is empty.
+        """
+        if not self:
+            raise HomotopySetError("cannot sample from an empty set of classes")
+        r = rng if isinstance(rng, random.Random) else random.Random(rng)
+        counts = self._count_table()
+        dag = self._dag
+        n = self._root
+        out: list[int] = []
+        while True:
+            pick = r.randrange(counts[n])
+            if dag.final[n]:
+                if pick == 0:
+                    return _word_of(out, self._generators)
+                pick -= 1
+            for x, c in dag.kids[n]:
+                if pick < counts[c]:
+                    out.append(x)
+                    n = c
+                    break
+                pick -= counts[c]
+
+    # --- walks and pictures -------------------------------------------------------------
+
+    def representative_walk(self, klass: FreeWord | str | Sequence[str]) -> tuple[int, ...]:
+        """Edges of ``G`` (indices) of one walk of ``H`` whose class is ``klass``.
+
+        Raises
+        ------
+        HomotopySetError
+            If ``klass`` is not in the set, or the set was not built from walks.
+        """
+        walks = self._walks
+        if walks is None or not self._nodes:
+            raise HomotopySetError("this set was not built from walks; it has no representatives")
+        target = _as_word(klass)
+        if target not in self:
+            raise HomotopySetError(f"class {target} is not in the set")
+        dag, index = self._dag, self._index
+        start = None
+        for r, w in walks.starts.items():
+            rest = w.inverse() * target
+            if dag.contains(self._nodes[0][r], _letters(rest, index)):
+                start, target = r, rest
+                break
+        assert start is not None
+        here = start
+        edges: list[int] = []
+        for i, layer in enumerate(walks.steps):
+            for u, v, e in layer:
+                if u != here:
+                    continue
+                rest = walks.edge_words[e].inverse() * target
+                if dag.contains(self._nodes[i + 1][v], _letters(rest, index)):
+                    edges.append(e)
+                    here, target = v, rest
+                    break
+            else:  # pragma: no cover - the nodes are unions over exactly these edges
+                raise AssertionError("lost the walk")
+        return tuple(edges)
+
+    def representative_path(self, klass: FreeWord | str | Sequence[str]) -> tuple[Point2, ...]:
+        """A polyline from the basepoint (to the end point) along one walk of class ``klass``.
+
+        Like the paper's Fig. 22(b): the walk's sample paths, joined at the regions' sample
+        points, with the basepoint connectors at both ends.
+
+        Raises
+        ------
+        HomotopySetError
+            If ``klass`` is not in the set, or the set has no geometry.
+        """
+        from beamfilter.geometry.sample_paths import walk_path
+
+        ctx = self._need_context()
+        edges = self.representative_walk(klass)
+        return tuple(walk_path(ctx.graph, list(edges), ctx.start, ctx.end))
+
+    def _need_context(self) -> PathContext:
+        if self._context is None:
+            raise HomotopySetError("this set was built without geometry (no graph or basis)")
+        return self._context
+
+    # --- abelian and Magnus images ------------------------------------------------------
+
+    def winding_vectors(self) -> set[tuple[int, ...]]:
+        """The distinct exponent-sum vectors of the classes, in generator order.
+
+        Computed over the automaton (a set of vectors per state), without listing classes.
+
+        Examples
+        --------
+        >>> s = HomotopySet.of_words(["a b a^-1", "b", "a a"], generators=("a", "b"))
+        >>> sorted(s.winding_vectors())
+        [(0, 1), (2, 0)]
+        """
+        dag = self._dag
+        n_gen = len(self._generators)
+        zero = (0,) * n_gen
+        table: dict[int, set[tuple[int, ...]]] = {EMPTY: set()}
+        for n in dag.reachable(self._root):
+            vecs: set[tuple[int, ...]] = {zero} if dag.final[n] else set()
+            for x, c in dag.kids[n]:
+                j, s = x >> 1, -1 if x & 1 else 1
+                for v in table[c]:
+                    vecs.add(v[:j] + (v[j] + s,) + v[j + 1:])
+            table[n] = vecs
+        return table[self._root]
+
+    def to_json(self, limit: int | None = None) -> list[list[str]]:
+        """The classes (up to ``limit``) in shortlex order, each as a JSON list of tokens."""
+        return [w.to_json() for w in self.enumerate(limit)]
+
+    def __repr__(self) -> str:
+        return f"<HomotopySet of {self.count()} classes over {list(self._generators)}>"
+
+
+def _tolerance(ctx: PathContext) -> float:
+    try:
+        return float(ctx.graph.decomposition.environment.tolerance) * 10
+    except AttributeError:  # pragma: no cover - contexts always come with a graph
+        return 1e-9
+
+
+def _far(a: Point2, b: Point2, tol: float) -> bool:
+    return abs(a[0] - b[0]) > tol or abs(a[1] - b[1]) > tol
+
+
+def _as_word(item: FreeWord | str | Sequence[str]) -> FreeWord:
+    if isinstance(item, FreeWord):
+        return item
+    if isinstance(item, str):
+        return FreeWord.parse(item)
+    return FreeWord.from_json(list(item))
+
+
+def _letters(word: FreeWord, index: Mapping[str, int]) -> tuple[int, ...]:
+    return tuple(2 * index[g] + (e < 0) for g, e in word.letters)
+
+
+def _word_of(letters: Iterable[int], gens: Sequence[str]) -> FreeWord:
+    return FreeWord.from_letters((gens[x >> 1], -1 if x & 1 else 1) for x in letters)
+
+
+def word_letters(word: FreeWord, generators: Sequence[str]) -> tuple[int, ...]:
+    """The internal letter codes of ``word`` (for the DP modules); see :class:`_Dag`."""
+    return _letters(word, {g: i for i, g in enumerate(generators)})
+
