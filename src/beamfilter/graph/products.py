@@ -12,7 +12,8 @@ An observation moves exactly one body along one edge of ``G`` carrying it. Nothi
 sorted array of codes, moved by a whole array at a time.
 
 - :class:`LabelledProduct` codes an assignment ``(r_0, …, r_{n-1})`` in mixed radix,
-  ``Σ r_i · m^i`` (body ``i`` is digit ``i``);
+  ``Σ r_i · m^(n-1-i)`` (body 0 is the most significant digit, so sorted codes are assignments in
+  lexicographic order);
 - :class:`OccupancyProduct` codes an occupancy by the rank of its multiset of regions in the
   combinatorial number system: with the bodies' regions sorted, ``r_0 ≤ … ≤ r_{n-1}``,
   ``c_i = r_i + i`` is strictly increasing and the code is ``Σ C(c_i, i + 1)``. Codes are exactly
@@ -164,6 +165,10 @@ class BodyProduct:
                               else np.zeros(0, np.int64)))
         return tuple(out)
 
+    @cached_property
+    def _symbol_codes(self) -> dict[str, int]:
+        return {str(o): c for o, c in self.graph.code.items()}
+
     def observation_code(self, observation: Observation | str | int) -> int:
         """The integer code of an observation (an :class:`Observation`, its text, or the code).
 
@@ -186,9 +191,9 @@ class BodyProduct:
                     f"observation code {c} is out of range 0..{len(g.alphabet) - 1}")
             return c
         if isinstance(observation, str):
-            for o, c in g.code.items():
-                if str(o) == observation:
-                    return c
+            c = self._symbol_codes.get(observation)
+            if c is not None:
+                return c
         elif isinstance(observation, Observation) and observation in g.code:
             return g.code[observation]
         known = ", ".join(str(o) for o in g.alphabet) or "none"
@@ -288,7 +293,7 @@ class BodyProduct:
         >>> g = region_graph(decompose(ring_environment(3)))
         >>> p = LabelledProduct(g, 2)
         >>> p.decode(p.step(p.encode([[0, 0]]), "b")).tolist()
-        [[1, 0], [0, 1]]
+        [[0, 1], [1, 0]]
         >>> q = OccupancyProduct(g, 2)
         >>> q.counts(q.step(q.encode([[0, 0]]), "b")).tolist()
         [[1, 1, 0]]
@@ -347,7 +352,7 @@ class BodyProduct:
 
 
 class LabelledProduct(BodyProduct):
-    """Labelled bodies: ``G^n``, assignments coded in mixed radix ``m`` (body ``i`` = digit ``i``).
+    """Labelled bodies: ``G^n``, assignments coded in mixed radix ``m``, body 0 most significant.
 
     Examples
     --------
@@ -356,8 +361,8 @@ class LabelledProduct(BodyProduct):
     >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
     >>> g = region_graph(decompose(ring_environment(3)))
     >>> p = LabelledProduct(g, 2)
-    >>> p.size, p.encode([[1, 2]]).tolist(), p.decode(np.array([7])).tolist()
-    (9, [7], [[1, 2]])
+    >>> p.size, p.encode([[1, 2]]).tolist(), p.decode(np.array([5, 7])).tolist()
+    (9, [5], [[1, 2], [2, 1]])
     """
 
     labelled = True
@@ -367,7 +372,8 @@ class LabelledProduct(BodyProduct):
 
     @cached_property
     def _powers(self) -> NDArray[np.int64]:
-        return np.array([self.n_regions ** i for i in range(self.n_bodies)], dtype=np.int64)
+        n = self.n_bodies
+        return np.array([self.n_regions ** (n - 1 - i) for i in range(n)], dtype=np.int64)
 
     def encode(self, rows: NDArray[np.integer] | Sequence[Sequence[int]]) -> Codes:
         arr = self._rows(rows)
