@@ -16,6 +16,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
+import numpy as np
 import shapely
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 
@@ -237,7 +238,10 @@ def validate(env: Environment) -> Environment:
         _check_polygon(o.id, o.polygon, "obstacle")
     tol = env.tolerance
     _check_obstacles(env, wall, tol)
-    beams = tuple(_resolve_beam(env, b, wall, tol) for b in env.beams)
+    walls = _Walls(env, wall, tuple(o.shape for o in env.obstacles))
+    careful = _needs_care(env, walls, tol)
+    beams = tuple(_resolve_beam(env, b, walls, tol) if k in careful else b
+                  for k, b in enumerate(env.beams))
     _check_labels(beams)
     beams = _snap_beams_to_beams(beams, tol)
     _check_overlaps(beams, tol)
@@ -295,46 +299,120 @@ def _check_obstacles(env: Environment, wall: Polygon, tol: float) -> None:
             raise InvalidEnvironmentError(b, f"obstacle {verb} obstacle {a!r}")
 
 
-def _resolve_beam(env: Environment, b: Beam, wall: Polygon, tol: float) -> Beam:
+@dataclass(frozen=True, eq=False)
+class _Walls:
+    """Spatial indices over the obstacles and the wall, built once per validation."""
+
+    env: Environment
+    wall: Polygon
+    shapes: tuple[Polygon, ...]
+
+    @cached_property
+    def obstacle_tree(self) -> shapely.STRtree:
+        return shapely.STRtree(self.shapes)
+
+    @cached_property
+    def lines(self) -> tuple[LineString, ...]:
+        rings = tuple(s.exterior for s in self.shapes)
+        return (*rings, self.wall.exterior) if self.env.bounded else rings
+
+    @cached_property
+    def line_tree(self) -> shapely.STRtree:
+        return shapely.STRtree(self.lines)
+
+    @cached_property
+    def wall_zone(self) -> Polygon:
+        zone = self.wall.buffer(self.env.tolerance)
+        shapely.prepare(zone)
+        return zone
+
+    @cached_property
+    def all_lines_tree(self) -> shapely.STRtree:
+        return shapely.STRtree([*(s.exterior for s in self.shapes), self.wall.exterior])
+
+    def near_obstacles(self, geom: shapely.Geometry, distance: float) -> list[int]:
+        if not self.shapes:
+            return []
+        return sorted(self.obstacle_tree.query(geom, predicate="dwithin",
+                                               distance=distance).tolist())
+
+
+def _needs_care(env: Environment, walls: _Walls, tol: float) -> set[int]:
+    """Indices of the beams that may need snapping or be invalid, screened in bulk.
+
+    Most beams of a large plan touch nothing within the tolerance and are valid as drawn; checking
+    them all at once with GEOS's vectorised predicates, and only the rest one by one, keeps
+    validation linear-time in practice.
+    """
+    beams = env.beams
+    if not beams:
+        return set()
+    ends = np.array([[b.p, b.q] for b in beams], dtype=float)
+    flagged = {k for k, b in enumerate(beams) if b.ray}
+    finite = np.isfinite(ends).all(axis=(1, 2))
+    lengths = np.hypot(*(ends[:, 1] - ends[:, 0]).T)
+    bad = ~finite | (lengths <= MIN_BEAM_LENGTH * env.diameter * 4)
+    flagged |= set(np.flatnonzero(bad).tolist())
+    ok = np.flatnonzero(~bad)
+    pts = shapely.points(ends[ok].reshape(-1, 2))
+    if walls.lines:
+        hit, _ = walls.line_tree.query(pts, predicate="dwithin", distance=2 * tol)
+        flagged |= set(ok[hit // 2].tolist())
+    segs = shapely.linestrings(ends[ok])
+    outside = ~shapely.covers(walls.wall_zone, segs)
+    flagged |= set(ok[outside].tolist())
+    if walls.shapes:
+        hit, _ = walls.obstacle_tree.query(segs, predicate="dwithin", distance=2 * tol)
+        flagged |= set(ok[hit].tolist())
+    if env.bounded:
+        near_wall = shapely.distance(segs, walls.wall.exterior) < 2 * tol
+        flagged |= set(ok[near_wall].tolist())
+    return flagged
+
+
+def _resolve_beam(env: Environment, b: Beam, walls: _Walls, tol: float) -> Beam:
     coords = (b.p, b.q)
     if any(not (math.isfinite(x) and math.isfinite(y)) for x, y in coords):
         raise InvalidEnvironmentError(b.id, "beam has a non-finite coordinate")
     if math.dist(b.p, b.q) <= MIN_BEAM_LENGTH * env.diameter:
         raise InvalidEnvironmentError(b.id, "zero-length beam")
+    wall = walls.wall
     p, q = b.p, b.q
     if b.ray:
-        q = _ray_end(env, b, wall, tol)
-    p = _snap_to_walls(env, p, tol)
-    q = _snap_to_walls(env, q, tol)
+        q = _ray_end(env, b, walls, tol)
+    p = _snap_to_walls(walls, p, tol)
+    q = _snap_to_walls(walls, q, tol)
     seg = LineString([p, q])
-    if not wall.buffer(tol).covers(seg):
+    if not walls.wall_zone.covers(seg):
         raise InvalidEnvironmentError(b.id, "beam leaves the workspace W")
     interior = _trimmed(p, q, 2 * tol)
     if interior is not None:
         if env.bounded and interior.distance(wall.exterior) < tol:
             raise InvalidEnvironmentError(b.id, "beam runs into the outer wall between its ends")
-        for o in env.obstacles:
-            if interior.distance(o.shape) < tol:
-                inside = interior.intersection(o.shape).length > tol
-                what = "passes through" if inside else "touches"
-                raise InvalidEnvironmentError(b.id, f"beam {what} obstacle {o.id!r}")
+        for k in walls.near_obstacles(interior, tol):
+            o = env.obstacles[k]
+            inside = interior.intersection(walls.shapes[k]).length > tol
+            what = "passes through" if inside else "touches"
+            raise InvalidEnvironmentError(b.id, f"beam {what} obstacle {o.id!r}")
     for end in (p, q):
         pt = Point(end)
-        for o in env.obstacles:
-            if o.shape.contains(pt) and o.shape.exterior.distance(pt) > tol:
-                raise InvalidEnvironmentError(b.id, f"beam ends inside obstacle {o.id!r}")
+        for k in walls.near_obstacles(pt, 0.0):
+            if walls.shapes[k].exterior.distance(pt) > tol:
+                raise InvalidEnvironmentError(
+                    b.id, f"beam ends inside obstacle {env.obstacles[k].id!r}")
     return replace(b, p=p, q=q, ray=False) if b.ray else replace(b, p=p, q=q)
 
 
-def _ray_end(env: Environment, b: Beam, wall: Polygon, tol: float) -> Point2:
+def _ray_end(env: Environment, b: Beam, walls: _Walls, tol: float) -> Point2:
     """Where the ray from ``p`` through ``q`` first meets the wall or an obstacle."""
     dx, dy = b.direction
     far = 4 * (env.diameter + abs(b.p[0]) + abs(b.p[1])) + 1
     ray = LineString([b.p, (b.p[0] + far * dx, b.p[1] + far * dy)])
-    walls = [wall.exterior] + [o.shape.exterior for o in env.obstacles]
+    tree = walls.all_lines_tree
+    lines = [*(s.exterior for s in walls.shapes), walls.wall.exterior]
     best = math.inf
-    for w in walls:
-        hit = ray.intersection(w)
+    for k in tree.query(ray, predicate="intersects").tolist():
+        hit = ray.intersection(lines[k])
         for pt in shapely.get_parts(shapely.extract_unique_points(hit)):
             d = math.dist(b.p, (pt.x, pt.y))
             if d > tol:
@@ -346,15 +424,14 @@ def _ray_end(env: Environment, b: Beam, wall: Polygon, tol: float) -> Point2:
     return (b.p[0] + best * dx, b.p[1] + best * dy)
 
 
-def _snap_to_walls(env: Environment, pt: Point2, tol: float) -> Point2:
+def _snap_to_walls(walls: _Walls, pt: Point2, tol: float) -> Point2:
     point = Point(pt)
-    lines = [o.shape.exterior for o in env.obstacles]
-    if env.bounded:
-        lines.append(env.wall.exterior)
-    for line in lines:
-        if line.distance(point) <= tol:
-            near = line.interpolate(line.project(point))
-            return (near.x, near.y)
+    if not walls.lines:
+        return pt
+    for k in walls.line_tree.query(point, predicate="dwithin", distance=tol).tolist():
+        line = walls.lines[k]
+        near = line.interpolate(line.project(point))
+        return (near.x, near.y)
     return pt
 
 
@@ -387,21 +464,21 @@ def _snap_beams_to_beams(beams: tuple[Beam, ...], tol: float) -> tuple[Beam, ...
         return beams
     segs = [b.segment for b in beams]
     tree = shapely.STRtree(segs)
-    out = list(beams)
-    for i, b in enumerate(beams):
-        ends = [b.p, b.q]
-        for k, end in enumerate(ends):
-            pt = Point(end)
-            for j in tree.query(pt, predicate="dwithin", distance=tol).tolist():
-                if j == i:
-                    continue
-                other = segs[j]
-                if pt.distance(other) > 0:
-                    near = other.interpolate(other.project(pt))
-                    ends[k] = (near.x, near.y)
-                break
-        out[i] = replace(b, p=ends[0], q=ends[1])
-    return tuple(out)
+    ends = [[b.p, b.q] for b in beams]
+    pts = shapely.points(np.array(ends, dtype=float).reshape(-1, 2))
+    hit, other = tree.query(pts, predicate="dwithin", distance=tol)
+    done: set[int] = set()
+    for h, j in zip(hit.tolist(), other.tolist(), strict=True):
+        i, k = divmod(h, 2)
+        if j == i or h in done:
+            continue
+        done.add(h)
+        pt = pts[h]
+        if pt.distance(segs[j]) > 0:
+            near = segs[j].interpolate(segs[j].project(pt))
+            ends[i][k] = (near.x, near.y)
+    return tuple(b if (b.p, b.q) == tuple(e) else replace(b, p=e[0], q=e[1])
+                 for b, e in zip(beams, ends, strict=True))
 
 
 def _check_overlaps(beams: tuple[Beam, ...], tol: float) -> None:

@@ -12,6 +12,7 @@ vertex of their outer ring (smallest ``x``, then smallest ``y``), then by area.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -144,7 +145,8 @@ class Decomposition:
         """Region indices of many points (``-1`` where a point is in no region), vectorised."""
         pts = shapely.points(np.asarray(points, dtype=float).reshape(-1, 2))
         out = np.full(len(pts), -1, dtype=np.int64)
-        p_idx, r_idx = self._region_tree.query(pts, predicate="within")
+        polys = np.array([r.polygon for r in self.regions], dtype=object)
+        p_idx, r_idx = _points_in(self._region_tree, polys, pts)
         out[p_idx] = r_idx
         return out
 
@@ -174,8 +176,7 @@ def decompose(env: Environment) -> Decomposition:
     wall = env.wall
     obstacles = [o.shape for o in env.obstacles]
     rings = [wall.exterior] + [s.exterior for s in obstacles]
-    touching = shapely.STRtree(rings + [b.segment for b in env.beams])
-    beam_lines = [_pushed(b.p, b.q, tol, touching) for b in env.beams]
+    beam_lines = _pushed_beams(env, rings, tol)
     noded = shapely.unary_union(np.array(rings + beam_lines, dtype=object))
     pieces = shapely.get_parts(noded)
     faces = shapely.get_parts(shapely.polygonize(pieces))
@@ -186,19 +187,23 @@ def decompose(env: Environment) -> Decomposition:
     return Decomposition(env, regions, intervals)
 
 
-def _pushed(p: Point2, q: Point2, tol: float, touching: shapely.STRtree) -> LineString:
-    """The beam segment with each end that touches something pushed ``_PUSH * tol`` past it."""
-    length = math.dist(p, q)
-    ux, uy = (q[0] - p[0]) / length, (q[1] - p[1]) / length
+def _pushed_beams(env: Environment, rings: list, tol: float) -> list[LineString]:
+    """Beam segments with each end that touches something pushed ``_PUSH * tol`` past it."""
+    if not env.beams:
+        return []
+    touching = shapely.STRtree(rings + [b.segment for b in env.beams])
+    p = np.array([b.p for b in env.beams], dtype=float)
+    q = np.array([b.q for b in env.beams], dtype=float)
+    u = (q - p) / np.hypot(*(q - p).T)[:, None]
+    ends = shapely.points(np.concatenate([p, q]))
+    hit, _ = touching.query(ends, predicate="dwithin", distance=2 * tol)
+    # every end is within reach of its own beam; anything more is something it touches
+    count = np.bincount(hit, minlength=len(ends))
+    n = len(env.beams)
     push = _PUSH * tol
-
-    def touches(pt: Point2) -> bool:
-        # the beam itself is always within reach of its own end; anything else counts
-        return len(touching.query(Point(pt), predicate="dwithin", distance=2 * tol)) > 1
-
-    a = (p[0] - push * ux, p[1] - push * uy) if touches(p) else p
-    b = (q[0] + push * ux, q[1] + push * uy) if touches(q) else q
-    return LineString([a, b])
+    a = p - u * (push * (count[:n] > 1))[:, None]
+    b = q + u * (push * (count[n:] > 1))[:, None]
+    return list(shapely.linestrings(np.stack([a, b], axis=1)))
 
 
 def _faces_in_free_space(env: Environment, faces: np.ndarray, obstacles: list[Polygon]) -> list:
@@ -245,11 +250,15 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
         if iv.right == iv.left:
             inner.setdefault(iv.right, []).append(iv)
     view = _content_box(env)
+    quick = shapely.point_on_surface(np.array([r.polygon for r in regions], dtype=object))
     out = []
     for r in regions:
         cuts = inner.get(r.index, [])
-        near = r.polygon if r.bounded else r.polygon.intersection(view)
-        sample = _sample_point(r.polygon if near.is_empty else near, cuts, env.tolerance)
+        if r.bounded:
+            sample = _sample_point(r.polygon, cuts, env.tolerance, quick[r.index])
+        else:
+            near = r.polygon.intersection(view)
+            sample = _sample_point(r.polygon if near.is_empty else near, cuts, env.tolerance)
         holes = _enclosing_holes(r.polygon, cuts, env.tolerance)
         encloses = _obstacles_in(env, holes, obstacles)
         out.append(Region(id=r.id, index=r.index, polygon=r.polygon, sample=sample,
@@ -267,22 +276,76 @@ def _content_box(env: Environment) -> Polygon:
     return shapely.box(xmin + shrink, ymin + shrink, xmax - shrink, ymax - shrink)
 
 
-def _sample_point(face: Polygon, cuts: list[Interval], tol: float) -> Point2:
-    """A point strictly inside the region: inside the face and away from its inner beams."""
+def _sample_point(face: Polygon, cuts: list[Interval], tol: float,
+                  pt: Point | None = None) -> Point2:
+    """A point strictly inside the region: inside the face and away from its inner beams.
+
+    ``pt`` is the face's GEOS interior point when already computed.
+    """
     if face.geom_type != "Polygon":  # a clipped unbounded region: use its largest piece
         face = max(shapely.get_parts(face), key=lambda g: g.area)
-    pt = shapely.point_on_surface(face)
+    if pt is None:
+        pt = shapely.point_on_surface(face)
     if not cuts:
         return (pt.x, pt.y)
-    lines = shapely.multilinestrings([[iv.start, iv.end] for iv in cuts])
-    if lines.distance(pt) > 1000 * tol:
+    clearance = 1000 * tol
+    ends = np.array([[iv.start, iv.end] for iv in cuts], dtype=float)
+    if _distance_to_segments(pt.x, pt.y, ends) > clearance:
         return (pt.x, pt.y)
-    width = max(1000 * tol, 1e-3 * math.sqrt(face.area))
-    rest = face.difference(lines.buffer(width))
-    parts = sorted(shapely.get_parts(rest), key=lambda g: -g.area)
-    if parts:
-        pt = shapely.point_on_surface(parts[0])
-    return (pt.x, pt.y)
+    # like GEOS's interior point, the middle of the widest horizontal chord, but with the chord
+    # also cut where inner beam pieces cross it; a few heights are tried, the widest piece wins
+    xmin, ymin, xmax, ymax = face.bounds
+    best: tuple[float, Point2] | None = None
+    for frac in (0.5, 0.3, 0.7, 0.15, 0.85, 0.41, 0.59):
+        y = ymin + frac * (ymax - ymin)
+        chord = face.intersection(LineString([(xmin - 1, y), (xmax + 1, y)]))
+        cuts_x = _crossings_at(ends, y)
+        for part in shapely.get_parts(chord):
+            if part.geom_type != "LineString":
+                continue
+            x0, x1 = sorted(c[0] for c in part.coords)
+            xs = [x0, *sorted(x for x in cuts_x if x0 < x < x1), x1]
+            for a, b in itertools.pairwise(xs):
+                cand = ((a + b) / 2, y)
+                if b - a > 2 * clearance and (best is None or b - a > best[0]) and (
+                        _distance_to_segments(cand[0], cand[1], ends) > clearance):
+                    best = (b - a, cand)
+        if best is not None and frac == 0.5:
+            break
+    return best[1] if best is not None else (pt.x, pt.y)
+
+
+def _distance_to_segments(x: float, y: float, ends: np.ndarray) -> float:
+    a, b = ends[:, 0], ends[:, 1]
+    d = b - a
+    t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1])
+                / np.maximum((d * d).sum(axis=1), 1e-300), 0.0, 1.0)
+    return float(np.hypot(a[:, 0] + t * d[:, 0] - x, a[:, 1] + t * d[:, 1] - y).min())
+
+
+def _crossings_at(ends: np.ndarray, y: float) -> list[float]:
+    """x where the segments cross the horizontal line at ``y`` (segments along it: both ends)."""
+    (x0, y0), (x1, y1) = ends[:, 0].T, ends[:, 1].T
+    out: list[float] = []
+    flat = y0 == y1
+    out += [float(v) for v in np.concatenate([x0[flat & (y0 == y)], x1[flat & (y0 == y)]])]
+    span = ~flat & (np.minimum(y0, y1) <= y) & (y <= np.maximum(y0, y1))
+    t = (y - y0[span]) / (y1[span] - y0[span])
+    out += (x0[span] + t * (x1[span] - x0[span])).tolist()
+    return out
+
+
+def _points_in(tree: shapely.STRtree, polys: np.ndarray,
+               points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (point, polygon) with the point inside, testing bounding-box candidates exactly.
+
+    STRtree's own predicate test does not prepare the tree's polygons, and regions can have
+    thousands of vertices; prepared polygons make each test logarithmic instead of linear.
+    """
+    p_idx, r_idx = tree.query(points)
+    shapely.prepare(polys)
+    inside = shapely.contains(polys[r_idx], points[p_idx])
+    return p_idx[inside], r_idx[inside]
 
 
 def _enclosing_holes(face: Polygon, cuts: list[Interval], tol: float) -> list[Polygon]:
@@ -308,78 +371,78 @@ def _enclosing_holes(face: Polygon, cuts: list[Interval], tol: float) -> list[Po
             if end in ends:
                 union(node, ends[end])
             ends.setdefault(end, node)
-            pt = Point(end)
-            for n, ring in enumerate(rings):
-                if ring.distance(pt) <= 2 * tol:
-                    union(node, n)
+    ring_tree = shapely.STRtree(rings)
+    cut_ends = shapely.points(np.array([[iv.start, iv.end] for iv in cuts],
+                                       dtype=float).reshape(-1, 2))
+    hit, ring = ring_tree.query(cut_ends, predicate="dwithin", distance=2 * tol)
+    for h, n in zip(hit.tolist(), ring.tolist(), strict=True):
+        union(len(rings) + h // 2, n)
     outside = find(0)
     return [Polygon(h) for n, h in enumerate(face.interiors, start=1) if find(n) != outside]
 
 
 def _obstacles_in(env: Environment, holes: list[Polygon],
                   obstacles: list[Polygon]) -> tuple[str, ...]:
-    if not holes:
+    if not holes or not obstacles:
         return ()
-    out = []
-    for o, shape in zip(env.obstacles, obstacles, strict=True):
-        pt = shape.representative_point()
-        if any(h.contains(pt) for h in holes):
-            out.append(o.id)
-    return tuple(out)
+    points = shapely.point_on_surface(np.array(obstacles, dtype=object))
+    tree = shapely.STRtree(holes)
+    inside, _ = tree.query(points, predicate="within")
+    return tuple(env.obstacles[k].id for k in sorted(set(inside.tolist())))
 
 
 def _intervals(env: Environment, pieces: np.ndarray, regions: Sequence[Region],
                tol: float) -> tuple[Interval, ...]:
+    """Match noded pieces to beams and find the regions on either side, vectorised."""
     if not env.beams or len(pieces) == 0:
         return ()
     beams = env.beams
-    segs = [b.segment for b in beams]
-    beam_tree = shapely.STRtree(segs)
-    mids = shapely.line_interpolate_point(pieces, 0.5, normalized=True)
+    bp = np.array([b.p for b in beams], dtype=float)
+    bq = np.array([b.q for b in beams], dtype=float)
+    blen = np.hypot(*(bq - bp).T)
+    bu = (bq - bp) / blen[:, None]
+    two = shapely.get_num_coordinates(pieces) == 2
+    pieces = pieces[two]
+    coords = shapely.get_coordinates(pieces).reshape(-1, 2, 2)
+    mids = shapely.points(coords.mean(axis=1))
     tiny = tol * 1e-3
-    piece_idx, beam_idx = beam_tree.query(mids, predicate="dwithin", distance=tiny)
-    found: dict[int, list[tuple[float, Point2, Point2]]] = {}
-    for pi, bi in zip(piece_idx.tolist(), beam_idx.tolist(), strict=True):
-        coords = shapely.get_coordinates(pieces[pi])
-        if len(coords) != 2:
-            continue
-        b = beams[bi]
-        a0, a1 = (float(coords[0][0]), float(coords[0][1])), (float(coords[1][0]),
-                                                                float(coords[1][1]))
-        if segs[bi].distance(Point(a0)) > tiny or segs[bi].distance(Point(a1)) > tiny:
-            continue  # a piece of something else that passes near this beam's line
-        ux, uy = b.direction
-        t0 = (a0[0] - b.p[0]) * ux + (a0[1] - b.p[1]) * uy
-        t1 = (a1[0] - b.p[0]) * ux + (a1[1] - b.p[1]) * uy
-        if t0 > t1:
-            a0, a1, t0, t1 = a1, a0, t1, t0
-        found.setdefault(bi, []).append((t0, a0, a1))
-    region_tree = shapely.STRtree([r.polygon for r in regions])
-    out: list[Interval] = []
-    rows = []
-    for bi, b in enumerate(beams):
-        for k, (_, a0, a1) in enumerate(sorted(found.get(bi, []))):
-            rows.append((b, k, a0, a1))
-    if not rows:
+    beam_tree = shapely.STRtree([b.segment for b in beams])
+    pi, bi = beam_tree.query(mids, predicate="dwithin", distance=tiny)
+    # both ends of the piece must lie on the beam's own extent (pushed stubs lie beyond it)
+    rel = coords[pi] - bp[bi][:, None, :]
+    t = np.einsum("kij,kj->ki", rel, bu[bi])
+    off = np.abs(rel[:, :, 0] * bu[bi][:, None, 1] - rel[:, :, 1] * bu[bi][:, None, 0])
+    ok = (off.max(axis=1) <= tiny) & (t.min(axis=1) >= -tiny) & (t.max(axis=1) <= blen[bi] + tiny)
+    pi, bi, t = pi[ok], bi[ok], t[ok]
+    flip = t[:, 0] > t[:, 1]
+    a0 = np.where(flip[:, None], coords[pi, 1], coords[pi, 0])
+    a1 = np.where(flip[:, None], coords[pi, 0], coords[pi, 1])
+    order = np.lexsort((t.min(axis=1), bi))
+    bi, a0, a1 = bi[order], a0[order], a1[order]
+    if len(bi) == 0:
         return ()
-    probes = []
-    for b, _, a0, a1 in rows:
-        ux, uy = b.direction
-        mx, my = (a0[0] + a1[0]) / 2, (a0[1] + a1[1]) / 2
-        eps = min(100 * tiny, math.dist(a0, a1) * 0.05)
-        probes.append((mx + eps * uy, my - eps * ux))  # right of p→q
-        probes.append((mx - eps * uy, my + eps * ux))  # left of p→q
-    pts = shapely.points(np.array(probes))
-    side = np.full(len(pts), -1, dtype=np.int64)
-    pi, ri = region_tree.query(pts, predicate="within")
-    side[pi] = ri
-    for n, (b, k, a0, a1) in enumerate(rows):
-        right, left = int(side[2 * n]), int(side[2 * n + 1])
-        if right < 0 or left < 0:
-            # GEOS precision: fall back to the nearest region of each probe
-            right = right if right >= 0 else int(region_tree.nearest(pts[2 * n]))
-            left = left if left >= 0 else int(region_tree.nearest(pts[2 * n + 1]))
+    mid = (a0 + a1) / 2
+    eps = np.minimum(100 * tiny, np.hypot(*(a1 - a0).T) * 0.05)
+    normal = np.column_stack([bu[bi][:, 1], -bu[bi][:, 0]]) * eps[:, None]  # points right
+    probes = shapely.points(np.concatenate([mid + normal, mid - normal]))
+    polys = np.array([r.polygon for r in regions], dtype=object)
+    region_tree = shapely.STRtree(polys)
+    side = np.full(len(probes), -1, dtype=np.int64)
+    p_idx, r_idx = _points_in(region_tree, polys, probes)
+    side[p_idx] = r_idx
+    for k in np.flatnonzero(side < 0).tolist():
+        # GEOS precision: fall back to the nearest region of the probe
+        side[k] = int(region_tree.nearest(probes[k]))
+    n = len(bi)
+    right, left = side[:n].tolist(), side[n:].tolist()
+    first = np.r_[True, bi[1:] != bi[:-1]]
+    rank = np.arange(n) - np.maximum.accumulate(np.where(first, np.arange(n), 0))
+    out = []
+    for k, (b_index, r, lft, kk) in enumerate(zip(bi.tolist(), right, left, rank.tolist(),
+                                                   strict=True)):
+        b = beams[b_index]
         out.append(Interval(
-            id=f"{b.id}.{k}", beam=b.id, label=b.label, directed=b.directed,
-            start=a0, end=a1, right=right, left=left))
+            id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
+            start=(float(a0[k, 0]), float(a0[k, 1])), end=(float(a1[k, 0]), float(a1[k, 1])),
+            right=r, left=lft))
     return tuple(out)

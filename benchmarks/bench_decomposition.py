@@ -1,0 +1,110 @@
+"""Decomposition and region graph at scale, beside bare shapely noding + polygonize (issue 2).
+
+The peer does only what GEOS does for us — ``polygonize(unary_union(linework))`` of the very same
+rings and beam segments — so the ratio says what validation, interval extraction, region
+bookkeeping and ``G`` cost on top of the geometry kernel.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+
+from beamfilter.environment import Beam, Environment, Obstacle, validate
+from beamfilter.geometry.decomposition import decompose
+from beamfilter.graph.region_graph import region_graph
+
+SIZES = [(1_000, 100), (5_000, 500), (20_000, 2_000)]
+QUICK_SIZES = [(300, 30)]
+
+
+def grid_environment(n_beams: int, n_obstacles: int, seed: int = 0) -> Environment:
+    """Square obstacles on a jittered grid and random short beams between them, some crossing."""
+    rng = np.random.default_rng(seed)
+    k = math.ceil(math.sqrt(n_obstacles))
+    cell = 10.0
+    side = k * cell
+    obstacles = []
+    cells = rng.permutation(k * k)[:n_obstacles]
+    for n, c in enumerate(cells.tolist()):
+        i, j = divmod(c, k)
+        cx, cy = (i + 0.5) * cell + rng.uniform(-1, 1), (j + 0.5) * cell + rng.uniform(-1, 1)
+        h = rng.uniform(1.0, 2.5)
+        obstacles.append(Obstacle(f"o{n + 1}", ((cx - h, cy - h), (cx + h, cy - h),
+                                               (cx + h, cy + h), (cx - h + 0.01, cy + h))))
+    tree = shapely.STRtree([o.shape.buffer(0.05) for o in obstacles])
+    beams: list[Beam] = []
+    while len(beams) < n_beams:
+        m = 2 * (n_beams - len(beams))
+        p = rng.uniform(0.5, side - 0.5, size=(m, 2))
+        theta = rng.uniform(0, math.pi, size=m)
+        length = rng.uniform(0.5, 2.0, size=m) * cell
+        q = p + np.column_stack([np.cos(theta), np.sin(theta)]) * length[:, None]
+        q = np.clip(q, 0.5, side - 0.5)
+        lines = shapely.linestrings(np.stack([p, q], axis=1))
+        hit, _ = tree.query(lines, predicate="intersects")
+        bad = np.zeros(m, dtype=bool)
+        bad[hit] = True
+        for a, b, skip in zip(p.tolist(), q.tolist(), bad.tolist(), strict=True):
+            if skip or len(beams) >= n_beams:
+                continue
+            beams.append(Beam(f"b{len(beams) + 1}", (a[0], a[1]), (b[0], b[1]),
+                              label=f"l{len(beams) % 50}", directed=False))
+    boundary = ((0.0, 0.0), (side, 0.0), (side, side), (0.0, side))
+    return Environment(boundary=boundary, obstacles=tuple(obstacles), beams=tuple(beams))
+
+
+def _linework(env: Environment) -> list[Any]:
+    return [env.wall.exterior] + [o.shape.exterior for o in env.obstacles] + [
+        LineString([b.p, b.q]) for b in env.beams]
+
+
+def measure(n_beams: int, n_obstacles: int, repeat: int = 1) -> dict[str, Any]:
+    env = grid_environment(n_beams, n_obstacles)
+    best_ours = best_peer = math.inf
+    stats: dict[str, Any] = {}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        resolved = validate(env)
+        t1 = time.perf_counter()
+        d = decompose(resolved)
+        t2 = time.perf_counter()
+        g = region_graph(d)
+        t3 = time.perf_counter()
+        lines = _linework(env)
+        t4 = time.perf_counter()
+        faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(
+            shapely.unary_union(np.array(lines, dtype=object)))))
+        t5 = time.perf_counter()
+        if t3 - t0 < best_ours:
+            best_ours = t3 - t0
+            stats = {"validate": t1 - t0, "decompose": t2 - t1, "graph": t3 - t2,
+                     "regions": len(d.regions), "intervals": len(d.intervals),
+                     "edges": len(g.edges), "faces": len(faces)}
+        best_peer = min(best_peer, t5 - t4)
+    return {"beams": n_beams, "obstacles": n_obstacles, "ours": best_ours, "peer": best_peer,
+            "ratio": best_ours / best_peer, **stats}
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    rows = [measure(n, o, repeat=1 if quick else 3) for n, o in (QUICK_SIZES if quick else SIZES)]
+    lines = [
+        "| beams | obstacles | regions | intervals | edges of G | validate s | decompose s "
+        "| graph s | beamfilter total s | shapely polygonize s | ratio |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['beams']:,} | {r['obstacles']:,} | {r['regions']:,} | {r['intervals']:,} "
+            f"| {r['edges']:,} | {r['validate']:.3f} | {r['decompose']:.3f} | {r['graph']:.3f} "
+            f"| {r['ours']:.3f} | {r['peer']:.3f} | {r['ratio']:.2f}× |")
+    return {"rows": rows, "markdown": "\n".join(lines)}
+
+
+if __name__ == "__main__":
+    print(run()["markdown"])
