@@ -57,7 +57,9 @@ class Rejected:
     """Input that is not an event: garbage bytes, a malformed line or message, a dropped repeat.
 
     ``count`` is how many inputs this record stands for (a run of garbage bytes is one record
-    with ``count`` the number of bytes).
+    with ``count`` the number of bytes). ``replay_key`` is set by sources that read the same input
+    again after a restart (files): the store logs a rejected input with the same source and key
+    once only.
     """
 
     source: str
@@ -67,6 +69,7 @@ class Rejected:
     received: float
     count: int = 1
     token: Any = field(default=None, compare=False)
+    replay_key: str | None = None
 
 
 Item = Received | Rejected

@@ -113,29 +113,34 @@ class LineParser:
         try:
             event = parse_event(text, lineno, source_name=self.name)
         except ParseError as exc:
-            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at)]
+            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at,
+                             replay_key=f"line {lineno}")]
         return [self._received(event, lineno, f"line {lineno}", at)]
 
     def _csv(self, text: str, lineno: int, at: float) -> list[Item]:
         try:
             row = next(csv.reader([text]))
         except (csv.Error, StopIteration) as exc:
-            return [Rejected(self.name, f"line {lineno}", _shown(text), f"bad CSV ({exc})", at)]
+            return [Rejected(self.name, f"line {lineno}", _shown(text), f"bad CSV ({exc})", at,
+                             replay_key=f"line {lineno}")]
         if self._header is None:
             header = [c.strip().lower() for c in row]
             if "label" not in header:
                 return [Rejected(self.name, f"line {lineno}", _shown(text),
-                                 "CSV header has no 'label' column (waiting for one)", at)]
+                                 "CSV header has no 'label' column (waiting for one)", at,
+                             replay_key=f"line {lineno}")]
             self._header = header
             return []
         if len(row) > len(self._header):
             return [Rejected(self.name, f"line {lineno}", _shown(text),
-                             f"{len(row)} cells but the header has {len(self._header)}", at)]
+                             f"{len(row)} cells but the header has {len(self._header)}", at,
+                             replay_key=f"line {lineno}")]
         record = {h: c for h, c in zip(self._header, row, strict=False) if h in _FIELDS}
         try:
             event = parse_event(record, lineno, source_name=self.name)
         except ParseError as exc:
-            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at)]
+            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at,
+                             replay_key=f"line {lineno}")]
         return [self._received(event, lineno, f"line {lineno}", at)]
 
     def _word(self, text: str, lineno: int, at: float) -> list[Item]:
@@ -160,8 +165,9 @@ class LineParser:
                 else:
                     pieces.append((label, -1 if negative else 1))
             if problem is not None:
-                out.append(Rejected(self.name, f"token {self._tokens} (line {lineno})",
-                                    _shown(token), problem, at))
+                where = f"token {self._tokens} (line {lineno})"
+                out.append(Rejected(self.name, where, _shown(token), problem, at,
+                                    replay_key=where))
                 self._tokens += 1
                 continue
             for label, d in pieces:
@@ -266,7 +272,8 @@ class FileSource(Source):
                 text = raw.decode("utf-8").rstrip("\r")
             except UnicodeDecodeError as exc:
                 out.append(Rejected(self.name, f"line {n}", _shown(raw.decode("utf-8", "replace")),
-                                    f"not UTF-8 (byte {exc.start})", at))
+                                    f"not UTF-8 (byte {exc.start})", at,
+                                    replay_key=f"line {n}"))
                 continue
             out.extend(self.parser.feed(text, n, at))
         return out

@@ -1,0 +1,11 @@
+"""Live runs (SPEC §10): watching a source with a crash-safe state file, the web dashboard, the
+hardware emulator and self-contained HTML reports.
+
+- :mod:`beamfilter.live.store`: the SQLite state file (write-ahead event log + checkpoints).
+- :mod:`beamfilter.live.tracker`: the region filter with a policy for impossible events.
+- :mod:`beamfilter.live.watcher`: the loop source → store → filter, and the terminal view.
+- :mod:`beamfilter.live.server`: the read-only web dashboard (server-sent events).
+- :mod:`beamfilter.live.plan`: the floor plan as SVG.
+- :mod:`beamfilter.live.report`: one-file HTML reports with a step slider.
+- :mod:`beamfilter.live.emulator`: plays a simulated body as the paper's hardware would.
+"""

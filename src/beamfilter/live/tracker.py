@@ -1,0 +1,214 @@
+"""The information state of a live run: the region filter plus a policy for impossible events.
+
+A live stream can contain an event that no possible region allows (a missed crossing, a beam that
+fired without a body, a bounce without bounce tolerance). A :class:`Tracker` never dies on one.
+It flags the event and applies the run's *policy*:
+
+``reset`` (the default)
+    Restart from "anywhere": the state becomes the regions reachable from *any* region by that
+    observation (the body has just crossed a beam reporting it, so it is on the far side of one).
+    The count of possible region sequences restarts there as well.
+``skip``
+    Treat the event as a sensor glitch: keep the state from before it, as if it had not been
+    received (it stays in the log, flagged).
+
+Either way the run is no longer *consistent* (``consistent`` is false from the first impossible
+event on), and the flagged events are listed. The tracker's state is a small JSON value
+(:meth:`Tracker.checkpoint`), so that the watcher can save it and resume exactly.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from beamfilter.errors import BeamfilterError
+from beamfilter.filters.region_filter import RegionFilter, RegionSet
+from beamfilter.graph.region_graph import RegionGraph
+from beamfilter.observation import Observation
+
+__all__ = ["POLICIES", "Step", "Tracker", "TrackerError"]
+
+POLICIES = ("reset", "skip")
+_KEEP_IMPOSSIBLE = 200
+
+
+class TrackerError(BeamfilterError, ValueError):
+    """A bad policy or a checkpoint that does not fit the environment."""
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """What one applied event did: the new state, and whether the event was impossible."""
+
+    possible: RegionSet
+    impossible: bool
+
+
+class _Counter:
+    """Number of region sequences consistent with the word since the segment started.
+
+    A vector of Python integers, one per region: ``n[v]`` sequences end in ``v``. One step is
+    ``n'[v] = Σ n[u]`` over distinct ``u → v`` edges observing ``y`` (parallel edges are one
+    sequence of regions, SPEC §6).
+    """
+
+    def __init__(self, graph: RegionGraph, start: RegionSet, bounce: bool) -> None:
+        m = graph.n_regions
+        preds: dict[int, list[list[int]]] = {}
+        for c in range(len(graph.alphabet)):
+            sets: list[set[int]] = [set() for _ in range(m)]
+            for e in graph.edges:
+                if graph.code[e.observation] == c:
+                    sets[e.target].add(e.source)
+            if bounce:
+                for e in graph.edges:
+                    if graph.code[e.observation] == c:
+                        sets[e.source].add(e.source)
+            preds[c] = [sorted(s) for s in sets]
+        self._preds = preds
+        self.m = m
+        self.counts = [1 if u in start else 0 for u in range(m)]
+
+    def step(self, code: int) -> None:
+        counts = self.counts
+        self.counts = [sum(counts[u] for u in p) if p else 0 for p in self._preds[code]]
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts)
+
+
+class Tracker:
+    """Region filter + impossible-event policy + count of possible region sequences.
+
+    Parameters
+    ----------
+    graph
+        The region graph.
+    initial
+        Region ids the body may start in (default: every region).
+    bounce
+        Bounce tolerance (SPEC §6).
+    policy
+        ``"reset"`` or ``"skip"`` (see the module docstring).
+    count
+        Keep the number of possible region sequences (exact Python integers; costs a little per
+        event, so it can be turned off for very fast streams).
+
+    Examples
+    --------
+    >>> from beamfilter.environment import Beam, Environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.graph.region_graph import region_graph
+    >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
+    ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
+    ...                          Beam("b", (4, 0), (4, 2), label="b")))
+    >>> t = Tracker(region_graph(decompose(env)), ["r1"])
+    >>> t.apply(Observation("a")).possible.ids, t.sequences
+    (('r2',), 1)
+    >>> step = t.apply(Observation("a"))       # fine: back to r1
+    >>> step = t.apply(Observation("b"))       # impossible from r1: reset
+    >>> step.impossible, step.possible.ids, t.consistent
+    (True, ('r2', 'r3'), False)
+    """
+
+    def __init__(self, graph: RegionGraph, initial: Iterable[str] | None = None, *,
+                 bounce: bool = False, policy: str = "reset", count: bool = True) -> None:
+        if policy not in POLICIES:
+            raise TrackerError(f"unknown policy {policy!r} for impossible events "
+                               f"(known: {', '.join(POLICIES)})")
+        self.graph = graph
+        self.bounce = bounce
+        self.policy = policy
+        self.initial_ids = None if initial is None else tuple(initial)
+        self.filter = RegionFilter(graph, self.initial_ids, bounce=bounce)
+        self.anywhere = RegionFilter(graph, None, bounce=bounce)
+        self.state: RegionSet = self.filter.initial
+        self.applied = 0
+        self.impossible = 0
+        self.impossible_events: deque[dict[str, Any]] = deque(maxlen=_KEEP_IMPOSSIBLE)
+        self.segment_start = 0
+        self.count = count
+        self._counter = _Counter(graph, self.state, bounce) if count else None
+        self._codes = dict(graph.code)
+
+    @property
+    def consistent(self) -> bool:
+        """No impossible event so far."""
+        return self.impossible == 0
+
+    @property
+    def sequences(self) -> int | None:
+        """Possible region sequences since the start (or the last reset); ``None`` if not kept."""
+        return None if self._counter is None else self._counter.total
+
+    def apply(self, observation: Observation, event_id: int | None = None) -> Step:
+        """Apply one observation; an impossible one is flagged and handled by the policy."""
+        code = self._codes[observation]
+        nxt = self.filter.update(self.state, code)
+        index = self.applied
+        self.applied += 1
+        if nxt:
+            self.state = nxt
+            if self._counter is not None:
+                self._counter.step(code)
+            return Step(nxt, False)
+        self.impossible += 1
+        self.impossible_events.append({"index": index, "id": event_id,
+                                       "observation": str(observation),
+                                       "before": list(self.state.ids)})
+        if self.policy == "reset":
+            self.state = self.anywhere.update(self.anywhere.initial, code)
+            self.segment_start = self.applied
+            if self._counter is not None:
+                self._counter = _Counter(self.graph, self.state, self.bounce)
+        return Step(self.state, True)
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The tracker's state as JSON (restore with :meth:`restore`)."""
+        return {
+            "possible": list(self.state.ids),
+            "applied": self.applied,
+            "impossible": self.impossible,
+            "impossible_events": list(self.impossible_events),
+            "segment_start": self.segment_start,
+            "counts": None if self._counter is None else [str(c) for c in self._counter.counts],
+        }
+
+    def restore(self, data: dict[str, Any]) -> None:
+        """Load a :meth:`checkpoint` of a tracker over the same graph and settings."""
+        try:
+            state = RegionSet.of(data["possible"])
+            if state.mask >> self.graph.n_regions:
+                raise TrackerError("the checkpoint names regions this environment lacks")
+            self.state = state
+            self.applied = int(data["applied"])
+            self.impossible = int(data["impossible"])
+            self.impossible_events = deque(data.get("impossible_events", ()),
+                                           maxlen=_KEEP_IMPOSSIBLE)
+            self.segment_start = int(data.get("segment_start", 0))
+            counts = data.get("counts")
+            if self.count:
+                self._counter = _Counter(self.graph, self.state, self.bounce)
+                if counts is not None and len(counts) == self.graph.n_regions:
+                    self._counter.counts = [int(c) for c in counts]
+                else:
+                    # a checkpoint written without counting: count again from here
+                    self.segment_start = self.applied
+        except (KeyError, TypeError, ValueError) as exc:
+            raise TrackerError(f"unreadable checkpoint ({exc})") from exc
+
+    def summary(self) -> dict[str, Any]:
+        """``possible``, ``sequences``, ``consistent``, ``impossible`` and ``applied``."""
+        seq = self.sequences
+        return {
+            "possible": list(self.state.ids),
+            "sequences": None if seq is None else str(seq),
+            "consistent": self.consistent,
+            "impossible": self.impossible,
+            "applied": self.applied,
+            "segment_start": self.segment_start,
+        }

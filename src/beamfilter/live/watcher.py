@@ -1,0 +1,444 @@
+"""The long-running loop of ``beamfilter watch``: source → checks → store → filter → views.
+
+One :class:`Watcher` owns a source, a :class:`~beamfilter.live.store.Store` and a
+:class:`~beamfilter.live.tracker.Tracker`. Each turn of the loop:
+
+1. polls the source for whatever arrived (a batch);
+2. checks every event: debouncing, then its label and direction against the environment
+   (:func:`~beamfilter.io.logs.event_observation`); what fails becomes a rejected input with its
+   position and reason;
+3. writes the batch (accepted events and rejected inputs) to the store in one transaction;
+4. acknowledges the batch to the source (MQTT PUBACKs) — only now, after the commit;
+5. applies the new (non-duplicate) events to the tracker, in order;
+6. every ``checkpoint_every`` events or ``checkpoint_seconds`` seconds, and on exit, saves the
+   tracker's state with the id of the last event it includes.
+
+On start it loads the checkpoint and re-applies the logged events after it, so a restart — also
+after ``kill -9`` — continues exactly where the log ends. Views (the rich terminal view, the web
+dashboard) read :meth:`Watcher.snapshot`, which is safe to call from other threads.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from beamfilter.errors import ParseError
+from beamfilter.geometry.decomposition import Decomposition
+from beamfilter.graph.region_graph import RegionGraph
+from beamfilter.io.geojson import dump_environment
+from beamfilter.io.logs import event_observation
+from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Source
+from beamfilter.io.words import Alphabet
+from beamfilter.live.store import Store
+from beamfilter.live.tracker import Tracker
+from beamfilter.observation import Observation
+
+__all__ = ["Watcher", "WatcherSettings", "format_count", "offline_state"]
+
+_LATEST = 50
+
+
+@dataclass(frozen=True)
+class WatcherSettings:
+    """Filter settings a state file is tied to (a restart must use the same)."""
+
+    initial: tuple[str, ...] | None = None
+    bounce: bool = False
+    policy: str = "reset"
+
+    def to_json(self) -> dict[str, Any]:
+        return {"initial": None if self.initial is None else list(self.initial),
+                "bounce": self.bounce, "policy": self.policy}
+
+
+def format_count(n: int | str | None) -> str:
+    """A possibly huge count for people: exact up to 30 digits, else mantissa, exponent, digits.
+
+    Examples
+    --------
+    >>> format_count(12345), format_count(10**40 * 3), format_count(None)
+    ('12345', '≈3.00e40 (41 digits)', '—')
+    """
+    if n is None:
+        return "—"
+    text = str(n)
+    if len(text) <= 30:
+        return text
+    return f"≈{text[0]}.{text[1:3]}e{len(text) - 1} ({len(text)} digits)"
+
+
+class Watcher:
+    """Run a source into a store and a tracker.
+
+    Parameters
+    ----------
+    graph
+        The region graph of the environment.
+    source
+        An open source (see :func:`beamfilter.io.sources.open_source`).
+    store
+        The state file; ``Store(None)`` keeps everything in memory.
+    settings
+        Initial regions, bounce tolerance, impossible-event policy.
+    debounce
+        Seconds; drop a repeat of a label within this time (0: off).
+    checkpoint_every, checkpoint_seconds
+        How often the tracker's state is saved.
+    count
+        Keep the number of possible region sequences.
+    on_change
+        Called (from the watcher's thread) after each batch is applied.
+    keep_latencies
+        Record, per applied event, seconds from the event's ``t`` (or its receipt) to its
+        application, for benchmarks.
+    """
+
+    def __init__(self, graph: RegionGraph, source: Source, store: Store, *,
+                 settings: WatcherSettings | None = None, debounce: float = 0.0,
+                 checkpoint_every: int = 1000, checkpoint_seconds: float = 1.0,
+                 count: bool = True, on_change: Callable[[Watcher], None] | None = None,
+                 keep_latencies: bool = False) -> None:
+        self.graph = graph
+        self.decomposition: Decomposition = graph.decomposition
+        self.source = source
+        self.store = store
+        self.settings = settings or WatcherSettings()
+        self.alphabet = Alphabet.of(graph.decomposition.environment)
+        self.debouncer = Debouncer(debounce)
+        self.checkpoint_every = max(1, checkpoint_every)
+        self.checkpoint_seconds = checkpoint_seconds
+        self.on_change = on_change
+        self.lock = threading.Lock()
+        self.version = 0
+        self.changed = threading.Condition(self.lock)
+        self.latencies: list[float] | None = [] if keep_latencies else None
+        self.started = time.time()
+        self.stopping = threading.Event()
+        self.tracker = Tracker(graph, self.settings.initial, bounce=self.settings.bounce,
+                               policy=self.settings.policy, count=count)
+        env_text = dump_environment(graph.decomposition.environment)
+        store.bind(env_text, self.settings.to_json())
+        self._obs_cache: dict[str, Observation] = {o_text: o for o in graph.alphabet
+                                                   for o_text in (str(o),)}
+        self._pending_flags: list[tuple[int, str]] = []
+        self._since_checkpoint = 0
+        self._last_checkpoint = time.monotonic()
+        self._applied_id = 0
+        self.replayed = self._resume()
+        counts = store.counts()
+        self.events = counts["events"]
+        self.rejected = counts["rejected"]
+        self.duplicates = counts["duplicates"]
+        self.latest: deque[dict[str, Any]] = deque(
+            (e.to_json() for e in store.latest_events(_LATEST)), maxlen=_LATEST)
+        self.latest_rejected: deque[dict[str, Any]] = deque(store.latest_rejected(20),
+                                                            maxlen=20)
+        self._rate: deque[tuple[float, int]] = deque(maxlen=64)
+
+    # start-up ---------------------------------------------------------------------------------
+
+    def _resume(self) -> int:
+        """Load the checkpoint and re-apply the events logged after it; return how many."""
+        cp = self.store.load_checkpoint()
+        applied = 0
+        if cp is not None:
+            applied, data = cp
+            self.tracker.restore(data)
+        replayed = 0
+        for ev in self.store.events_after(applied):
+            step = self.tracker.apply(self._observation(ev.observation), ev.id)
+            if step.impossible:
+                self._pending_flags.append((ev.id, "impossible"))
+            applied = ev.id
+            replayed += 1
+        self._applied_id = applied
+        if replayed:
+            self.checkpoint()
+        return replayed
+
+    def _observation(self, text: str) -> Observation:
+        obs = self._obs_cache.get(text)
+        if obs is None:
+            obs = self.alphabet.observation(text, 0)
+            self._obs_cache[text] = obs
+        return obs
+
+    # the loop ---------------------------------------------------------------------------------
+
+    def process(self, items: Iterable[Item]) -> int:
+        """Check, store, acknowledge and apply one batch; return the number of new events."""
+        batch = list(items)
+        if not batch:
+            return 0
+        accepted: list[tuple[Received, str]] = []
+        observations: list[Observation] = []
+        rejected: list[Rejected] = []
+        for item in batch:
+            if isinstance(item, Rejected):
+                rejected.append(item)
+                continue
+            event = item.event
+            try:
+                obs = event_observation(event, self.alphabet, event.index)
+            except ParseError as exc:
+                rejected.append(Rejected(event.source or self.source.name, item.position,
+                                         _raw(item), exc.problem, item.received,
+                                         token=item.token))
+                continue
+            why = self.debouncer.check(event, item.received)
+            if why is not None:
+                rejected.append(Rejected(event.source or self.source.name, item.position,
+                                         _raw(item), why, item.received, token=item.token))
+                continue
+            accepted.append((item, str(obs)))
+            observations.append(obs)
+        ids = self.store.write(accepted, rejected)
+        self.source.commit(batch)
+        new = 0
+        applied_at = time.time()
+        with self.lock:
+            for (item, text), obs, eid in zip(accepted, observations, ids, strict=True):
+                if eid is None:
+                    self.duplicates += 1
+                    continue
+                step = self.tracker.apply(obs, eid)
+                if step.impossible:
+                    self._pending_flags.append((eid, "impossible"))
+                self._applied_id = eid
+                new += 1
+                e = item.event
+                self.latest.append({
+                    "id": eid, "source": e.source, "seq": e.seq, "observation": text,
+                    "label": e.label, "dir": e.dir, "t": e.t, "received": item.received,
+                    "position": item.position, "flag": "impossible" if step.impossible else None,
+                    "possible": list(step.possible.ids)})
+                if self.latencies is not None:
+                    self.latencies.append(applied_at - (e.t if e.t is not None
+                                                        else item.received))
+            self.events += new
+            for r in self.store.last_rejected:
+                self.rejected += r.count
+                self.latest_rejected.append({"source": r.source, "position": r.position,
+                                             "raw": r.raw, "reason": r.reason,
+                                             "received": r.received, "count": r.count})
+            self._rate.append((time.monotonic(), self.events))
+            self.version += 1
+            self.changed.notify_all()
+        self._since_checkpoint += new
+        if self._since_checkpoint >= self.checkpoint_every:
+            self.checkpoint()
+        if self.on_change is not None:
+            self.on_change(self)
+        return new
+
+    def checkpoint(self) -> None:
+        """Save the tracker's state now (with the flags of the events applied since the last)."""
+        with self.lock:
+            data = self.tracker.checkpoint()
+            applied = self._applied_id
+            flags, self._pending_flags = self._pending_flags, []
+        self.store.save_checkpoint(applied, data, flags)
+        self._since_checkpoint = 0
+        self._last_checkpoint = time.monotonic()
+
+    def run(self, *, until_idle: float | None = None, max_events: int | None = None,
+            poll: float = 0.1, on_tick: Callable[[Watcher], None] | None = None) -> None:
+        """Loop until the source finishes, ``until_idle`` seconds pass without input,
+        ``max_events`` new events were applied, or :meth:`stop` is called."""
+        last_input = time.monotonic()
+        new_total = 0
+        try:
+            while not self.stopping.is_set():
+                wait = poll
+                if until_idle is not None:
+                    wait = max(0.0, min(poll, until_idle - (time.monotonic() - last_input)))
+                items = self.source.poll(wait)
+                if items:
+                    new_total += self.process(items)
+                    last_input = time.monotonic()
+                elif self.source.finished or (
+                        until_idle is not None and time.monotonic() - last_input >= until_idle):
+                    break
+                if (self._since_checkpoint and
+                        time.monotonic() - self._last_checkpoint >= self.checkpoint_seconds):
+                    self.checkpoint()
+                if on_tick is not None:
+                    on_tick(self)
+                if max_events is not None and new_total >= max_events:
+                    break
+        finally:
+            if self._since_checkpoint or self._pending_flags:
+                with contextlib.suppress(Exception):
+                    self.checkpoint()
+
+    def stop(self) -> None:
+        """Ask :meth:`run` to return after the current batch (thread-safe)."""
+        self.stopping.set()
+
+    # views ------------------------------------------------------------------------------------
+
+    def snapshot(self) -> dict[str, Any]:
+        """Everything a view shows, as JSON-ready data (thread-safe)."""
+        with self.lock:
+            t = self.tracker
+            rate = 0.0
+            if len(self._rate) >= 2:
+                (t0, n0), (t1, n1) = self._rate[0], self._rate[-1]
+                if t1 > t0:
+                    rate = (n1 - n0) / (t1 - t0)
+            seq = t.sequences
+            return {
+                "version": self.version,
+                "source": self.source.name,
+                "source_stats": dict(self.source.stats),
+                "finished": self.source.finished,
+                "events": self.events,
+                "rejected": self.rejected,
+                "duplicates": self.duplicates,
+                "replayed": self.replayed,
+                "possible": list(t.state.ids),
+                "sequences": None if seq is None else str(seq),
+                "sequences_text": format_count(seq),
+                "consistent": t.consistent,
+                "impossible": t.impossible,
+                "impossible_events": list(t.impossible_events)[-20:],
+                "segment_start": t.segment_start,
+                "policy": t.policy,
+                "latest": list(self.latest),
+                "latest_rejected": list(self.latest_rejected),
+                "rate": rate,
+                "started": self.started,
+                "regions": list(self.graph.region_ids),
+            }
+
+    def wait_change(self, version: int, timeout: float) -> int:
+        """Block until :attr:`version` differs from ``version`` (or ``timeout``); return it."""
+        with self.changed:
+            self.changed.wait_for(lambda: self.version != version or self.stopping.is_set(),
+                                  timeout)
+            return self.version
+
+
+def _raw(item: Received) -> str:
+    e = item.event
+    return f"{e.label}{'' if e.dir is None else (' +1' if e.dir == 1 else ' -1')}"
+
+
+def offline_state(graph: RegionGraph, store: Store) -> dict[str, Any]:
+    """The state of a state file: its checkpoint plus the logged events after it, without
+    writing anything (what ``beamfilter state`` prints).
+
+    Returns ``{"events", "rejected", "duplicates", "possible", "consistent", "impossible",
+    "sequences", "impossible_events", "settings"}``.
+    """
+    settings = store.settings()
+    initial = settings.get("initial")
+    tracker = Tracker(graph, None if initial is None else tuple(initial),
+                      bounce=bool(settings.get("bounce", False)),
+                      policy=str(settings.get("policy", "reset")))
+    cp = store.load_checkpoint()
+    applied = 0
+    if cp is not None:
+        applied, data = cp
+        tracker.restore(data)
+    alphabet = Alphabet.of(graph.decomposition.environment)
+    cache: dict[str, Observation] = {}
+    for ev in store.events_after(applied):
+        obs = cache.get(ev.observation)
+        if obs is None:
+            obs = cache[ev.observation] = alphabet.observation(ev.observation, 0)
+        tracker.apply(obs, ev.id)
+    counts = store.counts()
+    summary = tracker.summary()
+    return {
+        "events": counts["events"],
+        "rejected": counts["rejected"],
+        "duplicates": counts["duplicates"],
+        "possible": summary["possible"],
+        "consistent": summary["consistent"],
+        "impossible": summary["impossible"],
+        "sequences": summary["sequences"],
+        "impossible_events": list(tracker.impossible_events),
+        "rejected_by_reason": store.rejected_by_reason(),
+        "settings": settings,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# The terminal view
+
+
+def render(snap: dict[str, Any], *, title: str = "beamfilter watch") -> Any:
+    """A rich renderable of a :meth:`Watcher.snapshot`: state, counters, latest events."""
+    from rich.console import Group
+    from rich.panel import Panel
+    from rich.table import Table
+    from rich.text import Text
+
+    possible = set(snap["possible"])
+    regions = Text()
+    for rid in snap["regions"]:
+        style = "bold black on dark_orange" if rid in possible else "dim"
+        regions.append(f" {rid} ", style=style)
+        regions.append(" ")
+    head = Table.grid(padding=(0, 2))
+    head.add_column(style="bold")
+    head.add_column()
+    head.add_row("source", snap["source"] + ("  (finished)" if snap["finished"] else ""))
+    head.add_row("possible regions", regions)
+    head.add_row("possible sequences", snap["sequences_text"] +
+                 ("" if not snap["segment_start"] else
+                  f"  (since event {snap['segment_start']})"))
+    verdict = (Text("consistent", style="green") if snap["consistent"] else
+               Text(f"INCONSISTENT: {snap['impossible']} impossible event(s), policy "
+                    f"{snap['policy']}", style="bold red"))
+    head.add_row("word", verdict)
+    head.add_row("events", f"{snap['events']} accepted · {snap['rejected']} rejected · "
+                 f"{snap['duplicates']} duplicate · {snap['rate']:.0f}/s")
+    stats = snap["source_stats"]
+    if stats:
+        head.add_row("source stats", " · ".join(f"{k} {v}" for k, v in stats.items()))
+    events = Table(title="latest events", expand=True, title_justify="left")
+    for col in ("#", "observation", "seq", "where", "possible after"):
+        events.add_column(col, overflow="fold")
+    for e in snap["latest"][-10:]:
+        style = "red" if e.get("flag") else ""
+        events.add_row(str(e["id"]), e["observation"], str(e["seq"]), str(e["position"]),
+                       " ".join(e.get("possible") or ()) or "(before restart)", style=style)
+    parts: list[Any] = [head, events]
+    if snap["latest_rejected"]:
+        rej = Table(title="latest rejected input", expand=True, title_justify="left")
+        for col in ("where", "input", "reason"):
+            rej.add_column(col, overflow="fold")
+        for r in snap["latest_rejected"][-5:]:
+            rej.add_row(f"{r['source']} {r['position']}", r["raw"], r["reason"])
+        parts.append(rej)
+    return Panel(Group(*parts), title=title, border_style="blue")
+
+
+def run_with_view(watcher: Watcher, console: Any, *, until_idle: float | None = None,
+                  max_events: int | None = None, live: bool = True) -> None:
+    """:meth:`Watcher.run` with a rich Live view refreshed a few times a second."""
+    if not live:
+        watcher.run(until_idle=until_idle, max_events=max_events)
+        return
+    from rich.live import Live
+
+    last = [0.0]
+
+    def tick(w: Watcher) -> None:
+        now = time.monotonic()
+        if now - last[0] >= 0.25:
+            last[0] = now
+            view.update(render(w.snapshot()))
+
+    with Live(render(watcher.snapshot()), console=console, refresh_per_second=4,
+              transient=False, auto_refresh=False) as view:
+        watcher.run(until_idle=until_idle, max_events=max_events, on_tick=tick)
+        view.update(render(watcher.snapshot()), refresh=True)
