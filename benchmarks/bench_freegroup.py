@@ -196,7 +196,7 @@ def run(quick: bool = False) -> dict[str, Any]:
             key=lambda r: r["letters"],
         )
         extrapolated[kind] = largest["seconds"] * (n / largest["letters"]) ** 2
-    return {
+    result: dict[str, Any] = {
         "benchmark": "freegroup",
         "extrapolated_sympy_one_by_one_seconds": extrapolated,
         "quick": quick,
@@ -217,6 +217,8 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"sympy element built from an array form is reduced: {array_form_reduces}.",
         ],
     }
+    result["markdown"] = to_markdown(result)
+    return result
 
 
 def to_markdown(result: dict[str, Any]) -> str:
@@ -254,4 +256,4 @@ def to_markdown(result: dict[str, Any]) -> str:
 
 
 if __name__ == "__main__":
-    print(to_markdown(run(quick="--quick" in sys.argv[1:])))
+    print(run(quick="--quick" in sys.argv[1:])["markdown"])

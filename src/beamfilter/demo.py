@@ -1,0 +1,68 @@
+"""``make demo``: the main job on the built-in examples, one section per capability.
+
+Run as ``python -m beamfilter.demo [OUTDIR]`` (default ``out/demo``). Each command group that has
+been built contributes a section through its ``demo(console, outdir)`` function.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+from rich.console import Console
+from rich.rule import Rule
+
+from beamfilter.geometry.decomposition import decompose
+from beamfilter.graph.region_graph import region_graph
+from beamfilter.io.geojson import load_environment
+from beamfilter.io.words import format_word
+from beamfilter.plotting import plot_environment, save_figure
+from beamfilter.simulate import simulate
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+SECTIONS = ("filtering", "homotopy", "bodies", "live")
+
+
+def foundation(console: Console, outdir: Path) -> None:
+    """Decompose fig1, simulate a body, print its word and true regions, draw the plan."""
+    env = load_environment(EXAMPLES / "fig1.geojson")
+    d = decompose(env)
+    g = region_graph(d)
+    console.print(f"examples/fig1.geojson: {len(env.obstacles)} obstacles, {len(env.beams)} beams "
+                  f"→ {len(d.regions)} regions, {len(d.intervals)} intervals, "
+                  f"{len(g.edges)} edges of G")
+    sim = simulate(d, 12, seed=7)
+    console.print(f"simulated body, sensor word:  [bold]{format_word(sim.word)}[/]")
+    console.print(f"true region sequence:         {' '.join(sim.regions)}")
+    picture = outdir / "fig1.png"
+    save_figure(plot_environment(d, path=sim.path, highlight=[sim.regions[-1]],
+                                 title="fig1: simulated path, final region highlighted"),
+                str(picture))
+    console.print(f"picture: {picture}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    outdir = Path(args[0]) if args else Path("out/demo")
+    outdir.mkdir(parents=True, exist_ok=True)
+    console = Console(highlight=False)
+    console.print(Rule("beamfilter demo: environments, regions, the region graph G"))
+    foundation(console, outdir)
+    for name in SECTIONS:
+        try:
+            module = importlib.import_module(f"beamfilter.cli.{name}")
+        except ModuleNotFoundError:
+            continue
+        section = getattr(module, "demo", None)
+        if section is None:
+            continue
+        console.print(Rule(f"beamfilter demo: {name}"))
+        section(console, outdir)
+    console.print(Rule())
+    console.print(f"pictures and files written to {outdir}/")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
