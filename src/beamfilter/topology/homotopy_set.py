@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import itertools
 import random
+import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -254,14 +255,15 @@ class _Dag:
     increase from the leaves up: ascending id order is a topological order.
     """
 
-    __slots__ = ("_table", "_union", "final", "kids")
+    __slots__ = ("_depth", "_table", "_union", "final", "kids")
 
     def __init__(self) -> None:
         self.final: list[bool] = [False, True]
         self.kids: list[tuple[tuple[int, int], ...]] = [(), ()]
         self._table: dict[tuple[bool, tuple[tuple[int, int], ...]], int] = {
             (False, ()): EMPTY, (True, ()): EPS}
-        self._union: dict[tuple[int, int], int] = {}
+        self._union: dict[int, int] = {}
+        self._depth: list[int] = [0, 0]
 
     def __len__(self) -> int:
         return len(self.final)
@@ -315,65 +317,48 @@ class _Dag:
         return n
 
     def union(self, a: int, b: int) -> int:
-        """The node of ``L(a) ∪ L(b)``; an iterative memoised merge."""
-        memo = self._union
-        a0, b0 = a, b
-        stack = [(a, b)]
-        while stack:
-            a, b = stack[-1]
-            if a == b or b == EMPTY or a == EMPTY:
-                stack.pop()
-                continue
-            key = (a, b) if a < b else (b, a)
-            if key in memo:
-                stack.pop()
-                continue
-            ka, kb = self.kids[a], self.kids[b]
-            pending = False
-            i = j = 0
-            while i < len(ka) and j < len(kb):
-                if ka[i][0] == kb[j][0]:
-                    ca, cb = ka[i][1], kb[j][1]
-                    if ca != cb and ((ca, cb) if ca < cb else (cb, ca)) not in memo:
-                        stack.append((ca, cb))
-                        pending = True
-                    i += 1
-                    j += 1
-                elif ka[i][0] < kb[j][0]:
-                    i += 1
-                else:
-                    j += 1
-            if pending:
-                continue
-            stack.pop()
-            memo[key] = self.node(self.final[a] or self.final[b], self._merge(ka, kb))
-        return self._union_of(a0, b0)
-
-    def _union_of(self, a: int, b: int) -> int:
+        """The node of ``L(a) ∪ L(b)``: a memoised product-style merge."""
         if a == b or b == EMPTY:
             return a
         if a == EMPTY:
             return b
-        return self._union[(a, b) if a < b else (b, a)]
+        # Recursion depth is the length of the longest word; CPython >= 3.11 does not use the C
+        # stack for Python-to-Python calls, so raising the limit to that depth is safe.
+        need = 4 * max(self.depth(a), self.depth(b)) + 1000
+        if need > sys.getrecursionlimit():
+            sys.setrecursionlimit(need)
+        return self._union_rec(a, b)
 
-    def _merge(self, ka: tuple[tuple[int, int], ...],
-               kb: tuple[tuple[int, int], ...]) -> tuple[tuple[int, int], ...]:
-        out: list[tuple[int, int]] = []
-        i = j = 0
-        while i < len(ka) and j < len(kb):
-            if ka[i][0] == kb[j][0]:
-                out.append((ka[i][0], self._union_of(ka[i][1], kb[j][1])))
-                i += 1
-                j += 1
-            elif ka[i][0] < kb[j][0]:
-                out.append(ka[i])
-                i += 1
-            else:
-                out.append(kb[j])
-                j += 1
-        out.extend(ka[i:])
-        out.extend(kb[j:])
-        return tuple(out)
+    def _union_rec(self, a: int, b: int) -> int:
+        if a > b:
+            a, b = b, a
+        key = (a << 32) | b
+        memo = self._union
+        r = memo.get(key)
+        if r is not None:
+            return r
+        merged = dict(self.kids[a])
+        rec = self._union_rec
+        for x, c in self.kids[b]:
+            old = merged.get(x)
+            if old is None:
+                merged[x] = c
+            elif old != c:
+                merged[x] = rec(old, c)
+        kids = tuple(sorted(merged.items()))
+        r = self.node(self.final[a] or self.final[b], kids)
+        memo[key] = r
+        return r
+
+    def depth(self, n: int) -> int:
+        """Length of the longest word of ``L(n)`` (memoised; ids are topologically ordered)."""
+        d = self._depth
+        if n < len(d):
+            return d[n]
+        kids = self.kids
+        for m in range(len(d), n + 1):
+            d.append(1 + max((d[c] for _, c in kids[m]), default=-1))
+        return d[n]
 
     def reachable(self, root: int) -> list[int]:
         """Nodes reachable from ``root``, in ascending (topological, leaves first) order."""

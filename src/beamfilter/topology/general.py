@@ -1,0 +1,378 @@
+"""The general method of the paper's Sec. 5.3: homotopy classes through sample paths (SPEC §8).
+
+Every region has a sample point and every edge of ``G`` a sample path that crosses only its own
+interval (:mod:`beamfilter.geometry.sample_paths`); the crossing word of each sample path with the
+imaginary rays of SPEC §8 is the free-group word of the edge. A walk of ``H`` (a walk of ``G`` from
+the basepoint's region that spells the sensor word and ends in the end region) is mapped to
+
+    connector(x_0 → sample of the first region) · w_{e_1} ⋯ w_{e_k} · connector(sample → x_1) · closing
+
+where a connector is the crossing word of a path inside one region (:func:`region_path`) and
+``closing`` is the crossing word of the fixed path back from ``x_1`` to ``x_0`` (nothing for a loop).
+:class:`~beamfilter.topology.homotopy_set.HomotopySet` turns the walks into the set of distinct
+reduced words without listing walks or region sequences.
+
+Why this is the set of classes: when every region the walks pass through is simply connected, any
+two paths through the same region sequence and the same intervals are homotopic (the paper's
+Prop. 5.2; a path piece inside a region can be slid onto the sample paths), so every path that
+produces the word is homotopic to the sample-path loop of its walk.
+
+When a visited region encloses obstacles, a body may also loop around them there without being
+seen. Then the set built here holds the classes of the sample-path loops only: each of them is a
+possible class, but not every possible class is among them. What stays exact is the image after
+deleting the generators of the enclosed obstacles (:func:`determined_walks`): a silent loop inside
+a region is a product of conjugates of those generators, so deleting them kills it.
+
+Closing an open path
+--------------------
+With an end point ``x_1 != x_0`` the classes are those of the loops closed by the straight segment
+``x_1 → x_0`` (SPEC §8). If that segment leaves the free space, the loop is closed instead by the
+sample-path polyline of a shortest walk of ``G`` from the end region to the start region (fewest
+crossings; ties broken by edge order), entered and left through region paths; the same fixed
+closing path is used for every walk and for :meth:`HomotopySet.contains_path`, so classes stay
+comparable.
+
+Examples
+--------
+>>> from beamfilter.io.geojson import load_environment
+>>> from beamfilter.geometry.decomposition import decompose
+>>> from beamfilter.graph.region_graph import region_graph
+>>> from pathlib import Path
+>>> env = load_environment(Path("examples/perfect.geojson"))
+>>> g = region_graph(decompose(env))
+>>> s = general_classes(g, "", (0.5, 0.5))
+>>> [str(w) for w in s]
+['1']
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections import deque
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from shapely.geometry import LineString
+
+from beamfilter.environment import Point2
+from beamfilter.errors import InconsistentWordError
+from beamfilter.filters.region_filter import encode_word
+from beamfilter.topology.basis import HomotopyBasis, crossing_word
+from beamfilter.topology.freegroup import FreeWord
+from beamfilter.topology.homotopy_set import HomotopySet, PathContext, WalkLayers
+
+if TYPE_CHECKING:
+    from beamfilter.graph.region_graph import RegionGraph
+
+__all__ = [
+    "NoLoopError",
+    "closing_path",
+    "determined_walks",
+    "edge_words",
+    "enclosed_generators",
+    "general_classes",
+    "general_classes_by_regions",
+    "general_walks",
+    "region_walks",
+]
+
+_EDGE_WORDS: weakref.WeakKeyDictionary[Any, tuple[HomotopyBasis, tuple[FreeWord, ...]]] = (
+    weakref.WeakKeyDictionary())
+
+
+class NoLoopError(InconsistentWordError):
+    """The word can be produced from the start region, but never ending in the end region.
+
+    ``index`` is the length of the word, ``last_state`` the regions the body may end in.
+    """
+
+    def __init__(self, length: int, end_region: str, possible: Sequence[str]) -> None:
+        self.index = length
+        self.observation = None
+        self.last_state = tuple(possible)
+        self.end_region = end_region
+        where = ", ".join(possible) or "none"
+        Exception.__init__(self, (
+            f"no path producing this word ends in region {end_region} (the end point's region): "
+            f"after all {length} observations the body can only be in {where}"))
+
+
+def edge_words(graph: RegionGraph, basis: HomotopyBasis | None = None) -> tuple[FreeWord, ...]:
+    """The crossing word of every edge's sample path with the imaginary rays, per edge of ``G``.
+
+    Cached per graph (and basis). The two edges over one interval get inverse words, since their
+    sample paths are the same polyline run both ways.
+
+    Examples
+    --------
+    >>> from beamfilter.io.geojson import load_environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.graph.region_graph import region_graph
+    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> words = edge_words(g)
+    >>> all(words[2 * k + 1] == words[2 * k].inverse() for k in range(len(words) // 2))
+    True
+    """
+    from beamfilter.geometry.sample_paths import edge_paths
+
+    b = basis if basis is not None else HomotopyBasis.of(graph)
+    cached = _EDGE_WORDS.get(graph)
+    if cached is not None and cached[0] == b:
+        return cached[1]
+    words = tuple(crossing_word(b, path) for path in edge_paths(graph))
+    _EDGE_WORDS[graph] = (b, words)
+    return words
+
+
+def _steps_by_code(graph: RegionGraph) -> dict[int, list[tuple[int, int, int]]]:
+    out: dict[int, list[tuple[int, int, int]]] = {}
+    code = graph.code
+    for k, e in enumerate(graph.edges):
+        out.setdefault(code[e.observation], []).append((e.source, e.target, k))
+    return out
+
+
+def _forward(graph: RegionGraph, codes: np.ndarray, starts: Iterable[int]) -> list[set[int]]:
+    """Forward sets of regions; raises :class:`InconsistentWordError` where they empty."""
+    by_code = _steps_by_code(graph)
+    here = set(starts)
+    layers = [here]
+    ids = graph.region_ids
+    for i, c in enumerate(codes.tolist()):
+        nxt = {v for u, v, _ in by_code.get(c, ()) if u in here}
+        if not nxt:
+            raise InconsistentWordError(i, str(graph.alphabet[c]),
+                                        "{" + ", ".join(ids[r] for r in sorted(here)) + "}")
+        layers.append(nxt)
+        here = nxt
+    return layers
+
+
+def _candidate_steps(graph: RegionGraph, codes: np.ndarray,
+                     forward: list[set[int]]) -> list[list[tuple[int, int, int]]]:
+    by_code = _steps_by_code(graph)
+    return [[s for s in by_code.get(c, ()) if s[0] in forward[i]]
+            for i, c in enumerate(codes.tolist())]
+
+
+def _path_word(basis: HomotopyBasis, path: Sequence[Point2]) -> FreeWord:
+    return crossing_word(basis, path) if len(path) >= 2 else FreeWord.identity()
+
+
+def closing_path(graph: RegionGraph, start: Point2, end: Point2) -> tuple[Point2, ...]:
+    """The fixed path from the end point back to the start point that closes an open path.
+
+    The straight segment ``end → start`` when it stays in the free space, otherwise the
+    sample-path polyline of a shortest walk of ``G`` from ``end``'s region to ``start``'s (see the
+    module docstring). ``()`` when the two points are equal.
+
+    Examples
+    --------
+    >>> from beamfilter.io.geojson import load_environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.graph.region_graph import region_graph
+    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> closing_path(g, (0.5, 0.5), (1.5, 0.5))
+    ((1.5, 0.5), (0.5, 0.5))
+    """
+    s = (float(start[0]), float(start[1]))
+    t = (float(end[0]), float(end[1]))
+    if s == t:
+        return ()
+    d = graph.decomposition
+    if d.environment.free_space.covers(LineString([t, s])):
+        return (t, s)
+    from beamfilter.geometry.sample_paths import walk_path
+
+    src, dst = d.locate(*t).index, d.locate(*s).index
+    edges = _shortest_walk(graph, src, dst)
+    return tuple(walk_path(graph, edges, t, s))
+
+
+def _shortest_walk(graph: RegionGraph, src: int, dst: int) -> list[int]:
+    """Edge indices of a walk of ``G`` with fewest edges from ``src`` to ``dst`` (BFS)."""
+    if src == dst:
+        return []
+    back: dict[int, tuple[int, int]] = {src: (-1, -1)}
+    queue = deque([src])
+    out_edges: dict[int, list[tuple[int, int]]] = {}
+    for k, e in enumerate(graph.edges):
+        out_edges.setdefault(e.source, []).append((k, e.target))
+    while queue:
+        u = queue.popleft()
+        for k, v in out_edges.get(u, ()):
+            if v not in back:
+                back[v] = (u, k)
+                if v == dst:
+                    path = []
+                    while v != src:
+                        u2, k2 = back[v]
+                        path.append(k2)
+                        v = u2
+                    return path[::-1]
+                queue.append(v)
+    # X is connected and every region borders a beam or is the only region, so this is reached
+    # only for a disconnected graph, which a valid environment never gives.
+    raise InconsistentWordError(0, None, f"region {graph.region_ids[dst]} cannot be reached "
+                                f"from {graph.region_ids[src]}")
+
+
+def enclosed_generators(graph: RegionGraph, regions: Iterable[int]) -> tuple[str, ...]:
+    """The obstacles enclosed by any of ``regions``, in basis (file) order."""
+    d = graph.decomposition
+    enclosed = {o for r in regions for o in d.regions[r].encloses}
+    return tuple(o.id for o in d.environment.obstacles if o.id in enclosed)
+
+
+def general_walks(graph: RegionGraph, word: Any, basepoint: Point2, *,
+                  end: Point2 | None = None,
+                  basis: HomotopyBasis | None = None) -> tuple[WalkLayers, PathContext]:
+    """The layered graph ``H`` of a loop (or open path) at ``basepoint``, with edge words.
+
+    Parameters
+    ----------
+    graph
+        The region graph.
+    word
+        The sensor word (text, observations, tokens or codes).
+    basepoint
+        ``x_0``, where the path starts (and, for a loop, ends).
+    end
+        ``x_1`` for an open path; closed as described in the module docstring.
+    basis
+        The basis (default: the environment's).
+
+    Returns
+    -------
+    (WalkLayers, PathContext)
+
+    Raises
+    ------
+    InconsistentWordError
+        If the word cannot be produced from the basepoint's region (with the first impossible
+        index), or (:class:`NoLoopError`) no such path ends in the end point's region.
+    LocationError
+        If a point is on a beam, in an obstacle or outside ``W``.
+    """
+    from beamfilter.geometry.sample_paths import region_path
+
+    b = basis if basis is not None else HomotopyBasis.of(graph)
+    d = graph.decomposition
+    x0 = (float(basepoint[0]), float(basepoint[1]))
+    x1 = x0 if end is None else (float(end[0]), float(end[1]))
+    r0 = d.locate(*x0).index
+    r1 = d.locate(*x1).index
+    codes = encode_word(graph, word)
+    forward = _forward(graph, codes, [r0])
+    if r1 not in forward[-1]:
+        ids = graph.region_ids
+        raise NoLoopError(len(codes), ids[r1], [ids[r] for r in sorted(forward[-1])])
+    closing = closing_path(graph, x0, x1)
+    enter = _path_word(b, region_path(d, r0, x0, d.regions[r0].sample))
+    leave = _path_word(b, [*region_path(d, r1, d.regions[r1].sample, x1), *closing[1:]])
+    walks = WalkLayers.build(b.generators, edge_words(graph, b),
+                             _candidate_steps(graph, codes, forward), {r0: enter}, {r1: leave})
+    return walks, PathContext(graph, b, x0, x1, closing)
+
+
+def general_classes(graph: RegionGraph, word: Any, basepoint: Point2, *,
+                    end: Point2 | None = None,
+                    basis: HomotopyBasis | None = None) -> HomotopySet:
+    """The classes of the sample-path loops of all walks producing ``word`` (Sec. 5.3).
+
+    Exactly the possible classes when no region the walks visit encloses an obstacle; see the
+    module docstring otherwise.
+
+    Examples
+    --------
+    >>> from beamfilter.io.geojson import load_environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.graph.region_graph import region_graph
+    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> # crossing beam a (up from o1's anchor) westwards, between two points west of it
+    >>> [str(w) for w in general_classes(g, "a", (0.5, 0.5), end=(1.5, 0.5))]
+    ['o1']
+    """
+    walks, ctx = general_walks(graph, word, basepoint, end=end, basis=basis)
+    return HomotopySet.build(walks, ctx)
+
+
+def determined_walks(graph: RegionGraph, walks: WalkLayers) -> tuple[WalkLayers, tuple[str, ...]]:
+    """``walks`` with the generators of obstacles enclosed by visited regions deleted.
+
+    Returns
+    -------
+    (WalkLayers, tuple of str)
+        The projected walks, whose set of classes is exact, and the deleted (undetermined)
+        generators.
+    """
+    undetermined = enclosed_generators(graph, walks.visited_regions())
+    if not undetermined:
+        return walks, ()
+    keep = [g for g in walks.generators if g not in undetermined]
+    return walks.project(keep), undetermined
+
+
+def region_walks(graph: RegionGraph, word: Any, *,
+                 starts: Iterable[int | str] | None = None,
+                 basis: HomotopyBasis | None = None,
+                 ) -> dict[tuple[int, int], tuple[WalkLayers, PathContext]]:
+    """Per (start region, end region): the walks of a path whose end points are unknown.
+
+    Each group's paths run from the start region's sample point to the end region's and are
+    closed by :func:`closing_path` between those sample points, so classes within one group are
+    comparable (the paper's last remark of Sec. 5.3).
+
+    Raises
+    ------
+    InconsistentWordError
+        If no start region can produce the word.
+    """
+    b = basis if basis is not None else HomotopyBasis.of(graph)
+    d = graph.decomposition
+    codes = encode_word(graph, word)
+    if starts is None:
+        first = list(range(graph.n_regions))
+    else:
+        first = [d.index_of(r) if isinstance(r, str) else int(r) for r in starts]
+    _forward(graph, codes, first)  # raises for an impossible word
+    words = edge_words(graph, b)
+    out: dict[tuple[int, int], tuple[WalkLayers, PathContext]] = {}
+    for s in first:
+        try:
+            forward = _forward(graph, codes, [s])
+        except InconsistentWordError:
+            continue
+        steps = _candidate_steps(graph, codes, forward)
+        xs = d.regions[s].sample
+        for t in sorted(forward[-1]):
+            xt = d.regions[t].sample
+            closing = closing_path(graph, xs, xt)
+            walks = WalkLayers.build(b.generators, words, steps, {s: FreeWord.identity()},
+                                     {t: _path_word(b, closing)})
+            out[(s, t)] = (walks, PathContext(graph, b, xs, xt, closing))
+    return out
+
+
+def general_classes_by_regions(graph: RegionGraph, word: Any, *,
+                               starts: Iterable[int | str] | None = None,
+                               basis: HomotopyBasis | None = None,
+                               ) -> dict[tuple[str, str], HomotopySet]:
+    """The classes grouped by (start region id, end region id), for unknown end points.
+
+    Examples
+    --------
+    >>> from beamfilter.io.geojson import load_environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.graph.region_graph import region_graph
+    >>> g = region_graph(decompose(load_environment("examples/fig1.geojson")))
+    >>> groups = general_classes_by_regions(g, "b")
+    >>> all(s.count() >= 1 for s in groups.values())
+    True
+    """
+    ids = graph.region_ids
+    return {(ids[s], ids[t]): HomotopySet.build(walks, ctx)
+            for (s, t), (walks, ctx) in region_walks(graph, word, starts=starts,
+                                                     basis=basis).items()}
+
