@@ -71,8 +71,9 @@ class QuestionExplosionError(BeamfilterError, ValueError):
         super().__init__(
             f"question {question!r} for {bodies_filter.n_bodies} {kind} bodies in "
             f"{bodies_filter.graph.n_regions} regions: more than {max_states} reachable "
-            "information states; start from a smaller initial state, use unlabelled bodies, or "
-            "raise the limit (--max-states)")
+            "information states; start from a smaller initial state"
+            + (", use unlabelled bodies" if bodies_filter.labelled else "")
+            + " or raise the limit (--max-states)")
 
 
 @dataclass(frozen=True)
