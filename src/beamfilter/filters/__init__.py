@@ -9,5 +9,15 @@ from beamfilter.filters.region_filter import (
     RegionSet,
     encode_word,
 )
+from beamfilter.filters.sequences import PossibleSequences, SequenceCounter
 
-__all__ = ["CodeRun", "FilterError", "FilterRun", "RegionFilter", "RegionSet", "encode_word"]
+__all__ = [
+    "CodeRun",
+    "FilterError",
+    "FilterRun",
+    "PossibleSequences",
+    "RegionFilter",
+    "RegionSet",
+    "SequenceCounter",
+    "encode_word",
+]

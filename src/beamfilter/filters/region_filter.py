@@ -329,6 +329,11 @@ class _Tables:
                     out[c, u, v] = 1
         return out
 
+    @cached_property
+    def dense_float(self) -> np.ndarray:
+        """:attr:`dense` as float64, the dtype the counting kernel multiplies in."""
+        return self.dense.astype(np.float64)
+
 
 # --------------------------------------------------------------------------------------------
 # Runs

@@ -1,0 +1,192 @@
+"""RegionFilter and RegionSet: the filter step of SPEC §6 on hand-made and example environments."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from beamfilter.environment import Beam, Environment
+from beamfilter.errors import InconsistentWordError, LocationError, ParseError
+from beamfilter.filters import FilterError, RegionFilter, RegionSet, encode_word
+from beamfilter.geometry.decomposition import decompose
+from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.io.geojson import load_environment
+from beamfilter.observation import Observation
+
+BOX = ((0, 0), (6, 0), (6, 2), (0, 2))
+
+
+def corridor(directed: bool = False, same_label: bool = False) -> RegionGraph:
+    """r1 | a | r2 | b | r3 along x."""
+    b_label = "a" if same_label else "b"
+    env = Environment(boundary=BOX, beams=(
+        Beam("a", (2, 0), (2, 2), label="a", directed=directed),
+        Beam("b", (4, 0), (4, 2), label=b_label, directed=directed)))
+    return region_graph(decompose(env))
+
+
+def reference(g: RegionGraph, initial: set[int], word: list[Observation],
+              bounce: bool = False) -> list[set[int]]:
+    """The filter straight from SPEC §6 over the edge list (states until the first empty one)."""
+    states = [set(initial)]
+    for y in word:
+        nxt = {e.target for e in g.edges if e.source in states[-1] and e.observation == y}
+        if bounce:
+            nxt |= {e.source for e in g.edges if e.source in states[-1] and e.observation == y}
+        states.append(nxt)
+        if not nxt:
+            break
+    return states
+
+
+def test_regionset_is_an_immutable_hashable_value() -> None:
+    s = RegionSet.of(["r3", 0])
+    assert s == RegionSet.of([2, 0]) and hash(s) == hash(RegionSet(0b101))
+    assert s.ids == ("r1", "r3") and s.indices == (0, 2) and len(s) == 2
+    assert {s: 1}[RegionSet.of(["r1", "r3"])] == 1
+    assert 2 in s and "r3" in s and "r2" not in s and "x" not in s and None not in s
+    with pytest.raises(AttributeError):
+        s.mask = 3  # type: ignore[misc]
+    assert not RegionSet() and str(s) == "{r1, r3}"
+    assert (s - RegionSet.of([0])).ids == ("r3",) and RegionSet.of([0]) <= s
+    with pytest.raises(FilterError):
+        RegionSet.of(["q1"])
+
+
+def test_update_is_pure_and_matches_the_paper_rule() -> None:
+    g = corridor()
+    f = RegionFilter(g)
+    start = f.initial
+    after = f.update(start, Observation("a"))
+    assert start == RegionSet.full(3)
+    assert after.ids == ("r1", "r2")
+    assert f.update(after, g.code[Observation("b")]).ids == ("r3",)
+
+
+def test_run_states_and_consistency() -> None:
+    g = corridor()
+    run = RegionFilter(g, ["r1"]).run("a b b a")
+    assert [s.ids for s in run.states] == [("r1",), ("r2",), ("r3",), ("r2",), ("r1",)]
+    assert run.consistent and run.failed_at is None and run.final.ids == ("r1",)
+    assert [str(o) for o in run.word] == ["a", "b", "b", "a"]
+
+
+def test_inconsistent_word_reports_first_index_and_last_state() -> None:
+    g = corridor()
+    run = RegionFilter(g, ["r1"]).run("a b a a")
+    # r1 -a-> r2 -b-> r3, and r3 has no beam a
+    assert not run.consistent and run.failed_at == 2
+    assert run.last_state.ids == ("r3",) and len(run.states) == 3
+    assert run.final == RegionSet()
+    doc = run.to_json()
+    assert doc["failed_at"] == 2 and doc["final"] == [] and doc["steps"][-1]["possible"] == []
+    assert doc["last_state"] == {"after": 2, "possible": ["r3"]}
+    with pytest.raises(InconsistentWordError) as info:
+        RegionFilter(g, ["r1"]).run("a b a a", strict=True)
+    assert info.value.index == 2 and info.value.last_state.ids == ("r3",)
+    assert info.value.observation == "a"
+
+
+def test_initial_by_point_ids_and_errors() -> None:
+    g = corridor()
+    assert RegionFilter.from_point(g, (5, 1)).initial.ids == ("r3",)
+    with pytest.raises(LocationError):
+        RegionFilter.from_point(g, (2, 1))
+    with pytest.raises(ParseError) as info:
+        RegionFilter(g, ["r1", "r9"])
+    assert info.value.index == 1 and info.value.token == "r9"
+    with pytest.raises(FilterError, match="empty"):
+        RegionFilter(g, [])
+
+
+def test_unknown_observations_are_parse_errors() -> None:
+    g = corridor()
+    f = RegionFilter(g)
+    with pytest.raises(ParseError) as info:
+        f.run("a b z")
+    assert info.value.index == 2 and info.value.token == "z"
+    with pytest.raises(ParseError):
+        f.update(f.initial, Observation("q"))
+    with pytest.raises(ParseError):
+        f.update(f.initial, 7)
+    with pytest.raises(ParseError) as info2:
+        encode_word(g, np.array([0, 1, 5]))
+    assert info2.value.index == 2
+
+
+def test_bounce_lets_a_region_stay_where_a_beam_borders_it() -> None:
+    g = corridor(directed=True)
+    # beam a points up, so its positive crossing goes from its right (r2) to its left (r1)
+    plain = RegionFilter(g, ["r2"]).run("a a")
+    assert not plain.consistent and plain.failed_at == 1
+    bounced = RegionFilter(g, ["r2"], bounce=True).run("a a")
+    assert bounced.consistent
+    assert bounced.states[1].ids == ("r1", "r2")
+    # r2 still moves to r1 on a, and a bounce keeps a region only where it borders a beam
+    # reporting that observation: r3 does not border a
+    assert RegionFilter(g, ["r3"], bounce=True).run("a").failed_at == 0
+
+
+def test_bounce_matches_reference() -> None:
+    g = corridor(same_label=True)
+    letters = [Observation("a")]
+    for word in itertools.product(letters, repeat=4):
+        for start in range(3):
+            ref = reference(g, {start}, list(word), bounce=True)
+            run = RegionFilter(g, [start], bounce=True).run(list(word))
+            assert [set(s) for s in run.states] == [s for s in ref if s]
+
+
+@pytest.mark.parametrize("name", ["fig1", "fig3b", "fig7", "fig11", "unbounded_rays"])
+def test_every_short_word_matches_reference(name: str, examples_dir: Path) -> None:
+    g = region_graph(decompose(load_environment(examples_dir / f"{name}.geojson")))
+    f = RegionFilter(g)
+    for word in itertools.islice(itertools.product(g.alphabet, repeat=3), 400):
+        ref = reference(g, set(range(g.n_regions)), list(word))
+        run = f.run(list(word))
+        assert [set(s) for s in run.states] == [s for s in ref if s]
+        assert run.consistent == (len(ref) == len(word) + 1 and bool(ref[-1]))
+        code_run = f.run_codes(encode_word(g, list(word)))
+        assert code_run.failed_at == run.failed_at and code_run.last_state == run.last_state
+
+
+def test_run_codes_vectorised_kernel_on_ddd_corridor() -> None:
+    g = corridor(directed=True)
+    f = RegionFilter(g)
+    assert all(f.is_fixing(c) for c in range(len(g.alphabet)))
+    word = "a' b' b a a' b' b a"
+    codes = encode_word(g, word)
+    fast = f.run_codes(codes)
+    slow = f.run(word)
+    assert fast.regions is not None
+    assert [fast.state(i) for i in range(len(codes) + 1)] == list(slow.states)
+    broken = np.concatenate([codes, encode_word(g, "a")])
+    res = f.run_codes(broken)
+    assert res.failed_at == len(codes) and res.last_state.ids == ("r1",)
+    assert f.run_codes(encode_word(g, "b")).failed_at is None
+    assert RegionFilter(g, ["r1"]).run_codes(encode_word(g, "b")).failed_at == 0
+    with pytest.raises(IndexError):
+        res.state(len(codes) + 1)
+
+
+def test_run_codes_general_kernel_keeps_masks() -> None:
+    g = corridor(same_label=True)
+    f = RegionFilter(g)
+    codes = encode_word(g, "a a a")
+    res = f.run_codes(codes)
+    assert res.regions is None and res.masks is not None
+    assert [res.state(i) for i in range(4)] == list(f.run("a a a").states)
+    lean = f.run_codes(codes, keep=False)
+    assert lean.state(3) == res.state(3)
+    with pytest.raises(IndexError):
+        lean.state(1)
+
+
+def test_empty_word() -> None:
+    g = corridor()
+    run = RegionFilter(g, ["r2"]).run("")
+    assert run.states == (RegionSet.of(["r2"]),) and run.consistent
+    assert RegionFilter(g).run_codes([]).last_state == RegionSet.full(3)
