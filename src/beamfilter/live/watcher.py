@@ -320,8 +320,7 @@ class Watcher:
     def wait_change(self, version: int, timeout: float) -> int:
         """Block until :attr:`version` differs from ``version`` (or ``timeout``); return it."""
         with self.changed:
-            self.changed.wait_for(lambda: self.version != version or self.stopping.is_set(),
-                                  timeout)
+            self.changed.wait_for(lambda: self.version != version, timeout)
             return self.version
 
 
