@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from beamfilter.errors import ParseError
+from beamfilter.filters.region_filter import RegionSet
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.geojson import dump_environment
@@ -217,7 +218,7 @@ class Watcher:
                     "id": eid, "source": e.source, "seq": e.seq, "observation": text,
                     "label": e.label, "dir": e.dir, "t": e.t, "received": item.received,
                     "position": item.position, "flag": "impossible" if step.impossible else None,
-                    "possible": list(step.possible.ids)})
+                    "possible": step.possible})
                 if self.latencies is not None:
                     self.latencies.append(applied_at - (e.t if e.t is not None
                                                         else item.received))
@@ -310,7 +311,7 @@ class Watcher:
                 "impossible_events": list(t.impossible_events)[-20:],
                 "segment_start": t.segment_start,
                 "policy": t.policy,
-                "latest": list(self.latest),
+                "latest": [_latest_json(e) for e in self.latest],
                 "latest_rejected": list(self.latest_rejected),
                 "rate": rate,
                 "started": self.started,
@@ -322,6 +323,13 @@ class Watcher:
         with self.changed:
             self.changed.wait_for(lambda: self.version != version, timeout)
             return self.version
+
+
+def _latest_json(e: dict[str, Any]) -> dict[str, Any]:
+    possible = e.get("possible")
+    if isinstance(possible, RegionSet):  # kept as a set: ids are only worked out when shown
+        return {**e, "possible": list(possible.ids)}
+    return e
 
 
 def _raw(item: Received) -> str:

@@ -21,7 +21,10 @@ and topic; they are acknowledged too, so the broker does not send them again.
 from __future__ import annotations
 
 import hashlib
+import json
+import math
 import queue
+import re
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,7 +32,7 @@ from typing import Any
 from urllib.parse import parse_qs, unquote
 
 from beamfilter.errors import ParseError
-from beamfilter.io.logs import parse_event
+from beamfilter.io.logs import Event, parse_event
 from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now, stamp
 
 __all__ = ["MqttSource", "MqttSpec", "parse_mqtt_url", "session_client_id"]
@@ -108,6 +111,36 @@ def session_client_id(state_path: str, topic: str) -> str:
     """
     digest = hashlib.sha1(f"{state_path}\0{topic}".encode()).hexdigest()[:16]
     return f"beamfilter-{digest}"
+
+
+_SIMPLE_LABEL = re.compile(r"[^\s',]+")
+
+
+def _fast_event(text: str, index: int) -> Event | None:
+    """The event of a well-formed message without the full checks, or ``None`` to fall back.
+
+    Only messages whose fields already have their canonical types take this path (at 10,000
+    messages a second the general parser is a third of the cost); anything else goes through
+    :func:`~beamfilter.io.logs.parse_event`, which also words the errors.
+    """
+    try:
+        data = json.loads(text)
+    except ValueError:
+        return None
+    if type(data) is not dict:
+        return None
+    label = data.get("label")
+    d = data.get("dir")
+    t = data.get("t")
+    seq = data.get("seq")
+    source = data.get("source")
+    if (type(label) is not str or not _SIMPLE_LABEL.fullmatch(label)
+            or not (d is None or (type(d) is int and d in (1, -1)))
+            or not (t is None or (type(t) in (int, float) and math.isfinite(t)))
+            or not (seq is None or type(seq) is int)
+            or not (source is None or (type(source) is str and source))):
+        return None
+    return Event(label, d, None if t is None else float(t), seq, source, index)
 
 
 class MqttSource(Source):
@@ -215,7 +248,7 @@ class MqttSource(Source):
             return Rejected(self.name, where, shown, f"not UTF-8 (byte {exc.start})", at,
                             token=token)
         try:
-            event = parse_event(text, n, source_name=self.name)
+            event = _fast_event(text, n) or parse_event(text, n, source_name=self.name)
         except ParseError as exc:
             shown = text if len(text) <= _SHOWN else text[: _SHOWN - 1] + "…"
             return Rejected(self.name, where, shown, exc.problem, at, token=token)
