@@ -5,10 +5,10 @@ interval (:mod:`beamfilter.geometry.sample_paths`); the crossing word of each sa
 imaginary rays of SPEC §8 is the free-group word of the edge. A walk of ``H`` (a walk of ``G`` from
 the basepoint's region that spells the sensor word and ends in the end region) is mapped to
 
-    connector(x_0 → sample of the first region) · w_{e_1} ⋯ w_{e_k} · connector(sample → x_1) · closing
+    connector(x_0 → first sample point) · w_{e_1} ⋯ w_{e_k} · connector(last sample → x_1) · closing
 
 where a connector is the crossing word of a path inside one region (:func:`region_path`) and
-``closing`` is the crossing word of the fixed path back from ``x_1`` to ``x_0`` (nothing for a loop).
+``closing`` is the crossing word of the fixed path back from ``x_1`` to ``x_0`` (none for a loop).
 :class:`~beamfilter.topology.homotopy_set.HomotopySet` turns the walks into the set of distinct
 reduced words without listing walks or region sequences.
 
@@ -71,6 +71,7 @@ __all__ = [
     "determined_walks",
     "edge_words",
     "enclosed_generators",
+    "forward_regions",
     "general_classes",
     "general_classes_by_regions",
     "general_walks",
@@ -147,6 +148,24 @@ def _forward(graph: RegionGraph, codes: np.ndarray, starts: Iterable[int]) -> li
         layers.append(nxt)
         here = nxt
     return layers
+
+
+def forward_regions(graph: RegionGraph, codes: np.ndarray, start: int,
+                    end: int) -> list[set[int]]:
+    """The forward sets of regions from ``start``, checked to reach ``end`` at the last step.
+
+    Raises
+    ------
+    InconsistentWordError
+        At the first observation after which no region is possible.
+    NoLoopError
+        If ``end`` is not among the regions possible after the whole word.
+    """
+    forward = _forward(graph, codes, [start])
+    if end not in forward[-1]:
+        ids = graph.region_ids
+        raise NoLoopError(len(codes), ids[end], [ids[r] for r in sorted(forward[-1])])
+    return forward
 
 
 def _candidate_steps(graph: RegionGraph, codes: np.ndarray,
@@ -264,10 +283,7 @@ def general_walks(graph: RegionGraph, word: Any, basepoint: Point2, *,
     r0 = d.locate(*x0).index
     r1 = d.locate(*x1).index
     codes = encode_word(graph, word)
-    forward = _forward(graph, codes, [r0])
-    if r1 not in forward[-1]:
-        ids = graph.region_ids
-        raise NoLoopError(len(codes), ids[r1], [ids[r] for r in sorted(forward[-1])])
+    forward = forward_regions(graph, codes, r0, r1)
     closing = closing_path(graph, x0, x1)
     enter = _path_word(b, region_path(d, r0, x0, d.regions[r0].sample))
     leave = _path_word(b, [*region_path(d, r1, d.regions[r1].sample, x1), *closing[1:]])

@@ -18,7 +18,7 @@ with the "last letter" automaton. Here the NFA is a finite DAG, and that work ca
 and much more cheaply one layer at a time, from the last layer back to the first:
 
 - ``T_k(t)`` is the single reduced word leaving at end region ``t``;
-- ``T_i(v)`` is the union, over the edges ``e: v → v'`` of step ``i``, of ``red(w_e · T_{i+1}(v'))``.
+- ``T_i(v)`` is the union over the edges ``e: v → v'`` of step ``i`` of ``red(w_e · T_{i+1}(v'))``.
 
 Each ``T_i(v)`` is a node of one shared, hash-consed DAG in which every node is a distinct finite
 set of reduced words (so a node is a state of the minimal DFA of its language, and equal sets are
@@ -150,7 +150,9 @@ class WalkLayers:
         gens = tuple(generators)
         for name, word in itertools.chain(starts.items(), ends.items()):
             _check_word_generators(word, gens, f"the entry/exit word of region {name}")
-        raw = [tuple(dict.fromkeys(tuple(s) for s in layer)) for layer in steps]
+        raw: list[tuple[Step, ...]] = [
+            tuple(dict.fromkeys((int(u), int(v), int(e)) for u, v, e in layer))
+            for layer in steps]
         k = len(raw)
         forward: list[set[int]] = [set(starts)]
         for i in range(k):
@@ -484,8 +486,11 @@ class HomotopySet:
 
     @classmethod
     def of_words(cls, words: Iterable[FreeWord | str | Sequence[str]],
-                 generators: Sequence[str]) -> HomotopySet:
+                 generators: Sequence[str], context: PathContext | None = None) -> HomotopySet:
         """The set of the given classes (text, JSON or :class:`FreeWord`).
+
+        ``context`` optionally gives the geometry for :meth:`contains_path` (such a set has no
+        walks, so no :meth:`representative_walk`).
 
         Raises
         ------
@@ -500,7 +505,7 @@ class HomotopySet:
             w = _as_word(item)
             _check_word_generators(w, gens, f"class {w}")
             root = dag.union(root, dag.word(_letters(w, index)))
-        return cls(gens, dag, root)
+        return cls(gens, dag, root, context=context)
 
     # --- queries ------------------------------------------------------------------------
 
@@ -749,7 +754,7 @@ class HomotopySet:
             for x, c in dag.kids[n]:
                 j, s = x >> 1, -1 if x & 1 else 1
                 for v in table[c]:
-                    vecs.add(v[:j] + (v[j] + s,) + v[j + 1:])
+                    vecs.add((*v[:j], v[j] + s, *v[j + 1:]))
             table[n] = vecs
         return table[self._root]
 

@@ -160,8 +160,8 @@ def _python_vectors(walks: WalkLayers, vec: Mapping[int, np.ndarray],
             nxt.setdefault(u, set()).update(add(tv[e], s) for s in sets[v])
         sets = nxt
     out: set[tuple[int, ...]] = set()
-    for r, v in enters.items():
-        t = tuple(int(x) for x in v)
+    for r, vs in enters.items():
+        t = tuple(int(x) for x in vs)
         out.update(add(t, s) for s in sets[r])
     return sorted(out)
 
