@@ -1,20 +1,446 @@
-"""Placeholder until this command group lands; registers nothing."""
+"""Commands of the single-body region filter: ``filter``, ``sequences``, ``landmarks``, and the
+``plot --word W --steps | --sample-path`` pictures (SPEC §6, §11).
+
+Environments that declare paired beams are filtered over their paired environment (each pair
+replaced by one directed beam, see :mod:`beamfilter.filters.paired`); region ids then refer to that
+environment, and a note on stderr says so.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import typer
+from rich.console import Console
+from rich.table import Table
+
+from beamfilter.cli.common import (
+    EXIT_IMPOSSIBLE,
+    Loaded,
+    handles_errors,
+    load,
+    parse_point,
+    print_json,
+    read_text_arg,
+    stderr,
+    stdout,
+)
+from beamfilter.environment import Point2
+from beamfilter.filters.paired import PairedWord, beam_pairs, pair_word, paired_environment
+from beamfilter.filters.region_filter import FilterRun, RegionFilter
+from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.geometry.decomposition import decompose
+from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.io.logs import FORMATS, events_to_word, read_events
+from beamfilter.io.words import Alphabet, format_word, parse_word
+from beamfilter.observation import Word
+
+__all__ = ["Prepared", "demo", "draw_sample_path", "draw_steps", "prepare", "register"]
+
+ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
+WORD = typer.Argument(None, help="The sensor word, e.g. \"a b' c\" ('-' reads standard input).")
+LOG = typer.Option(None, "--log", help="Read the word from an event log (JSON Lines, CSV or "
+                                       "word text; '-' for standard input).")
+LOG_FORMAT = typer.Option("auto", "--format", help="Log format: auto, jsonl, csv or word.")
+INITIAL = typer.Option(None, "--initial", help="Possible start regions, e.g. r1,r2.")
+START = typer.Option(None, "--start", help="Start point X,Y (the body starts in its region).")
+BOUNCE = typer.Option(False, "--bounce", help="Bounce tolerance: an observation may also mean "
+                                              "the body backed out of the beam.")
+JSON = typer.Option(False, "--json", help="Print one JSON document.")
 
 
 def register(app: typer.Typer) -> None:
-    """No commands yet."""
+    app.command("filter")(filter_cmd)
+    app.command()(sequences)
+    app.command()(landmarks)
 
 
-def draw_steps(loaded: Any, word: str, output: Path, start: Any) -> None:
-    raise NotImplementedError("filter panels are not built yet")
+# --------------------------------------------------------------------------------------------
+# Shared preparation
 
 
-def draw_sample_path(loaded: Any, word: str, output: Path, start: Any) -> None:
-    raise NotImplementedError("sample paths are not built yet")
+@dataclass
+class Prepared:
+    """The graph to filter over, the word, the initial regions, and what pairing did."""
+
+    graph: RegionGraph
+    word: Word
+    initial: list[int] | None
+    paired: PairedWord | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+@contextlib.contextmanager
+def _unlimited_digits() -> Iterator[None]:
+    """Counts can have far more digits than Python's default int→str limit (4300)."""
+    old = sys.get_int_max_str_digits()
+    sys.set_int_max_str_digits(0)
+    try:
+        yield
+    finally:
+        sys.set_int_max_str_digits(old)
+
+
+def _raw_word(loaded: Loaded, word: str | None, log: Path | None, fmt: str) -> Word:
+    if fmt not in FORMATS:
+        raise typer.BadParameter(f"must be one of {', '.join(FORMATS)}", param_hint="--format")
+    if (word is None) == (log is None):
+        raise typer.BadParameter("give exactly one of WORD or --log FILE")
+    alphabet = loaded.alphabet
+    if log is not None:
+        source: Any = sys.stdin if str(log) == "-" else log
+        return events_to_word(read_events(source, fmt, alphabet=alphabet), alphabet)
+    assert word is not None
+    return parse_word(read_text_arg(word), alphabet)
+
+
+def prepare(loaded: Loaded, raw: Word, *, initial: str | None = None,
+            start: Point2 | None = None, bounce: bool = False) -> Prepared:
+    """Pair the word if the environment has pairs, and resolve the initial regions."""
+    if initial is not None and start is not None:
+        raise typer.BadParameter("give at most one of --initial and --start")
+    env = loaded.environment
+    graph = loaded.graph
+    notes: list[str] = []
+    paired = None
+    word = raw
+    if beam_pairs(env):
+        paired = pair_word(env, raw, bounce=bounce)
+        graph = region_graph(decompose(paired_environment(env)))
+        word = paired.word
+        names = ", ".join(f"{'|'.join(p.labels)} → {p.label}" for p in beam_pairs(env))
+        notes.append(f"paired beams act as one directed beam ({names}); regions are those of "
+                     "the paired environment")
+        for h in paired.half_crossings:
+            notes.append(f"half crossing of {h.label!r} at {h.index} (back at {h.back}) taken "
+                         "as a bounce")
+        if paired.unfinished is not None:
+            notes.append(f"the word ends between paired beams (crossed {paired.unfinished.label!r}"
+                         f" at {paired.unfinished.index}); that half is left out")
+    start_regions: list[int] | None = None
+    if initial is not None:
+        d = graph.decomposition
+        start_regions = []
+        for token in (t.strip() for t in initial.split(",")):
+            if token:
+                try:
+                    start_regions.append(d.index_of(token))
+                except KeyError as exc:
+                    raise typer.BadParameter(str(exc.args[0]), param_hint="--initial") from None
+        if not start_regions:
+            raise typer.BadParameter("no region given", param_hint="--initial")
+    elif start is not None:
+        start_regions = [graph.decomposition.locate(*start).index]
+    return Prepared(graph, word, start_regions, paired, notes)
+
+
+def _print_notes(prep: Prepared) -> None:
+    for note in prep.notes:
+        stderr.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
+
+
+def _failure(prep: Prepared, index: int, last: Any) -> str:
+    raw = "" if prep.paired is None else f" (raw index {prep.paired.sources[index]})"
+    return (f"observation {index}{raw} ({prep.word[index]}) is impossible from every possible "
+            f"region {last}")
+
+
+# --------------------------------------------------------------------------------------------
+# filter
+
+
+@handles_errors
+def filter_cmd(
+    env: str = ENV,
+    word: str | None = WORD,
+    log: Path | None = LOG,
+    fmt: str = LOG_FORMAT,
+    initial: str | None = INITIAL,
+    start: str | None = START,
+    bounce: bool = BOUNCE,
+    json: bool = JSON,
+) -> None:
+    """The possible regions after each observation (exit 3 if the word is impossible)."""
+    loaded = load(env)
+    start_pt = parse_point(start, "--start") if start else None
+    prep = prepare(loaded, _raw_word(loaded, word, log, fmt), initial=initial, start=start_pt,
+                   bounce=bounce)
+    run = RegionFilter(prep.graph, prep.initial, bounce=bounce).run(prep.word)
+    _print_notes(prep)
+    if json:
+        doc = run.to_json()
+        if prep.paired is not None:
+            doc["paired"] = prep.paired.to_json()
+        print_json(doc)
+    else:
+        stdout.print(_filter_table(run))
+    if not run.consistent:
+        assert run.failed_at is not None
+        stderr.print(f"[bold red]impossible:[/] {_failure(prep, run.failed_at, run.last_state)}",
+                     highlight=False, soft_wrap=True)
+        raise typer.Exit(EXIT_IMPOSSIBLE)
+
+
+def _filter_table(run: FilterRun) -> Table:
+    table = Table(title="possible regions")
+    for col in ("step", "observation", "#", "possible regions"):
+        table.add_column(col, justify="right" if col in ("step", "#") else "left")
+    table.add_row("0", "—", str(len(run.states[0])), " ".join(run.states[0].ids))
+    for i, state in enumerate(run.states[1:], start=1):
+        table.add_row(str(i), str(run.word[i - 1]), str(len(state)), " ".join(state.ids))
+    if run.failed_at is not None:
+        table.add_row(str(run.failed_at + 1), str(run.word[run.failed_at]), "0", "impossible")
+    return table
+
+
+# --------------------------------------------------------------------------------------------
+# sequences
+
+
+@handles_errors
+def sequences(
+    env: str = ENV,
+    word: str | None = WORD,
+    log: Path | None = LOG,
+    fmt: str = LOG_FORMAT,
+    initial: str | None = INITIAL,
+    start: str | None = START,
+    bounce: bool = BOUNCE,
+    count: bool = typer.Option(False, "--count", help="The exact number of possible sequences."),
+    check: str | None = typer.Option(None, "--check", help="Is this sequence of k+1 regions "
+                                                           "possible? e.g. r1,r3,r2"),
+    list_n: int | None = typer.Option(None, "--list", min=0, help="List up to N sequences."),
+    sample: int | None = typer.Option(None, "--sample", min=0,
+                                      help="Draw N sequences uniformly at random."),
+    seed: int | None = typer.Option(None, "--seed", help="Random seed for --sample."),
+    smooth: bool = typer.Option(False, "--smooth",
+                                help="Regions possible at each step given the whole word."),
+    json: bool = JSON,
+) -> None:
+    """Possible region sequences: --count, --check, --list N, --sample N or --smooth."""
+    actions = [count, check is not None, list_n is not None, sample is not None, smooth]
+    if sum(actions) != 1:
+        raise typer.BadParameter("give exactly one of --count, --check, --list, --sample, "
+                                 "--smooth")
+    loaded = load(env)
+    start_pt = parse_point(start, "--start") if start else None
+    prep = prepare(loaded, _raw_word(loaded, word, log, fmt), initial=initial, start=start_pt,
+                   bounce=bounce)
+    h = PossibleSequences(prep.graph, prep.word, prep.initial, bounce=bounce)
+    _print_notes(prep)
+    if check is not None:
+        _check(prep, h, check, json)
+        return
+    if not h.consistent:
+        assert h.failed_at is not None
+        last = h.forward[-1]
+        if json:
+            print_json({"consistent": False, "failed_at": h.failed_at, "count": 0,
+                        "last_state": list(last.ids)})
+        else:
+            stdout.print("0" if count else "impossible")
+        stderr.print(f"[bold red]impossible:[/] {_failure(prep, h.failed_at, last)}",
+                     highlight=False, soft_wrap=True)
+        raise typer.Exit(EXIT_IMPOSSIBLE)
+    if count:
+        n = h.count()
+        with _unlimited_digits():
+            if json:
+                print_json({"consistent": True, "count": n, "digits": len(str(n))})
+            else:
+                stdout.out(str(n))
+    elif list_n is not None or sample is not None:
+        if list_n is not None:
+            seqs = list(h.enumerate(list_n))
+        else:
+            assert sample is not None
+            seqs = h.sample(sample, seed)
+        if json:
+            with _unlimited_digits():
+                doc: dict[str, Any] = {"consistent": True, "sequences": [list(s) for s in seqs]}
+                if list_n is not None:
+                    total = h.count()
+                    doc.update(count=total, truncated=total > len(seqs))
+                print_json(doc)
+        else:
+            for s in seqs:
+                stdout.out(" ".join(s))
+            if list_n is not None and len(seqs) == list_n and list_n < h.count():
+                stderr.print(f"(first {list_n} of {_short(h.count())} sequences)")
+    else:
+        _smooth(h, json)
+
+
+def _short(n: int) -> str:
+    with _unlimited_digits():
+        text = str(n)
+    return text if len(text) <= 30 else f"{text[:6]}…({len(text)} digits)"
+
+
+def _check(prep: Prepared, h: PossibleSequences, check: str, json: bool) -> None:
+    seq = [t.strip() for t in check.split(",") if t.strip()]
+    k = len(prep.word)
+    if len(seq) != k + 1:
+        raise typer.BadParameter(f"a {k}-letter word needs {k + 1} regions (start first), "
+                                 f"got {len(seq)}", param_hint="--check")
+    brk = h.first_break(seq)
+    if brk is None:
+        if json:
+            print_json({"possible": True, "first_break": None})
+        else:
+            stdout.out("possible")
+        return
+    if brk == 0:
+        reason = f"{seq[0]} is not a possible start region"
+    else:
+        reason = (f"observation {brk - 1} ({prep.word[brk - 1]}) cannot take {seq[brk - 1]} "
+                  f"to {seq[brk]}")
+    if json:
+        print_json({"possible": False, "first_break": brk, "reason": reason})
+    else:
+        stdout.out(f"impossible: step {brk}: {reason}")
+    raise typer.Exit(EXIT_IMPOSSIBLE)
+
+
+def _smooth(h: PossibleSequences, json: bool) -> None:
+    forward, layers = h.forward, h.layers
+    rows: list[dict[str, Any]] = []
+    for i in range(len(layers)):
+        rows.append({"step": i, "observation": str(h.word[i - 1]) if i else None,
+                     "filtered": list(forward[i].ids), "smoothed": list(layers[i].ids)})
+    if json:
+        print_json({"consistent": True, "steps": rows})
+        return
+    table = Table(title="possible regions given the whole word")
+    for col in ("step", "observation", "filter (so far)", "smoothed (whole word)"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(str(r["step"]), r["observation"] or "—", " ".join(r["filtered"]),
+                      " ".join(r["smoothed"]))
+    stdout.print(table)
+
+
+# --------------------------------------------------------------------------------------------
+# landmarks
+
+
+@handles_errors
+def landmarks(
+    points: str = typer.Argument(..., help="GeoJSON with landmark points (and optionally a "
+                                           "boundary and obstacles)."),
+    mode: str = typer.Option("pairs", "--mode", help="pairs, front-behind, left-right or south."),
+    output: Path | None = typer.Option(None, "-o", "--output",
+                                       help="Write the environment here (default: stdout)."),
+    undirected: bool = typer.Option(False, "--undirected",
+                                    help="South rays without direction (mode south only)."),
+) -> None:
+    """Generate virtual beams from landmarks (SPEC §11) and write the environment."""
+    from beamfilter.io.geojson import dump_environment
+    from beamfilter.landmarks import MODES, landmark_environment
+
+    if mode not in MODES:
+        raise typer.BadParameter(f"must be one of {', '.join(MODES)}", param_hint="--mode")
+    if undirected and mode != "south":
+        raise typer.BadParameter("--undirected only applies to --mode south")
+    env = landmark_environment(load(points).environment, mode,  # type: ignore[arg-type]
+                               directed=not undirected)
+    n_regions = len(decompose(env).regions)
+    text = dump_environment(env, output)
+    if output is None:
+        stdout.out(text)
+    else:
+        stderr.print(f"wrote {output}: {len(env.beams)} beams, {len(env.labels)} labels, "
+                     f"{n_regions} regions")
+
+
+# --------------------------------------------------------------------------------------------
+# Pictures, called by `beamfilter plot --word W --steps | --sample-path`
+
+
+def _prepared_from_text(loaded: Loaded, word: str, start: Point2 | None) -> Prepared:
+    raw = parse_word(read_text_arg(word), Alphabet.of(loaded.environment))
+    return prepare(loaded, raw, start=start)
+
+
+def draw_steps(loaded: Loaded, word: str, output: Path, start: Point2 | None) -> None:
+    """A grid of panels: the possible regions after each observation (paper Figs. 9, 10)."""
+    from beamfilter.plotting import plot_steps, save_figure
+
+    prep = _prepared_from_text(loaded, word, start)
+    _print_notes(prep)
+    run = RegionFilter(prep.graph, prep.initial).run(prep.word)
+    states = [list(s.ids) for s in run.states]
+    labels = [f"R0 = {{{', '.join(run.states[0].ids)}}}" if len(run.states[0]) <= 4
+              else f"R0: all {len(run.states[0])} regions"]
+    for i, s in enumerate(run.states[1:], start=1):
+        labels.append(f"R{i} = {{{', '.join(s.ids)}}}, crossing {run.word[i - 1]}")
+    if run.failed_at is not None:
+        states.append([])
+        labels.append(f"crossing {run.word[run.failed_at]}: impossible")
+    save_figure(plot_steps(prep.graph.decomposition, states, labels, columns=3), str(output))
+
+
+def draw_sample_path(loaded: Loaded, word: str, output: Path, start: Point2 | None) -> None:
+    """One concrete path through a possible region sequence (the paper's Fig. 22b)."""
+    from beamfilter.plotting import plot_environment, save_figure
+
+    prep = _prepared_from_text(loaded, word, None)
+    _print_notes(prep)
+    h = PossibleSequences(prep.graph, prep.word).check()
+    seq, path = h.sample_path(seed=0, start=start)
+    shown = " ".join(seq) if len(seq) <= 12 else " ".join(seq[:12]) + " …"
+    ax = plot_environment(prep.graph.decomposition, highlight=[seq[0], seq[-1]], path=path,
+                          title=f"a possible path: {shown}")
+    save_figure(ax, str(output))
+
+
+# --------------------------------------------------------------------------------------------
+# make demo
+
+
+def demo(console: Console, outdir: Path) -> None:
+    """The filter on the example files: a simulated word, the possible regions, the count of
+    possible sequences, and the Figs. 9/10 panels written into ``outdir``."""
+    from beamfilter.io.geojson import load_environment
+    from beamfilter.io.logs import read_word_log
+    from beamfilter.plotting import plot_steps, save_figure
+    from beamfilter.simulate import simulate
+
+    examples = Path(__file__).resolve().parents[3] / "examples"
+    console.rule("[bold]Region filter (SPEC §6)")
+    loaded = Loaded(str(examples / "fig3b.geojson"),
+                    load_environment(examples / "fig3b.geojson"))
+    sim = simulate(loaded.decomposition, 12, seed=4)
+    console.print(f"fig3b: simulated word [bold]{format_word(sim.word)}[/]")
+    console.print(f"       true regions   {' '.join(sim.regions)}")
+    run = RegionFilter(loaded.graph).run(sim.word)
+    console.print(_filter_table(run))
+    h = PossibleSequences(loaded.graph, sim.word)
+    console.print(f"possible region sequences: [bold]{h.count()}[/]; true one possible: "
+                  f"{h.contains(sim.regions)}")
+    long_sim = simulate(loaded.decomposition, 400, seed=5)
+    n = PossibleSequences(loaded.graph, long_sim.word).count()
+    console.print(f"a {len(long_sim.word)}-crossing word: {_short(n)} possible sequences")
+    outdir.mkdir(parents=True, exist_ok=True)
+    for name, log in (("fig9", "fig9_robot.jsonl"), ("fig10", "fig10_robot.jsonl")):
+        path = examples / f"{name}.geojson"
+        if not path.exists():
+            continue
+        env = load_environment(path)
+        d = decompose(env)
+        g = region_graph(d)
+        word = read_word_log(examples / log, Alphabet.of(env))
+        fr = RegionFilter(g).run(word)
+        states = [list(s.ids) for s in fr.states]
+        labels = ["R0: all regions"] + [f"R{i} = {{{', '.join(s)}}}, crossing {word[i - 1]}"
+                                        for i, s in enumerate(states[1:], start=1)]
+        target = outdir / f"{name}_steps.png"
+        save_figure(plot_steps(d, states, labels, columns=3), str(target))
+        console.print(f"{name}: {len(word)} landmark crossings, final possible regions "
+                      f"{' '.join(fr.final.ids) or '—'} → {target}")
+

@@ -50,6 +50,7 @@ from beamfilter.filters.region_filter import (
 from beamfilter.observation import Observation, Word
 
 if TYPE_CHECKING:
+    from beamfilter.environment import Point2
     from beamfilter.graph.region_graph import RegionGraph
 
 __all__ = ["BLOCK_WIDTH", "PossibleSequences", "SequenceCounter"]
@@ -323,6 +324,48 @@ class PossibleSequences:
                     paths[s].append(v)
         ids = self.graph.region_ids
         return [tuple(ids[r] for r in p) for p in paths]
+
+    def sample_path(self, seed: int | None = 0, start: Point2 | None = None
+                    ) -> tuple[tuple[str, ...], tuple[Point2, ...]]:
+        """One concrete polyline through a possible region sequence (the paper's Fig. 22b).
+
+        The sequence is drawn uniformly (:meth:`sample`); the path joins region sample points
+        through the midpoints of crossed intervals (:func:`beamfilter.geometry.sample_paths.
+        walk_path`), so its crossings spell the word. With ``start`` it begins at that point.
+
+        Raises
+        ------
+        InconsistentWordError
+            If the word is inconsistent.
+        FilterError
+            With bounce tolerance, for a sequence that stays in a region on a bounce (no path of
+            the model produces a bounce).
+        """
+        from beamfilter.geometry.sample_paths import walk_path
+
+        self.check()
+        if start is not None:
+            region = self.graph.decomposition.locate(float(start[0]), float(start[1]))
+            if not self._alive[0] >> region.index & 1:
+                raise FilterError(f"no possible sequence starts in {region.id}, the region of "
+                                  f"the start point {start}")
+            sub = PossibleSequences(self.graph, self.codes, [region.index],
+                                    bounce=self.filter.bounce)
+            seq = sub.sample(1, seed)[0]
+        else:
+            seq = self.sample(1, seed)[0]
+        idx = [int(r[1:]) - 1 for r in seq]
+        lookup: dict[tuple[int, int, int], int] = {}
+        for k, e in enumerate(self.graph.edges):
+            lookup.setdefault((e.source, self.graph.code[e.observation], e.target), k)
+        edges = []
+        for i, c in enumerate(self._codes):
+            k = lookup.get((idx[i], c, idx[i + 1]))
+            if k is None:
+                raise FilterError(f"step {i + 1} of {seq} is a bounce: no path crosses a beam "
+                                  "and stays in its region")
+            edges.append(k)
+        return seq, walk_path(self.graph, edges, start=start)
 
     # ---------------------------------------------------------------------------------------
     # counting

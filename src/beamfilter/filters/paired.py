@@ -1,0 +1,243 @@
+"""Paired beams (SPEC §6, paper Fig. 4): two close parallel undirected beams acting as one
+directed beam.
+
+A pair is declared in the environment file with the beam property ``"pair": "<other beam id>"``
+(on one member or both; both must be undirected and have different labels). The member that comes
+**first in the file** is the pair's *first* beam, the other its *second*.
+
+Direction convention: crossing the first beam and then the second is a **positive** crossing of the
+pair, the second and then the first a **negative** one. The virtual directed beam that replaces the
+pair (:func:`paired_environment`) lies on the first beam, keeps its id and label, and is oriented
+with the second beam on its left, so that, as for every directed beam, positive means from its right
+side to its left side.
+
+A raw word over the members' labels is turned into observations of the virtual beam by
+:func:`pair_word`: ``x y`` → ``x``, ``y x`` → ``x'`` (for a pair with first beam labelled ``x``).
+A *half crossing* — a body that crosses one member and comes back over the same one (``x x``) —
+has not crossed the pair at all: it is an error naming the index unless ``bounce=True``, which
+drops it (the body stayed on its side) and records it in :attr:`PairedWord.half_crossings`. Any
+other observation while the body is between the two members cannot happen under the pair model
+and is always an error. A word that ends between the two members leaves that last half out and
+records it in :attr:`PairedWord.unfinished`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+from typing import Any
+
+from beamfilter.environment import Beam, Environment, validate
+from beamfilter.errors import ParseError
+from beamfilter.io.words import Alphabet, parse_word
+from beamfilter.observation import Observation, Word
+
+__all__ = [
+    "BeamPair",
+    "HalfCrossing",
+    "PairedWord",
+    "PairingError",
+    "beam_pairs",
+    "pair_word",
+    "paired_environment",
+]
+
+
+class PairingError(ParseError):
+    """A raw word that paired beams cannot have produced (a half crossing, or a crossing of
+    another beam while the body is between the two members of a pair)."""
+
+
+@dataclass(frozen=True, slots=True)
+class BeamPair:
+    """A declared pair: ``first`` (earlier in the file) and ``second``."""
+
+    first: Beam
+    second: Beam
+
+    @property
+    def label(self) -> str:
+        """The label of the virtual directed beam: the first beam's label."""
+        return self.first.label
+
+    @property
+    def labels(self) -> tuple[str, str]:
+        return (self.first.label, self.second.label)
+
+
+@dataclass(frozen=True, slots=True)
+class HalfCrossing:
+    """A body crossed member ``label`` of ``pair`` at raw index ``index`` and did not go on
+    over the other member (it came back at ``back``, or the word ended: ``back is None``)."""
+
+    pair: str
+    label: str
+    index: int
+    back: int | None
+
+
+@dataclass(frozen=True)
+class PairedWord:
+    """A raw word turned into a word over :func:`paired_environment`.
+
+    ``sources[i]`` is the raw index of the observation that completed ``word[i]``.
+    """
+
+    word: Word
+    sources: tuple[int, ...]
+    half_crossings: tuple[HalfCrossing, ...] = ()
+    unfinished: HalfCrossing | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "word": [str(o) for o in self.word],
+            "sources": list(self.sources),
+            "half_crossings": [{"pair": h.pair, "label": h.label, "index": h.index,
+                                "back": h.back} for h in self.half_crossings],
+            "unfinished": None if self.unfinished is None else {
+                "pair": self.unfinished.pair, "label": self.unfinished.label,
+                "index": self.unfinished.index},
+        }
+
+
+def beam_pairs(env: Environment) -> tuple[BeamPair, ...]:
+    """The declared pairs of an environment, in file order of their first beams.
+
+    Examples
+    --------
+    >>> from beamfilter.environment import Beam, Environment
+    >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)), beams=(
+    ...     Beam("x", (2.9, 0), (2.9, 2), label="x", pair="y"),
+    ...     Beam("y", (3.1, 0), (3.1, 2), label="y")))
+    >>> [(p.first.id, p.second.id) for p in beam_pairs(env)]
+    [('x', 'y')]
+    """
+    env = validate(env)
+    by_id = {b.id: b for b in env.beams}
+    seen: set[str] = set()
+    out: list[BeamPair] = []
+    for b in env.beams:
+        if b.pair is None or b.id in seen:
+            continue
+        other = by_id[b.pair]
+        seen.update((b.id, other.id))
+        out.append(BeamPair(b, other))
+    return tuple(out)
+
+
+def _side(beam: Beam, point: tuple[float, float]) -> float:
+    (px, py), (qx, qy) = beam.p, beam.q
+    return (qx - px) * (point[1] - py) - (qy - py) * (point[0] - px)
+
+
+def paired_environment(env: Environment) -> Environment:
+    """``env`` with every declared pair replaced by one directed beam (see the module docstring).
+
+    Environments without pairs come back unchanged.
+
+    Examples
+    --------
+    >>> from beamfilter.environment import Beam, Environment
+    >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)), beams=(
+    ...     Beam("x", (2.9, 0), (2.9, 2), label="x", pair="y"),
+    ...     Beam("y", (3.1, 0), (3.1, 2), label="y")))
+    >>> [(b.id, b.directed, round(b.p[1]), round(b.q[1])) for b in paired_environment(env).beams]
+    [('x', True, 2, 0)]
+    """
+    env = validate(env)
+    pairs = beam_pairs(env)
+    if not pairs:
+        return env
+    seconds = {p.second.id for p in pairs}
+    firsts = {p.first.id: p for p in pairs}
+    beams: list[Beam] = []
+    for b in env.beams:
+        if b.id in seconds:
+            continue
+        pair = firsts.get(b.id)
+        if pair is None:
+            beams.append(b)
+            continue
+        mid = ((pair.second.p[0] + pair.second.q[0]) / 2, (pair.second.p[1] + pair.second.q[1]) / 2)
+        p, q = (b.p, b.q) if _side(b, mid) > 0 else (b.q, b.p)
+        beams.append(replace(b, p=(float(p[0]), float(p[1])), q=(float(q[0]), float(q[1])),
+                             directed=True, pair=None, ray=False))
+    return validate(replace(env, beams=tuple(beams), resolved=False))
+
+
+def pair_word(env: Environment, word: str | Iterable[Observation], *,
+              bounce: bool = False) -> PairedWord:
+    """Turn a raw word over ``env``'s beams into a word over :func:`paired_environment`.
+
+    Parameters
+    ----------
+    env
+        The environment with its pair declarations.
+    word
+        The raw word (text or observations) as the beams report it.
+    bounce
+        Drop half crossings (recording them) instead of raising :class:`PairingError`.
+
+    Raises
+    ------
+    PairingError
+        For a half crossing (without ``bounce``) or another beam crossed between two members,
+        naming the raw index and token.
+
+    Examples
+    --------
+    >>> from beamfilter.environment import Beam, Environment
+    >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)), beams=(
+    ...     Beam("x", (2.9, 0), (2.9, 2), label="x", pair="y"),
+    ...     Beam("y", (3.1, 0), (3.1, 2), label="y"),
+    ...     Beam("z", (5, 0), (5, 2), label="z")))
+    >>> pw = pair_word(env, "x y z z y x")
+    >>> [str(o) for o in pw.word], pw.sources
+    (['x', 'z', 'z', "x'"], (1, 2, 3, 5))
+    >>> pw = pair_word(env, "x x y x y", bounce=True)
+    >>> [str(o) for o in pw.word], pw.half_crossings[0].index, pw.unfinished.index
+    (["x'"], 0, 4)
+    >>> pair_word(env, "x x")
+    Traceback (most recent call last):
+    ...
+    beamfilter.filters.paired.PairingError: position 1: 'x': half crossing of the pair x|y: \
+beam 'x' crossed at 0 and again at 1 without crossing 'y' (use the bounce option to drop it)
+    """
+    env = validate(env)
+    raw: Word = parse_word(word, Alphabet.of(env)) if isinstance(word, str) else tuple(word)
+    member: dict[str, tuple[BeamPair, bool]] = {}
+    for p in beam_pairs(env):
+        member[p.first.label] = (p, True)
+        member[p.second.label] = (p, False)
+    out: list[Observation] = []
+    sources: list[int] = []
+    halves: list[HalfCrossing] = []
+    pending: tuple[BeamPair, str, int] | None = None
+    for i, o in enumerate(raw):
+        hit = member.get(o.label)
+        if pending is not None:
+            pair, label, at = pending
+            name = "|".join(pair.labels)
+            if hit is None or hit[0] != pair:
+                raise PairingError(i, str(o), f"beam {o.label!r} crossed while between the "
+                                   f"paired beams {name} (entered over {label!r} at {at})")
+            if o.label == label:
+                if not bounce:
+                    other = pair.labels[1] if label == pair.labels[0] else pair.labels[0]
+                    raise PairingError(i, str(o), f"half crossing of the pair {name}: beam "
+                                       f"{label!r} crossed at {at} and again at {i} without "
+                                       f"crossing {other!r} (use the bounce option to drop it)")
+                halves.append(HalfCrossing(pair.label, label, at, i))
+            else:
+                out.append(Observation(pair.label, negative=label != pair.first.label))
+                sources.append(i)
+            pending = None
+        elif hit is not None:
+            pending = (hit[0], o.label, i)
+        else:
+            out.append(o)
+            sources.append(i)
+    unfinished = None
+    if pending is not None:
+        unfinished = HalfCrossing(pending[0].label, pending[1], pending[2], None)
+    return PairedWord(tuple(out), tuple(sources), tuple(halves), unfinished)
