@@ -1,0 +1,323 @@
+"""Commands for several bodies: ``bodies`` (filter a word) and ``reduce`` (a question's filter).
+
+``beamfilter bodies ENV WORD --bodies N [--labelled] --initial SPEC [--question Q] [--json]``
+``beamfilter reduce ENV --bodies N --initial SPEC --question Q [--exact|--heuristic]
+[--format json|dot|verilog|png] [-o FILE]``
+
+See ``docs/bodies.md`` for the JSON shapes and the choices made.
+"""
+
+from __future__ import annotations
+
+import json as _json
+import math
+from collections.abc import Hashable
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from beamfilter.cli.common import (
+    EXIT_IMPOSSIBLE,
+    handles_errors,
+    load,
+    print_json,
+    read_text_arg,
+    stderr,
+    stdout,
+)
+from beamfilter.errors import BeamfilterError
+from beamfilter.filters.automaton import QuestionFilter, format_output
+from beamfilter.filters.bodies import BodiesFilter, BodiesRun
+from beamfilter.filters.questions import (
+    DEFAULT_MAX_STATES,
+    explore_question,
+    parse_question,
+)
+from beamfilter.filters.reduction import Reduction, hopcroft_minimize, reduce_filter
+
+ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
+BODIES = typer.Option(..., "--bodies", "-n", min=1, help="Number of bodies.")
+LABELLED = typer.Option(False, "--labelled",
+                        help="Track which body is where (assignments), not just counts.")
+INITIAL_HELP = ("Initial state: one region per body 'r1,r1', alternatives 'r1,r1;r2,r2', 'any', "
+                "or 'together' (all in one region, any region).")
+QUESTION_HELP = "Question: together, count:rK, parity or occupied."
+FORMATS = ("json", "dot", "verilog", "png")
+_SUFFIXES = {".json": "json", ".dot": "dot", ".gv": "dot", ".v": "verilog", ".png": "png",
+             ".svg": "png"}
+_SHOW = 20  # configurations printed per state in text output
+
+
+def register(app: typer.Typer) -> None:
+    app.command("bodies")(bodies_cmd)
+    app.command("reduce")(reduce_cmd)
+
+
+def answer_json(value: Hashable) -> Any:
+    """An answer (set) as plain JSON: frozensets become sorted lists, tuples lists."""
+    if isinstance(value, frozenset):
+        items = [answer_json(v) for v in value]
+        return sorted(items, key=lambda v: _json.dumps(v, sort_keys=True))
+    if isinstance(value, tuple):
+        return [answer_json(v) for v in value]
+    return value
+
+
+@handles_errors
+def bodies_cmd(
+    env: str = ENV,
+    word: str = typer.Argument(..., help="Sensor word ('-' reads standard input)."),
+    bodies: int = BODIES,
+    labelled: bool = LABELLED,
+    initial: str = typer.Option("any", "--initial", help=INITIAL_HELP),
+    question: str | None = typer.Option(None, "--question", "-q", help=QUESTION_HELP),
+    limit: int = typer.Option(100, min=0, help="Configurations listed per state in --json."),
+    json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Filter a sensor word for several bodies: the possible assignments or occupancies.
+
+    Exit 3 when the word is impossible from the initial state (the index of the first
+    impossible observation and the last possible state are reported).
+    """
+    loaded = load(env)
+    bf = BodiesFilter(loaded.graph, bodies, labelled=labelled)
+    q = parse_question(question, bf) if question is not None else None
+    run = bf.run(read_text_arg(word), initial)
+    if json:
+        doc: dict[str, Any] = {"bodies": bodies, "labelled": labelled,
+                               "word": [str(y) for y in run.word], **run.to_json(limit)}
+        if q is not None:
+            doc["question"] = q.name
+            doc["answer"] = answer_json(q(run.last_state)) if run.consistent else None
+            doc["answers"] = [answer_json(q(s)) for s in run.states]
+        print_json(doc)
+    else:
+        _print_run(bf, run, q)
+    if not run.consistent:
+        assert run.failed_at is not None
+        stderr.print(f"[bold red]impossible:[/] observation {run.failed_at} "
+                     f"({run.word[run.failed_at]}) cannot be produced from {run.last_state}",
+                     highlight=False, soft_wrap=True)
+        raise typer.Exit(EXIT_IMPOSSIBLE)
+
+
+def _print_run(bf: BodiesFilter, run: BodiesRun, q: Any) -> None:
+    kind = "labelled" if bf.labelled else "unlabelled"
+    what = "assignments" if bf.labelled else "occupancies"
+    stdout.print(f"{bf.n_bodies} {kind} bodies in {bf.graph.n_regions} regions "
+                 f"({bf.product.size} {what} in all)")
+    table = Table()
+    for col in ("step", "observation", what, "state"):
+        table.add_column(col)
+    if q is not None:
+        table.add_column(q.name)
+    labels = ["start", *(str(y) for y in run.word)]
+    for i, s in enumerate(run.states):
+        row = [str(i), labels[i] if i else "—", str(len(s)), str(s)]
+        if q is not None:
+            row.append(format_output(q(s)))
+        table.add_row(*row)
+    stdout.print(table)
+    final = run.last_state
+    title = "final state" if run.consistent else f"last possible state (after {run.failed_at})"
+    items = final.assignments() if bf.labelled else None
+    stdout.print(f"{title}: {len(final)} {what}")
+    if items is not None:
+        for a in items[:_SHOW]:
+            stdout.print("  (" + ", ".join(a) + ")")
+    else:
+        for o in final.occupancies()[:_SHOW]:
+            stdout.print("  " + ", ".join(f"{r}: {c}" for r, c in o.items()))
+    if len(final) > _SHOW:
+        stdout.print(f"  … {len(final) - _SHOW} more")
+    if q is not None and run.consistent:
+        stdout.print(f"{q.name}: {format_output(q(final))}")
+
+
+def _reduce(loaded: Any, bodies: int, labelled: bool, initial: str, question: str,
+            method: str, time_limit: float, max_states: int
+            ) -> tuple[QuestionFilter, Reduction, int]:
+    bf = BodiesFilter(loaded.graph, bodies, labelled=labelled)
+    ex = explore_question(bf, initial, question, max_states=max_states)
+    reduction = reduce_filter(ex.filter, method,  # type: ignore[arg-type]
+                              time_limit=time_limit)
+    return ex.filter, reduction, hopcroft_minimize(ex.filter).n_states
+
+
+@handles_errors
+def reduce_cmd(
+    env: str = ENV,
+    bodies: int = BODIES,
+    labelled: bool = LABELLED,
+    initial: str = typer.Option(..., "--initial", help=INITIAL_HELP),
+    question: str = typer.Option(..., "--question", "-q", help=QUESTION_HELP),
+    exact: bool = typer.Option(False, "--exact", help="Search for the proven minimum (SAT)."),
+    heuristic: bool = typer.Option(False, "--heuristic", help="Greedy merging only (fast)."),
+    format: str | None = typer.Option(None, "--format",
+                                      help="json, dot, verilog or png (png needs -o); "
+                                           "default from the -o suffix."),
+    output: Path | None = typer.Option(None, "-o", "--output", help="Write the result here."),
+    time_limit: float = typer.Option(10.0, "--time-limit", min=0,
+                                     help="Seconds for the exact search."),
+    max_states: int = typer.Option(DEFAULT_MAX_STATES, "--max-states", min=1,
+                                   help="Cap on the question filter's states."),
+    module: str = typer.Option("question_filter", "--module",
+                               help="Verilog module name (--format verilog)."),
+) -> None:
+    """Build a question's filter for several bodies and reduce it to the fewest states.
+
+    Prints the states before and after and whether the result is proven minimal; with
+    --format json (and no -o) prints exactly {"states_before", "states_after", "minimal",
+    "filter"}.
+    """
+    if exact and heuristic:
+        raise typer.BadParameter("give --exact or --heuristic, not both", param_hint="--exact")
+    if format is not None and format not in FORMATS:
+        raise typer.BadParameter(f"format must be one of {', '.join(FORMATS)}",
+                                 param_hint="--format")
+    if format is None and output is not None:
+        format = _SUFFIXES.get(output.suffix.lower())
+        if format is None:
+            raise typer.BadParameter(
+                "cannot tell the format from the file name; give --format", param_hint="-o")
+    if format == "png" and output is None:
+        raise typer.BadParameter("--format png needs -o FILE", param_hint="--format")
+    method = "exact" if exact else "heuristic" if heuristic else "auto"
+    loaded = load(env)
+    original, r, hop = _reduce(loaded, bodies, labelled, initial, question, method,
+                               time_limit, max_states)
+    doc = {"states_before": r.states_before, "states_after": r.states_after,
+           "minimal": r.minimal, "filter": r.filter.to_dict()}
+    if format == "json" and output is None:
+        print_json(doc)
+        return
+    if format is None:
+        _print_reduction(original, r, hop, stdout)
+        return
+    if format == "json":
+        text = _json.dumps(doc, indent=1) + "\n"
+    elif format == "dot":
+        text = r.filter.to_dot()
+        text = text if text.endswith("\n") else text + "\n"
+    elif format == "verilog":
+        text = verilog_text(r.filter, module)
+    else:
+        assert output is not None
+        draw_filter(r.filter, output, title=f"{question} — {r.states_after} states")
+        text = None
+    if output is None:
+        stdout.out(text or "", end="")
+        return
+    if text is not None:
+        output.write_text(text)
+    _print_summary(r, hop, stdout)
+    stdout.print(f"wrote {output}")
+
+
+def verilog_text(f: QuestionFilter, module: str) -> str:
+    """The Verilog of a filter, through :mod:`beamfilter.filters.export`."""
+    try:
+        from beamfilter.filters.export import to_verilog
+    except ModuleNotFoundError:  # pragma: no cover - only until the exporter lands
+        raise BeamfilterError("Verilog export is not available in this build") from None
+    return str(to_verilog(f, module_name=module))
+
+
+def _print_summary(r: Reduction, hop: int, console: Console) -> None:
+    proof = "proven minimal" if r.minimal else f"not proven minimal (lower bound {r.lower_bound})"
+    console.print(f"states before: {r.states_before}, after: {r.states_after} ({proof}, "
+                  f"{r.method}); plain minimisation with a dead state: {hop}")
+
+
+def _print_reduction(original: QuestionFilter, r: Reduction, hop: int, console: Console) -> None:
+    _print_summary(r, hop, console)
+    f = r.filter
+    table = Table(title=f"reduced filter: {f.n_states} states, initial {f.initial}")
+    table.add_column("state")
+    table.add_column("stands for")
+    table.add_column("output")
+    for y in f.alphabet:
+        table.add_column(y)
+    for s in range(f.n_states):
+        members = sum(1 for cs in r.relation if s in cs)
+        succ = f.successors(s)
+        table.add_row(str(s), f"{f.label(s)} [{members}]" if f.state_labels else str(members),
+                      format_output(f.outputs[s]),
+                      *(str(succ[y]) if y in succ else "·" for y in f.alphabet))
+    console.print(table)
+
+
+def draw_filter(f: QuestionFilter, path: Path, *, title: str | None = None) -> None:
+    """A picture of a filter: states on a circle with their outputs, labelled arrows."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import networkx as nx
+
+    g = nx.MultiDiGraph()
+    g.add_nodes_from(range(f.n_states))
+    merged: dict[tuple[int, int], list[str]] = {}
+    for (s, y), t in f.transitions.items():
+        merged.setdefault((s, t), []).append(y)
+    size = max(4.0, 1.6 * math.sqrt(f.n_states) + 2)
+    fig, ax = plt.subplots(figsize=(size, size))
+    pos = nx.circular_layout(g) if f.n_states > 1 else {0: (0.0, 0.0)}
+    labels = {s: f"{s}\n{format_output(f.outputs[s])}" for s in range(f.n_states)}
+    colors = ["#f4a259" if s == f.initial else "#eef3f8" for s in range(f.n_states)]
+    nx.draw_networkx_nodes(g, pos, ax=ax, node_color=colors, edgecolors="#2d6a4f",
+                           node_size=1800)
+    nx.draw_networkx_labels(g, pos, labels=labels, ax=ax, font_size=8)
+    for (s, t), ys in merged.items():
+        g.add_edge(s, t, label=", ".join(ys))
+    straight = [(s, t) for (s, t) in merged if s != t]
+    loops = [(s, t) for (s, t) in merged if s == t]
+    nx.draw_networkx_edges(g, pos, edgelist=straight, ax=ax, arrows=True, node_size=1800,
+                           connectionstyle="arc3,rad=0.15", edge_color="#2d6a4f")
+    if loops:
+        nx.draw_networkx_edges(g, pos, edgelist=loops, ax=ax, arrows=True, node_size=1800,
+                               edge_color="#2d6a4f")
+    edge_labels = {(s, t): ", ".join(ys) for (s, t), ys in merged.items()}
+    nx.draw_networkx_edge_labels(g, pos, edge_labels=edge_labels, ax=ax, font_size=7,
+                                 connectionstyle="arc3,rad=0.15")
+    ax.set_title(title or f"{f.n_states} states (initial highlighted)")
+    ax.axis("off")
+    fig.savefig(str(path), dpi=130, bbox_inches="tight")
+    plt.close(fig)
+
+
+def demo(console: Console, outdir: Path) -> None:
+    """Fig. 11: two bodies in a ring of three rooms, "together?" reduced to 4 states."""
+    from beamfilter.cli.common import Loaded
+    from beamfilter.io.geojson import load_environment
+
+    examples = Path(__file__).resolve().parents[3] / "examples"
+    path = examples / "fig11.geojson"
+    loaded = Loaded(str(path), load_environment(path))
+    g = loaded.graph
+    lab = BodiesFilter(g, 2, labelled=True)
+    occ = BodiesFilter(g, 2)
+    console.print(f"examples/fig11.geojson: {g.n_regions} rooms in a ring, beams "
+                  f"{', '.join(str(o) for o in g.alphabet)}; two bodies: "
+                  f"{len(lab.any())} assignments, {len(occ.any())} occupancies (Fig. 12)")
+    word = "b a c c b"
+    run = occ.run(word, "r1,r1")
+    together = parse_question("together", occ)
+    steps = ", ".join(f"{s} {format_output(together(s))}" for s in run.states)
+    console.print(f"word [bold]{word}[/] from r1,r1: {steps}")
+    original, r, hop = _reduce(loaded, 2, False, "r1,r1", "together", "auto", 10.0,
+                               DEFAULT_MAX_STATES)
+    _print_reduction(original, r, hop, console)
+    picture = outdir / "fig11_together_filter.png"
+    draw_filter(r.filter, picture, title="Fig. 11(b): are the two bodies together?")
+    console.print(f"picture: {picture}")
+    try:
+        text = verilog_text(r.filter, "fig11_together")
+    except BeamfilterError:
+        return
+    verilog = outdir / "fig11_together.v"
+    verilog.write_text(text)
+    console.print(f"Verilog for a CPLD: {verilog} ({len(text.splitlines())} lines)")
