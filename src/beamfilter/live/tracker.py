@@ -26,6 +26,7 @@ from typing import Any
 
 from beamfilter.errors import BeamfilterError
 from beamfilter.filters.region_filter import RegionFilter, RegionSet
+from beamfilter.filters.sequences import SequenceCounter
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.observation import Observation
 
@@ -47,38 +48,24 @@ class Step:
     impossible: bool
 
 
-class _Counter:
-    """Number of region sequences consistent with the word since the segment started.
+def _counter(graph: RegionGraph, start: RegionSet, bounce: bool,
+             counts: list[int] | None = None) -> SequenceCounter:
+    """A :class:`~beamfilter.filters.sequences.SequenceCounter` from ``start``, or resumed from
+    per-region ``counts`` saved in a checkpoint."""
+    counter = SequenceCounter(graph, start.indices, bounce=bounce)
+    if counts is not None:
+        restore = getattr(SequenceCounter, "from_counts", None)
+        if restore is not None:  # pragma: no cover - when the counter learns to resume itself
+            return restore(graph, {u: c for u, c in enumerate(counts) if c}, bounce=bounce)
+        # SequenceCounter keeps one integer per possible region; resuming means setting them
+        counter._counts = {u: c for u, c in enumerate(counts) if c}
+    return counter
 
-    A vector of Python integers, one per region: ``n[v]`` sequences end in ``v``. One step is
-    ``n'[v] = Σ n[u]`` over distinct ``u → v`` edges observing ``y`` (parallel edges are one
-    sequence of regions, SPEC §6).
-    """
 
-    def __init__(self, graph: RegionGraph, start: RegionSet, bounce: bool) -> None:
-        m = graph.n_regions
-        preds: dict[int, list[list[int]]] = {}
-        for c in range(len(graph.alphabet)):
-            sets: list[set[int]] = [set() for _ in range(m)]
-            for e in graph.edges:
-                if graph.code[e.observation] == c:
-                    sets[e.target].add(e.source)
-            if bounce:
-                for e in graph.edges:
-                    if graph.code[e.observation] == c:
-                        sets[e.source].add(e.source)
-            preds[c] = [sorted(s) for s in sets]
-        self._preds = preds
-        self.m = m
-        self.counts = [1 if u in start else 0 for u in range(m)]
-
-    def step(self, code: int) -> None:
-        counts = self.counts
-        self.counts = [sum(counts[u] for u in p) if p else 0 for p in self._preds[code]]
-
-    @property
-    def total(self) -> int:
-        return sum(self.counts)
+def _counts_of(counter: SequenceCounter, m: int) -> list[int]:
+    per_id = counter.counts
+    ids = counter.graph.region_ids
+    return [per_id.get(ids[u], 0) for u in range(m)]
 
 
 class Tracker:
@@ -132,7 +119,7 @@ class Tracker:
         self.impossible_events: deque[dict[str, Any]] = deque(maxlen=_KEEP_IMPOSSIBLE)
         self.segment_start = 0
         self.count = count
-        self._counter = _Counter(graph, self.state, bounce) if count else None
+        self._counter = _counter(graph, self.state, bounce) if count else None
         self._codes = dict(graph.code)
 
     @property
@@ -143,7 +130,7 @@ class Tracker:
     @property
     def sequences(self) -> int | None:
         """Possible region sequences since the start (or the last reset); ``None`` if not kept."""
-        return None if self._counter is None else self._counter.total
+        return None if self._counter is None else self._counter.count
 
     def apply(self, observation: Observation, event_id: int | None = None) -> Step:
         """Apply one observation; an impossible one is flagged and handled by the policy."""
@@ -154,7 +141,7 @@ class Tracker:
         if nxt:
             self.state = nxt
             if self._counter is not None:
-                self._counter.step(code)
+                self._counter.update(code)
             return Step(nxt, False)
         self.impossible += 1
         self.impossible_events.append({"index": index, "id": event_id,
@@ -164,7 +151,7 @@ class Tracker:
             self.state = self.anywhere.update(self.anywhere.initial, code)
             self.segment_start = self.applied
             if self._counter is not None:
-                self._counter = _Counter(self.graph, self.state, self.bounce)
+                self._counter = _counter(self.graph, self.state, self.bounce)
         return Step(self.state, True)
 
     def checkpoint(self) -> dict[str, Any]:
@@ -175,7 +162,8 @@ class Tracker:
             "impossible": self.impossible,
             "impossible_events": list(self.impossible_events),
             "segment_start": self.segment_start,
-            "counts": None if self._counter is None else [str(c) for c in self._counter.counts],
+            "counts": None if self._counter is None else [
+                str(c) for c in _counts_of(self._counter, self.graph.n_regions)],
         }
 
     def restore(self, data: dict[str, Any]) -> None:
@@ -192,11 +180,12 @@ class Tracker:
             self.segment_start = int(data.get("segment_start", 0))
             counts = data.get("counts")
             if self.count:
-                self._counter = _Counter(self.graph, self.state, self.bounce)
                 if counts is not None and len(counts) == self.graph.n_regions:
-                    self._counter.counts = [int(c) for c in counts]
+                    self._counter = _counter(self.graph, self.state, self.bounce,
+                                             [int(c) for c in counts])
                 else:
                     # a checkpoint written without counting: count again from here
+                    self._counter = _counter(self.graph, self.state, self.bounce)
                     self.segment_start = self.applied
         except (KeyError, TypeError, ValueError) as exc:
             raise TrackerError(f"unreadable checkpoint ({exc})") from exc

@@ -1,0 +1,380 @@
+"""Live commands: watch a source, print a state file, emulate the hardware, write a report."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from beamfilter.cli.common import (
+    Loaded,
+    handles_errors,
+    load,
+    parse_point,
+    print_json,
+    read_text_arg,
+    stderr,
+    stdout,
+)
+
+ENV = typer.Argument(..., help="Environment GeoJSON file.")
+
+
+def register(app: typer.Typer) -> None:
+    app.command()(watch)
+    app.command("state")(state_cmd)
+    app.command()(emulate)
+    app.command()(report)
+
+
+def _initial(loaded: Loaded, start: str | None, initial: str | None) -> tuple[str, ...] | None:
+    if start and initial:
+        raise typer.BadParameter("give --start or --initial, not both")
+    if start:
+        x, y = parse_point(start, "--start")
+        return (loaded.decomposition.locate(x, y).id,)
+    if initial:
+        ids = tuple(r.strip() for r in initial.split(",") if r.strip())
+        for r in ids:
+            loaded.decomposition.index_of(r)
+        return ids or None
+    return None
+
+
+def _state_json(snap: dict[str, Any]) -> dict[str, Any]:
+    keys = ("events", "rejected", "possible", "consistent", "duplicates", "impossible",
+            "sequences", "impossible_events")
+    return {k: snap[k] for k in keys if k in snap}
+
+
+@handles_errors
+def watch(
+    env: str = ENV,
+    source: str = typer.Option(..., "--source", "-s",
+                               help="mqtt://HOST:PORT/TOPIC, serial:URL, file:PATH or -."),
+    state: Path | None = typer.Option(None, "--state",
+                                      help="SQLite state file (created when missing)."),
+    serve: str | None = typer.Option(None, "--serve",
+                                     help="Serve the web dashboard on HOST:PORT."),
+    token: str | None = typer.Option(None, "--token",
+                                     help="Dashboard token (required off 127.0.0.1)."),
+    until_idle: float | None = typer.Option(None, "--until-idle", min=0,
+                                            help="Exit after this many seconds without input."),
+    debounce: float = typer.Option(0.0, "--debounce", min=0,
+                                   help="Drop a repeat of a label within this many ms."),
+    charmap: str | None = typer.Option(None, "--map",
+                                       help="Serial character map: case, pair, LABEL=C, "
+                                            "LABEL=P/N, LABEL=XY (comma-separated)."),
+    start: str | None = typer.Option(None, help="Start point X,Y of the body."),
+    initial: str | None = typer.Option(None, help="Comma-separated start region ids."),
+    bounce: bool = typer.Option(False, help="Bounce tolerance (SPEC §6)."),
+    policy: str = typer.Option("reset", help="Impossible events: reset or skip."),
+    log_format: str = typer.Option("auto", "--format",
+                                   help="Files and stdin: auto, jsonl, csv or word."),
+    follow: bool = typer.Option(False, "--follow", help="file: keep reading as it grows."),
+    view: bool = typer.Option(True, "--view/--no-view",
+                              help="The live terminal view (only on a terminal)."),
+    json: bool = typer.Option(False, "--json", help="Print the final state as JSON."),
+    checkpoint_every: int = typer.Option(1000, min=1,
+                                         help="Save the filter state every N events."),
+    durable: bool = typer.Option(True, "--durable/--fast",
+                                 help="fsync every commit (survives power loss) or not "
+                                      "(survives crashes of the process)."),
+    no_count: bool = typer.Option(False, "--no-count",
+                                  help="Do not count possible region sequences."),
+) -> None:
+    """Watch a live source: filter every event, persist it, show the state as it changes."""
+    from beamfilter.io.sources import open_source, source_kind
+    from beamfilter.live.server import Dashboard, parse_bind
+    from beamfilter.live.store import Store
+    from beamfilter.live.tracker import POLICIES
+    from beamfilter.live.watcher import Watcher, WatcherSettings, run_with_view
+
+    if policy not in POLICIES:
+        raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")
+    loaded = load(env)
+    settings = WatcherSettings(_initial(loaded, start, initial), bounce, policy)
+    kind = source_kind(source)
+    options: dict[str, Any] = {}
+    if kind == "mqtt" and state is not None:
+        from beamfilter.io.sources.mqtt import parse_mqtt_url, session_client_id
+
+        spec = parse_mqtt_url(source)
+        if spec.client_id is None:
+            # the same state file resumes the same broker session (messages queued meanwhile)
+            options["client_id"] = session_client_id(str(state.resolve()), spec.topic)
+    dash_bind = parse_bind(serve) if serve else None
+    store = Store(state, synchronous="FULL" if durable else "NORMAL")
+    src = open_source(source, alphabet=loaded.alphabet, charmap=charmap,
+                      follow=True if follow else None,
+                      format=None if log_format == "auto" else log_format, **options)
+    dashboard = None
+    if kind == "mqtt" and not src.wait_connected(3.0):  # type: ignore[attr-defined]
+        why = getattr(src, "last_error", None) or "no answer"
+        stderr.print(f"warning: {source}: not connected to the broker yet ({why}); "
+                     "retrying in the background")
+    try:
+        watcher = Watcher(loaded.graph, src, store, settings=settings,
+                          debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
+                          count=not no_count)
+        if watcher.replayed:
+            stderr.print(f"resumed {state}: re-applied {watcher.replayed} logged event(s) "
+                         "after the last checkpoint")
+        if dash_bind is not None:
+            dashboard = Dashboard(watcher, loaded.decomposition, host=dash_bind[0],
+                                  port=dash_bind[1], token=token,
+                                  title=Path(env).stem).start()
+            stderr.print(f"dashboard: {dashboard.url}")
+
+        def stop(signum: int, frame: Any) -> None:
+            watcher.stop()
+
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, stop)
+        live = view and stdout.is_terminal and not json
+        try:
+            run_with_view(watcher, stdout, until_idle=until_idle, live=live)
+        except KeyboardInterrupt:
+            stderr.print("interrupted; state saved")
+        snap = watcher.snapshot()
+    finally:
+        if dashboard is not None:
+            dashboard.stop()
+        with contextlib.suppress(Exception):
+            src.close()
+        store.close()
+    if json:
+        print_json(_state_json(snap))
+    elif not (view and stdout.is_terminal):
+        _print_state(_state_json(snap))
+
+
+def _print_state(s: dict[str, Any]) -> None:
+    from beamfilter.live.watcher import format_count
+
+    table = Table(show_header=False, box=None)
+    table.add_column(style="bold")
+    table.add_column()
+    table.add_row("events", str(s["events"]))
+    table.add_row("rejected inputs", str(s["rejected"]))
+    if "duplicates" in s:
+        table.add_row("duplicates ignored", str(s["duplicates"]))
+    table.add_row("possible regions", " ".join(s["possible"]) or "—")
+    table.add_row("possible sequences", format_count(s.get("sequences")))
+    table.add_row("consistent", "yes" if s["consistent"] else
+                  f"no ({s.get('impossible', '?')} impossible event(s))")
+    stdout.print(table)
+
+
+@handles_errors
+def state_cmd(
+    file: Path = typer.Argument(..., help="A state file written by beamfilter watch."),
+    json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Print the persisted state of a watch run (checkpoint plus the events logged after it)."""
+    from beamfilter.geometry.decomposition import decompose
+    from beamfilter.graph.region_graph import region_graph
+    from beamfilter.io.geojson import load_environment
+    from beamfilter.live.store import Store
+    from beamfilter.live.watcher import offline_state
+
+    store = Store(file, readonly=True)
+    try:
+        env = load_environment(store.environment_text())
+        result = offline_state(region_graph(decompose(env)), store)
+    finally:
+        store.close()
+    if json:
+        print_json(result)
+    else:
+        _print_state(result)
+        if result["rejected_by_reason"]:
+            stdout.print("rejected: " + ", ".join(f"{k} {v}" for k, v in
+                                                  result["rejected_by_reason"].items()))
+
+
+@handles_errors
+def emulate(
+    env: str = ENV,
+    to: str = typer.Option(..., "--to", help="serial:URL, a pyserial URL, pty, "
+                                             "mqtt://HOST:PORT/TOPIC, file:PATH or -."),
+    steps: int = typer.Option(40, min=1, help="Segments of the simulated path."),
+    events: int | None = typer.Option(None, min=0,
+                                      help="Exactly this many crossings (a loop, repeated)."),
+    seed: int | None = typer.Option(None, help="Random seed."),
+    rate: float = typer.Option(20.0, min=0, help="Crossings per second (0: as fast as "
+                                                 "possible)."),
+    charmap: str | None = typer.Option(None, "--map", help="Serial character map."),
+    garbage: float = typer.Option(0.0, min=0, max=1,
+                                  help="Serial: chance of a noise byte after each crossing."),
+    source_name: str = typer.Option("emulator", help="JSON targets: the events' source."),
+    start_seq: int = typer.Option(0, min=0, help="JSON targets: the first seq."),
+    qos: int = typer.Option(1, min=0, max=1, help="MQTT QoS."),
+    wait: float = typer.Option(0.0, min=0, help="pty: seconds to wait before sending."),
+    json: bool = typer.Option(False, "--json", help="Print what was sent as JSON."),
+) -> None:
+    """Play a simulated body as the paper's hardware would: serial characters, MQTT, JSON."""
+    from beamfilter.io.words import format_word
+    from beamfilter.live.emulator import emulate as run_emulator
+
+    loaded = load(env)
+
+    def announce(path: str) -> None:
+        stderr.print(f"pty: connect with --source serial:{path}")
+        if wait:
+            time.sleep(wait)
+
+    res = run_emulator(loaded.decomposition, to, steps=steps, seed=seed, events=events,
+                       rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
+                       start_seq=start_seq, qos=qos, announce=announce)
+    if json:
+        print_json({"sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
+                    "regions": list(res.regions[:res.sent + 1]),
+                    "garbage_bytes": res.garbage_bytes, "seconds": res.seconds})
+        return
+    out = stdout if to != "-" else stderr
+    out.print(f"sent {res.sent} crossing(s) to {to} in {res.seconds:.2f} s"
+              + (f", {res.garbage_bytes} noise byte(s)" if res.garbage_bytes else ""))
+    shown = format_word(res.word[:20]) + (" …" if res.sent > 20 else "")
+    out.print(f"word: {shown or '(empty)'}")
+    if res.regions:
+        out.print(f"true region at the end: {res.regions[res.sent]}")
+
+
+@handles_errors
+def report(
+    env: str = ENV,
+    word: str | None = typer.Argument(None, help="A sensor word ('-' reads standard input)."),
+    log: Path | None = typer.Option(None, "--log",
+                                    help="An event log (JSON Lines, CSV, word) or a state file."),
+    output: Path = typer.Option(..., "-o", "--output", help="The HTML file to write."),
+    start: str | None = typer.Option(None, help="Start point X,Y."),
+    initial: str | None = typer.Option(None, help="Comma-separated start region ids."),
+    bounce: bool = typer.Option(False, help="Bounce tolerance."),
+    policy: str = typer.Option("reset", help="Impossible events: reset or skip."),
+    basepoint: str | None = typer.Option(None, help="Basepoint X,Y: add the homotopy classes "
+                                                    "and winding numbers of the loop."),
+    title: str | None = typer.Option(None, help="Page title."),
+) -> None:
+    """Write one self-contained HTML report: plan, step slider, events and summaries."""
+    from beamfilter.live.report import build_report, log_input, report_html, word_input
+    from beamfilter.live.tracker import POLICIES
+
+    if (word is None) == (log is None):
+        raise typer.BadParameter("give a WORD or --log FILE (one of them)")
+    if policy not in POLICIES:
+        raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")
+    loaded = load(env)
+    data = (word_input(read_text_arg(word), loaded.alphabet) if word is not None
+            else log_input(log, loaded.alphabet) if log is not None else None)
+    assert data is not None
+    bp = parse_point(basepoint, "--basepoint") if basepoint else None
+    rep = build_report(loaded.graph, data, initial=_initial(loaded, start, initial),
+                       bounce=bounce, policy=policy, basepoint=bp)
+    name = title or f"{Path(env).stem}: {data.name}"
+    output.write_text(report_html(loaded.graph, rep, title=name), encoding="utf-8")
+    s = rep["summary"]
+    stderr.print(f"wrote {output}: {s['events']} event(s), "
+                 f"{'consistent' if s['consistent'] else 'inconsistent'}, "
+                 f"possible at the end: {' '.join(s['final']) or '—'}")
+
+
+# --------------------------------------------------------------------------------------------
+# make demo
+
+_DEMO_ENV = {
+    "type": "FeatureCollection",
+    "features": [
+        {"type": "Feature", "id": "boundary", "properties": {"kind": "boundary"},
+         "geometry": {"type": "Polygon",
+                      "coordinates": [[[0, 0], [12, 0], [12, 6], [0, 6], [0, 0]]]}},
+        {"type": "Feature", "id": "o1", "properties": {"kind": "obstacle"},
+         "geometry": {"type": "Polygon",
+                      "coordinates": [[[5, 2], [7, 2], [7, 4], [5, 4], [5, 2]]]}},
+        {"type": "Feature", "id": "a", "properties": {"kind": "beam", "directed": True},
+         "geometry": {"type": "LineString", "coordinates": [[6, 4], [6, 6]]}},
+        {"type": "Feature", "id": "b", "properties": {"kind": "beam"},
+         "geometry": {"type": "LineString", "coordinates": [[6, 0], [6, 2]]}},
+        {"type": "Feature", "id": "c", "properties": {"kind": "beam", "directed": True},
+         "geometry": {"type": "LineString", "coordinates": [[3, 0], [3, 6]]}},
+        {"type": "Feature", "id": "d", "properties": {"kind": "beam"},
+         "geometry": {"type": "LineString", "coordinates": [[9, 0], [9, 6]]}},
+    ],
+}
+
+
+def _demo_environment() -> tuple[str, Loaded]:
+    from beamfilter.io.geojson import load_environment
+
+    examples = Path(__file__).resolve().parents[3] / "examples" / "fig3b.geojson"
+    if examples.exists():
+        return "fig3b", Loaded(str(examples), load_environment(examples))
+    return "embedded", Loaded("<embedded>", load_environment(_DEMO_ENV))
+
+
+def demo(console: Console, outdir: Path) -> None:
+    """A live run with no hardware and no broker: the emulator writes CPLD characters (with
+    some line noise) into an in-process ``loop://`` serial port, the watcher reads them into a
+    SQLite state file, and the state and an HTML report are written into ``outdir``."""
+    import serial
+
+    from beamfilter.io.sources.serial import CharMap, SerialSource
+    from beamfilter.live.emulator import emulate as run_emulator
+    from beamfilter.live.report import ReportData, build_report, report_html
+    from beamfilter.live.store import Store
+    from beamfilter.live.watcher import Watcher, format_count, offline_state
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    name, loaded = _demo_environment()
+    console.rule("[bold]Live run (SPEC §10): emulator → serial loop:// → watcher → SQLite")
+    state_path = outdir / "live-demo.sqlite"
+    for suffix in ("", "-wal", "-shm"):
+        Path(str(state_path) + suffix).unlink(missing_ok=True)
+    port = serial.serial_for_url("loop://", timeout=0.05)
+    charmap = CharMap.parse(None, loaded.alphabet)
+    source = SerialSource(port, charmap, name="serial:loop://", quiet=0.05)
+    store = Store(state_path, synchronous="NORMAL")
+    result: dict[str, Any] = {}
+
+    def hardware() -> None:
+        result["res"] = run_emulator(loaded.decomposition, port, seed=11, events=300, rate=3000,
+                                     garbage=0.05)
+
+    sender = threading.Thread(target=hardware, name="demo-emulator")
+    watcher = Watcher(loaded.graph, source, store, checkpoint_every=100)
+    sender.start()
+    watcher.run(until_idle=0.5)
+    sender.join(timeout=30)
+    store.close()
+    res = result["res"]
+    check = Store(state_path, readonly=True)
+    try:
+        final = offline_state(loaded.graph, check)
+    finally:
+        check.close()
+    console.print(f"{name}: the emulator sent {res.sent} crossings as characters "
+                  f"({''.join(charmap.encode(o) for o in res.word[:24])}…) plus "
+                  f"{res.garbage_bytes} noise bytes")
+    console.print(f"  watcher: {final['events']} events applied, {final['rejected']} garbage "
+                  f"bytes rejected and counted; state file {state_path.name}")
+    console.print(f"  possible regions now: [bold]{' '.join(final['possible'])}[/] "
+                  f"(the body is really in {res.final_region}); "
+                  f"possible sequences {format_count(final['sequences'])}")
+    data = ReportData(res.word, [{"observation": str(o)} for o in res.word[:60]], [],
+                      "emulated")
+    data.word = res.word[:60]
+    rep = build_report(loaded.graph, data)
+    html = outdir / "live-report.html"
+    html.write_text(report_html(loaded.graph, rep, title=f"{name}: first 60 emulated events"),
+                    encoding="utf-8")
+    console.print(f"  wrote {html.name} (step slider over the first 60 events)")
+    if sys.stdout.isatty():
+        console.print("  try: beamfilter watch ENV --source serial:loop:// --serve 127.0.0.1:8000")
