@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +26,7 @@ import pytest
 
 from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.bodies import BodiesFilter
+from beamfilter.filters.export import default_labels, to_verilog, verilog_output_table
 from beamfilter.filters.questions import explore_question, question_filter
 from beamfilter.filters.reduction import hopcroft_minimize, reduce_filter
 from beamfilter.geometry.decomposition import Decomposition, decompose
@@ -208,3 +211,98 @@ def test_parity_keeps_one_bit_per_region(k: int, n: int) -> None:
         for out, occ in zip(r.filter.run([str(y) for y in sim.word]),
                             sim.occupancies(g.n_regions), strict=True):
             assert out == frozenset({tuple(c % 2 for c in occ)})
+
+
+TESTBENCH = """
+module tb;
+  reg clk = 0, rst = 0, en = 0;
+  reg [7:0] data = 0;
+  wire [{sw}:0] state;
+  wire [{aw}:0] answer;
+  wire error;
+  reg [8:0] stim [0:{last}];
+  integer i;
+  fig11 dut (.clk(clk), .rst(rst), .en(en), .data(data), .state(state), .answer(answer),
+             .error(error));
+  always #5 clk = ~clk;
+  initial begin
+    $readmemh("{stim}", stim);
+    for (i = 0; i <= {last}; i = i + 1) begin
+      @(negedge clk);
+      rst = stim[i][8];
+      en = ~stim[i][8];
+      data = stim[i][7:0];
+      @(posedge clk); #1;
+      rst = 0; en = 0;
+      $display("%0d %0d", answer, error);
+    end
+    $finish;
+  end
+endmodule
+"""
+
+
+def simulate_verilog(f: QuestionFilter, words: list[list[str]], workdir: Path) -> list[str]:
+    """Run the exported machine under Icarus Verilog: reset, then each word; one line a step."""
+    byte = default_labels(f)
+    stim = []
+    for word in words:
+        stim.append(0x100)  # reset
+        stim.extend(byte[y] for y in word)
+    (workdir / "fig11.v").write_text(to_verilog(f, module_name="fig11"))
+    (workdir / "stim.hex").write_text("\n".join(f"{x:03x}" for x in stim) + "\n")
+    width = max(1, (f.n_states - 1).bit_length()) - 1
+    awidth = max(1, (len(verilog_output_table(f)) - 1).bit_length()) - 1
+    (workdir / "tb.v").write_text(TESTBENCH.format(sw=width, aw=awidth, last=len(stim) - 1,
+                                                   stim=workdir / "stim.hex"))
+    subprocess.run(["iverilog", "-g2001", "-o", str(workdir / "sim"), str(workdir / "fig11.v"),
+                    str(workdir / "tb.v")], check=True, capture_output=True, text=True)
+    out = subprocess.run(["vvp", "-n", str(workdir / "sim")], check=True, capture_output=True,
+                         text=True, cwd=workdir).stdout
+    return [line for line in out.splitlines() if line and line[0].isdigit()]
+
+
+def random_words(f: QuestionFilter, count: int, length: int, seed: int) -> list[list[str]]:
+    rng = np.random.default_rng(seed)
+    words = []
+    for _ in range(count):
+        state, word = f.initial, []
+        for _ in range(int(rng.integers(1, length))):
+            options = list(f.successors(state).items())
+            y, state = options[int(rng.integers(len(options)))]
+            word.append(y)
+        words.append(word)
+    return words
+
+
+@pytest.mark.services
+@pytest.mark.skipif(shutil.which("iverilog") is None or shutil.which("vvp") is None,
+                    reason="Icarus Verilog (Debian package iverilog) is not installed")
+def test_fig11_filter_in_verilog_matches_python(g11: RegionGraph, tmp_path: Path) -> None:
+    original = question_filter(BodiesFilter(g11, 2), "r1,r1", "together")
+    reduced = reduce_filter(original).filter
+    assert reduced.n_states == 4
+    words = random_words(original, 12, 40, seed=11)
+    lines = simulate_verilog(reduced, words, tmp_path)
+    codes = verilog_output_table(reduced)
+    expected = []
+    for word in words:
+        outputs = original.run(word)  # the unreduced Python filter is the reference
+        expected.extend(f"{codes[o]} 0" for o in outputs)  # after reset, then each step
+    assert lines == expected
+    assert {line.split()[0] for line in lines} == {"0", "1"}  # both answers were produced
+
+
+@pytest.mark.services
+@pytest.mark.skipif(shutil.which("iverilog") is None or shutil.which("vvp") is None,
+                    reason="Icarus Verilog (Debian package iverilog) is not installed")
+def test_unreduced_fig11_filter_flags_impossible_bytes(g11: RegionGraph, tmp_path: Path) -> None:
+    # the 7-state filter from r1,r1 knows a is impossible at first (a separates r2 from r3)
+    original = question_filter(BodiesFilter(g11, 2), "r1,r1", "together")
+    assert original.step(original.initial, "a") is None
+    lines = simulate_verilog(original, [["a", "b"], ["b", "b"]], tmp_path)
+    codes = verilog_output_table(original)
+    true, false = codes[frozenset({True})], codes[frozenset({False})]
+    # error rises on the impossible a and stays; the state holds, so b still separates them
+    assert lines == [f"{true} 0", f"{true} 1", f"{false} 1", f"{true} 0", f"{false} 0",
+                     f"{true} 0"]
