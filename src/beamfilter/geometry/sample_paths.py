@@ -51,8 +51,9 @@ __all__ = ["SamplePathError", "crossing_stub", "edge_paths", "region_path", "wal
 
 #: The largest clearance tried, times the environment's diameter.
 TOP_CLEARANCE = 0.01
-#: The smallest clearance tried, times the environment's tolerance.
-MIN_CLEARANCE = 2.0
+#: The smallest clearance tried, times the environment's tolerance. Far below the tolerance, but
+#: regions that small only arise where beams almost meet in a point, and a path must still exist.
+MIN_CLEARANCE = 1e-3
 # Vertices per quarter circle of the corridors' rounded corners: a coarse corridor triangulates
 # into few triangles, and its chords still keep more than 90% of the clearance.
 _QUAD_SEGS = 4
@@ -392,7 +393,7 @@ class _Sampler:
             if na < 0 or na != nb:
                 continue
             for candidate in self._corridor_paths(corridor, na, a, b):
-                if self._valid(region, candidate):
+                if self._valid(region, candidate, self.ladder[k] / 2):
                     return candidate
         raise SamplePathError(
             f"no path found inside region {rid} from {a} to {b}: they are joined only through a "
@@ -429,8 +430,9 @@ class _Sampler:
         cut = self.cuts.get(region)
         return cut is None or float(cut.distance(line)) >= clearance
 
-    def _valid(self, region: int, path: tuple[Point2, ...]) -> bool:
-        """The path stays in free space and keeps off every beam (so it stays in the region)."""
+    def _valid(self, region: int, path: tuple[Point2, ...], clearance: float) -> bool:
+        """The path stays in free space and keeps ``clearance`` (at most twice the tolerance)
+        off every beam, so it stays in the region."""
         if len(path) < 2:
             return True
         line = LineString(path)
@@ -438,7 +440,7 @@ class _Sampler:
         if not env.free_space.covers(line):
             return False
         if self.d.intervals and len(self.d.interval_tree.query(
-                line, predicate="dwithin", distance=MIN_CLEARANCE * self.tol)):
+                line, predicate="dwithin", distance=min(clearance, 2 * self.tol))):
             return False
         return bool(self.d.regions[region].polygon.covers(line))
 

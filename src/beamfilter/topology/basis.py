@@ -60,6 +60,7 @@ __all__ = [
     "ray_crossings",
     "true_class",
     "true_winding",
+    "winding_around",
     "winding_by_angles",
 ]
 
@@ -346,8 +347,7 @@ def winding_by_angles(basis: HomotopyBasis, closed_polyline: Sequence[Point2]) -
     Raises
     ------
     ValueError
-        If the loop passes through an anchor or the total angle is not close to a whole number of
-        turns (which only happens then).
+        If the loop passes through an anchor.
 
     Examples
     --------
@@ -356,15 +356,36 @@ def winding_by_angles(basis: HomotopyBasis, closed_polyline: Sequence[Point2]) -
     >>> winding_by_angles(b, square + square)
     {'o1': 2, 'o2': 0}
     """
+    return winding_around({g: basis.anchors[g] for g in basis.generators}, closed_polyline)
+
+
+def winding_around(points: Mapping[str, Point2],
+                   closed_polyline: Sequence[Point2]) -> dict[str, int]:
+    """Counterclockwise turns of a closed polyline around each of some named points.
+
+    Like :func:`winding_by_angles` but for any points, which need not form a valid basis (for
+    example two anchors with the same ``x``): winding numbers around obstacles do not depend on
+    where in the obstacle the point is.
+
+    Raises
+    ------
+    ValueError
+        If the loop passes through one of the points.
+
+    Examples
+    --------
+    >>> winding_around({"p": (0, 0), "q": (0, 5)}, [(-1, -1), (1, -1), (1, 1), (-1, 1)])
+    {'p': 1, 'q': 0}
+    """
     pts = np.asarray(closed_polyline, dtype=float).reshape(-1, 2)
-    result = dict.fromkeys(basis.generators, 0)
+    result = dict.fromkeys(points, 0)
     if len(pts) < 2:
         return result
     if not np.array_equal(pts[0], pts[-1]):
         pts = np.vstack([pts, pts[:1]])
-    for k, g in enumerate(basis.generators):
-        vx = pts[:, 0] - basis._xs[k]
-        vy = pts[:, 1] - basis._ys[k]
+    for g, (px, py) in points.items():
+        vx = pts[:, 0] - float(px)
+        vy = pts[:, 1] - float(py)
         if bool(np.any((vx == 0) & (vy == 0))):
             raise ValueError(f"the loop passes through the anchor of {g!r}")
         cross = vx[:-1] * vy[1:] - vy[:-1] * vx[1:]
@@ -373,7 +394,7 @@ def winding_by_angles(basis: HomotopyBasis, closed_polyline: Sequence[Point2]) -
             raise ValueError(f"the loop passes through the anchor of {g!r}")
         turns = float(np.arctan2(cross, dot).sum()) / (2 * math.pi)
         n = round(turns)
-        if abs(turns - n) > 1e-6:
+        if abs(turns - n) > 1e-6:  # pragma: no cover - only with a point almost on the loop
             raise ValueError(f"the loop passes through the anchor of {g!r} "
                              f"(it sweeps {turns:.6f} turns around it)")
         result[g] = int(n)
