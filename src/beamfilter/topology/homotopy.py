@@ -50,6 +50,7 @@ Examples
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -553,3 +554,245 @@ def invariants(graph: RegionGraph, word: Any, basepoint: Sequence[float], *,
         return invariant_set(walks, order, gens)
     klass, _ = _beam_basis_class(graph, word, x0, x1, chosen, b)
     return [word_invariants(klass, b.generators, order)]
+
+
+# --------------------------------------------------------------------------------------------
+# A loop of a given class, for pictures
+
+
+def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
+               basepoint: Sequence[float], basis: HomotopyBasis | None = None,
+               ) -> tuple[Point2, ...]:
+    """A loop at ``basepoint`` in the free space whose class is ``klass`` (no sensor word needed).
+
+    The free space is cut along thin strips around the imaginary rays into pieces; inside a
+    piece any path has the empty crossing word, and stepping across a ray between two pieces
+    reads one letter. For each generator, a shortest closed sequence of crossings from the
+    basepoint's piece that reads exactly that generator is searched (breadth first, over pieces
+    and reduced words); its loop is drawn through the pieces, and the loop of a word is the
+    concatenation of its letters' loops (reversed for an inverse letter). The result is
+    checked: its crossing word is ``klass``.
+
+    Raises
+    ------
+    HomotopySetError
+        If no such loop is found within the search limits (draw the class from a sensor word
+        instead: :meth:`HomotopyResult.representative_path`), or the basepoint lies on a ray.
+
+    Examples
+    --------
+    >>> from beamfilter.io.geojson import load_environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.graph.region_graph import region_graph
+    >>> from beamfilter.topology.basis import crossing_word
+    >>> g = region_graph(decompose(load_environment("examples/fig1.geojson")))
+    >>> loop = class_loop(g, "o1 o2^-1", (1, 1))
+    >>> loop[0] == loop[-1] == (1.0, 1.0), str(crossing_word(HomotopyBasis.of(g), loop))
+    (True, 'o1 o2^-1')
+    """
+    from beamfilter.topology.basis import crossing_word
+    from beamfilter.topology.homotopy_set import HomotopySetError
+
+    b = basis if basis is not None else HomotopyBasis.of(graph)
+    w = _as_word(klass)
+    x0 = (float(basepoint[0]), float(basepoint[1]))
+    graph.decomposition.locate(*x0)
+    cut = _CutSpace(graph.decomposition.environment, b)
+    home = cut.piece_of(x0)
+    loops: dict[str, list[Point2]] = {}
+    out: list[Point2] = [x0]
+    for g, e in w.letters:
+        if g not in loops:
+            loops[g] = cut.generator_loop(home, x0, g)
+        piece = loops[g] if e > 0 else loops[g][::-1]
+        out.extend(piece[1:])
+    loop = tuple(out)
+    if crossing_word(b, loop) != w:  # pragma: no cover - guards the construction
+        raise HomotopySetError(f"could not draw a loop of class {w}")
+    return loop
+
+
+class _CutSpace:
+    """The free space cut along thin strips around the imaginary rays, and its crossings."""
+
+    #: Search limits of :meth:`generator_loop`: longest intermediate word, states visited.
+    MAX_WORD = 12
+    MAX_STATES = 200_000
+
+    def __init__(self, env: Any, basis: HomotopyBasis) -> None:
+        import shapely
+        from shapely.geometry import LineString
+
+        self.basis = basis
+        free = env.free_space
+        top = env.wall.bounds[3] + env.diameter
+        self.width = max(50 * env.tolerance, 2e-4 * env.diameter)
+        self.rays = {g: LineString([basis.anchors[g], (basis.anchors[g][0], top)])
+                     for g in basis.generators}
+        strips = [r.buffer(self.width, cap_style="flat") for r in self.rays.values()]
+        cut = free.difference(shapely.union_all(strips)) if strips else free
+        self.pieces = [p for p in shapely.get_parts(cut) if p.area > 0]
+        self.tree = shapely.STRtree(self.pieces)
+        self.free = free
+        self._planners: dict[int, _Planner] = {}
+        self._crossings: list[tuple[int, int, int, Point2, Point2]] | None = None
+
+    def piece_of(self, p: Point2) -> int:
+        from shapely.geometry import Point
+
+        from beamfilter.topology.homotopy_set import HomotopySetError
+
+        hits = self.tree.query(Point(p), predicate="within")
+        if len(hits) == 0:
+            raise HomotopySetError(f"the point ({p[0]:g}, {p[1]:g}) lies on an imaginary ray; "
+                                   "move it a little")
+        return int(hits[0])
+
+    def crossings(self) -> list[tuple[int, int, int, Point2, Point2]]:
+        """``(from piece, to piece, letter, from point, to point)`` for every crossing site.
+
+        Letters are ``2j`` (generator ``j``, read crossing westwards) and ``2j + 1``; several
+        heights per ray piece, since the pieces beside a ray change where other rays start.
+        """
+        if self._crossings is not None:
+            return self._crossings
+        import shapely
+        from shapely.geometry import Point
+
+        anchor_ys = sorted(a[1] for a in self.basis.anchors.values())
+        out: list[tuple[int, int, int, Point2, Point2]] = []
+        for j, g in enumerate(self.basis.generators):
+            ray = self.rays[g]
+            ax = ray.coords[0][0]
+            for part in shapely.get_parts(ray.intersection(self.free)):
+                ys = sorted(c[1] for c in part.coords)
+                lo, hi = ys[0], ys[-1]
+                cuts = [lo] + [y for y in anchor_ys if lo < y < hi] + [hi]
+                heights = [lo + 0.02 * (hi - lo)] + [(u + v) / 2 for u, v in
+                                                     itertools.pairwise(cuts)]
+                for y in heights:
+                    east, west = (ax + 3 * self.width, y), (ax - 3 * self.width, y)
+                    pe = self.tree.query(Point(east), predicate="within")
+                    pw = self.tree.query(Point(west), predicate="within")
+                    if len(pe) and len(pw):
+                        out.append((int(pe[0]), int(pw[0]), 2 * j, east, west))
+                        out.append((int(pw[0]), int(pe[0]), 2 * j + 1, west, east))
+        self._crossings = out
+        return out
+
+    def planner(self, piece: int) -> _Planner:
+        if piece not in self._planners:
+            self._planners[piece] = _Planner(self.pieces[piece])
+        return self._planners[piece]
+
+    def generator_loop(self, home: int, x0: Point2, generator: str) -> list[Point2]:
+        """A loop from ``x0`` (in piece ``home``) whose crossing word is ``generator``."""
+        from collections import deque
+
+        from beamfilter.topology.homotopy_set import HomotopySetError
+
+        target = (2 * self.basis.generators.index(generator),)
+        by_piece: dict[int, list[int]] = {}
+        sites = self.crossings()
+        for k, site in enumerate(sites):
+            by_piece.setdefault(site[0], []).append(k)
+        start: tuple[int, tuple[int, ...]] = (home, ())
+        back: dict[tuple[int, tuple[int, ...]], tuple[Any, int] | None] = {start: None}
+        queue = deque([start])
+        goal = (home, target)
+        while queue and goal not in back and len(back) < self.MAX_STATES:
+            piece, word = queue.popleft()
+            for k in by_piece.get(piece, ()):
+                _, nxt, letter, _, _ = sites[k]
+                red = word[:-1] if word and word[-1] == letter ^ 1 else (*word, letter)
+                state = (nxt, red)
+                if len(red) <= self.MAX_WORD and state not in back:
+                    back[state] = ((piece, word), k)
+                    queue.append(state)
+        if goal not in back:
+            raise HomotopySetError(
+                f"found no loop from the basepoint around {generator} within the search limits "
+                "(the free space cut along the imaginary rays is too intricate here)")
+        used: list[int] = []
+        state = goal
+        while back[state] is not None:
+            prev, k = back[state]  # type: ignore[misc]
+            used.append(k)
+            state = prev
+        used.reverse()
+        out: list[Point2] = [x0]
+        here = home
+        for k in used:
+            _, nxt, _, a, bpt = sites[k]
+            out.extend(self.planner(here).path(out[-1], a)[1:])
+            out.append(bpt)
+            here = nxt
+        out.extend(self.planner(here).path(out[-1], x0)[1:])
+        return out
+
+
+class _Planner:
+    """Paths inside one polygon: a chain of triangles, pulled tight where segments fit."""
+
+    def __init__(self, polygon: Any) -> None:
+        import shapely
+
+        self.polygon = polygon
+        self.prepared = shapely.prepare(polygon) or polygon
+        tris = list(shapely.get_parts(shapely.constrained_delaunay_triangles(polygon)))
+        self.tris = tris
+        self.tree = shapely.STRtree(tris)
+        edges: dict[tuple[Point2, Point2], list[int]] = {}
+        for k, t in enumerate(tris):
+            c = [tuple(map(float, p)) for p in t.exterior.coords[:3]]
+            for i in range(3):
+                a, bb = c[i], c[(i + 1) % 3]
+                edges.setdefault((min(a, bb), max(a, bb)), []).append(k)
+        self.adj: dict[int, list[tuple[int, Point2]]] = {}
+        for (a, bb), ks in edges.items():
+            if len(ks) == 2:
+                mid = ((a[0] + bb[0]) / 2, (a[1] + bb[1]) / 2)
+                self.adj.setdefault(ks[0], []).append((ks[1], mid))
+                self.adj.setdefault(ks[1], []).append((ks[0], mid))
+
+    def _triangle(self, p: Point2) -> int:
+        from shapely.geometry import Point
+
+        hits = self.tree.query(Point(p), predicate="intersects")
+        if len(hits) == 0:  # pragma: no cover - points are checked to be in the polygon
+            raise ValueError(f"{p} is not in the polygon")
+        return int(hits[0])
+
+    def path(self, a: Point2, b: Point2) -> list[Point2]:
+        from collections import deque
+
+        from shapely.geometry import LineString
+
+        if self.polygon.covers(LineString([a, b])):
+            return [a, b]
+        start, goal = self._triangle(a), self._triangle(b)
+        back: dict[int, tuple[int, Point2] | None] = {start: None}
+        queue = deque([start])
+        while queue and goal not in back:
+            t = queue.popleft()
+            for u, mid in self.adj.get(t, ()):
+                if u not in back:
+                    back[u] = (t, mid)
+                    queue.append(u)
+        mids: list[Point2] = []
+        t = goal
+        while back.get(t) is not None:
+            prev, mid = back[t]  # type: ignore[misc]
+            mids.append(mid)
+            t = prev
+        chain = [a, *reversed(mids), b]
+        # pull tight: skip ahead as far as a straight segment stays inside the polygon
+        out = [chain[0]]
+        i = 0
+        while i < len(chain) - 1:
+            j = len(chain) - 1
+            while j > i + 1 and not self.polygon.covers(LineString([chain[i], chain[j]])):
+                j -= 1
+            out.append(chain[j])
+            i = j
+        return out
