@@ -744,7 +744,7 @@ class _Planner:
         self.tree = shapely.STRtree(tris)
         edges: dict[tuple[Point2, Point2], list[int]] = {}
         for k, t in enumerate(tris):
-            c = [tuple(map(float, p)) for p in t.exterior.coords[:3]]
+            c: list[Point2] = [(float(p[0]), float(p[1])) for p in t.exterior.coords[:3]]
             for i in range(3):
                 a, bb = c[i], c[(i + 1) % 3]
                 edges.setdefault((min(a, bb), max(a, bb)), []).append(k)
