@@ -9,7 +9,8 @@ Direction convention: crossing the first beam and then the second is a **positiv
 pair, the second and then the first a **negative** one. The virtual directed beam that replaces the
 pair (:func:`paired_environment`) lies on the first beam, keeps its id and label, and is oriented
 with the second beam on its left, so that, as for every directed beam, positive means from its right
-side to its left side.
+side to its left side. Other beams that end on the second beam are extended across the thin strip
+between the two, along their own line, so that they still end on the virtual beam.
 
 A raw word over the members' labels is turned into observations of the virtual beam by
 :func:`pair_word`: ``x y`` → ``x``, ``y x`` → ``x'`` (for a pair with first beam labelled ``x``).
@@ -23,9 +24,12 @@ records it in :attr:`PairedWord.unfinished`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from typing import Any
+
+from shapely.geometry import Point
 
 from beamfilter.environment import Beam, Environment, validate
 from beamfilter.errors import ParseError
@@ -148,21 +152,45 @@ def paired_environment(env: Environment) -> Environment:
     pairs = beam_pairs(env)
     if not pairs:
         return env
-    seconds = {p.second.id for p in pairs}
+    seconds = {p.second.id: p for p in pairs}
     firsts = {p.first.id: p for p in pairs}
+    reach = 16 * env.tolerance
     beams: list[Beam] = []
     for b in env.beams:
         if b.id in seconds:
             continue
         pair = firsts.get(b.id)
         if pair is None:
-            beams.append(b)
+            beams.append(_onto_first(b, pairs, reach))
             continue
         mid = ((pair.second.p[0] + pair.second.q[0]) / 2, (pair.second.p[1] + pair.second.q[1]) / 2)
         p, q = (b.p, b.q) if _side(b, mid) > 0 else (b.q, b.p)
         beams.append(replace(b, p=(float(p[0]), float(p[1])), q=(float(q[0]), float(q[1])),
                              directed=True, pair=None, ray=False))
     return validate(replace(env, beams=tuple(beams), resolved=False))
+
+
+def _onto_first(b: Beam, pairs: Iterable[BeamPair], reach: float) -> Beam:
+    """Move an end of ``b`` lying on a pair's second beam across the strip onto the first beam
+    (along ``b``'s own line), so that it still ends on the virtual beam."""
+    ends = [b.p, b.q]
+    for pair in pairs:
+        s2 = pair.second.segment
+        (ax, ay), (bx, by) = pair.first.p, pair.first.q
+        for k, end in enumerate(ends):
+            if s2.distance(Point(end)) > reach:
+                continue
+            (px, py), (qx, qy) = b.p, b.q
+            dx, dy = qx - px, qy - py
+            ex, ey = bx - ax, by - ay
+            den = dx * ey - dy * ex
+            if abs(den) < 1e-12 * math.hypot(dx, dy) * math.hypot(ex, ey):
+                continue  # parallel to the pair: nothing to extend to
+            t = ((ax - px) * ey - (ay - py) * ex) / den
+            ends[k] = (px + t * dx, py + t * dy)
+    if ends == [b.p, b.q]:
+        return b
+    return replace(b, p=ends[0], q=ends[1], ray=False)
 
 
 def pair_word(env: Environment, word: str | Iterable[Observation], *,

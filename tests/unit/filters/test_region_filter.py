@@ -190,3 +190,88 @@ def test_empty_word() -> None:
     run = RegionFilter(g, ["r2"]).run("")
     assert run.states == (RegionSet.of(["r2"]),) and run.consistent
     assert RegionFilter(g).run_codes([]).last_state == RegionSet.full(3)
+
+
+# --------------------------------------------------------------------------------------------
+# Paired beams (SPEC §6)
+
+
+def paired_env() -> Environment:
+    """Box 10 × 6; the pair x|y splits it at x = 5; z hangs off x on the left; w on the right."""
+    from beamfilter.environment import Obstacle
+
+    return Environment(
+        boundary=((0, 0), (10, 0), (10, 6), (0, 6)),
+        obstacles=(Obstacle("o", ((7, 3.5), (8, 3.5), (8, 4.5), (7, 4.5))),),
+        beams=(Beam("x", (4.9, 0), (4.9, 6), label="x", pair="y"),
+               Beam("y", (5.1, 0), (5.1, 6), label="y"),
+               Beam("z", (0, 3), (4.9, 3), label="z"),
+               Beam("w", (5.1, 2), (10, 2), label="w", directed=True)))
+
+
+def test_paired_environment_replaces_the_pair_by_one_directed_beam() -> None:
+    from beamfilter.filters.paired import beam_pairs, paired_environment
+
+    env = paired_env()
+    (pair,) = beam_pairs(env)
+    assert (pair.first.id, pair.second.id, pair.label) == ("x", "y", "x")
+    penv = paired_environment(env)
+    assert [b.id for b in penv.beams] == ["x", "z", "w"]
+    virtual = penv.beam("x")
+    assert virtual.directed and virtual.pair is None
+    # the second beam (x = 5.1) is on the virtual beam's left
+    (px, py), (qx, qy) = virtual.p, virtual.q
+    assert (qx - px) * (3 - py) - (qy - py) * (5.1 - px) > 0
+    d_raw, d_pair = decompose(env), decompose(penv)
+    assert len(d_raw.regions) == len(d_pair.regions) + 1  # the strip is gone
+    # crossing west to east (x then y) is the positive crossing of the virtual beam
+    from beamfilter.simulate import polyline_crossings
+
+    east = polyline_crossings(d_pair, [(3, 1), (6, 1)])
+    assert [str(c.observation) for c in east] == ["x"]
+    raw = polyline_crossings(d_raw, [(3, 1), (6, 1)])
+    assert [str(c.observation) for c in raw] == ["x", "y"]
+    assert paired_environment(corridor().decomposition.environment).beams == (
+        corridor().decomposition.environment.beams)
+
+
+def test_pair_word_conversions_and_errors() -> None:
+    from beamfilter.filters.paired import PairingError, pair_word
+
+    env = paired_env()
+    pw = pair_word(env, "z x y w w' y x z")
+    assert [str(o) for o in pw.word] == ["z", "x", "w", "w'", "x'", "z"]
+    assert pw.sources == (0, 2, 3, 4, 6, 7) and pw.unfinished is None
+    with pytest.raises(PairingError) as info:
+        pair_word(env, "x y y y")
+    assert (info.value.index, info.value.token) == (3, "y") and "half crossing" in str(info.value)
+    tolerant = pair_word(env, "x y y y", bounce=True)
+    assert [str(o) for o in tolerant.word] == ["x"]
+    assert [(h.label, h.index, h.back) for h in tolerant.half_crossings] == [("y", 2, 3)]
+    with pytest.raises(PairingError, match="between the paired beams") as info2:
+        pair_word(env, "x z", bounce=True)
+    assert info2.value.index == 1
+    ends = pair_word(env, "z x")
+    assert [str(o) for o in ends.word] == ["z"] and ends.unfinished is not None
+    assert ends.unfinished.index == 1 and ends.to_json()["unfinished"]["label"] == "x"
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_paired_filter_is_sound_on_simulated_paths(seed: int) -> None:
+    from beamfilter.filters.paired import pair_word, paired_environment
+    from beamfilter.simulate import simulate
+
+    env = paired_env()
+    d_raw = decompose(env)
+    d_pair = decompose(paired_environment(env))
+    sim = simulate(d_raw, 14, seed=seed)
+    pw = pair_word(env, sim.word, bounce=True)
+    truth = [d_pair.locate(*d_raw.regions[d_raw.index_of(sim.regions[s + 1])].sample).index
+             for s in pw.sources]
+    start = d_pair.locate(*sim.path[0]).index
+    run = RegionFilter(region_graph(d_pair)).run(pw.word)
+    assert run.consistent
+    assert start in run.states[0]
+    assert all(r in s for s, r in zip(run.states[1:], truth, strict=True))
+    if pw.unfinished is None:
+        assert d_pair.locate(*sim.path[-1]).index in run.final
