@@ -1,16 +1,340 @@
-"""Placeholder until this command group lands; registers nothing."""
+"""Commands on paths up to homotopy: ``homotopy`` and ``winding`` (SPEC §8–9).
+
+``beamfilter homotopy ENV WORD --basepoint X,Y [--end X,Y] [--method M]
+(--count | --check "o1 o2^-1" | --check-path FILE | --list N) [--json]`` answers questions
+about the set of homotopy classes of the paths that produced the word; ``beamfilter winding ENV
+WORD --basepoint X,Y [--end X,Y] [--order d] [--json]`` lists the possible winding vectors (and
+with ``--order 2`` or more the higher invariants). ``beamfilter plot ENV --class C --basepoint
+X,Y -o FILE`` draws a loop of class ``C`` (:func:`draw_class`). See docs/homotopy.md.
+"""
 
 from __future__ import annotations
 
+import json as _json
 from pathlib import Path
 from typing import Any
 
 import typer
+from rich.console import Console
+from rich.table import Table
+
+from beamfilter.cli.common import (
+    EXIT_IMPOSSIBLE,
+    Loaded,
+    handles_errors,
+    load,
+    parse_point,
+    print_json,
+    read_text_arg,
+    stderr,
+    stdout,
+)
+from beamfilter.environment import Point2
+from beamfilter.errors import BeamfilterError, InconsistentWordError
+
+ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
+WORD = typer.Argument(..., help="Sensor word, e.g. \"a b' c\" ('-' for standard input).")
+METHOD_HELP = "auto, perfect, forest or general (auto: the fastest that applies)."
+
+#: Classes listed in the JSON of --count, --check and --check-path (--list N sets its own).
+JSON_LIMIT = 100
 
 
 def register(app: typer.Typer) -> None:
-    """No commands yet."""
+    app.command()(homotopy)
+    app.command()(winding)
 
 
-def draw_class(loaded: Any, klass: str, basepoint: Any, output: Path) -> None:
-    raise NotImplementedError("homotopy classes are not built yet")
+class _Impossible(BeamfilterError):
+    """Raised inside a command to end with exit code 3."""
+
+
+def _word_text(word: str) -> str:
+    return read_text_arg(word).strip()
+
+
+def _read_polyline(path: Path) -> list[Point2]:
+    try:
+        data = _json.loads(path.read_text())
+    except _json.JSONDecodeError as exc:
+        raise BeamfilterError(f"{path}: not JSON ({exc.msg} at line {exc.lineno})") from None
+    if isinstance(data, dict) and "path" in data:  # the output of `beamfilter simulate --json`
+        data = data["path"]
+    try:
+        pts = [(float(p[0]), float(p[1])) for p in data]
+    except (TypeError, ValueError, IndexError):
+        raise BeamfilterError(f"{path}: expected a polyline [[x, y], ...]") from None
+    if not pts:
+        raise BeamfilterError(f"{path}: the polyline has no points")
+    return pts
+
+
+def _note_sufficiency(result: Any) -> None:
+    """Explain on stderr what an insufficient environment leaves open."""
+    if result.sufficient:
+        return
+    where = "; ".join(f"{r} encloses {', '.join(o)}" for r, o in result.enclosing.items())
+    if result.undetermined:
+        stderr.print(
+            f"note: the environment is not sufficient ({where}). The body may have been in "
+            f"{', '.join(result.visited)}, so it may have circled "
+            f"{', '.join(result.undetermined)} unseen: the classes listed are those of the "
+            "sample-path loops (each possible, but not all possible classes), and only the "
+            "letters of the other obstacles are determined.", highlight=False)
+    else:
+        stderr.print(f"note: the environment is not sufficient ({where}), but no path "
+                     "producing this word visits those regions: the classes are exact.",
+                     highlight=False)
+
+
+@handles_errors
+def homotopy(
+    env: str = ENV,
+    word: str = WORD,
+    basepoint: str | None = typer.Option(
+        None, help="Start (and end) point X,Y of the loop; without it, classes are grouped "
+                   "by start and end region."),
+    end: str | None = typer.Option(None, help="End point X,Y of an open path (closed by the "
+                                              "straight segment back to the basepoint)."),
+    method: str = typer.Option("auto", help=METHOD_HELP),
+    count: bool = typer.Option(False, "--count", help="Print the number of classes."),
+    check: str | None = typer.Option(None, help="Is this class possible? (\"o1 o2^-1\", \"1\")"),
+    check_path: Path | None = typer.Option(None, "--check-path",
+                                           help="Is the class of this polyline (JSON "
+                                                "[[x, y], ...]) possible?"),
+    list_: int | None = typer.Option(None, "--list", min=0,
+                                     help="List the first N classes in shortlex order."),
+    plot: Path | None = typer.Option(None, help="Also draw a representative path of the "
+                                                "first listed (or checked) class."),
+    json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """The possible homotopy classes of the paths that produced WORD (SPEC §8)."""
+    from beamfilter.topology.homotopy import homotopy_classes, homotopy_classes_by_regions
+
+    modes = sum([count, check is not None, check_path is not None, list_ is not None])
+    if modes > 1:
+        raise typer.BadParameter("give only one of --count, --check, --check-path, --list")
+    loaded = load(env)
+    text = _word_text(word)
+    if basepoint is None:
+        if check is not None or check_path is not None or end is not None:
+            raise typer.BadParameter("--check, --check-path and --end need --basepoint X,Y")
+        groups = homotopy_classes_by_regions(loaded.graph, text)
+        _print_groups(loaded, groups, list_, json)
+        return
+    x0 = parse_point(basepoint, "--basepoint")
+    x1 = parse_point(end, "--end") if end is not None else None
+    try:
+        result = homotopy_classes(loaded.graph, text, x0, end=x1, method=method)
+    except InconsistentWordError as exc:
+        stderr.print(f"[bold red]impossible:[/] {exc}", highlight=False)
+        if json:
+            print_json({"possible": False, "reason": str(exc), "count": 0, "classes": []})
+        raise typer.Exit(EXIT_IMPOSSIBLE) from None
+    if not json:
+        _note_sufficiency(result)
+    if check is not None or check_path is not None:
+        if check_path is not None:
+            polyline = _read_polyline(check_path)
+            klass = result.classes.path_class(polyline)
+        else:
+            from beamfilter.topology.freegroup import FreeWord
+
+            klass = FreeWord.parse(check or "")
+        answer = result.check(klass)
+        if plot is not None and answer == "possible":
+            _draw_representative(loaded, result, [klass], plot)
+        if json:
+            doc = result.to_json(JSON_LIMIT)
+            doc["check"] = {"class": klass.to_json(), "answer": answer}
+            print_json(doc)
+        else:
+            stdout.print(answer)
+        if answer == "impossible":
+            raise typer.Exit(EXIT_IMPOSSIBLE)
+        return
+    limit = list_ if list_ is not None else JSON_LIMIT
+    if plot is not None and result.count():
+        _draw_representative(loaded, result, list(result.classes.enumerate(max(1, limit or 1))),
+                             plot)
+    if json:
+        print_json(result.to_json(limit))
+        return
+    if list_ is None:
+        stdout.print(str(result.count()))
+        return
+    for w in result.classes.enumerate(list_):
+        stdout.print(str(w))
+    shown = min(list_, result.count())
+    if shown < result.count():
+        stderr.print(f"({shown} of {result.count()} classes shown)")
+
+
+def _print_groups(loaded: Loaded, groups: dict[tuple[str, str], Any], list_: int | None,
+                  json: bool) -> None:
+    from beamfilter.topology.basis import HomotopyBasis
+
+    limit = list_ if list_ is not None else JSON_LIMIT
+    if json:
+        basis = HomotopyBasis.of(loaded.graph)
+        print_json({
+            "sufficient": loaded.decomposition.sufficient,
+            "basis": basis.to_json(),
+            "count": sum(r.count() for r in groups.values()),
+            "groups": [{"start": s, "end": t, "count": r.count(),
+                        "classes": r.classes.to_json(limit),
+                        "determined": r.determined,
+                        "undetermined": list(r.undetermined)}
+                       for (s, t), r in groups.items()],
+        })
+        return
+    stdout.print("classes by start and end region (paths closed between their sample points):")
+    table = Table()
+    for col in ("start", "end", "count", "classes"):
+        table.add_column(col)
+    for (s, t), r in groups.items():
+        shown = [str(w) for w in r.classes.enumerate(list_ if list_ is not None else 5)]
+        more = " …" if len(shown) < r.count() else ""
+        table.add_row(s, t, str(r.count()), ", ".join(shown) + more)
+    stdout.print(table)
+    if not loaded.decomposition.sufficient:
+        stderr.print("note: the environment is not sufficient; see --json for the "
+                     "undetermined obstacles of each group", highlight=False)
+
+
+def _draw_representative(loaded: Loaded, result: Any, classes: list[Any], output: Path) -> None:
+    from beamfilter.plotting import plot_environment, save_figure
+
+    paths = [result.representative_path(w) for w in classes[:6]]
+    ax = plot_environment(loaded.decomposition, path=paths[0],
+                          title=f"class {classes[0]}" if len(paths) == 1 else
+                          f"{len(paths)} classes: " + ", ".join(str(w) for w in classes[:6]))
+    for p in paths[1:]:
+        ax.plot([q[0] for q in p], [q[1] for q in p], lw=1.0, alpha=0.7, zorder=9)
+    _draw_rays(ax, loaded)
+    save_figure(ax, str(output))
+    stderr.print(f"wrote {output}")
+
+
+def _draw_rays(ax: Any, loaded: Loaded) -> None:
+    """The imaginary rays of SPEC §8, dashed, with their obstacle ids."""
+    from beamfilter.topology.basis import HomotopyBasis
+
+    basis = HomotopyBasis.of(loaded.graph)
+    top = ax.get_ylim()[1]
+    for g in basis.generators:
+        x, y = basis.anchors[g]
+        ax.plot([x, x], [y, top], ls="--", lw=0.8, color="#777777", zorder=2)
+        ax.annotate(g, (x, y), fontsize=7, color="#444444", ha="left", va="bottom", zorder=8)
+
+
+@handles_errors
+def winding(
+    env: str = ENV,
+    word: str = WORD,
+    basepoint: str = typer.Option(..., help="Start (and end) point X,Y of the loop."),
+    end: str | None = typer.Option(None, help="End point X,Y of an open path."),
+    order: int = typer.Option(1, min=1, help="Also the Magnus invariants up to this degree "
+                                             "(2: order-2 winding numbers c_ij)."),
+    method: str = typer.Option("auto", help=METHOD_HELP),
+    json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """The possible winding vectors of the loops that produced WORD (SPEC §9)."""
+    from beamfilter.topology.homotopy import winding_vectors
+
+    loaded = load(env)
+    x0 = parse_point(basepoint, "--basepoint")
+    x1 = parse_point(end, "--end") if end is not None else None
+    try:
+        result = winding_vectors(loaded.graph, _word_text(word), x0, end=x1, method=method,
+                                 order=order)
+    except InconsistentWordError as exc:
+        stderr.print(f"[bold red]impossible:[/] {exc}", highlight=False)
+        if json:
+            print_json({"possible": False, "reason": str(exc), "vectors": []})
+        raise typer.Exit(EXIT_IMPOSSIBLE) from None
+    if json:
+        print_json(result.to_json())
+        return
+    if result.undetermined:
+        stderr.print(f"note: the winding numbers around {', '.join(result.undetermined)} are "
+                     "not determined (a region the body may have visited encloses them); the "
+                     "others are exact.", highlight=False)
+    gens = result.generators
+    if order < 2:
+        stdout.print(f"{len(result.vectors)} possible winding vector(s):")
+        table = Table()
+        for g in gens:
+            table.add_column(g, justify="right")
+        for v in result.vectors:
+            table.add_row(*(str(v[g]) for g in gens))
+        stdout.print(table)
+        return
+    assert result.invariants is not None
+    stdout.print(f"{len(result.invariants)} possible combination(s) of invariants:")
+    table = Table()
+    pairs = [f"{a} {b}" for i, a in enumerate(gens) for b in gens[i + 1:]]
+    for g in gens:
+        table.add_column(g, justify="right")
+    for p in pairs:
+        table.add_column(f"c({p})", justify="right")
+    if order >= 3:
+        table.add_column(f"other coefficients up to degree {order}")
+    for inv in result.invariants:
+        row = [str(inv["winding"][g]) for g in gens] + [str(inv["order2"][p]) for p in pairs]
+        if order >= 3:
+            rest = {m: c for m, c in inv["magnus"].items() if len(m.split()) >= 3}
+            row.append(", ".join(f"{m}: {c}" for m, c in rest.items()) or "—")
+        table.add_row(*row)
+    stdout.print(table)
+
+
+def draw_class(loaded: Loaded, klass: str, basepoint: Point2, output: Path) -> None:
+    """Draw a loop at ``basepoint`` of homotopy class ``klass`` (``beamfilter plot --class``).
+
+    The loop is built from the class alone (no sensor word): see
+    :func:`beamfilter.topology.homotopy.class_loop`. The imaginary rays are drawn dashed.
+    """
+    from beamfilter.plotting import plot_environment, save_figure
+    from beamfilter.topology.freegroup import FreeWord
+    from beamfilter.topology.homotopy import class_loop
+
+    w = FreeWord.parse(klass)
+    loop = class_loop(loaded.graph, w, basepoint)
+    ax = plot_environment(loaded.decomposition, path=loop, title=f"a loop of class {w}")
+    _draw_rays(ax, loaded)
+    save_figure(ax, str(output))
+
+
+def demo(console: Console, outdir: Path) -> None:
+    """The homotopy section of ``make demo``: the paper's Fig. 19 and an ambiguous fixture."""
+    from beamfilter.topology.homotopy import homotopy_classes, invariants
+
+    examples = Path(__file__).resolve().parents[3] / "examples"
+    console.rule("Paths up to homotopy and winding numbers (SPEC §8–9)")
+    perfect = load(str(examples / "perfect.geojson"))
+    fig19 = "a b a' b'"
+    r = homotopy_classes(perfect.graph, fig19, (0.5, 0.5))
+    inv = invariants(perfect.graph, fig19, (0.5, 0.5), order=2)[0]
+    console.print(f"perfect.geojson, word [bold]{fig19}[/] (the paper's Fig. 19), method "
+                  f"{r.method}: class [bold]{next(iter(r.classes))}[/], winding "
+                  f"{inv['winding']}, order-2 c(o1 o2) = {inv['order2']['o1 o2']}")
+    amb = load(str(examples / "ambiguous.geojson"))
+    word = " ".join(["a"] * 24)
+    r = homotopy_classes(amb.graph, word, (13, 7))
+    assert r.walks is not None
+    console.print(f"ambiguous.geojson, word a^24: {r.walks.walk_count():,} walks of G, "
+                  f"{r.count():,} distinct classes, held by a {r.classes.states}-state "
+                  f"automaton; shortest: {r.classes.shortest()}")
+    out = outdir / "homotopy_ambiguous.png"
+    classes = list(r.classes.enumerate(4))[1:4]
+    _draw_representative(amb, r, classes, out)
+    ins = load(str(examples / "insufficient.geojson"))
+    r = homotopy_classes(ins.graph, "b' b", (1, 4))
+    console.print(f"insufficient.geojson, word b' b from (1, 4): sufficient={r.sufficient}, "
+                  f"undetermined obstacles {list(r.undetermined)}; classes through sample "
+                  f"paths {[str(w) for w in r.classes]}, determined part "
+                  f"{[str(w) for w in r.determined_classes]}")
+    loop_out = outdir / "homotopy_class_fig1.png"
+    draw_class(load(str(examples / "fig1.geojson")), "o1 o2^-1", (1, 1), loop_out)
+    console.print(f"pictures: {out}, {loop_out}")
