@@ -163,7 +163,7 @@ def _region_index(d: Decomposition, region_id: str) -> int:
 
 
 def ring_environment(k: int = 3, *, size: float = 10.0, hole: float = 4.0,
-                     directed: bool = False) -> Environment:
+                     directed: bool = False, labels: int | None = None) -> Environment:
     """A ring of ``k`` rooms around one square obstacle, cut by ``k`` beams (paper Fig. 11 for 3).
 
     The beams run radially from the obstacle to the wall, labelled ``a``, ``b``, … (``b1``,
@@ -177,15 +177,23 @@ def ring_environment(k: int = 3, *, size: float = 10.0, hole: float = 4.0,
         Side of the square wall and of the central obstacle.
     directed
         Make every beam directed.
+    labels
+        Use only this many distinct labels, repeating around the ring (``2``: ``a b a b …``),
+        so that beams are indistinguishable; default one label per beam.
 
     Examples
     --------
     >>> from beamfilter.geometry.decomposition import decompose
     >>> len(decompose(ring_environment(5)).regions)
     5
+    >>> [b.label for b in ring_environment(5, labels=2).beams]
+    ['a', 'b', 'a', 'b', 'a']
     """
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise BeamfilterError(f"a ring needs a positive number of beams, got {k!r}")
+    n_labels = k if labels is None else labels
+    if isinstance(n_labels, bool) or not isinstance(n_labels, int) or n_labels < 1:
+        raise BeamfilterError(f"labels must be a positive integer, got {labels!r}")
     c = size / 2
     h = hole / 2
     wall = ((0.0, 0.0), (size, 0.0), (size, size), (0.0, size))
@@ -198,6 +206,7 @@ def ring_environment(k: int = 3, *, size: float = 10.0, hole: float = 4.0,
         scale = max(abs(u), abs(v))
         p = (c + h * u / scale, c + h * v / scale)
         q = (c + c * u / scale, c + c * v / scale)
-        label = chr(ord("a") + j) if k <= 26 else f"b{j + 1}"
-        beams.append(Beam(label, p, q, label=label, directed=directed))
+        i = j % n_labels
+        label = chr(ord("a") + i) if n_labels <= 26 else f"b{i + 1}"
+        beams.append(Beam(f"beam{j + 1}", p, q, label=label, directed=directed))
     return validate(Environment(boundary=wall, obstacles=(obstacle,), beams=tuple(beams)))
