@@ -69,8 +69,20 @@ def _draw(rng: np.random.Generator, kind: EnvironmentKind, bounded: bool, max_ob
     disjoint = kind in ("ddd", "sufficient_ddd")
     if kind == "sufficient_ddd":
         for o in obstacles:
-            start, tilt = _upward_start(rng, o)
-            segments.append((start, (start[0] + tilt, start[1] + 1.0), True))
+            # joining rays must stay disjoint from each other (DDD); their full length is
+            # checked, which is conservative where a ray would stop at an obstacle first
+            for attempt in range(30):
+                start, tilt = _upward_start(rng, o)
+                if attempt >= 10:
+                    tilt = 0.0
+                ray = (start, (start[0] + tilt, start[1] + 1.0), True)
+                line = _ray_line(ray[0], ray[1], shapes)
+                if all(line.distance(_ray_line(a, b, shapes)) >= _NEAR
+                       for a, b, _ in segments):
+                    segments.append(ray)
+                    break
+            else:
+                raise InvalidEnvironmentError(o.id, "no disjoint upward ray")
     n_beams = int(rng.integers(1, max_beams + 1))
     tries = 0
     while len(segments) < n_beams + (len(obstacles) if kind == "sufficient_ddd" else 0):
