@@ -271,7 +271,8 @@ def sequences(
             for s in seqs:
                 stdout.out(" ".join(s))
             if list_n is not None and len(seqs) == list_n and list_n < h.count():
-                stderr.print(f"(first {list_n} of {_short(h.count())} sequences)")
+                stderr.print(f"(first {list_n} of {_short(h.count())} sequences)",
+                             soft_wrap=True)
     else:
         _smooth(h, json)
 
@@ -355,7 +356,7 @@ def landmarks(
         stdout.out(text)
     else:
         stderr.print(f"wrote {output}: {len(env.beams)} beams, {len(env.labels)} labels, "
-                     f"{n_regions} regions")
+                     f"{n_regions} regions", soft_wrap=True, highlight=False)
 
 
 # --------------------------------------------------------------------------------------------

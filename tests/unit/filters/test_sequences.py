@@ -195,3 +195,35 @@ def test_counter_after_an_impossible_observation() -> None:
     assert counter.update(Observation("b")) == 0 and counter.steps == 3
     assert sum(counter.last_counts.values()) >= 1 and start == 1
     assert counter.state == RegionSet()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sample_path_spells_the_word_through_a_possible_sequence(seed: int) -> None:
+    from beamfilter.simulate import polyline_crossings, simulate
+
+    g = GRAPHS[0]  # fig3b: obstacles, indistinguishable beams
+    d = g.decomposition
+    sim = simulate(d, 10, seed=seed)
+    h = PossibleSequences(g, sim.word)
+    seq, path = h.sample_path(seed=seed)
+    assert h.contains(seq)
+    crossings = polyline_crossings(d, path)
+    assert tuple(c.observation for c in crossings) == sim.word
+    assert d.locate(*path[0]).id == seq[0] and d.locate(*path[-1]).id == seq[-1]
+    seq2, path2 = h.sample_path(seed=seed, start=sim.path[0])
+    assert path2[0] == sim.path[0] and seq2[0] == sim.regions[0]
+    assert tuple(c.observation for c in polyline_crossings(d, path2)) == sim.word
+
+
+def test_sample_path_refuses_bounces_and_bad_starts() -> None:
+    g = grid(1)
+    h = PossibleSequences(g, [Observation("h")], bounce=True)
+    stays = [s for s in h.enumerate() if s[0] == s[1]]
+    assert stays  # bounce sequences exist ...
+    with pytest.raises(FilterError):
+        for seed in range(50):  # ... and drawing one cannot be turned into a path
+            h.sample_path(seed=seed)
+    plain = PossibleSequences(g, [Observation("h")], ["r1"])
+    far = g.decomposition.regions[3].sample
+    with pytest.raises(FilterError, match="no possible sequence starts"):
+        plain.sample_path(start=far)
