@@ -191,9 +191,9 @@ class BodyProduct:
                     f"observation code {c} is out of range 0..{len(g.alphabet) - 1}")
             return c
         if isinstance(observation, str):
-            c = self._symbol_codes.get(observation)
-            if c is not None:
-                return c
+            found = self._symbol_codes.get(observation)
+            if found is not None:
+                return found
         elif isinstance(observation, Observation) and observation in g.code:
             return g.code[observation]
         known = ", ".join(str(o) for o in g.alphabet) or "none"
