@@ -1,0 +1,115 @@
+"""The SQLite state file: idempotent logging, persistent seq numbers, checkpoints, binding."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from beamfilter.io.logs import Event
+from beamfilter.io.sources import Received, Rejected
+from beamfilter.live.store import StateFileError, Store
+
+
+def _rx(label: str, seq: int | None = None, source: str = "s") -> tuple[Received, str]:
+    return Received(Event(label, seq=seq, source=source), 1.0, "here"), label
+
+
+def test_wal_mode_and_schema(tmp_path: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    assert store.db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert store.meta("schema") == "1"
+    store.close()
+
+
+def test_same_source_and_seq_is_logged_once(tmp_path: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    store.bind("{}", {})
+    first = store.write([_rx("a", 5), _rx("b", 6), _rx("a", 5)], [])
+    assert first[0] is not None and first[1] is not None and first[2] is None
+    again = store.write([_rx("a", 5), _rx("a", 5, source="other")], [])
+    assert again[0] is None and again[1] is not None
+    assert store.counts() == {"events": 3, "rejected": 0, "duplicates": 2}
+    rows = store.db.execute("SELECT source, seq, observation FROM events ORDER BY id").fetchall()
+    assert rows == [("s", 5, "a"), ("s", 6, "b"), ("other", 5, "a")]
+
+
+def test_assigned_seqs_continue_after_reopening(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    store = Store(path)
+    store.write([_rx("a"), _rx("b"), _rx("a", 10), _rx("c")], [])
+    store.close()
+    store = Store(path)
+    store.write([_rx("d")], [])
+    seqs = [r[0] for r in store.db.execute("SELECT seq FROM events ORDER BY id")]
+    assert seqs == [0, 1, 10, 11, 12]
+
+
+def test_rejected_inputs_with_a_replay_key_are_logged_once(tmp_path: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    bad = Rejected("f", "line 3", "xx", "not JSON", 0.0, replay_key="line 3")
+    noise = Rejected("serial", "byte 9", "ff ff", "garbage", 0.0, count=2)
+    store.write([], [bad, noise])
+    assert [r.position for r in store.last_rejected] == ["line 3", "byte 9"]
+    store.write([], [bad, noise])
+    assert [r.position for r in store.last_rejected] == ["byte 9"]
+    assert store.counts()["rejected"] == 1 + 2 + 2
+    assert store.rejected_by_reason() == {"not JSON": 1, "garbage": 4}
+
+
+def test_checkpoint_and_replay_tail(tmp_path: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    ids = store.write([_rx("a", k) for k in range(5)], [])
+    assert store.load_checkpoint() is None
+    store.save_checkpoint(ids[2], {"x": 1}, flags=[(ids[1], "impossible")])
+    assert store.load_checkpoint() == (ids[2], {"x": 1})
+    assert [e.seq for e in store.events_after(ids[2])] == [3, 4]
+    assert [e.flag for e in store.events_after(0)] == [None, "impossible", None, None, None]
+    assert [e.seq for e in store.events_after(0, batch=2)] == [0, 1, 2, 3, 4]
+    assert [e.seq for e in store.latest_events(2)] == [3, 4]
+
+
+def test_binding_to_another_environment_or_settings_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    store = Store(path)
+    store.bind('{"env": 1}', {"policy": "reset"})
+    store.bind('{"env": 1}', {"policy": "reset"})  # the same: fine
+    with pytest.raises(StateFileError, match="another environment"):
+        store.bind('{"env": 2}', {"policy": "reset"})
+    with pytest.raises(StateFileError, match="policy"):
+        store.bind('{"env": 1}', {"policy": "skip"})
+    assert store.environment_text() == '{"env": 1}'
+
+
+def test_readonly_and_foreign_files(tmp_path: Path) -> None:
+    with pytest.raises(StateFileError, match="does not exist"):
+        Store(tmp_path / "missing.sqlite", readonly=True)
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"this is not sqlite at all" * 100)
+    with pytest.raises(StateFileError, match="not a beamfilter state file"):
+        Store(junk)
+    other = tmp_path / "other.sqlite"
+    sqlite3.connect(other).execute("CREATE TABLE t (x)").connection.commit()
+    with pytest.raises(StateFileError, match="tables missing"):
+        Store(other, readonly=True)
+    path = tmp_path / "s.sqlite"
+    Store(path).write([_rx("a", 1)], [])
+    ro = Store(path, readonly=True)
+    assert ro.counts()["events"] == 1
+    with pytest.raises(sqlite3.OperationalError):
+        ro.write([_rx("b", 2)], [])
+    with pytest.raises(StateFileError, match="synchronous"):
+        Store(None, synchronous="OFF")
+
+
+def test_a_failed_batch_leaves_nothing_behind(tmp_path: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    store.write([_rx("a")], [])
+    store.db.execute("CREATE TRIGGER no_c BEFORE INSERT ON events WHEN NEW.label = 'c' "
+                     "BEGIN SELECT RAISE(ABORT, 'refused'); END")
+    with pytest.raises(sqlite3.IntegrityError):
+        store.write([_rx("b"), _rx("c")], [])
+    assert store.counts()["events"] == 1
+    store.write([_rx("d")], [])
+    assert [r[0] for r in store.db.execute("SELECT seq FROM events ORDER BY id")] == [0, 1]

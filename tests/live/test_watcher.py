@@ -1,0 +1,193 @@
+"""The watcher against the offline filter: same state, the truth inside, nothing lost or applied
+twice across restarts, and a documented policy for impossible events."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from live_helpers import example
+
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.geometry.decomposition import decompose
+from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.io.logs import event_from_observation, format_event
+from beamfilter.io.sources import open_source
+from beamfilter.io.words import Alphabet
+from beamfilter.live.store import Store
+from beamfilter.live.tracker import Tracker, TrackerError
+from beamfilter.live.watcher import Watcher, WatcherSettings, format_count, offline_state
+from beamfilter.observation import Observation
+from beamfilter.simulate import simulate
+from strategies import environments
+
+
+def _write_log(path: Path, word, alphabet: Alphabet, *, mode: str = "w") -> None:
+    with path.open(mode) as fh:
+        for o in word:
+            fh.write(format_event(event_from_observation(o, alphabet)) + "\n")
+
+
+def _watch(graph: RegionGraph, log: Path, state: Path | None, **kw) -> Watcher:
+    alphabet = Alphabet.of(graph.decomposition.environment)
+    w = Watcher(graph, open_source(f"file:{log}", alphabet=alphabet), Store(state), **kw)
+    w.run()
+    return w
+
+
+@settings(max_examples=15)
+@given(env=environments(), seed=st.integers(0, 10_000))
+def test_watching_a_log_gives_the_offline_filter_and_contains_the_truth(
+        tmp_path_factory: pytest.TempPathFactory, env, seed: int) -> None:
+    d = decompose(env)
+    g = region_graph(d)
+    sim = simulate(d, 25, seed=seed)
+    folder = tmp_path_factory.mktemp("w")
+    _write_log(folder / "log.jsonl", sim.word, Alphabet.of(env))
+    w = _watch(g, folder / "log.jsonl", folder / "s.sqlite")
+    snap = w.snapshot()
+    offline = RegionFilter(g).run(sim.word)
+    assert snap["possible"] == list(offline.final.ids)
+    assert sim.regions[-1] in snap["possible"]
+    assert snap["events"] == len(sim.word) and snap["consistent"]
+    assert int(snap["sequences"]) == PossibleSequences(g, sim.word).count()
+
+
+@settings(max_examples=15)
+@given(env=environments(), seed=st.integers(0, 10_000), data=st.data())
+def test_a_crash_anywhere_then_a_restart_loses_and_repeats_nothing(
+        tmp_path_factory: pytest.TempPathFactory, env, seed: int, data: st.DataObject) -> None:
+    d = decompose(env)
+    g = region_graph(d)
+    alphabet = Alphabet.of(env)
+    sim = simulate(d, 25, seed=seed)
+    n = len(sim.word)
+    cut = data.draw(st.integers(0, n), label="events before the crash")
+    saved = data.draw(st.integers(0, cut), label="events covered by the last checkpoint")
+    folder = tmp_path_factory.mktemp("c")
+    log, state = folder / "log.jsonl", folder / "s.sqlite"
+    _write_log(log, sim.word[:cut], alphabet)
+    # the first run logs `cut` events but saves its state only after `saved` of them, then
+    # dies without a word (no final checkpoint): what kill -9 leaves behind
+    w = Watcher(g, open_source(f"file:{log}", alphabet=alphabet), Store(state),
+                checkpoint_every=10**9)
+    items = w.source.poll(0.0)
+    w.process(items[:saved])
+    if saved:
+        w.checkpoint()
+    w.process(items[saved:])
+    w.store.db.close()
+    # the log grows, and a new watcher reads the whole file again
+    _write_log(log, sim.word[cut:], alphabet, mode="a")
+    again = _watch(g, log, state)
+    assert again.replayed == cut - saved
+    assert again.duplicates == cut
+    offline = RegionFilter(g).run(sim.word)
+    assert again.snapshot()["possible"] == list(offline.final.ids)
+    assert again.tracker.applied == n == again.snapshot()["events"]
+    rows = again.store.db.execute("SELECT seq FROM events ORDER BY id").fetchall()
+    assert [r[0] for r in rows] == list(range(n))
+    assert int(again.snapshot()["sequences"]) == PossibleSequences(g, sim.word).count()
+    ro = Store(state, readonly=True)
+    assert offline_state(g, ro)["possible"] == list(offline.final.ids)
+
+
+def _reference(g: RegionGraph, word, policy: str) -> tuple[set[int], int]:
+    """The policies computed straight from G's edge list, without the filter's kernels."""
+    everywhere = set(range(g.n_regions))
+    state = set(everywhere)
+    impossible = 0
+    for o in word:
+        nxt = {v for u in state for v in g.successors(u, o)}
+        if not nxt:
+            impossible += 1
+            nxt = {v for u in everywhere for v in g.successors(u, o)} if policy == "reset" \
+                else state
+        state = nxt
+    return state, impossible
+
+
+@settings(max_examples=25)
+@given(env=environments(), data=st.data(), policy=st.sampled_from(["reset", "skip"]))
+def test_impossible_events_follow_the_policy(env, data: st.DataObject, policy: str) -> None:
+    g = region_graph(decompose(env))
+    word = data.draw(st.lists(st.sampled_from(g.alphabet), max_size=30), label="word")
+    t = Tracker(g, policy=policy)
+    flagged = [t.apply(o).impossible for o in word]
+    state, impossible = _reference(g, word, policy)
+    assert set(t.state) == state and t.impossible == impossible == sum(flagged)
+    assert t.consistent == (impossible == 0)
+    if impossible and policy == "reset":
+        # the count restarts at the last reset and covers the rest of the word
+        last = max(i for i, f in enumerate(flagged) if f)
+        restart = Tracker(g).anywhere.update(RegionFilter(g).initial, word[last])
+        rest = PossibleSequences(g, word[last + 1:], restart.indices)
+        assert t.sequences == rest.count() and t.segment_start == last + 1
+    # a checkpoint resumes exactly
+    copy = Tracker(g, policy=policy)
+    copy.restore(json.loads(json.dumps(t.checkpoint())))
+    assert (copy.state, copy.sequences, copy.impossible) == (t.state, t.sequences, t.impossible)
+
+
+def test_bad_events_are_rejected_with_position_and_reason(tmp_path: Path) -> None:
+    loaded = example("fig3b")  # a is directed, b is not
+    log = tmp_path / "log.jsonl"
+    log.write_text('{"label": "a", "dir": 1}\n{"label": "a"}\n{"label": "b", "dir": -1}\n'
+                   '{"label": "zz"}\n{"label": "b"}\n{"label": "b", "seq": 4}\n')
+    w = _watch(loaded.graph, log, tmp_path / "s.sqlite")
+    snap = w.snapshot()
+    assert (snap["events"], snap["rejected"], snap["duplicates"]) == (2, 3, 1)
+    reasons = {r["position"]: r["reason"] for r in snap["latest_rejected"]}
+    assert "needs dir" in reasons["line 1"]
+    assert "undirected" in reasons["line 2"]
+    assert "unknown beam label" in reasons["line 3"]
+    state = offline_state(loaded.graph, Store(tmp_path / "s.sqlite", readonly=True))
+    assert state["rejected"] == 3 and state["events"] == 2
+
+
+def test_debounce_in_the_watcher(tmp_path: Path) -> None:
+    loaded = example("fig1")
+    log = tmp_path / "log.jsonl"
+    times = [0.0, 0.01, 0.2, 0.21, 0.5]
+    log.write_text("".join(f'{{"label": "a", "t": {t}}}\n' for t in times))
+    w = _watch(loaded.graph, log, None, debounce=0.05)
+    assert w.snapshot()["events"] == 3 and w.snapshot()["rejected"] == 2
+    assert all("debounced" in r["reason"] for r in w.snapshot()["latest_rejected"])
+
+
+def test_settings_start_and_policy(tmp_path: Path) -> None:
+    loaded = example("fig3b")
+    g = loaded.graph
+    log = tmp_path / "log.jsonl"
+    _write_log(log, [Observation("e"), Observation("e")], loaded.alphabet)
+    w = _watch(g, log, tmp_path / "s.sqlite", settings=WatcherSettings(("r1",), False, "skip"))
+    assert w.snapshot()["possible"] == ["r1"]
+    with pytest.raises(Exception, match="other filter settings"):
+        Watcher(g, open_source(f"file:{log}"), Store(tmp_path / "s.sqlite"))
+    with pytest.raises(TrackerError, match="unknown policy"):
+        Tracker(g, policy="panic")
+    with pytest.raises(TrackerError, match="unreadable checkpoint"):
+        Tracker(g).restore({"possible": ["r1"]})
+
+
+def test_run_stops_on_idle_max_events_and_stop(tmp_path: Path) -> None:
+    loaded = example("fig1")
+    log = tmp_path / "log.jsonl"
+    _write_log(log, [Observation("a")] * 10, loaded.alphabet)
+    w = Watcher(loaded.graph, open_source(f"file:{log}?follow=1"), Store(None))
+    w.run(until_idle=0.2)
+    assert w.events == 10 and not w.source.finished
+    w.stop()
+    w.run()  # returns at once
+    w2 = Watcher(loaded.graph, open_source(f"file:{log}"), Store(None))
+    w2.run(max_events=3)
+    assert w2.events == 10  # one batch holds the whole file
+
+
+def test_format_count() -> None:
+    assert format_count(10**29) == str(10**29)
+    assert format_count(123 * 10**40).startswith("≈1.23e42")
