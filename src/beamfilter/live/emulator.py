@@ -21,9 +21,12 @@ to show that garbage is counted and survived.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import struct
 import sys
+import termios
 import threading
 import time
 import tty
@@ -119,6 +122,18 @@ class PtyPair:
         while done < len(view):
             done += os.write(self.master, view[done:])
         return done
+
+    def drain(self, timeout: float) -> bool:
+        """Wait until the reader has taken every byte written (closing the master side drops
+        what is still queued); ``False`` if it did not within ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            pending = struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD,
+                                                     b"\0\0\0\0"))[0]
+            if pending == 0:
+                return True
+            time.sleep(0.02)
+        return False
 
     def close(self) -> None:
         for fd in (self.master, self.slave):
@@ -218,6 +233,7 @@ def emulate(d: Decomposition, to: str | Any, *, steps: int = 40, seed: int | Non
                 announce(pair.path)
             sent, noise = _send_chars(pair, word, CharMap.parse(charmap, alphabet), rate,
                                       garbage, rng, stop)
+            pair.drain(timeout)
         finally:
             pair.close()
     elif to.startswith("mqtt://"):

@@ -204,8 +204,7 @@ class CharDecoder:
             if ch in single or ch in self._pair_of:
                 self._end_junk(out, received)
             if ch in single:
-                self._drop_pending(out, received, "unpaired half: the pair's other half never "
-                                                  "came")
+                self._drop_pending(out, received, "unpaired half: followed by another beam")
                 label, d = single[ch]
                 out.append(Received(Event(label, d, t=received, source=self.name), received,
                                     f"byte {at}"))
@@ -302,9 +301,11 @@ class SerialSource(Source):
         except Exception as exc:  # pyserial raises several unrelated types
             self.finished = True
             at = now()
+            # logged with the rejected inputs but not counted as one (count 0): it is the end
+            # of the stream, not bad input
             return [*self.decoder.flush(at),
                     Rejected(self.name, f"byte {self.decoder.offset}", "",
-                             f"the port failed and was closed ({exc})", at)]
+                             f"the port failed and was closed ({exc})", at, count=0)]
         at = now()
         if data:
             self._last_byte = time.monotonic()
