@@ -1,0 +1,147 @@
+"""Homotopy classes and winding numbers against the simulator's ground truth (SPEC §8–9, §12).
+
+Soundness everywhere: the true class of a simulated loop is possible, its image with the
+undetermined generators deleted is in the exact determined set, and its winding vector (by angle
+sums, independently of the rays) is among the possible vectors. Tightness on sufficient DDD
+collections: one class and one vector, the truth, by every method that applies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from beamfilter.environment import Environment
+from beamfilter.errors import BeamfilterError
+from beamfilter.geometry.decomposition import Decomposition, decompose
+from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.simulate import SimulatedPath, polyline_crossings, random_free_point, simulate
+from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
+from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
+from beamfilter.topology.homotopy import (
+    choose_method,
+    homotopy_classes,
+    invariants,
+    winding_vectors,
+)
+from beamfilter.topology.winding import word_invariants
+from strategies import environments, seeds, sufficient_ddd_environments, undirected_environments
+
+
+def _setup(env: Environment) -> tuple[Decomposition, RegionGraph, HomotopyBasis]:
+    d = decompose(env)
+    try:
+        basis = HomotopyBasis.of(env)
+    except BeamfilterError:  # two anchors with the same x: refused by design (SPEC §8)
+        assume(False)
+        raise
+    return d, region_graph(d), basis
+
+
+def _loop(d: Decomposition, seed: int, steps: int, closed: bool = True) -> SimulatedPath:
+    rng = np.random.default_rng(seed)
+    try:
+        x0 = random_free_point(d, rng)
+        return simulate(d, steps, seed=seed, closed=closed, start=x0)
+    except BeamfilterError:  # the simulator found no way home in a cramped environment
+        assume(False)
+        raise
+
+
+def _project(word: FreeWord, keep: tuple[str, ...]) -> FreeWord:
+    return substitute(word, {g: FreeWord.generator(g) for g in keep})
+
+
+def _check_sound(env: Environment, seed: int, steps: int) -> None:
+    d, g, basis = _setup(env)
+    sim = _loop(d, seed, steps)
+    x0 = sim.path[0]
+    truth = crossing_word(basis, sim.path)
+    angles = winding_by_angles(basis, sim.path)
+    # the exponent sums of the true class are the angle sums (SPEC §9)
+    assert abelianize(truth, basis.generators) == angles
+    r = homotopy_classes(g, sim.word, x0, method="general")
+    keep = r.determined_generators
+    assert _project(truth, keep) in r.determined_classes
+    assert r.check(truth) != "impossible"
+    assert r.classes.count() >= 1
+    if r.determined:
+        assert truth in r.classes
+        assert r.classes.contains_path(sim.path)
+        # a representative path of the true class produces the same word (Fig. 22b)
+        rep = r.representative_path(truth)
+        assert tuple(c.observation for c in polyline_crossings(d, rep)) == sim.word
+        assert crossing_word(basis, rep) == truth
+    w = winding_vectors(g, sim.word, x0, method="general")
+    assert w.generators == keep
+    assert {k: angles[k] for k in keep} in w.vectors
+    # the vectors are exactly the abelianised classes when the classes are exact
+    if r.determined:
+        expect = sorted({tuple(abelianize(c, keep).values()) for c in r.classes})
+        assert [tuple(v.values()) for v in w.vectors] == expect
+
+
+@given(env=environments(), seed=seeds, steps=st.integers(1, 12))
+def test_general_method_contains_the_truth(env: Environment, seed: int, steps: int) -> None:
+    _check_sound(env, seed, steps)
+
+
+@given(env=undirected_environments(), seed=seeds, steps=st.integers(1, 12))
+def test_general_method_contains_the_truth_with_indistinguishable_beams(
+        env: Environment, seed: int, steps: int) -> None:
+    _check_sound(env, seed, steps)
+
+
+@given(env=sufficient_ddd_environments(), seed=seeds, steps=st.integers(1, 12))
+def test_sufficient_ddd_gives_exactly_the_truth_by_every_method(
+        env: Environment, seed: int, steps: int) -> None:
+    d, g, basis = _setup(env)
+    assert d.sufficient
+    sim = _loop(d, seed, steps)
+    x0 = sim.path[0]
+    truth = crossing_word(basis, sim.path)
+    angles = winding_by_angles(basis, sim.path)
+    methods = ["general", "forest"] + (["perfect"] if choose_method(g) == "perfect" else [])
+    assert choose_method(g) in ("perfect", "forest")
+    for method in methods:
+        r = homotopy_classes(g, sim.word, x0, method=method)
+        assert r.determined and r.method == method
+        assert [str(c) for c in r.classes] == [str(truth)], method
+        w = winding_vectors(g, sim.word, x0, method=method)
+        assert w.vectors == [angles], method
+    inv = invariants(g, sim.word, x0, method="general", order=2)
+    assert inv == [word_invariants(truth, basis.generators, 2)]
+    assert invariants(g, sim.word, x0, method="forest", order=2) == inv
+
+
+@given(env=environments(), seed=seeds, steps=st.integers(1, 10))
+def test_open_paths_are_closed_by_the_reported_closing_path(
+        env: Environment, seed: int, steps: int) -> None:
+    d, g, basis = _setup(env)
+    sim = _loop(d, seed, steps, closed=False)
+    x0, x1 = sim.path[0], sim.path[-1]
+    r = homotopy_classes(g, sim.word, x0, end=x1, method="general")
+    closed = list(sim.path) + list(r.closing[1:])
+    truth = crossing_word(basis, closed)
+    assert r.check(truth) != "impossible"
+    assert r.classes.path_class(sim.path) == truth
+    if r.determined:
+        assert truth in r.classes
+        w = winding_vectors(g, sim.word, x0, end=x1)
+        assert winding_by_angles(basis, closed) in w.vectors
+
+
+@given(env=sufficient_ddd_environments(), seed=seeds, steps=st.integers(1, 10))
+def test_open_paths_agree_across_methods(env: Environment, seed: int, steps: int) -> None:
+    d, g, basis = _setup(env)
+    sim = _loop(d, seed, steps, closed=False)
+    x0, x1 = sim.path[0], sim.path[-1]
+    general = homotopy_classes(g, sim.word, x0, end=x1, method="general")
+    forest = homotopy_classes(g, sim.word, x0, end=x1, method="forest")
+    assert list(general.classes) == list(forest.classes)
+    assert general.classes.count() == 1
+    truth = crossing_word(basis, list(sim.path) + list(general.closing[1:]))
+    assert next(iter(general.classes)) == truth
+    vectors = winding_vectors(g, sim.word, x0, end=x1, method="forest").vectors
+    assert vectors == winding_vectors(g, sim.word, x0, end=x1, method="general").vectors
