@@ -16,7 +16,6 @@ from typing import Any
 
 import typer
 from rich.console import Console
-from rich.table import Table
 
 from beamfilter.cli.common import (
     EXIT_IMPOSSIBLE,
@@ -47,6 +46,11 @@ def register(app: typer.Typer) -> None:
 
 class _Impossible(BeamfilterError):
     """Raised inside a command to end with exit code 3."""
+
+
+def _out(text: str) -> None:
+    """One result line on stdout, never wrapped (class words can be long)."""
+    stdout.print(text, soft_wrap=True, markup=False)
 
 
 def _word_text(word: str) -> str:
@@ -149,7 +153,7 @@ def homotopy(
             doc["check"] = {"class": klass.to_json(), "answer": answer}
             print_json(doc)
         else:
-            stdout.print(answer)
+            _out(answer)
         if answer == "impossible":
             raise typer.Exit(EXIT_IMPOSSIBLE)
         return
@@ -161,10 +165,10 @@ def homotopy(
         print_json(result.to_json(limit))
         return
     if list_ is None:
-        stdout.print(str(result.count()))
+        _out(str(result.count()))
         return
     for w in result.classes.enumerate(list_):
-        stdout.print(str(w))
+        _out(str(w))
     shown = min(list_, result.count())
     if shown < result.count():
         stderr.print(f"({shown} of {result.count()} classes shown)")
@@ -188,15 +192,11 @@ def _print_groups(loaded: Loaded, groups: dict[tuple[str, str], Any], list_: int
                        for (s, t), r in groups.items()],
         })
         return
-    stdout.print("classes by start and end region (paths closed between their sample points):")
-    table = Table()
-    for col in ("start", "end", "count", "classes"):
-        table.add_column(col)
+    _out("classes by start and end region (paths closed between their sample points):")
     for (s, t), r in groups.items():
         shown = [str(w) for w in r.classes.enumerate(list_ if list_ is not None else 5)]
-        more = " …" if len(shown) < r.count() else ""
-        table.add_row(s, t, str(r.count()), ", ".join(shown) + more)
-    stdout.print(table)
+        more = ", …" if len(shown) < r.count() else ""
+        _out(f"  {s} -> {t}: {r.count()} class(es): {', '.join(shown)}{more}")
     if not loaded.decomposition.sufficient:
         stderr.print("note: the environment is not sufficient; see --json for the "
                      "undetermined obstacles of each group", highlight=False)
@@ -261,32 +261,24 @@ def winding(
                      "not determined (a region the body may have visited encloses them); the "
                      "others are exact.", highlight=False)
     gens = result.generators
+    # one line per possibility: stays readable (and greppable) however many obstacles there are
     if order < 2:
-        stdout.print(f"{len(result.vectors)} possible winding vector(s):")
-        table = Table()
-        for g in gens:
-            table.add_column(g, justify="right")
+        _out(f"{len(result.vectors)} possible winding vector(s):")
         for v in result.vectors:
-            table.add_row(*(str(v[g]) for g in gens))
-        stdout.print(table)
+            _out("  " + " ".join(f"{g}={v[g]}" for g in gens))
         return
     assert result.invariants is not None
-    stdout.print(f"{len(result.invariants)} possible combination(s) of invariants:")
-    table = Table()
-    pairs = [f"{a} {b}" for i, a in enumerate(gens) for b in gens[i + 1:]]
-    for g in gens:
-        table.add_column(g, justify="right")
-    for p in pairs:
-        table.add_column(f"c({p})", justify="right")
-    if order >= 3:
-        table.add_column(f"other coefficients up to degree {order}")
+    extra = " and Magnus coefficients" if order >= 3 else ""
+    _out(f"{len(result.invariants)} possible combination(s) of winding numbers and order-2 "
+         f"winding numbers c(i j){extra}:")
     for inv in result.invariants:
-        row = [str(inv["winding"][g]) for g in gens] + [str(inv["order2"][p]) for p in pairs]
+        parts = [" ".join(f"{g}={inv['winding'][g]}" for g in gens)]
+        if inv["order2"]:
+            parts.append(" ".join(f"c({p})={c}" for p, c in inv["order2"].items()))
         if order >= 3:
             rest = {m: c for m, c in inv["magnus"].items() if len(m.split()) >= 3}
-            row.append(", ".join(f"{m}: {c}" for m, c in rest.items()) or "—")
-        table.add_row(*row)
-    stdout.print(table)
+            parts.append(" ".join(f"μ({m})={c}" for m, c in rest.items()) or "μ(degree 3+)=0")
+        _out("  " + " | ".join(parts))
 
 
 def draw_class(loaded: Loaded, klass: str, basepoint: Point2, output: Path) -> None:

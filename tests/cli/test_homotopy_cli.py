@@ -1,0 +1,147 @@
+"""CLI: beamfilter homotopy / winding and plot --class — outputs, JSON shapes, exit codes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from beamfilter.cli import app
+from beamfilter.geometry.decomposition import decompose
+from beamfilter.io.geojson import load_environment
+from beamfilter.simulate import simulate
+from beamfilter.topology.basis import HomotopyBasis, crossing_word
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+runner = CliRunner()
+AMB = str(EXAMPLES / "ambiguous.geojson")
+PERFECT = str(EXAMPLES / "perfect.geojson")
+INSUFFICIENT = str(EXAMPLES / "insufficient.geojson")
+
+
+def run(*args: str, input: str | None = None):
+    return runner.invoke(app, list(args), input=input)
+
+
+def test_count_list_and_json_shape() -> None:
+    res = run("homotopy", AMB, "a a a a", "--basepoint", "13,7", "--count")
+    assert res.exit_code == 0 and res.stdout.strip() == "341"
+    res = run("homotopy", AMB, "a a a a", "--basepoint", "13,7", "--list", "4")
+    assert res.exit_code == 0
+    assert res.stdout.split("\n")[:4] == ["1", "o1", "o1^-1", "o2"]
+    assert "4 of 341" in res.stderr
+    res = run("homotopy", AMB, "a a", "--basepoint", "13,7", "--list", "3", "--json")
+    doc = json.loads(res.stdout)
+    assert doc["sufficient"] is True and doc["count"] == 21
+    assert doc["basis"] == {"o1": [4.0, 5.0], "o2": [9.0, 5.0], "o3": [14.0, 5.0],
+                            "o4": [19.0, 5.0]}
+    assert doc["classes"] == [[], ["o2"], ["o2^-1"]]
+
+
+def test_check_exit_codes() -> None:
+    ok = run("homotopy", AMB, "a a", "--basepoint", "13,7", "--check", "o2 o1")
+    assert ok.exit_code == 0 and ok.stdout.strip() == "possible"
+    no = run("homotopy", AMB, "a a", "--basepoint", "13,7", "--check", "o2 o2")
+    assert no.exit_code == 3 and no.stdout.strip() == "impossible"
+    doc = json.loads(run("homotopy", AMB, "a a", "--basepoint", "13,7", "--check", "1",
+                         "--json").stdout)
+    assert doc["check"] == {"class": [], "answer": "possible"}
+
+
+def test_check_path_of_a_simulated_loop(tmp_path: Path) -> None:
+    env = load_environment(AMB)
+    d = decompose(env)
+    sim = simulate(d, 12, seed=4, closed=True, start=(13, 7))
+    path = tmp_path / "loop.json"
+    path.write_text(json.dumps(sim.to_json()))  # the output of `simulate --json` is accepted
+    word = " ".join(str(o) for o in sim.word)
+    res = run("homotopy", AMB, word, "--basepoint", "13,7", "--check-path", str(path))
+    assert res.exit_code == 0 and res.stdout.strip() == "possible"
+    truth = crossing_word(HomotopyBasis.of(env), sim.path)
+    res = run("homotopy", AMB, word, "--basepoint", "13,7", "--check", str(truth))
+    assert res.exit_code == 0
+
+
+def test_open_path_and_method() -> None:
+    res = run("homotopy", PERFECT, "a", "--basepoint", "0.5,0.5", "--end", "1.5,0.5",
+              "--list", "5", "--json")
+    doc = json.loads(res.stdout)
+    assert doc["classes"] == [["o1"]] and doc["method"] == "perfect"
+    res = run("homotopy", PERFECT, "a", "--basepoint", "0.5,0.5", "--end", "1.5,0.5",
+              "--method", "general", "--list", "5", "--json")
+    assert json.loads(res.stdout)["classes"] == [["o1"]]
+    bad = run("homotopy", str(EXAMPLES / "fig1.geojson"), "a", "--basepoint", "1,1",
+              "--method", "perfect", "--count")
+    assert bad.exit_code == 1 and "does not apply" in bad.stderr
+
+
+def test_insufficient_environment_is_explained() -> None:
+    res = run("homotopy", INSUFFICIENT, "b' b", "--basepoint", "1,4", "--json")
+    doc = json.loads(res.stdout)
+    assert doc["sufficient"] is False and doc["determined"] is False
+    assert doc["enclosing"] == {"r2": ["o2"]} and doc["undetermined"] == ["o2"]
+    res = run("homotopy", INSUFFICIENT, "b' b", "--basepoint", "1,4", "--count")
+    assert res.stdout.strip() == "1" and "o2" in res.stderr and "sufficient" in res.stderr
+    und = run("homotopy", INSUFFICIENT, "b' b", "--basepoint", "1,4", "--check", "o2")
+    assert und.exit_code == 0 and und.stdout.strip() == "undetermined"
+    no = run("homotopy", INSUFFICIENT, "b' b", "--basepoint", "1,4", "--check", "o1")
+    assert no.exit_code == 3
+
+
+def test_impossible_word_exits_3() -> None:
+    res = run("homotopy", INSUFFICIENT, "b", "--basepoint", "1,4", "--count")
+    assert res.exit_code == 3 and "impossible" in res.stderr
+    res = run("winding", INSUFFICIENT, "b'", "--basepoint", "1,4", "--json")
+    assert res.exit_code == 3 and json.loads(res.stdout)["vectors"] == []
+
+
+def test_bad_usage() -> None:
+    res = run("homotopy", AMB, "a a", "--basepoint", "13,7", "--count", "--list", "2")
+    assert res.exit_code == 2
+    res = run("homotopy", AMB, "a a", "--basepoint", "13", "--count")
+    assert res.exit_code == 2
+    res = run("homotopy", AMB, "a z", "--basepoint", "13,7", "--count")
+    assert res.exit_code == 1 and "z" in res.stderr
+    res = run("homotopy", AMB, "a a", "--basepoint", "4.5,4", "--count")  # inside o1
+    assert res.exit_code == 1 and "o1" in res.stderr
+    res = run("homotopy", AMB, "a a", "--check", "o1")
+    assert res.exit_code == 2
+
+
+def test_grouped_without_basepoint() -> None:
+    res = run("homotopy", str(EXAMPLES / "fig11.geojson"), "b c", "--json")
+    doc = json.loads(res.stdout)
+    assert [(g["start"], g["end"], g["classes"]) for g in doc["groups"]] == [
+        ("r2", "r3", [["o1"]])]
+    text = run("homotopy", str(EXAMPLES / "fig11.geojson"), "b c")
+    assert text.exit_code == 0 and "r2" in text.stdout
+
+
+def test_winding_and_invariants_json() -> None:
+    res = run("winding", PERFECT, "a b a' b'", "--basepoint", "0.5,0.5", "--order", "2",
+              "--json")
+    doc = json.loads(res.stdout)
+    assert doc["vectors"] == [{"o1": 0, "o2": 0, "o3": 0}]
+    assert doc["invariants"] == [{"winding": {"o1": 0, "o2": 0, "o3": 0},
+                                  "order2": {"o1 o2": 1, "o1 o3": 0, "o2 o3": 0}}]
+    res = run("winding", AMB, "a a", "--basepoint", "13,7", "--json")
+    vectors = json.loads(res.stdout)["vectors"]
+    assert {"o1": 0, "o2": 0, "o3": 0, "o4": 0} in vectors and len(vectors) == 21
+    text = run("winding", AMB, "a a", "--basepoint", "13,7", "--order", "3")
+    assert text.exit_code == 0 and "c(o1 o2)=" in text.stdout and "μ(o1 o1 o1)=" in text.stdout
+
+
+def test_word_from_stdin() -> None:
+    res = run("homotopy", AMB, "-", "--basepoint", "13,7", "--count", input="a a\n")
+    assert res.exit_code == 0 and res.stdout.strip() == "21"
+
+
+def test_plot_class_and_representatives(tmp_path: Path) -> None:
+    out = tmp_path / "class.png"
+    res = run("plot", str(EXAMPLES / "fig1.geojson"), "--class", "o1 o2^-1", "--basepoint",
+              "1,1", "-o", str(out))
+    assert res.exit_code == 0 and out.stat().st_size > 0
+    rep = tmp_path / "rep.png"
+    res = run("homotopy", AMB, "a a", "--basepoint", "13,7", "--list", "3", "--plot", str(rep))
+    assert res.exit_code == 0 and rep.stat().st_size > 0
