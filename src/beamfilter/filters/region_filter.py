@@ -50,6 +50,8 @@ __all__ = [
 ]
 
 _MEMO_LIMIT: Final = 1 << 16
+#: Observations per slice of the vectorised kernel (keeps its temporaries in cache).
+_CHUNK: Final = 1 << 18
 
 
 class FilterError(BeamfilterError, ValueError):
@@ -256,6 +258,8 @@ class _Tables:
         self.targets = [sum(1 << v for v in range(m) if pred[c][v]) for c in range(n_codes)]
         self._byte_tables: dict[tuple[bool, int], list[list[int]]] = {}
         self._memo: dict[tuple[bool, int, int], int] = {}
+        #: Remember ``(state, code)`` results (off only to measure the bare kernel).
+        self.memoise = True
 
     def _table(self, backward: bool, c: int) -> list[list[int]]:
         key = (backward, c)
@@ -276,7 +280,7 @@ class _Tables:
     def step(self, mask: int, c: int, backward: bool = False) -> int:
         """Successors (or predecessors) of the regions in ``mask`` under code ``c``."""
         key = (backward, c, mask)
-        out = self._memo.get(key)
+        out = self._memo.get(key) if self.memoise else None
         if out is not None:
             return out
         rows = self.pred[c] if backward else self.succ[c]
@@ -295,9 +299,10 @@ class _Tables:
                     out |= table[j][b]
                 rest >>= 8
                 j += 1
-        if len(self._memo) >= _MEMO_LIMIT:
-            self._memo.clear()
-        self._memo[key] = out
+        if self.memoise:
+            if len(self._memo) >= _MEMO_LIMIT:
+                self._memo.clear()
+            self._memo[key] = out
         return out
 
     @cached_property
@@ -308,6 +313,40 @@ class _Tables:
             if t and t & (t - 1) == 0:
                 out[c] = t.bit_length() - 1
         return out
+
+    @cached_property
+    def fixing_target_small(self) -> np.ndarray:
+        """:attr:`fixing_target` in the smallest integer dtype (gathers move less memory)."""
+        dtype = np.int16 if self.m < 2**15 else np.int32
+        return self.fixing_target.astype(dtype)
+
+    @cached_property
+    def follows(self) -> np.ndarray:
+        """``follows[c * n + d]``: after fixing code ``c`` the body can observe ``d``."""
+        n = self.n_codes
+        out = np.zeros(n * n, dtype=bool)
+        for c, t in enumerate(self.fixing_target.tolist()):
+            if t >= 0:
+                for d in range(n):
+                    out[c * n + d] = bool(self.sources[d] >> t & 1)
+        return out
+
+    @cached_property
+    def follows_u8(self) -> np.ndarray:
+        """:attr:`follows` indexed by the little-endian ``uint16`` of two ``uint8`` codes,
+        ``c + 256 * d`` (so adjacent codes of a ``uint8`` word can be read as one number)."""
+        n = self.n_codes
+        out = np.zeros(1 << 16, dtype=bool)
+        if n <= 256:
+            square = self.follows.reshape(n, n)
+            grid = np.zeros((256, 256), dtype=bool)
+            grid[:n, :n] = square.T  # grid[d, c]: row = high byte = the later code
+            out[:] = grid.reshape(-1)
+        return out
+
+    @cached_property
+    def all_fixing(self) -> bool:
+        return bool((self.fixing_target >= 0).all())
 
     @cached_property
     def source_table(self) -> np.ndarray:
@@ -581,9 +620,9 @@ class RegionFilter:
         if k == 0:
             return CodeRun(0, self.initial, self.initial, None,
                            masks=(self.initial.mask,) if keep else None)
-        tgt = tables.fixing_target[arr]
-        if bool((tgt >= 0).all()):
-            return self._run_fixing(arr, tgt, keep)
+        if tables.all_fixing or bool(
+                (tables.fixing_target[np.bincount(arr, minlength=tables.n_codes) > 0] >= 0).all()):
+            return self._run_fixing(arr, None, keep)
         step = tables.step
         mask = self.initial.mask
         kept = [mask] if keep else None
@@ -599,30 +638,63 @@ class RegionFilter:
         return CodeRun(k, self.initial, RegionSet(mask), failed,
                        masks=tuple(kept) if kept is not None else None)
 
-    def _run_fixing(self, arr: np.ndarray, tgt: np.ndarray, keep: bool) -> CodeRun:
+    def _run_fixing(self, arr: np.ndarray, tgt: np.ndarray | None, keep: bool) -> CodeRun:
         tables = self._tables
         k = len(arr)
-        failed: int | None = None
         if not self.initial.mask & tables.sources[int(arr[0])]:
-            failed = 0
-        elif k > 1:
-            # the region before observation i (i ≥ 1) is the fixed target of observation i-1
-            m = tables.m
-            flat = tables.source_table.reshape(-1)
-            ok = flat[arr[1:].astype(np.int64) * m + tgt[:-1]]
-            if not bool(ok.all()):
-                failed = int(np.argmin(ok)) + 1
-        if failed == 0:
             return CodeRun(k, self.initial, self.initial, 0,
                            regions=np.empty(0, dtype=np.int64) if keep else None)
+        # the region before observation i ≥ 1 is the fixed target of observation i - 1, so
+        # whether observation i is possible depends only on the pair of codes (c_{i-1}, c_i)
+        failed: int | None = None
+        if arr.dtype == np.uint8 and arr.flags.c_contiguous:
+            failed = _first_unfollowed_u8(arr, tables.follows_u8)
+        else:
+            follows = tables.follows
+            n = np.int64(tables.n_codes)
+            for lo in range(1, k, _CHUNK):
+                hi = min(lo + _CHUNK, k)
+                pairs = arr[lo - 1:hi - 1].astype(np.int64) * n + arr[lo:hi]
+                ok = follows[pairs]
+                if not ok.all():
+                    failed = lo + int(np.argmin(ok))
+                    break
         end = k if failed is None else failed
-        last = RegionSet(1 << int(tgt[end - 1]))
-        regions = tgt[:end] if keep else None
+        targets = tables.fixing_target_small
+        last = RegionSet(1 << int(targets[arr[end - 1]]))
+        regions = (targets[arr[:end]] if tgt is None else tgt[:end]) if keep else None
         return CodeRun(k, self.initial, last, failed, regions=regions)
 
     def is_fixing(self, observation: Observation | int) -> bool:
         """Whether every edge observing ``observation`` ends in one region (it fixes the state)."""
         return bool(self._tables.fixing_target[self.code(observation)] >= 0)
+
+
+def _first_unfollowed_u8(arr: np.ndarray, table: np.ndarray) -> int | None:
+    """The first ``i ≥ 1`` with ``table[arr[i-1] + 256 * arr[i]]`` false, or ``None``.
+
+    Adjacent ``uint8`` codes are read in place as ``uint16`` numbers, the even pairs
+    ``(0, 1), (2, 3) …`` from the array and the odd pairs ``(1, 2), (3, 4) …`` from the array
+    shifted by one, so the check is two table gathers with no arithmetic.
+    """
+    k = len(arr)
+    step = _CHUNK * 2
+    for lo in range(0, k - 1, step):
+        hi = min(lo + step + 1, k)
+        part = arr[lo:hi]
+        n_even = (len(part)) // 2
+        n_odd = (len(part) - 1) // 2
+        even = table[part[: 2 * n_even].view("<u2")]
+        odd = table[part[1: 1 + 2 * n_odd].view("<u2")]
+        if even.all() and odd.all():
+            continue
+        first = k
+        if not even.all():
+            first = min(first, lo + 2 * int(np.argmin(even)) + 1)
+        if not odd.all():
+            first = min(first, lo + 2 * int(np.argmin(odd)) + 2)
+        return first
+    return None
 
 
 def _check_region(graph: RegionGraph, region: str | int, position: int) -> int:

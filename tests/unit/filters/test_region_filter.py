@@ -275,3 +275,39 @@ def test_paired_filter_is_sound_on_simulated_paths(seed: int) -> None:
     assert all(r in s for s, r in zip(run.states[1:], truth, strict=True))
     if pw.unfinished is None:
         assert d_pair.locate(*sim.path[-1]).index in run.final
+
+
+def test_fixing_kernel_finds_the_first_failure_at_any_position() -> None:
+    from beamfilter.filters.region_filter import _CHUNK, _first_unfollowed_u8
+
+    rng = np.random.default_rng(0)
+    table = np.ones(1 << 16, dtype=bool)
+    bad_pair = 3 + 256 * 5  # code 3 followed by code 5 is impossible
+    table[bad_pair] = False
+    k = 2 * _CHUNK * 2 + 7
+    base = rng.integers(0, 3, size=k).astype(np.uint8)  # codes 0..2 only: always fine
+    assert _first_unfollowed_u8(base, table) is None
+    for i in [1, 2, 3, 2 * _CHUNK - 1, 2 * _CHUNK, 2 * _CHUNK + 1, 4 * _CHUNK, k - 1]:
+        arr = base.copy()
+        arr[i - 1], arr[i] = 3, 5
+        later = min(k - 1, i + 11)
+        arr[later - 1], arr[later] = 3, 5
+        assert _first_unfollowed_u8(arr, table) == i, i
+
+
+def test_long_ddd_word_through_both_kernels() -> None:
+    g = corridor(directed=True)
+    f = RegionFilter(g)
+    unit = encode_word(g, "a' b' b a")  # r1 → r2 → r3 → r2 → r1 … from r1
+    codes = np.tile(unit, 150_001)
+    fast = f.run_codes(codes)
+    assert fast.consistent and fast.last_state.ids == ("r1",)
+    broken = codes.copy()
+    broken[400_001] = broken[400_000]  # repeat a crossing of a directed beam: impossible
+    res = f.run_codes(broken)
+    strided = np.zeros(2 * len(broken), dtype=np.uint8)[::2]
+    strided[:] = broken  # not contiguous: the general pair-gather path
+    wide = f.run_codes(strided)
+    slow = f.run(broken.tolist())
+    assert res.failed_at == wide.failed_at == slow.failed_at == 400_001
+    assert res.last_state == slow.last_state
