@@ -164,8 +164,8 @@ def automata_nfa(g: RegionGraph) -> Any:
 
 def automata_run(nfa: Any, codes: list[int]) -> Any:
     last = None
-    for last in nfa.read_input_stepwise("".join(chr(0x100 + c) for c in codes)):
-        pass
+    for state in nfa.read_input_stepwise("".join(chr(0x100 + c) for c in codes)):
+        last = state
     return last
 
 
@@ -231,9 +231,10 @@ def run(quick: bool = False) -> dict[str, Any]:
     k_amb = 3_000 if quick else 50_000
     k_count = 5_000 if quick else 100_000
     peer_ddd = 20_000 if quick else 200_000
-    peer_nfa = 2_000 if quick else 20_000
+    peer_nfa = 1_000 if quick else 20_000
     peer_hmm_ddd = 1_000 if quick else 10_000
-    peer_hmm_amb = 100 if quick else 300
+    peer_hmm_amb = 20 if quick else 300
+    grid_n = 8 if quick else 15
     repeat = 1 if quick else 3
     rows: list[tuple[str, str, str, str, str]] = []
     results: dict[str, Any] = {}
@@ -291,7 +292,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     ]
 
     # (b) ambiguous
-    g2 = ambiguous_grid(15, seed=0)
+    g2 = ambiguous_grid(grid_n, seed=0)
     codes2 = walk(g2, k_amb, seed=3)
     f2 = RegionFilter(g2)
     run2 = f2.run(codes2.tolist())
@@ -300,6 +301,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     bare = RegionFilter(g2)
     bare._tables = _Tables(g2, False)
     bare._tables.memoise = False
+    bare.run(codes2[:200].tolist())  # build its lookup tables outside the timing, as for memo
     t_bare = _best(lambda: bare.run(codes2.tolist()), 1)
     prefix2 = codes2[:peer_nfa].tolist()
     t_set2 = _best(lambda: set_filter(g2, prefix2), 1)
@@ -307,6 +309,8 @@ def run(quick: bool = False) -> dict[str, Any]:
     nfa2 = automata_nfa(g2)
     small2 = codes2[: peer_nfa // 4].tolist()
     t_nfa2 = _best(lambda: automata_run(nfa2, small2), 1)
+    nfa_final = {int(x[1:]) for x in automata_run(nfa2, small2) if x != "start"}
+    assert nfa_final == set(RegionFilter(g2).run(small2).last_state)
     hmm_codes = codes2[:peer_hmm_amb]
     t_hmm2 = _best(lambda: hmm_support(g2, hmm_codes), 1)
     h = PossibleSequences(g2, hmm_codes)

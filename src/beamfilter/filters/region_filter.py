@@ -196,6 +196,12 @@ def encode_word(graph: RegionGraph, word: str | Iterable[Observation | int | str
         return arr.astype(dtype, copy=False)
     obs = _observations(graph, word)
     code = graph.code
+    if all(type(o) is Observation for o in obs):
+        try:
+            return np.fromiter((code[o] for o in obs), dtype=dtype,  # type: ignore[index]
+                               count=len(obs))
+        except KeyError:
+            pass  # the loop below names the position
     out = np.empty(len(obs), dtype=dtype)
     for i, o in enumerate(obs):
         if isinstance(o, int):
@@ -215,6 +221,8 @@ def _observations(graph: RegionGraph,
     if isinstance(word, str):
         return list(parse_word(word, graph_alphabet(graph)))
     items = list(word)
+    if all(type(t) is Observation for t in items):
+        return items  # type: ignore[return-value]
     if any(isinstance(t, str) for t in items):
         alphabet = graph_alphabet(graph)
         return [alphabet.observation(t, i) if isinstance(t, str) else t
@@ -571,9 +579,10 @@ class RegionFilter:
             Raise :class:`~beamfilter.errors.InconsistentWordError` for an inconsistent word
             instead of returning a run with ``consistent=False``.
         """
-        obs = _observations(self.graph, word)
-        codes = [self.code(o) for o in obs]
-        word_obs = tuple(self.graph.alphabet[c] for c in codes)
+        codes = encode_word(self.graph, word if isinstance(word, np.ndarray)
+                            else _observations(self.graph, word)).tolist()
+        alphabet = self.graph.alphabet
+        word_obs = tuple(alphabet[c] for c in codes)
         step = self._tables.step
         mask = self.initial.mask
         masks = [mask]

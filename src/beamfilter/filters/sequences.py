@@ -108,29 +108,36 @@ class PossibleSequences:
         self.graph = graph
         self.filter = RegionFilter(graph, initial, bounce=bounce)
         self._tables = self.filter._tables
-        obs = _observations(graph, word)
-        self.codes: np.ndarray = encode_word(graph, obs)
+        self.codes: np.ndarray = encode_word(
+            graph, word if isinstance(word, np.ndarray) else _observations(graph, word))
         self._codes: list[int] = self.codes.tolist()
         self.word: Word = tuple(graph.alphabet[c] for c in self._codes)
-        step = self._tables.step
-        forward = [self.filter.initial.mask]
+        tables = self._tables
+        step = tables.step
+        # the memo is consulted inline: long words are mostly memo hits, and a call per step
+        # would cost as much as the hit itself
+        memo = tables._memo if tables.memoise else {}
+        mask = self.filter.initial.mask
+        forward = [mask]
         failed: int | None = None
         for i, c in enumerate(self._codes):
-            nxt = step(forward[-1], c)
+            nxt = memo.get((False, c, mask)) or step(mask, c)
             if not nxt:
                 failed = i
                 break
             forward.append(nxt)
+            mask = nxt
         self.failed_at: int | None = failed
         self._forward = forward
         k = len(self._codes)
-        if failed is not None:
-            alive = [0] * (k + 1)
-        else:
-            alive = [0] * (k + 1)
-            alive[k] = forward[k]
+        alive = [0] * (k + 1)
+        if failed is None:
+            mask = alive[k] = forward[k]
+            codes = self._codes
             for i in range(k - 1, -1, -1):
-                alive[i] = forward[i] & step(alive[i + 1], self._codes[i], True)
+                c = codes[i]
+                back = memo.get((True, c, mask)) or step(mask, c, True)
+                mask = alive[i] = forward[i] & back
         self._alive = alive
 
     # ---------------------------------------------------------------------------------------
@@ -356,15 +363,15 @@ class PossibleSequences:
             seq = self.sample(1, seed)[0]
         idx = [int(r[1:]) - 1 for r in seq]
         lookup: dict[tuple[int, int, int], int] = {}
-        for k, e in enumerate(self.graph.edges):
-            lookup.setdefault((e.source, self.graph.code[e.observation], e.target), k)
-        edges = []
+        for n, e in enumerate(self.graph.edges):
+            lookup.setdefault((e.source, self.graph.code[e.observation], e.target), n)
+        edges: list[int] = []
         for i, c in enumerate(self._codes):
-            k = lookup.get((idx[i], c, idx[i + 1]))
-            if k is None:
+            hit = lookup.get((idx[i], c, idx[i + 1]))
+            if hit is None:
                 raise FilterError(f"step {i + 1} of {seq} is a bounce: no path crosses a beam "
                                   "and stays in its region")
-            edges.append(k)
+            edges.append(hit)
         return seq, walk_path(self.graph, edges, start=start)
 
     # ---------------------------------------------------------------------------------------
