@@ -681,6 +681,19 @@ class HomotopySet:
         HomotopySetError
             If ``klass`` is not in the set, or the set was not built from walks.
         """
+        return self.representative(klass)[1]
+
+    def representative(self, klass: FreeWord | str | Sequence[str]) -> tuple[int, tuple[int, ...]]:
+        """The start region and the edges of one walk of ``H`` whose class is ``klass``.
+
+        Found greedily from the first layer: at each step an edge is taken whose target still
+        holds the rest of the class (the stored ``T_i`` are exactly those sets).
+
+        Raises
+        ------
+        HomotopySetError
+            If ``klass`` is not in the set, or the set was not built from walks.
+        """
         walks = self._walks
         if walks is None or not self._nodes:
             raise HomotopySetError("this set was not built from walks; it has no representatives")
@@ -708,7 +721,7 @@ class HomotopySet:
                     break
             else:  # pragma: no cover - the nodes are unions over exactly these edges
                 raise AssertionError("lost the walk")
-        return tuple(edges)
+        return start, tuple(edges)
 
     def representative_path(self, klass: FreeWord | str | Sequence[str]) -> tuple[Point2, ...]:
         """A polyline from the basepoint (to the end point) along one walk of class ``klass``.

@@ -98,9 +98,10 @@ def test_membership_matches_brute_force(w: WalkLayers, letters: list[tuple[str, 
 def test_representative_walk_produces_its_class(w: WalkLayers) -> None:
     s = HomotopySet.build(w)
     for c in s:
-        edges = s.representative_walk(c)
-        start = next(r for r, es in all_walks(w) if es == list(edges))
+        start, edges = s.representative(c)
+        assert (start, list(edges)) in all_walks(w)
         assert walk_class(w, start, list(edges)) == c
+        assert s.representative_walk(c) == edges
 
 
 @given(layered())
