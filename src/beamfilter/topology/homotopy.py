@@ -495,15 +495,16 @@ def winding_vectors(graph: RegionGraph, word: Any, basepoint: Sequence[float], *
     assert x0 is not None
     x1 = _point(end)
     sufficient = graph.decomposition.sufficient
-    inv = invariants(graph, word, x0, end=x1, method=chosen, order=order, basis=b) \
-        if order >= 2 else None
     if chosen == "general":
         walks, _ = general_walks(graph, word, x0, end=x1, basis=b)
         undetermined = enclosed_generators(graph, walks.visited_regions())
         gens = tuple(g for g in b.generators if g not in undetermined)
         vecs = vectors_as_dicts(winding_vector_set(walks, gens), gens)
+        inv = invariant_set(walks, order, gens) if order >= 2 else None
         return WindingResult(vecs, gens, undetermined, chosen, sufficient, inv)
     vec = _beam_basis_winding(graph, word, x0, x1, chosen, b)
+    inv = invariants(graph, word, x0, end=x1, method=chosen, order=order, basis=b) \
+        if order >= 2 else None
     return WindingResult([vec], b.generators, (), chosen, sufficient, inv)
 
 
