@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Final
 
 import numpy as np
@@ -516,6 +516,34 @@ class SequenceCounter:
         self.steps = 0
         self.failed_at: int | None = None
         self.last_counts: dict[str, int] = self.counts
+
+    @classmethod
+    def from_counts(cls, graph: RegionGraph, counts: Mapping[int | str, int], *,
+                    bounce: bool = False) -> SequenceCounter:
+        """Resume a counter from saved per-region counts (region indices or ids → count).
+
+        Examples
+        --------
+        >>> from beamfilter.environment import Beam, Environment
+        >>> from beamfilter.geometry.decomposition import decompose
+        >>> from beamfilter.graph.region_graph import region_graph
+        >>> env = Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2)),
+        ...                   beams=(Beam("a", (2, 0), (2, 2), label="x"),))
+        >>> g = region_graph(decompose(env))
+        >>> c = SequenceCounter.from_counts(g, {"r1": 5, 1: 2})
+        >>> c.count, c.update(Observation("x")), c.counts
+        (7, 7, {'r1': 2, 'r2': 5})
+        """
+        kept = {_check_region(graph, r, i): int(n)
+                for i, (r, n) in enumerate(counts.items()) if n}
+        if any(n < 0 for n in kept.values()):
+            raise FilterError("sequence counts cannot be negative")
+        if not kept:
+            raise FilterError("no region has a positive count")
+        counter = cls(graph, sorted(kept), bounce=bounce)
+        counter._counts = kept
+        counter.last_counts = counter.counts
+        return counter
 
     @property
     def count(self) -> int:

@@ -227,3 +227,21 @@ def test_sample_path_refuses_bounces_and_bad_starts() -> None:
     far = g.decomposition.regions[3].sample
     with pytest.raises(FilterError, match="no possible sequence starts"):
         plain.sample_path(start=far)
+
+
+def test_counter_resumes_from_saved_counts() -> None:
+    g = grid(2)
+    word = random_walk_word(g, 40, seed=9)
+    whole = SequenceCounter(g)
+    for y in word[:25]:
+        whole.update(y)
+    saved = dict(whole.counts)
+    resumed = SequenceCounter.from_counts(g, saved)
+    assert resumed.count == whole.count and resumed.state == whole.state
+    for y in word[25:]:
+        assert resumed.update(y) == whole.update(y)
+    assert resumed.count == PossibleSequences(g, word).count()
+    with pytest.raises(FilterError):
+        SequenceCounter.from_counts(g, {})
+    with pytest.raises(FilterError):
+        SequenceCounter.from_counts(g, {"r1": -2})
