@@ -165,9 +165,12 @@ def word_rows(quick: bool) -> list[dict[str, Any]]:
             size, dt, why = _timed(track)
             row["labelled" if labelled else "unlabelled"] = {
                 "size": size, "time": dt / length if dt is not None else None, "limit": why}
-        t0 = time.perf_counter()
-        tuple_set_filter(g, {(0,) * n}, word)
-        row["peer"] = (time.perf_counter() - t0) / length
+        row["peer"] = None
+        biggest = row["labelled"]["size"]
+        if biggest is not None and biggest <= PEER_MAX:
+            t0 = time.perf_counter()
+            tuple_set_filter(g, {(0,) * n}, word)
+            row["peer"] = (time.perf_counter() - t0) / length
         rows.append(row)
     return rows
 

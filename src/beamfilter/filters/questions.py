@@ -101,25 +101,37 @@ class Question:
 def _together(state: BodiesState) -> frozenset[bool]:
     rows = state.rows()
     same = (rows == rows[:, :1]).all(axis=1)
-    return frozenset(bool(v) for v in np.unique(same))
+    return frozenset(v for v, present in ((True, same.any()), (False, not same.all()))
+                     if present)
 
 
 def _count(region: int) -> Callable[[BodiesState], frozenset[int]]:
     def count(state: BodiesState) -> frozenset[int]:
-        return frozenset(int(v) for v in np.unique(state.counts()[:, region]))
+        seen = np.bincount(state.counts()[:, region], minlength=state.n_bodies + 1)
+        return frozenset(int(v) for v in np.flatnonzero(seen))
 
     return count
 
 
+def _distinct_bit_rows(bits: np.ndarray) -> list[tuple[int, ...]]:
+    """The distinct rows of a 0/1 matrix, without numpy's slow row-wise unique when they fit."""
+    m = bits.shape[1]
+    if m > 62:
+        return [tuple(int(b) for b in row) for row in np.unique(bits, axis=0)]
+    packed = np.sort(bits.astype(np.int64) @ (np.int64(1) << np.arange(m, dtype=np.int64)))
+    keep = np.ones(len(packed), dtype=bool)
+    keep[1:] = packed[1:] != packed[:-1]
+    return [tuple((int(v) >> j) & 1 for j in range(m)) for v in packed[keep]]
+
+
 def _parity(state: BodiesState) -> frozenset[tuple[int, ...]]:
-    bits = np.unique(state.counts() % 2, axis=0)
-    return frozenset(tuple(int(b) for b in row) for row in bits)
+    return frozenset(_distinct_bit_rows(state.counts() % 2))
 
 
 def _occupied(state: BodiesState) -> frozenset[frozenset[str]]:
     ids = state.region_ids
-    occ = np.unique(state.counts() > 0, axis=0)
-    return frozenset(frozenset(ids[j] for j in np.nonzero(row)[0]) for row in occ)
+    rows = _distinct_bit_rows((state.counts() > 0).astype(np.int64))
+    return frozenset(frozenset(ids[j] for j, b in enumerate(row) if b) for row in rows)
 
 
 def parse_question(text: str, bodies_filter: BodiesFilter) -> Question:

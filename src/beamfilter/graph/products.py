@@ -51,6 +51,8 @@ Codes = NDArray[np.int64]
 
 _INT64_MAX = np.iinfo(np.int64).max
 
+_BITMAP_MAX = 1 << 28  # spaces up to this size may be deduplicated with a bitmap (<= 256 MB)
+
 DEFAULT_MAX_CONFIGURATIONS = 20_000_000
 """Default cap on the configurations one step may produce (before duplicates are removed)."""
 
@@ -201,12 +203,44 @@ class BodyProduct:
 
     def normalize(self, codes: Iterable[int] | Codes) -> Codes:
         """Sorted unique ``int64`` array of valid codes (raises for codes out of range)."""
-        arr = np.unique(np.asarray(list(codes) if not isinstance(codes, np.ndarray) else codes,
-                                   dtype=np.int64))
+        arr = self.unique(np.asarray(list(codes) if not isinstance(codes, np.ndarray)
+                                     else codes, dtype=np.int64).ravel())
         if len(arr) and (arr[0] < 0 or arr[-1] >= self.size):
             bad = int(arr[0]) if arr[0] < 0 else int(arr[-1])
             raise BodiesValueError(f"configuration code {bad} is out of range 0..{self.size - 1}")
         return arr
+
+    def unique(self, codes: Codes) -> Codes:
+        """Sorted distinct codes; faster than :func:`numpy.unique` on large arrays.
+
+        When the codes are dense in the space a bitmap over the whole space is cheapest (no
+        sort at all); otherwise a plain sort and a neighbour comparison.
+
+        Examples
+        --------
+        >>> from beamfilter.geometry.decomposition import decompose
+        >>> from beamfilter.graph.region_graph import region_graph
+        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
+        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> LabelledProduct(g, 2).unique(np.array([5, 1, 5, 0])).tolist()
+        [0, 1, 5]
+        """
+        codes = np.asarray(codes, dtype=np.int64)
+        k = len(codes)
+        if k < 2:
+            return codes.copy()
+        if self.size <= _BITMAP_MAX and self.size <= 16 * k:
+            if codes.min() < 0 or codes.max() >= self.size:
+                raise BodiesValueError(
+                    f"configuration code out of range 0..{self.size - 1}")
+            mark = np.zeros(self.size, dtype=bool)
+            mark[codes] = True
+            return np.flatnonzero(mark).astype(np.int64)
+        out = np.sort(codes)
+        keep = np.empty(k, dtype=bool)
+        keep[0] = True
+        np.not_equal(out[1:], out[:-1], out=keep[1:])
+        return out[keep]
 
     def all_codes(self) -> Codes:
         """Every configuration (raises :class:`StateExplosionError` above the cap).
@@ -302,7 +336,7 @@ class BodyProduct:
         codes = np.asarray(codes, dtype=np.int64)
         if len(codes) == 0:
             return codes
-        return np.unique(self._expand(codes, obs)[1])
+        return self.unique(self._expand(codes, obs)[1])
 
     def edges(self) -> tuple[Codes, Codes, NDArray[np.int64]]:
         """The product graph materialised: arrays ``(src, dst, obs)``, one entry per distinct move.

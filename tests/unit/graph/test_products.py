@@ -174,3 +174,13 @@ def test_bad_arguments() -> None:
     with pytest.raises(BodiesValueError, match="has 3 bodies"):
         occ.encode_counts([[1, 1, 1]])
     assert p.step(np.zeros(0, np.int64), "a").tolist() == []
+
+
+@pytest.mark.parametrize("m,n,k", [(3, 2, 40), (10, 6, 50), (10, 6, 200_000), (30, 12, 1000)])
+def test_unique_matches_numpy(m: int, n: int, k: int) -> None:
+    # dense codes take the bitmap path, sparse ones the sort path; both must equal np.unique
+    p = LabelledProduct(region_graph(decompose(ring_environment(m))), n)
+    codes = np.random.default_rng(k).integers(0, min(p.size, 10 * k), size=k)
+    assert p.unique(codes).tolist() == np.unique(codes).tolist()
+    with pytest.raises(BodiesValueError):
+        p.normalize([-1, 0])
