@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import pwd
 import shutil
 import socket
 import subprocess
@@ -43,6 +44,9 @@ class Broker:
 
     ``max_queued_messages 0`` lets a persistent session queue any number of messages while its
     subscriber is away (mosquitto's default of 1000 would drop the rest of a long stream).
+    ``user`` keeps the broker running as us: started as root, mosquitto otherwise switches to the
+    ``mosquitto`` user, which cannot write the persistence file into our temp folder — and then
+    silently forgets every session on a restart.
     """
 
     def __init__(self, folder: Path) -> None:
@@ -53,6 +57,7 @@ class Broker:
         (folder / "data").mkdir(exist_ok=True)
         self.conf.write_text(
             f"listener {self.port} 127.0.0.1\n"
+            f"user {pwd.getpwuid(os.getuid()).pw_name}\n"
             "allow_anonymous true\n"
             "max_queued_messages 0\n"
             "max_inflight_messages 0\n"

@@ -4,6 +4,7 @@ twice across restarts, and a documented policy for impossible events."""
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -16,8 +17,9 @@ from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.logs import event_from_observation, format_event
-from beamfilter.io.sources import open_source
+from beamfilter.io.sources import Received, Source, open_source
 from beamfilter.io.words import Alphabet
+from beamfilter.live.emulator import emulation_path
 from beamfilter.live.store import Store
 from beamfilter.live.tracker import Tracker, TrackerError
 from beamfilter.live.watcher import Watcher, WatcherSettings, format_count, offline_state
@@ -191,3 +193,51 @@ def test_run_stops_on_idle_max_events_and_stop(tmp_path: Path) -> None:
 def test_format_count() -> None:
     assert format_count(10**29) == str(10**29)
     assert format_count(123 * 10**40).startswith("≈1.23e42")
+
+
+class _Batches(Source):
+    """Hands out prepared batches, one per poll (a stand-in for a reordering network)."""
+
+    name = "batches"
+
+    def __init__(self, batches: list[list]) -> None:
+        self.batches = list(batches)
+
+    def poll(self, timeout: float) -> list:
+        if not self.batches:
+            self.finished = True
+            return []
+        return self.batches.pop(0)
+
+
+@settings(max_examples=25)
+@given(data=st.data())
+def test_reordering_restores_seq_order(data: st.DataObject) -> None:
+    loaded = example("fig3b")
+    word, _ = emulation_path(loaded.decomposition, seed=data.draw(st.integers(0, 50)),
+                             events=30)
+    items = [Received(event_from_observation(o, loaded.alphabet, seq=k, source="net"),
+                      time.time(), f"message {k}") for k, o in enumerate(word)]
+    shuffled = data.draw(st.permutations(items))
+    cuts = sorted(data.draw(st.lists(st.integers(0, len(items)), max_size=5)))
+    batches = [list(shuffled[a:b]) for a, b in zip([0, *cuts], [*cuts, len(items)],
+                                                    strict=True)]
+    w = Watcher(loaded.graph, _Batches(batches), Store(None), reorder=60.0)
+    w.run()
+    logged = [e.seq for e in w.store.events_after(0)]
+    assert logged == list(range(len(word))) and w.reorderer.gaps == 0
+    assert w.snapshot()["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
+
+
+def test_late_events_and_gaps() -> None:
+    loaded = example("fig1")
+    rx = [Received(event_from_observation(Observation("a"), loaded.alphabet, seq=k,
+                                          source="net"), 0.0, f"message {k}")
+          for k in range(6)]
+    # 0 1, then 3 (2 never comes: released when the wait is over), then 2 late, 1 again
+    w = Watcher(loaded.graph, _Batches([[rx[0], rx[1]], [rx[3]], [], [rx[2], rx[1]]]),
+                Store(None), reorder=0.01)
+    w.run()
+    assert [e.seq for e in w.store.events_after(0)] == [0, 1, 3]
+    assert w.reorderer.gaps == 1 and w.duplicates == 1
+    assert [r["reason"][:4] for r in w.snapshot()["latest_rejected"]] == ["late"]

@@ -90,6 +90,9 @@ def watch(
                                       "(survives crashes of the process)."),
     no_count: bool = typer.Option(False, "--no-count",
                                   help="Do not count possible region sequences."),
+    reorder: float | None = typer.Option(None, "--reorder", min=0,
+                                         help="Seconds an event may wait for earlier seqs "
+                                              "(default 2 for MQTT, else 0)."),
 ) -> None:
     """Watch a live source: filter every event, persist it, show the state as it changes."""
     from beamfilter.io.sources import open_source, source_kind
@@ -124,7 +127,9 @@ def watch(
     try:
         watcher = Watcher(loaded.graph, src, store, settings=settings,
                           debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
-                          count=not no_count)
+                          count=not no_count,
+                          reorder=reorder if reorder is not None else
+                          (2.0 if kind == "mqtt" else 0.0))
         if watcher.replayed:
             stderr.print(f"resumed {state}: re-applied {watcher.replayed} logged event(s) "
                          "after the last checkpoint")

@@ -316,39 +316,37 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
     client.max_inflight_messages_set(1000)
     client.max_queued_messages_set(0)
     connected = threading.Event()
+    acked = threading.Condition()
+    done = [0]
+
+    def on_publish(*args: Any) -> None:
+        # one call per message once the broker has it (also for messages that were queued
+        # while the connection was down and sent after paho reconnected)
+        with acked:
+            done[0] += 1
+            acked.notify_all()
+
     client.on_connect = lambda *a, **k: connected.set()
+    client.on_publish = on_publish
     client.connect_async(spec.host, spec.port, keepalive=30)
     client.loop_start()
     try:
         if not connected.wait(timeout):
             raise EmulatorError(f"{to}: no connection to the broker within {timeout:g} s")
         pacer = _Pacer(rate, stop)
-        infos = []
         sent = 0
         for k, o in enumerate(word):
             if not pacer.wait(k):
                 break
             payload = json.dumps(_json_event(o, alphabet, start_seq + k, source))
-            infos.append(client.publish(spec.topic, payload, qos=qos))
+            client.publish(spec.topic, payload, qos=qos)
             sent += 1
-        deadline = time.monotonic() + timeout
-        for info in infos:
-            left = deadline - time.monotonic()
-            if left <= 0 or not _published(info, left):
-                raise EmulatorError(f"{to}: the broker did not take every message within "
-                                    f"{timeout:g} s")
+        if qos > 0:
+            with acked:
+                if not acked.wait_for(lambda: done[0] >= sent, timeout):
+                    raise EmulatorError(f"{to}: the broker took {done[0]} of {sent} messages "
+                                        f"within {timeout:g} s")
         return sent
     finally:
         client.disconnect()
         client.loop_stop()
-
-
-def _published(info: Any, timeout: float) -> bool:
-    try:
-        info.wait_for_publish(timeout)
-    except (RuntimeError, ValueError):
-        # paho raises when the message was queued while disconnected; poll until it goes out
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not info.is_published():
-            time.sleep(0.05)
-    return bool(info.is_published())

@@ -21,6 +21,7 @@ dashboard) read :meth:`Watcher.snapshot`, which is safe to call from other threa
 from __future__ import annotations
 
 import contextlib
+import heapq
 import threading
 import time
 from collections import deque
@@ -98,13 +99,16 @@ class Watcher:
     keep_latencies
         Record, per applied event, seconds from the event's ``t`` (or its receipt) to its
         application, for benchmarks.
+    reorder
+        Seconds an event may wait for the events before it (by ``seq``, per source) that have not
+        arrived yet; see :class:`Reorderer`. 0 turns reordering off.
     """
 
     def __init__(self, graph: RegionGraph, source: Source, store: Store, *,
                  settings: WatcherSettings | None = None, debounce: float = 0.0,
                  checkpoint_every: int = 1000, checkpoint_seconds: float = 1.0,
                  count: bool = True, on_change: Callable[[Watcher], None] | None = None,
-                 keep_latencies: bool = False) -> None:
+                 keep_latencies: bool = False, reorder: float = 0.0) -> None:
         self.graph = graph
         self.decomposition: Decomposition = graph.decomposition
         self.source = source
@@ -141,6 +145,7 @@ class Watcher:
         self.latest_rejected: deque[dict[str, Any]] = deque(store.latest_rejected(20),
                                                             maxlen=20)
         self._rate: deque[tuple[float, int]] = deque(maxlen=64)
+        self.reorderer = Reorderer(reorder, self._last_seq)
 
     # start-up ---------------------------------------------------------------------------------
 
@@ -172,9 +177,19 @@ class Watcher:
 
     # the loop ---------------------------------------------------------------------------------
 
-    def process(self, items: Iterable[Item]) -> int:
-        """Check, store, acknowledge and apply one batch; return the number of new events."""
-        batch = list(items)
+    def _last_seq(self, source: str) -> int | None:
+        row = self.store.db.execute("SELECT seq FROM events WHERE source = ? ORDER BY id DESC "
+                                    "LIMIT 1", (source,)).fetchone()
+        return None if row is None else int(row[0])
+
+    def process(self, items: Iterable[Item], *, flush: bool = False) -> int:
+        """Check, store, acknowledge and apply one batch; return the number of new events.
+
+        With reordering on, events that arrived before their predecessors are held back (not
+        stored, not acknowledged) until those arrive or their wait is over; ``flush`` releases
+        everything held.
+        """
+        batch = self.reorderer.order(list(items), flush=flush)
         if not batch:
             return 0
         accepted: list[tuple[Received, str]] = []
@@ -185,6 +200,12 @@ class Watcher:
                 rejected.append(item)
                 continue
             event = item.event
+            if self.reorderer.is_late(item) and not self._logged(event):
+                rejected.append(Rejected(
+                    event.source or self.source.name, item.position, _raw(item),
+                    f"late: seq {event.seq} arrived after later events were applied", item.received,
+                    token=item.token))
+                continue
             try:
                 obs = event_observation(event, self.alphabet, event.index)
             except ParseError as exc:
@@ -238,6 +259,10 @@ class Watcher:
             self.on_change(self)
         return new
 
+    def _logged(self, event: Any) -> bool:
+        return self.store.db.execute("SELECT 1 FROM events WHERE source = ? AND seq = ?",
+                                     (event.source, event.seq)).fetchone() is not None
+
     def checkpoint(self) -> None:
         """Save the tracker's state now (with the flags of the events applied since the last)."""
         with self.lock:
@@ -263,6 +288,8 @@ class Watcher:
                 if items:
                     new_total += self.process(items)
                     last_input = time.monotonic()
+                elif self.reorderer.held:
+                    new_total += self.process([], flush=self.source.finished)
                 elif self.source.finished or (
                         until_idle is not None and time.monotonic() - last_input >= until_idle):
                     break
@@ -274,6 +301,9 @@ class Watcher:
                 if max_events is not None and new_total >= max_events:
                     break
         finally:
+            if self.reorderer.held:
+                with contextlib.suppress(Exception):
+                    self.process([], flush=True)
             if self._since_checkpoint or self._pending_flags:
                 with contextlib.suppress(Exception):
                     self.checkpoint()
@@ -303,6 +333,8 @@ class Watcher:
                 "rejected": self.rejected,
                 "duplicates": self.duplicates,
                 "replayed": self.replayed,
+                "held": self.reorderer.held,
+                "gaps": self.reorderer.gaps,
                 "possible": list(t.state.ids),
                 "sequences": None if seq is None else str(seq),
                 "sequences_text": format_count(seq),
@@ -323,6 +355,108 @@ class Watcher:
         with self.changed:
             self.changed.wait_for(lambda: self.version != version, timeout)
             return self.version
+
+
+class Reorderer:
+    """Put each source's events back in ``seq`` order when they arrive out of order.
+
+    MQTT reorders in practice: after a reconnect a publisher sends its new messages and the ones
+    it queued while disconnected in either order, and a broker redelivers unacknowledged
+    messages after newer ones. SPEC §4 wants ``seq`` order. An event whose ``seq`` is beyond the
+    next expected one of its source waits, at most ``window`` seconds from its receipt, for the
+    missing ones; when the wait is over the held events are released in order and the gap is
+    counted (``gaps``). An event with a ``seq`` below the next expected one is released at once
+    and marked: the watcher drops it as a duplicate if it is logged already, else rejects it as
+    *late* (it cannot be applied after its successors). Events without ``seq`` and all events
+    when ``window`` is 0 pass straight through. The next expected ``seq`` of a source is the one
+    after its last logged event (``last_seq``); a source seen for the first time is expected to
+    start at 0 (one that starts higher waits ``window`` once, and that counts as a gap).
+
+    Examples
+    --------
+    >>> r = Reorderer(10.0, lambda source: None)
+    >>> from beamfilter.io.logs import Event
+    >>> rx = lambda seq: Received(Event("a", seq=seq, source="s"), 0.0, f"#{seq}")
+    >>> [i.event.seq for i in r.order([rx(0), rx(2), rx(3)], now=1.0)], r.held
+    ([0], 2)
+    >>> [i.event.seq for i in r.order([rx(1)], now=1.0)], r.held
+    ([1, 2, 3], 0)
+    >>> [i.event.seq for i in r.order([rx(7), rx(6)], now=1.0)], r.gaps
+    ([], 0)
+    >>> [i.event.seq for i in r.order([], now=11.0)], r.gaps   # the wait is over: 4, 5 missing
+    ([6, 7], 1)
+    """
+
+    def __init__(self, window: float, last_seq: Callable[[str], int | None]) -> None:
+        self.window = window
+        self.last_seq = last_seq
+        self.expected: dict[str, int] = {}
+        self.pending: dict[str, list[tuple[int, int, Received]]] = {}
+        self.gaps = 0
+        self._n = 0
+        self._late: set[int] = set()
+
+    @property
+    def held(self) -> int:
+        return sum(len(h) for h in self.pending.values())
+
+    def is_late(self, item: Item) -> bool:
+        """Whether the last :meth:`order` released ``item`` below its source's next ``seq``."""
+        return id(item) in self._late
+
+    def _expected(self, source: str) -> int:
+        if source not in self.expected:
+            last = self.last_seq(source)
+            self.expected[source] = 0 if last is None else last + 1
+        return self.expected[source]
+
+    def order(self, items: list[Item], *, flush: bool = False,
+              now: float | None = None) -> list[Item]:
+        """The items that may go on now, in order (the rest is held back)."""
+        self._late = set()
+        if self.window <= 0 and not self.pending:
+            return items
+        out: list[Item] = []
+        for item in items:
+            if isinstance(item, Rejected) or item.event.seq is None or self.window <= 0:
+                out.append(item)
+                continue
+            source = item.event.source or ""
+            seq = item.event.seq
+            expected = self._expected(source)
+            if seq < expected:
+                self._late.add(id(item))
+                out.append(item)
+                continue
+            heapq.heappush(self.pending.setdefault(source, []), (seq, self._n, item))
+            self._n += 1
+            self._release(source, out, flush, now)
+        for source in list(self.pending):
+            self._release(source, out, flush, now)
+        return out
+
+    def _release(self, source: str, out: list[Item], flush: bool, now: float | None) -> None:
+        heap = self.pending.get(source)
+        if not heap:
+            return
+        t = time.time() if now is None else now
+        while heap:
+            seq, _, item = heap[0]
+            expected = self.expected[source]
+            due = flush or t - min(i.received for _, _, i in heap) >= self.window
+            if seq < expected:  # a second copy of something held: let the store drop it
+                heapq.heappop(heap)
+                out.append(item)
+            elif seq == expected or due:
+                if seq > expected:
+                    self.gaps += 1
+                heapq.heappop(heap)
+                out.append(item)
+                self.expected[source] = seq + 1
+            else:
+                break
+        if not heap:
+            del self.pending[source]
 
 
 def _latest_json(e: dict[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,118 @@
+"""MQTT through a real Mosquitto broker: the emulator publishes, the watcher subscribes."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import paho.mqtt.client as mqtt
+import pytest
+from live_helpers import Broker, example
+
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.io.sources import open_source
+from beamfilter.io.sources.mqtt import MqttSource
+from beamfilter.live.emulator import emulate, emulation_path
+from beamfilter.live.store import Store
+from beamfilter.live.watcher import Watcher
+
+pytestmark = pytest.mark.services
+
+
+def _watcher(broker: Broker, state: Path, client_id: str = "watch-1",
+             topic: str = "beams") -> Watcher:
+    loaded = example("fig3b")
+    src = open_source(broker.url(topic), client_id=client_id, clean_session=False)
+    assert isinstance(src, MqttSource) and src.wait_connected(10)
+    return Watcher(loaded.graph, src, Store(state))
+
+
+def _run_until(w: Watcher, n: int, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while w.events < n and time.monotonic() < deadline:
+        w.process(w.source.poll(0.1))
+
+
+def test_emulator_to_watcher_through_mosquitto(mosquitto: Broker, tmp_path: Path) -> None:
+    loaded = example("fig3b")
+    w = _watcher(mosquitto, tmp_path / "s.sqlite")
+    time.sleep(0.2)  # the subscription is in place once SUBACK is back; give it a moment
+    res = emulate(loaded.decomposition, mosquitto.url("beams"), seed=3, events=800, rate=0)
+    _run_until(w, 800)
+    w.source.close()
+    snap = w.snapshot()
+    assert snap["events"] == 800 and snap["rejected"] == 0
+    assert snap["possible"] == list(RegionFilter(loaded.graph).run(res.word).final.ids)
+    assert res.final_region in snap["possible"]
+    seqs = [r[0] for r in w.store.db.execute("SELECT seq FROM events ORDER BY id")]
+    assert seqs == list(range(800))
+
+
+def test_malformed_messages_are_counted_with_their_position(mosquitto: Broker,
+                                                            tmp_path: Path) -> None:
+    w = _watcher(mosquitto, tmp_path / "s.sqlite")
+    time.sleep(0.2)
+    pub = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
+    pub.connect("127.0.0.1", mosquitto.port)
+    pub.loop_start()
+    payloads = [b'{"label": "b"}', b"\xff\xfe", b"not json", b'{"label": 3}',
+                b'{"label": "zz"}', b"[1, 2]", b'{"label": "a", "dir": -1, "seq": 9}']
+    for p in payloads:
+        pub.publish("beams", p, qos=1).wait_for_publish(5)
+    pub.disconnect()
+    pub.loop_stop()
+    deadline = time.monotonic() + 10
+    while w.events + w.rejected < len(payloads) and time.monotonic() < deadline:
+        w.process(w.source.poll(0.1))
+    w.source.close()
+    assert (w.events, w.rejected) == (2, 5)
+    where = [r["position"] for r in w.snapshot()["latest_rejected"]]
+    assert where == [f"message {k} (topic beams)" for k in (1, 2, 3, 4, 5)]
+
+
+def test_a_persistent_session_keeps_what_was_sent_while_away(mosquitto: Broker,
+                                                             tmp_path: Path) -> None:
+    loaded = example("fig3b")
+    state = tmp_path / "s.sqlite"
+    first = _watcher(mosquitto, state, client_id="away")
+    time.sleep(0.2)
+    word, regions = emulation_path(loaded.decomposition, seed=5, events=400)
+    emulate(loaded.decomposition, mosquitto.url("beams"), word=word[:200], rate=0)
+    _run_until(first, 200)
+    first.checkpoint()
+    first.source.close()
+    first.store.close()
+    # published while no watcher is connected: the broker queues it for the session
+    res2 = emulate(loaded.decomposition, mosquitto.url("beams"), word=word[200:], rate=0,
+                   start_seq=200)
+    second = _watcher(mosquitto, state, client_id="away")
+    _run_until(second, 400)
+    second.source.close()
+    assert second.events == 400 and res2.sent == 200
+    assert second.snapshot()["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
+    assert regions[-1] in second.snapshot()["possible"]
+
+
+def test_watcher_started_before_the_broker_connects_later(tmp_path: Path) -> None:
+    from live_helpers import MOSQUITTO
+
+    if MOSQUITTO is None:
+        pytest.skip("mosquitto is not installed")
+    broker = Broker(tmp_path)
+    src = open_source(broker.url("beams"), client_id="early", clean_session=False,
+                      reconnect_min=1, reconnect_max=1)
+    assert isinstance(src, MqttSource)
+    try:
+        assert not src.wait_connected(0.5)
+        started = threading.Event()
+
+        def later() -> None:
+            broker.start()
+            started.set()
+
+        threading.Timer(0.3, later).start()
+        assert started.wait(10) and src.wait_connected(15)
+    finally:
+        src.close()
+        broker.stop()
