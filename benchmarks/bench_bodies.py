@@ -125,18 +125,29 @@ def full_step_rows(quick: bool) -> list[dict[str, Any]]:
                                "occupancies": math.comb(m + n - 1, n)}
         for labelled in (True, False):
             def step(labelled: bool = labelled, g: RegionGraph = g, n: int = n,
-                     y: int = y) -> int:
+                     y: int = y) -> tuple[int, float]:
                 bf = BodiesFilter(g, n, labelled=labelled)
-                return len(bf.step(bf.any(), y))
-            size, dt, why = _timed(step)
+                everything = bf.any()
+                bf.step(bf.state([0]), y)  # warm the lazily built move tables
+                best = math.inf
+                for _ in range(3 if len(everything) <= 100_000 else 1):
+                    t0 = time.perf_counter()
+                    size = len(bf.step(everything, y))
+                    best = min(best, time.perf_counter() - t0)
+                return size, best
+            value, _, why = _timed(step)
+            size, dt = value if value is not None else (None, None)
             row["labelled" if labelled else "unlabelled"] = {"size": size, "time": dt,
                                                              "limit": why}
         row["peer"] = None
         if m**n <= PEER_MAX:
             everything = _all_tuples(m, n)
-            t0 = time.perf_counter()
-            size = len(tuple_set_filter(g, everything, [y]))
-            row["peer"] = time.perf_counter() - t0
+            best = math.inf
+            for _ in range(3):
+                t0 = time.perf_counter()
+                size = len(tuple_set_filter(g, everything, [y]))
+                best = min(best, time.perf_counter() - t0)
+            row["peer"] = best
             assert size == row["labelled"]["size"], "peer and beamfilter disagree"
         rows.append(row)
     return rows
