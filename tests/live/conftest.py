@@ -23,16 +23,18 @@ def mosquitto(tmp_path: Path) -> Iterator[Broker]:
         broker.stop()
 
 
-@pytest.fixture
-def chromium(tmp_path: Path) -> Iterator[object]:
-    """A headless Chromium browser context driven by Playwright (never downloads a browser)."""
+@pytest.fixture(scope="module")
+def chromium(tmp_path_factory: pytest.TempPathFactory) -> Iterator[object]:
+    """A headless Chromium browser context driven by Playwright (never downloads a browser),
+    with a fresh profile; one per test module, since starting Chromium takes a while."""
     if CHROMIUM is None:
         pytest.skip("chromium is not installed (Debian package 'chromium'; make test installs "
                     "it)")
     sync_api = pytest.importorskip("playwright.sync_api")
     with sync_api.sync_playwright() as p:
         ctx = p.chromium.launch_persistent_context(
-            str(tmp_path / "chromium-profile"), executable_path=CHROMIUM, headless=True,
+            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=CHROMIUM,
+            headless=True,
             args=CHROMIUM_ARGS)
         try:
             yield ctx
