@@ -1,0 +1,319 @@
+"""Live (issue 6): sustained events per second from MQTT through the watcher, persistence on.
+
+Everything goes through a real Mosquitto broker on 127.0.0.1. The load generator is a small
+MQTT 3.1.1 QoS 1 publisher on a raw socket in its own process (paho's publisher tops out below
+the rates measured here), sending the crossings of a simulated body in the fig3b floor plan as
+JSON messages (SPEC §4) with ``seq`` and the send time ``t``.
+
+Rows, all in the same run:
+
+- **watcher, paced**: the publisher sends at the goal rate (10,000 events/s); the watcher
+  (``beamfilter watch`` minus the terminal view: MQTT QoS 1 with manual acknowledgement after
+  the commit, SQLite WAL with ``synchronous=FULL``, the region filter and the count of possible
+  region sequences) keeps up or not; latency is from the publisher's ``t`` to the event being
+  applied, so it includes the broker, the batching and the fsync'd commit.
+- **watcher, flat out**: the publisher sends as fast as it can; events/s is what the watcher
+  sustains (first event received to last applied).
+- peer **bare paho subscriber**: the same flat-out stream into a paho client that only counts
+  messages (QoS 1, paho's automatic acknowledgement): the ceiling of Python + paho here.
+- peer **SQLite only**: the same events written through the watcher's store in the same batch
+  sizes, with no broker and no filter: the cost of persistence alone.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import pwd
+import shutil
+import socket
+import statistics
+import struct
+import subprocess
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from beamfilter.cli.common import load
+from beamfilter.io.logs import Event
+from beamfilter.io.sources.base import Received
+from beamfilter.io.sources.mqtt import MqttSource, parse_mqtt_url
+from beamfilter.live.emulator import emulation_path
+from beamfilter.live.store import Store
+from beamfilter.live.watcher import Watcher
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+GOAL_RATE = 10_000
+GOAL_LATENCY_MS = 50.0
+TOPIC = "bench/beams"
+
+
+# --------------------------------------------------------------------------------------------
+# the broker
+
+
+def _mosquitto() -> str:
+    found = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+    if not os.path.exists(found):
+        raise RuntimeError("mosquitto is not installed (Debian package 'mosquitto')")
+    return found
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class _Broker:
+    def __init__(self, folder: Path) -> None:
+        self.port = _free_port()
+        conf = folder / "mosquitto.conf"
+        conf.write_text(f"listener {self.port} 127.0.0.1\n"
+                        f"user {pwd.getpwuid(os.getuid()).pw_name}\n"
+                        "allow_anonymous true\nmax_queued_messages 0\n"
+                        "max_inflight_messages 0\npersistence false\nlog_dest none\n")
+        self.proc = subprocess.Popen([_mosquitto(), "-c", str(conf)],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 10
+        while True:
+            try:
+                with socket.create_connection(("127.0.0.1", self.port), timeout=0.2):
+                    return
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+# --------------------------------------------------------------------------------------------
+# the load generator: MQTT 3.1.1 on a raw socket
+
+
+def _varint(n: int) -> bytes:
+    out = bytearray()
+    while True:
+        byte, n = n % 128, n // 128
+        out.append(byte | (0x80 if n else 0))
+        if not n:
+            return bytes(out)
+
+
+def _publisher(port: int, messages: list[str], rate: float, ready: Any, go: Any) -> None:
+    """Connect, wait for ``go``, publish every message with QoS 1 (paced when ``rate`` > 0),
+    wait for every PUBACK, disconnect."""
+    sock = socket.create_connection(("127.0.0.1", port))
+    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    cid = f"bench-pub-{os.getpid()}".encode()
+    var = b"\x00\x04MQTT\x04\x02\x00\x3c"
+    body = var + struct.pack("!H", len(cid)) + cid
+    sock.sendall(b"\x10" + _varint(len(body)) + body)
+    assert sock.recv(4)[:2] == b"\x20\x02"
+    acked = [0]
+
+    def reader() -> None:
+        buf = b""
+        while acked[0] < len(messages):
+            chunk = sock.recv(65536)
+            if not chunk:
+                return
+            buf += chunk
+            n = len(buf) // 4  # every packet the broker sends us here is a 4-byte PUBACK
+            acked[0] += n
+            buf = buf[4 * n:]
+
+    t = threading.Thread(target=reader, daemon=True)
+    t.start()
+    topic = struct.pack("!H", len(TOPIC)) + TOPIC.encode()
+    ready.set()
+    go.wait()
+    start = time.monotonic()
+    burst = bytearray()
+    for k, template in enumerate(messages):
+        if rate > 0:
+            due = start + k / rate
+            if due > time.monotonic() and burst:
+                sock.sendall(burst)
+                burst.clear()
+            delay = due - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        while k - acked[0] > 30_000:  # packet ids are 16 bits: never reuse one in flight
+            time.sleep(0.001)
+        payload = template.replace("@T@", f"{time.time():.6f}").encode()
+        pid = k % 65535 + 1
+        rest = topic + struct.pack("!H", pid) + payload
+        burst += b"\x32" + _varint(len(rest)) + rest
+        if len(burst) > 60_000:
+            sock.sendall(burst)
+            burst.clear()
+    if burst:
+        sock.sendall(burst)
+    t.join(timeout=60)
+    sock.sendall(b"\xe0\x00")
+    sock.close()
+
+
+def _messages(n: int) -> list[str]:
+    loaded = load(str(EXAMPLES / "fig3b.geojson"))
+    word, _ = emulation_path(loaded.decomposition, seed=1, events=n)
+    directed = loaded.alphabet.directed
+    out = []
+    for k, o in enumerate(word):
+        d = (-1 if o.negative else 1) if directed[o.label] else None
+        out.append(json.dumps({"label": o.label, "dir": d, "seq": k, "t": 0.0,
+                               "source": "bench"}).replace('"t": 0.0', '"t": @T@'))
+    return out
+
+
+def _start_publisher(port: int, messages: list[str], rate: float) -> tuple[Any, Any]:
+    ctx = mp.get_context("spawn")
+    ready, go = ctx.Event(), ctx.Event()
+    proc = ctx.Process(target=_publisher, args=(port, messages, rate, ready, go), daemon=True)
+    proc.start()
+    if not ready.wait(30):
+        raise RuntimeError("the publisher did not connect")
+    return proc, go
+
+
+# --------------------------------------------------------------------------------------------
+# the rows
+
+
+def _watcher_row(port: int, folder: Path, n: int, rate: float) -> dict[str, Any]:
+    loaded = load(str(EXAMPLES / "fig3b.geojson"))
+    state = folder / f"watch-{rate:g}.sqlite"
+    src = MqttSource(parse_mqtt_url(f"mqtt://127.0.0.1:{port}/{TOPIC}"),
+                     client_id=f"bench-watch-{rate:g}", clean_session=False)
+    if not src.wait_connected(10):
+        raise RuntimeError("the watcher did not connect")
+    time.sleep(0.3)  # SUBACK
+    watcher = Watcher(loaded.graph, src, Store(state), keep_latencies=True,
+                      checkpoint_every=10_000, reorder=2.0)
+    proc, go = _start_publisher(port, _messages(n), rate)
+    first: float | None = None
+    batches = 0
+    go.set()
+    deadline = time.monotonic() + 60 + n / 2000
+    while watcher.events < n and time.monotonic() < deadline:
+        items = src.poll(0.1)
+        if items and first is None:
+            first = time.monotonic()
+        if items:
+            batches += 1
+        watcher.process(items)
+    end = time.monotonic()
+    proc.join(timeout=30)
+    src.close()
+    watcher.checkpoint()
+    watcher.store.close()
+    lat = sorted(watcher.latencies or [0.0])
+    elapsed = end - (first or end)
+    return {
+        "events": watcher.events,
+        "seconds": elapsed,
+        "rate": watcher.events / elapsed if elapsed > 0 else 0.0,
+        "median_ms": 1000 * statistics.median(lat),
+        "p95_ms": 1000 * lat[int(0.95 * (len(lat) - 1))],
+        "batch": watcher.events / max(batches, 1),
+    }
+
+
+def _bare_subscriber_row(port: int, n: int) -> dict[str, Any]:
+    import paho.mqtt.client as mqtt
+
+    got = [0]
+    times: list[float] = []
+    done = threading.Event()
+
+    def on_message(client: Any, userdata: Any, msg: Any) -> None:
+        got[0] += 1
+        if got[0] == 1 or got[0] == n:
+            times.append(time.monotonic())
+        if got[0] >= n:
+            done.set()
+
+    connected = threading.Event()
+    client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id="bench-bare")
+    client.on_message = on_message
+    client.on_connect = lambda c, *a: (c.subscribe(TOPIC, qos=1), connected.set())
+    client.connect("127.0.0.1", port)
+    client.loop_start()
+    connected.wait(10)
+    time.sleep(0.3)
+    proc, go = _start_publisher(port, _messages(n), 0)
+    go.set()
+    done.wait(60 + n / 2000)
+    proc.join(timeout=30)
+    client.disconnect()
+    client.loop_stop()
+    elapsed = times[-1] - times[0] if len(times) == 2 else float("nan")
+    return {"events": got[0], "seconds": elapsed,
+            "rate": got[0] / elapsed if elapsed and elapsed == elapsed else 0.0}
+
+
+def _sqlite_row(folder: Path, n: int, batch: int) -> dict[str, Any]:
+    store = Store(folder / "sqlite-only.sqlite")
+    store.bind("{}", {})
+    now = time.time()
+    items = [(Received(Event("a", 1, now, k, "bench"), now, f"message {k}"), "a")
+             for k in range(n)]
+    start = time.perf_counter()
+    for i in range(0, n, batch):
+        store.write(items[i:i + batch], [])
+    elapsed = time.perf_counter() - start
+    store.close()
+    return {"events": n, "seconds": elapsed, "rate": n / elapsed}
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Measure the rows above; ``quick`` sends a few seconds' worth of events."""
+    paced_n = 8_000 if quick else 60_000
+    burst_n = 10_000 if quick else 60_000
+    folder = Path(tempfile.mkdtemp(prefix="bench-live-"))
+    broker = _Broker(folder)
+    try:
+        paced = _watcher_row(broker.port, folder, paced_n, GOAL_RATE)
+        flat = _watcher_row(broker.port, folder, burst_n, 0)
+        bare = _bare_subscriber_row(broker.port, burst_n)
+        sqlite = _sqlite_row(folder, burst_n, max(1, round(flat["batch"])))
+    finally:
+        broker.stop()
+        shutil.rmtree(folder, ignore_errors=True)
+    ok = paced["rate"] >= 0.98 * GOAL_RATE and paced["median_ms"] < GOAL_LATENCY_MS
+    rows = [
+        ("watcher, paced at 10,000/s", paced, f"{paced['median_ms']:.1f}",
+         f"{paced['p95_ms']:.1f}"),
+        ("watcher, flat out", flat, f"{flat['median_ms']:.0f}", f"{flat['p95_ms']:.0f}"),
+        ("peer: bare paho subscriber (counts only)", bare, "—", "—"),
+        ("peer: SQLite inserts only (no broker, no filter)", sqlite, "—", "—"),
+    ]
+    lines = [
+        "| run | events | events/s | median latency ms | p95 latency ms |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    for name, r, med, p95 in rows:
+        lines.append(f"| {name} | {r['events']:,} | {r['rate']:,.0f} | {med} | {p95} |")
+    lines.append("")
+    lines.append(f"Goal: at least {GOAL_RATE:,} events/s with a median latency under "
+                 f"{GOAL_LATENCY_MS:g} ms (paced run): **{'met' if ok else 'not met'}**. "
+                 f"Watcher flat out vs the bare subscriber: "
+                 f"{flat['rate'] / bare['rate']:.2f}×; vs SQLite alone: "
+                 f"{flat['rate'] / sqlite['rate']:.2f}×. Mean batch {flat['batch']:.0f} events "
+                 "per commit (flat out). Flat-out latency is mostly queueing in the broker.")
+    return {"markdown": "\n".join(lines), "paced": paced, "flat": flat, "bare": bare,
+            "sqlite": sqlite, "goal_met": ok}
+
+
+if __name__ == "__main__":
+    print(run()["markdown"])
