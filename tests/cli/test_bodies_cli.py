@@ -164,5 +164,6 @@ def test_demo_section(tmp_path: Path) -> None:
     text = console.export_text()
     assert "9 assignments, 6 occupancies" in text
     assert "after: 4 (proven minimal" in text
+    assert "matching the truth at every step" in text
     assert (tmp_path / "fig11_together_filter.png").exists()
     assert (tmp_path / "fig11_together.v").exists()

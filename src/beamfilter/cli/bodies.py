@@ -311,6 +311,16 @@ def demo(console: Console, outdir: Path) -> None:
     original, r, hop = _reduce(loaded, 2, False, "r1,r1", "together", "auto", 10.0,
                                DEFAULT_MAX_STATES)
     _print_reduction(original, r, hop, console)
+    from beamfilter.simulate_bodies import simulate_bodies
+
+    sim = simulate_bodies(loaded.decomposition, 2, steps=12, seed=6, start_regions=["r1", "r1"])
+    outputs = r.filter.run([str(y) for y in sim.word])
+    agree = all(out == frozenset({a[0] == a[1]})
+                for out, a in zip(outputs, sim.assignments, strict=True))
+    console.print(f"two simulated bodies: word [bold]{' '.join(str(y) for y in sim.word)}[/]; "
+                  f"the 4-state filter says together at "
+                  f"{sum(o == frozenset({True}) for o in outputs)} of {len(outputs)} steps, "
+                  f"{'matching' if agree else 'NOT matching'} the truth at every step")
     picture = outdir / "fig11_together_filter.png"
     draw_filter(r.filter, picture, title="Fig. 11(b): are the two bodies together?")
     console.print(f"picture: {picture}")
