@@ -159,7 +159,7 @@ def test_reduce_explosion_is_a_clear_error() -> None:
 
 
 def test_demo_section(tmp_path: Path) -> None:
-    console = Console(record=True, width=120)
+    console = Console(record=True, width=400)
     demo(console, tmp_path)
     text = console.export_text()
     assert "9 assignments, 6 occupancies" in text
