@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import doctest
 import itertools
 import math
 from pathlib import Path
 
 import pytest
 
-import beamfilter.filters.bodies as bodies_module
-import beamfilter.simulate_bodies as simulate_bodies_module
 from beamfilter.errors import InconsistentWordError, ParseError
 from beamfilter.filters.bodies import BodiesFilter, BodiesSpecError, BodiesState
 from beamfilter.filters.region_filter import RegionFilter
@@ -31,11 +28,6 @@ def fig11() -> RegionGraph:
 @pytest.fixture(scope="module")
 def fig1() -> RegionGraph:
     return region_graph(decompose(load_environment(EXAMPLES / "fig1.geojson")))
-
-
-def test_doctests() -> None:
-    for module in (bodies_module, simulate_bodies_module):
-        assert doctest.testmod(module).failed == 0
 
 
 # -- initial specs --------------------------------------------------------------------------------

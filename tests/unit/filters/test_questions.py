@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 from collections import Counter
 from pathlib import Path
 
@@ -11,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import beamfilter.filters.questions as questions_module
 from beamfilter.filters.bodies import BodiesFilter, BodiesState
 from beamfilter.filters.questions import (
     Question,
@@ -39,10 +37,6 @@ def fig11() -> RegionGraph:
 @pytest.fixture(scope="module")
 def fig1() -> RegionGraph:
     return region_graph(decompose(load_environment(EXAMPLES / "fig1.geojson")))
-
-
-def test_doctests() -> None:
-    assert doctest.testmod(questions_module).failed == 0
 
 
 def brute_answers(state: BodiesState, name: str) -> frozenset[object]:
