@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from live_helpers import example
 
+from beamfilter.environment import Beam, Environment
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.geometry.decomposition import decompose
@@ -19,10 +20,11 @@ from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.logs import event_from_observation, format_event
 from beamfilter.io.sources import Received, Source, open_source
 from beamfilter.io.words import Alphabet
+from beamfilter.live.counts import count_digits, decimal_text, format_count
 from beamfilter.live.emulator import emulation_path
 from beamfilter.live.store import Store
 from beamfilter.live.tracker import Tracker, TrackerError
-from beamfilter.live.watcher import Watcher, WatcherSettings, format_count, offline_state
+from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state
 from beamfilter.observation import Observation
 from beamfilter.simulate import simulate
 from strategies import environments
@@ -241,3 +243,24 @@ def test_late_events_and_gaps() -> None:
     assert [e.seq for e in w.store.events_after(0)] == [0, 1, 3]
     assert w.reorderer.gaps == 1 and w.duplicates == 1
     assert [r["reason"][:4] for r in w.snapshot()["latest_rejected"]] == ["late"]
+
+
+def test_huge_counts_survive_checkpoints_and_text() -> None:
+    """Counts pass Python's 4300-digit limit on decimal text after a few thousand events."""
+    # a corridor of three rooms split by two beams that share a label: every crossing is
+    # ambiguous once the body is in the middle room, so the count doubles every two crossings
+    env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
+                      beams=(Beam("p", (2, 0), (2, 2), label="x"),
+                             Beam("q", (4, 0), (4, 2), label="x")))
+    g = region_graph(decompose(env))
+    t = Tracker(g)
+    for _ in range(30_000):
+        t.apply(Observation("x"))
+    assert t.sequences is not None and count_digits(t.sequences) > 4300
+    copy = Tracker(g)
+    copy.restore(json.loads(json.dumps(t.checkpoint())))
+    assert copy.sequences == t.sequences
+    assert int(t.summary()["sequences"][:50]) == t.sequences // 10 ** (count_digits(
+        t.sequences) - 50)
+    assert decimal_text(t.sequences) == t.summary()["sequences"]
+    assert format_count(t.sequences).endswith(f"({count_digits(t.sequences)} digits)")

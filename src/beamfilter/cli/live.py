@@ -163,7 +163,7 @@ def watch(
 
 
 def _print_state(s: dict[str, Any]) -> None:
-    from beamfilter.live.watcher import format_count
+    from beamfilter.live.counts import format_count
 
     table = Table(show_header=False, box=None)
     table.add_column(style="bold")
@@ -332,10 +332,11 @@ def demo(console: Console, outdir: Path) -> None:
     import serial
 
     from beamfilter.io.sources.serial import CharMap, SerialSource
+    from beamfilter.live.counts import format_count
     from beamfilter.live.emulator import emulate as run_emulator
     from beamfilter.live.report import ReportData, build_report, report_html
     from beamfilter.live.store import Store
-    from beamfilter.live.watcher import Watcher, format_count, offline_state
+    from beamfilter.live.watcher import Watcher, offline_state
 
     outdir.mkdir(parents=True, exist_ok=True)
     name, loaded = _demo_environment()

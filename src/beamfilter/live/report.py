@@ -30,6 +30,7 @@ from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.logs import Event, event_observation
 from beamfilter.io.sources.base import Received, Rejected
 from beamfilter.io.words import Alphabet, parse_word
+from beamfilter.live.counts import decimal_text, format_count
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation, Word
@@ -173,7 +174,7 @@ def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str]
     }
     if tracker.consistent:
         h = PossibleSequences(graph, data.word, initial, bounce=bounce)
-        summary["sequences"] = str(h.count())
+        summary["sequences"] = decimal_text(h.count())
         for k, layer in enumerate(h.smooth()):
             steps[k]["smoothed"] = format(layer.mask, "x")
     else:
@@ -294,8 +295,6 @@ def _fact(dt: str, dd: str, cls: str | None = None) -> str:
 
 def report_html(graph: RegionGraph, report: dict[str, Any], *, title: str) -> str:
     """The self-contained HTML page of a :func:`build_report` result."""
-    from beamfilter.live.watcher import format_count
-
     s = report["summary"]
     n = len(report["steps"]) - 1
     svg = plan_svg(graph.decomposition, element_id="plan", title=title)

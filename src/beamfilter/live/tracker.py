@@ -28,6 +28,7 @@ from beamfilter.errors import BeamfilterError
 from beamfilter.filters.region_filter import RegionFilter, RegionSet
 from beamfilter.filters.sequences import SequenceCounter
 from beamfilter.graph.region_graph import RegionGraph
+from beamfilter.live.counts import decimal_text
 from beamfilter.observation import Observation
 
 __all__ = ["POLICIES", "Step", "Tracker", "TrackerError"]
@@ -162,8 +163,9 @@ class Tracker:
             "impossible": self.impossible,
             "impossible_events": list(self.impossible_events),
             "segment_start": self.segment_start,
+            # hex: exact at any size, where decimal str() stops at 4300 digits
             "counts": None if self._counter is None else [
-                str(c) for c in _counts_of(self._counter, self.graph.n_regions)],
+                hex(c) for c in _counts_of(self._counter, self.graph.n_regions)],
         }
 
     def restore(self, data: dict[str, Any]) -> None:
@@ -182,7 +184,7 @@ class Tracker:
             if self.count:
                 if counts is not None and len(counts) == self.graph.n_regions:
                     self._counter = _counter(self.graph, self.state, self.bounce,
-                                             [int(c) for c in counts])
+                                             [int(c, 0) for c in counts])
                 else:
                     # a checkpoint written without counting: count again from here
                     self._counter = _counter(self.graph, self.state, self.bounce)
@@ -195,7 +197,7 @@ class Tracker:
         seq = self.sequences
         return {
             "possible": list(self.state.ids),
-            "sequences": None if seq is None else str(seq),
+            "sequences": None if seq is None else decimal_text(seq),
             "consistent": self.consistent,
             "impossible": self.impossible,
             "applied": self.applied,

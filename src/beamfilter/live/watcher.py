@@ -37,11 +37,12 @@ from beamfilter.io.geojson import dump_environment
 from beamfilter.io.logs import event_observation
 from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Source
 from beamfilter.io.words import Alphabet
+from beamfilter.live.counts import count_digits, format_count
 from beamfilter.live.store import Store
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
 
-__all__ = ["Watcher", "WatcherSettings", "format_count", "offline_state"]
+__all__ = ["Reorderer", "Watcher", "WatcherSettings", "offline_state", "render", "run_with_view"]
 
 _LATEST = 50
 
@@ -57,22 +58,6 @@ class WatcherSettings:
     def to_json(self) -> dict[str, Any]:
         return {"initial": None if self.initial is None else list(self.initial),
                 "bounce": self.bounce, "policy": self.policy}
-
-
-def format_count(n: int | str | None) -> str:
-    """A possibly huge count for people: exact up to 30 digits, else mantissa, exponent, digits.
-
-    Examples
-    --------
-    >>> format_count(12345), format_count(10**40 * 3), format_count(None)
-    ('12345', '≈3.00e40 (41 digits)', '—')
-    """
-    if n is None:
-        return "—"
-    text = str(n)
-    if len(text) <= 30:
-        return text
-    return f"≈{text[0]}.{text[1:3]}e{len(text) - 1} ({len(text)} digits)"
 
 
 class Watcher:
@@ -336,8 +321,10 @@ class Watcher:
                 "held": self.reorderer.held,
                 "gaps": self.reorderer.gaps,
                 "possible": list(t.state.ids),
-                "sequences": None if seq is None else str(seq),
+                # exact text only while it is short: a view refreshes many times a second
+                "sequences": None if seq is None or seq.bit_length() > 3300 else str(seq),
                 "sequences_text": format_count(seq),
+                "sequences_digits": None if seq is None else count_digits(seq),
                 "consistent": t.consistent,
                 "impossible": t.impossible,
                 "impossible_events": list(t.impossible_events)[-20:],
