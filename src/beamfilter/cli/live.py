@@ -90,6 +90,11 @@ def watch(
                                       "(survives crashes of the process)."),
     no_count: bool = typer.Option(False, "--no-count",
                                   help="Do not count possible region sequences."),
+    basepoint: str | None = typer.Option(None, help="Dashboard: homotopy classes and winding "
+                                                    "numbers of the path as a loop at X,Y."),
+    bodies: int | None = typer.Option(None, min=1, help="Dashboard: also follow N bodies."),
+    bodies_start: str = typer.Option("any", help="Initial state of the bodies (any, "
+                                                 "together, r1,r1, ...)."),
     reorder: float | None = typer.Option(None, "--reorder", min=0,
                                          help="Seconds an event may wait for earlier seqs "
                                               "(default 2 for MQTT, else 0)."),
@@ -120,6 +125,13 @@ def watch(
                       follow=True if follow else None,
                       format=None if log_format == "auto" else log_format, **options)
     dashboard = None
+    answers = None
+    if basepoint is not None or bodies is not None:
+        from beamfilter.live.answers import LiveAnswers
+
+        answers = LiveAnswers(loaded.graph, bodies=bodies, bodies_start=bodies_start,
+                              basepoint=parse_point(basepoint, "--basepoint")
+                              if basepoint else None)
     if kind == "mqtt" and not src.wait_connected(3.0):  # type: ignore[attr-defined]
         why = getattr(src, "last_error", None) or "no answer"
         stderr.print(f"warning: {source}: not connected to the broker yet ({why}); "
@@ -129,7 +141,7 @@ def watch(
                           debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
                           count=not no_count,
                           reorder=reorder if reorder is not None else
-                          (2.0 if kind == "mqtt" else 0.0))
+                          (2.0 if kind == "mqtt" else 0.0), answers=answers)
         if watcher.replayed:
             stderr.print(f"resumed {state}: re-applied {watcher.replayed} logged event(s) "
                          "after the last checkpoint")

@@ -330,7 +330,7 @@ class Dashboard:
         snap["title"] = self.title
         if self.extras is not None:
             try:
-                snap["extras"] = self.extras(snap)
+                snap["extras"] = {**snap.get("extras", {}), **self.extras(snap)}
             except BeamfilterError as exc:
                 snap["extras"] = {"error": str(exc)}
         return snap

@@ -37,6 +37,7 @@ from beamfilter.io.geojson import dump_environment
 from beamfilter.io.logs import event_observation
 from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Source
 from beamfilter.io.words import Alphabet
+from beamfilter.live.answers import LiveAnswers
 from beamfilter.live.counts import count_digits, format_count
 from beamfilter.live.store import Store
 from beamfilter.live.tracker import Tracker
@@ -84,6 +85,9 @@ class Watcher:
     keep_latencies
         Record, per applied event, seconds from the event's ``t`` (or its receipt) to its
         application, for benchmarks.
+    answers
+        Extras to feed with every applied event (several bodies, homotopy; see
+        :mod:`beamfilter.live.answers`); they appear in :meth:`snapshot` as ``extras``.
     reorder
         Seconds an event may wait for the events before it (by ``seq``, per source) that have not
         arrived yet; see :class:`Reorderer`. 0 turns reordering off.
@@ -93,7 +97,8 @@ class Watcher:
                  settings: WatcherSettings | None = None, debounce: float = 0.0,
                  checkpoint_every: int = 1000, checkpoint_seconds: float = 1.0,
                  count: bool = True, on_change: Callable[[Watcher], None] | None = None,
-                 keep_latencies: bool = False, reorder: float = 0.0) -> None:
+                 keep_latencies: bool = False, reorder: float = 0.0,
+                 answers: LiveAnswers | None = None) -> None:
         self.graph = graph
         self.decomposition: Decomposition = graph.decomposition
         self.source = source
@@ -112,6 +117,7 @@ class Watcher:
         self.stopping = threading.Event()
         self.tracker = Tracker(graph, self.settings.initial, bounce=self.settings.bounce,
                                policy=self.settings.policy, count=count)
+        self.answers = answers
         env_text = dump_environment(graph.decomposition.environment)
         store.bind(env_text, self.settings.to_json())
         self._obs_cache: dict[str, Observation] = {o_text: o for o in graph.alphabet
@@ -149,6 +155,11 @@ class Watcher:
             applied = ev.id
             replayed += 1
         self._applied_id = applied
+        if self.answers is not None:
+            # the extras keep no checkpoint of their own: they read the whole log again
+            for ev in self.store.events_after(0):
+                self.answers.observe(self._observation(ev.observation))
+            self.answers.segment(self.tracker.segment_start)
         if replayed:
             self.checkpoint()
         return replayed
@@ -217,6 +228,10 @@ class Watcher:
                 step = self.tracker.apply(obs, eid)
                 if step.impossible:
                     self._pending_flags.append((eid, "impossible"))
+                if self.answers is not None:
+                    self.answers.observe(obs)
+                    if step.impossible:
+                        self.answers.segment(self.tracker.segment_start)
                 self._applied_id = eid
                 new += 1
                 e = item.event
@@ -309,7 +324,7 @@ class Watcher:
                 if t1 > t0:
                     rate = (n1 - n0) / (t1 - t0)
             seq = t.sequences
-            return {
+            snap = {
                 "version": self.version,
                 "source": self.source.name,
                 "source_stats": dict(self.source.stats),
@@ -336,6 +351,9 @@ class Watcher:
                 "started": self.started,
                 "regions": list(self.graph.region_ids),
             }
+        if self.answers is not None and self.answers.enabled:
+            snap["extras"] = self.answers.answers(snap)
+        return snap
 
     def wait_change(self, version: int, timeout: float) -> int:
         """Block until :attr:`version` differs from ``version`` (or ``timeout``); return it."""
@@ -539,6 +557,8 @@ def render(snap: dict[str, Any], *, title: str = "beamfilter watch") -> Any:
         style = "red" if e.get("flag") else ""
         events.add_row(str(e["id"]), e["observation"], str(e["seq"]), str(e["position"]),
                        " ".join(e.get("possible") or ()) or "(before restart)", style=style)
+    for key, value in snap.get("extras", {}).items():
+        head.add_row(key, str(value))
     parts: list[Any] = [head, events]
     if snap["latest_rejected"]:
         rej = Table(title="latest rejected input", expand=True, title_justify="left")
