@@ -49,12 +49,6 @@ def _initial(loaded: Loaded, start: str | None, initial: str | None) -> tuple[st
     return None
 
 
-def _state_json(snap: dict[str, Any]) -> dict[str, Any]:
-    keys = ("events", "rejected", "possible", "consistent", "duplicates", "impossible",
-            "sequences", "impossible_events")
-    return {k: snap[k] for k in keys if k in snap}
-
-
 @handles_errors
 def watch(
     env: str = ENV,
@@ -104,7 +98,7 @@ def watch(
     from beamfilter.live.server import Dashboard, parse_bind
     from beamfilter.live.store import Store
     from beamfilter.live.tracker import POLICIES
-    from beamfilter.live.watcher import Watcher, WatcherSettings, run_with_view
+    from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state, run_with_view
 
     if policy not in POLICIES:
         raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")
@@ -161,7 +155,9 @@ def watch(
             run_with_view(watcher, stdout, until_idle=until_idle, live=live)
         except KeyboardInterrupt:
             stderr.print("interrupted; state saved")
-        snap = watcher.snapshot()
+        watcher.checkpoint()
+        # the same document as `beamfilter state --json` (exact counts at any size)
+        result = offline_state(loaded.graph, store)
     finally:
         if dashboard is not None:
             dashboard.stop()
@@ -169,9 +165,9 @@ def watch(
             src.close()
         store.close()
     if json:
-        print_json(_state_json(snap))
+        print_json(result)
     elif not (view and stdout.is_terminal):
-        _print_state(_state_json(snap))
+        _print_state(result)
 
 
 def _print_state(s: dict[str, Any]) -> None:
