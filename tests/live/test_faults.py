@@ -100,7 +100,6 @@ def test_kill_9_mid_stream_over_mqtt(mosquitto: Broker, tmp_path: Path) -> None:
     _check_final(state, word, regions[-1])
 
 
-@pytest.mark.services
 def test_kill_9_mid_stream_following_a_file(tmp_path: Path) -> None:
     loaded = example("fig3b")
     state, log = tmp_path / "s.sqlite", tmp_path / "log.jsonl"

@@ -264,3 +264,35 @@ def test_huge_counts_survive_checkpoints_and_text() -> None:
         t.sequences) - 50)
     assert decimal_text(t.sequences) == t.summary()["sequences"]
     assert format_count(t.sequences).endswith(f"({count_digits(t.sequences)} digits)")
+
+
+def test_terminal_view_shows_state_counters_and_rejections(tmp_path: Path) -> None:
+    from rich.console import Console
+
+    from beamfilter.live.watcher import render
+
+    loaded = example("fig3b")
+    log = tmp_path / "log.jsonl"
+    log.write_text('{"label": "e"}\n{"label": "b"}\nnonsense\n{"label": "e"}\n')
+    w = _watch(loaded.graph, log, None)
+    console = Console(record=True, width=140)
+    console.print(render(w.snapshot()))
+    text = console.export_text()
+    assert "3 accepted · 1 rejected" in text and "INCONSISTENT" in text
+    assert "not valid JSON" in text and "line 2" in text
+    for rid in loaded.graph.region_ids:
+        assert rid in text
+
+
+def test_live_view_runs_the_watcher(tmp_path: Path) -> None:
+    from rich.console import Console
+
+    from beamfilter.live.watcher import run_with_view
+
+    loaded = example("fig1")
+    log = tmp_path / "log.jsonl"
+    _write_log(log, [Observation("a"), Observation("b")], loaded.alphabet)
+    w = Watcher(loaded.graph, open_source(f"file:{log}"), Store(None))
+    console = Console(record=True, force_terminal=True, width=120)
+    run_with_view(w, console, live=True)
+    assert w.events == 2 and "2 accepted" in console.export_text()
