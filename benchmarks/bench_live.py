@@ -197,7 +197,6 @@ def _watcher_row(port: int, folder: Path, n: int, rate: float) -> dict[str, Any]
                      client_id=f"bench-watch-{rate:g}", clean_session=False)
     if not src.wait_connected(10):
         raise RuntimeError("the watcher did not connect")
-    time.sleep(0.3)  # SUBACK
     watcher = Watcher(loaded.graph, src, Store(state), keep_latencies=True,
                       checkpoint_every=10_000, reorder=2.0)
     proc, go = _start_publisher(port, _messages(n), rate)
@@ -246,11 +245,11 @@ def _bare_subscriber_row(port: int, n: int) -> dict[str, Any]:
     connected = threading.Event()
     client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id="bench-bare")
     client.on_message = on_message
-    client.on_connect = lambda c, *a: (c.subscribe(TOPIC, qos=1), connected.set())
+    client.on_connect = lambda c, *a: c.subscribe(TOPIC, qos=1)
+    client.on_subscribe = lambda *a: connected.set()
     client.connect("127.0.0.1", port)
     client.loop_start()
     connected.wait(10)
-    time.sleep(0.3)
     proc, go = _start_publisher(port, _messages(n), 0)
     go.set()
     done.wait(60 + n / 2000)

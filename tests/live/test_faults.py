@@ -85,7 +85,6 @@ def test_kill_9_mid_stream_over_mqtt(mosquitto: Broker, tmp_path: Path) -> None:
     pre = MqttSource(parse_mqtt_url(url), clean_session=False,
                      client_id=session_client_id(str(state.resolve()), "beams"))
     assert pre.wait_connected(10)
-    time.sleep(0.2)
     pre.close()
     word, regions = emulation_path(loaded.decomposition, seed=9, events=3000)
     sender = threading.Thread(target=emulate, args=(loaded.decomposition, url),
@@ -126,7 +125,6 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
     src = MqttSource(parse_mqtt_url(url), client_id="restart", clean_session=False,
                      reconnect_min=1, reconnect_max=2)
     assert src.wait_connected(10)
-    time.sleep(0.2)
     # after a reconnect the publisher may send new messages before the ones it queued: the
     # watcher puts them back in seq order (SPEC §4)
     watcher = Watcher(loaded.graph, src, Store(tmp_path / "s.sqlite"), reorder=5.0)

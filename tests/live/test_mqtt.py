@@ -37,7 +37,6 @@ def _run_until(w: Watcher, n: int, timeout: float = 20.0) -> None:
 def test_emulator_to_watcher_through_mosquitto(mosquitto: Broker, tmp_path: Path) -> None:
     loaded = example("fig3b")
     w = _watcher(mosquitto, tmp_path / "s.sqlite")
-    time.sleep(0.2)  # the subscription is in place once SUBACK is back; give it a moment
     res = emulate(loaded.decomposition, mosquitto.url("beams"), seed=3, events=800, rate=0)
     _run_until(w, 800)
     w.source.close()
@@ -52,7 +51,6 @@ def test_emulator_to_watcher_through_mosquitto(mosquitto: Broker, tmp_path: Path
 def test_malformed_messages_are_counted_with_their_position(mosquitto: Broker,
                                                             tmp_path: Path) -> None:
     w = _watcher(mosquitto, tmp_path / "s.sqlite")
-    time.sleep(0.2)
     pub = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
     pub.connect("127.0.0.1", mosquitto.port)
     pub.loop_start()
@@ -76,7 +74,6 @@ def test_a_persistent_session_keeps_what_was_sent_while_away(mosquitto: Broker,
     loaded = example("fig3b")
     state = tmp_path / "s.sqlite"
     first = _watcher(mosquitto, state, client_id="away")
-    time.sleep(0.2)
     word, regions = emulation_path(loaded.decomposition, seed=5, events=400)
     emulate(loaded.decomposition, mosquitto.url("beams"), word=word[:200], rate=0)
     _run_until(first, 200)

@@ -193,6 +193,7 @@ class MqttSource(Source):
         self.client.on_connect = self._on_connect
         self.client.on_disconnect = self._on_disconnect
         self.client.on_message = self._on_message
+        self.client.on_subscribe = self._on_subscribe
         self.client.connect_async(spec.host, spec.port, keepalive=keepalive)
         self.client.loop_start()
 
@@ -207,7 +208,14 @@ class MqttSource(Source):
             self._generation += 1
             self.connects += 1
         client.subscribe(self.spec.topic, qos=self.spec.qos)
-        self.connected.set()
+
+    def _on_subscribe(self, client: Any, userdata: Any, mid: Any, reason_codes: Any,
+                      properties: Any = None) -> None:
+        codes = reason_codes if isinstance(reason_codes, list) else [reason_codes]
+        if any(getattr(c, "is_failure", False) for c in codes):
+            self.last_error = f"subscription to {self.spec.topic!r} refused: {codes[0]}"
+            return
+        self.connected.set()  # connected *and* subscribed: nothing published now is missed
 
     def _on_disconnect(self, client: Any, userdata: Any, flags: Any, reason: Any,
                        properties: Any = None) -> None:
@@ -270,7 +278,7 @@ class MqttSource(Source):
         self.client.loop_stop()
 
     def wait_connected(self, timeout: float) -> bool:
-        """Block until the first successful connection (or ``timeout`` seconds)."""
+        """Block until connected and subscribed (or ``timeout`` seconds)."""
         return self.connected.wait(timeout)
 
     @property
