@@ -103,7 +103,16 @@ class HopcroftResult(NamedTuple):
 
     @property
     def dead_state(self) -> int | None:
-        """The dead state of :attr:`filter`, or ``None`` when the original was complete."""
+        """The dead state of :attr:`filter`, or ``None`` when the original was complete.
+
+        Examples
+        --------
+        >>> from beamfilter.filters.automaton import QuestionFilter
+        >>> f = QuestionFilter(initial=0, alphabet=("a", "b"), transitions={(0, "a"): 0},
+        ...                    outputs=(1,))
+        >>> hopcroft_minimize(f).dead_state
+        1
+        """
         for s, out in enumerate(self.filter.outputs):
             if out is IMPOSSIBLE:
                 return s
@@ -113,6 +122,14 @@ class HopcroftResult(NamedTuple):
         """The machine with the dead state removed, transitions into it becoming impossible.
 
         This is itself a valid reduction of the original filter.
+
+        Examples
+        --------
+        >>> from beamfilter.filters.automaton import QuestionFilter
+        >>> f = QuestionFilter(initial=0, alphabet=("a", "b"), transitions={(0, "a"): 0},
+        ...                    outputs=(1,))
+        >>> dict(hopcroft_minimize(f).without_dead().transitions)
+        {(0, 'a'): 0}
         """
         dead = self.dead_state
         if dead is None:
@@ -573,15 +590,19 @@ class _CoverSolver:
         assumptions = [-e for c, e in self.enable.items() if c >= k]
         if deadline is not None and time.monotonic() >= deadline:
             raise _Timeout
+        # A timer of the previous call may have fired just after that call returned.
+        self.solver.clear_interrupt()
         timer = None
         if deadline is not None:
             timer = threading.Timer(max(0.0, deadline - time.monotonic()), self.solver.interrupt)
+            timer.daemon = True
             timer.start()
         try:
             status = self.solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
         finally:
             if timer is not None:
                 timer.cancel()
+                timer.join()  # never let it interrupt a solver that close() has deleted
         if status is None:
             raise _Timeout
         if not status:
@@ -950,7 +971,17 @@ class Reduction:
 
     @property
     def is_partition(self) -> bool:
-        """Whether every original state corresponds to exactly one reduced state."""
+        """Whether every original state corresponds to exactly one reduced state.
+
+        Examples
+        --------
+        >>> from beamfilter.filters.automaton import QuestionFilter
+        >>> f = QuestionFilter(initial=0, alphabet=("a",), transitions={(0, "a"): 1},
+        ...                    outputs=("x", "x"))
+        >>> r = reduce_filter(f)
+        >>> r.is_partition, r.mapping
+        (True, (0, 0))
+        """
         return all(len(cs) <= 1 for cs in self.relation)
 
 
