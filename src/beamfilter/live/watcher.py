@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from beamfilter.errors import ParseError
-from beamfilter.filters.region_filter import RegionSet
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.geojson import dump_environment
@@ -131,7 +130,7 @@ class Watcher:
         self.events = counts["events"]
         self.rejected = counts["rejected"]
         self.duplicates = counts["duplicates"]
-        self.latest: deque[dict[str, Any]] = deque(
+        self.latest: deque[Any] = deque(
             (e.to_json() for e in store.latest_events(_LATEST)), maxlen=_LATEST)
         self.latest_rejected: deque[dict[str, Any]] = deque(store.latest_rejected(20),
                                                             maxlen=20)
@@ -235,11 +234,8 @@ class Watcher:
                 self._applied_id = eid
                 new += 1
                 e = item.event
-                self.latest.append({
-                    "id": eid, "source": e.source, "seq": e.seq, "observation": text,
-                    "label": e.label, "dir": e.dir, "t": e.t, "received": item.received,
-                    "position": item.position, "flag": "impossible" if step.impossible else None,
-                    "possible": step.possible})
+                # a tuple now, a dict only when a view asks (most events are never shown)
+                self.latest.append((eid, item, text, step.possible, step.impossible))
                 if self.latencies is not None:
                     self.latencies.append(applied_at - (e.t if e.t is not None
                                                         else item.received))
@@ -464,11 +460,14 @@ class Reorderer:
             del self.pending[source]
 
 
-def _latest_json(e: dict[str, Any]) -> dict[str, Any]:
-    possible = e.get("possible")
-    if isinstance(possible, RegionSet):  # kept as a set: ids are only worked out when shown
-        return {**e, "possible": list(possible.ids)}
-    return e
+def _latest_json(entry: Any) -> dict[str, Any]:
+    if isinstance(entry, dict):  # read back from the store after a restart
+        return entry
+    eid, item, text, possible, impossible = entry
+    e = item.event
+    return {"id": eid, "source": e.source, "seq": e.seq, "observation": text, "label": e.label,
+            "dir": e.dir, "t": e.t, "received": item.received, "position": item.position,
+            "flag": "impossible" if impossible else None, "possible": list(possible.ids)}
 
 
 def _raw(item: Received) -> str:
