@@ -1,13 +1,22 @@
 """beamfilter: what binary detection beams say about where a body went.
 
-Load an environment, cut it into regions, and ask the filters::
+Load an environment, cut it into regions, and ask the filters:
 
-    >>> import beamfilter as bf
-    >>> env = bf.load_environment("examples/fig7.geojson")  # doctest: +SKIP
-    >>> g = bf.region_graph(bf.decompose(env))               # doctest: +SKIP
+>>> import beamfilter as bf
+>>> env = bf.load_environment("examples/fig7.geojson")
+>>> g = bf.region_graph(bf.decompose(env))
+>>> word = bf.parse_word("a b a'", bf.Alphabet.of(env))
+>>> bf.RegionFilter(g).run(word).final.ids
+('r1', 'r3')
 
-Heavy parts (plotting, live sources, reduction) are imported only when used.
+The names below are the public API. The filters, topology and bodies layers are imported on first
+use, so ``import beamfilter`` stays light (no matplotlib, SAT solver or MQTT client).
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from beamfilter.environment import Beam, Environment, Landmark, Obstacle, validate
 from beamfilter.errors import (
@@ -17,40 +26,77 @@ from beamfilter.errors import (
     LocationError,
     ParseError,
 )
-from beamfilter.geometry.decomposition import Decomposition, Interval, Region, decompose
-from beamfilter.graph.region_graph import Edge, RegionGraph, region_graph
+from beamfilter.geometry.decomposition import Decomposition, Region, decompose
+from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import dump_environment, load_environment
 from beamfilter.io.words import Alphabet, format_word, parse_word
-from beamfilter.observation import Observation, Word
-from beamfilter.simulate import SimulatedPath, simulate
+from beamfilter.observation import Observation
+from beamfilter.simulate import simulate
+
+if TYPE_CHECKING:
+    from beamfilter.filters.bodies import BodiesFilter
+    from beamfilter.filters.questions import question_filter
+    from beamfilter.filters.reduction import reduce_filter
+    from beamfilter.filters.region_filter import RegionFilter
+    from beamfilter.filters.sequences import PossibleSequences
+    from beamfilter.topology.freegroup import FreeWord
+    from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
+
+_LAZY = {
+    "BodiesFilter": "beamfilter.filters.bodies",
+    "FreeWord": "beamfilter.topology.freegroup",
+    "PossibleSequences": "beamfilter.filters.sequences",
+    "RegionFilter": "beamfilter.filters.region_filter",
+    "homotopy_classes": "beamfilter.topology.homotopy",
+    "question_filter": "beamfilter.filters.questions",
+    "reduce_filter": "beamfilter.filters.reduction",
+    "winding_vectors": "beamfilter.topology.homotopy",
+}
 
 __all__ = [
     "Alphabet",
     "Beam",
     "BeamfilterError",
+    "BodiesFilter",
     "Decomposition",
-    "Edge",
     "Environment",
+    "FreeWord",
     "InconsistentWordError",
-    "Interval",
     "InvalidEnvironmentError",
     "Landmark",
     "LocationError",
     "Observation",
     "Obstacle",
     "ParseError",
+    "PossibleSequences",
     "Region",
+    "RegionFilter",
     "RegionGraph",
-    "SimulatedPath",
-    "Word",
     "decompose",
     "dump_environment",
     "format_word",
+    "homotopy_classes",
     "load_environment",
     "parse_word",
+    "question_filter",
+    "reduce_filter",
     "region_graph",
     "simulate",
     "validate",
+    "winding_vectors",
 ]
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'beamfilter' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
