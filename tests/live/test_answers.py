@@ -43,6 +43,7 @@ def test_homotopy_and_winding_of_a_loop(tmp_path: Path) -> None:
         f"{k} {v:+d}" for k, v in vectors[0].items())
     assert got["bodies"] == str(BodiesFilter(g, 2).run(sim.word, "any").final)
     # a restart reads the log again: the same answers
+    w.store.close()
     again = LiveAnswers(g, basepoint=base, bodies=2, every=0.0)
     w2 = Watcher(g, open_source(f"file:{log}"), Store(tmp_path / "s.sqlite"), answers=again)
     w2.run()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sqlite3
 from pathlib import Path
 
@@ -97,7 +98,7 @@ def test_readonly_and_foreign_files(tmp_path: Path) -> None:
     Store(path).write([_rx("a", 1)], [])
     ro = Store(path, readonly=True)
     assert ro.counts()["events"] == 1
-    with pytest.raises(sqlite3.OperationalError):
+    with pytest.raises(StateFileError, match="readonly"):
         ro.write([_rx("b", 2)], [])
     with pytest.raises(StateFileError, match="synchronous"):
         Store(None, synchronous="OFF")
@@ -108,8 +109,19 @@ def test_a_failed_batch_leaves_nothing_behind(tmp_path: Path) -> None:
     store.write([_rx("a")], [])
     store.db.execute("CREATE TRIGGER no_c BEFORE INSERT ON events WHEN NEW.label = 'c' "
                      "BEGIN SELECT RAISE(ABORT, 'refused'); END")
-    with pytest.raises(sqlite3.IntegrityError):
+    with pytest.raises(StateFileError, match="cannot log the batch"):
         store.write([_rx("b"), _rx("c")], [])
     assert store.counts()["events"] == 1
     store.write([_rx("d")], [])
     assert [r[0] for r in store.db.execute("SELECT seq FROM events ORDER BY id")] == [0, 1]
+
+
+def test_one_writer_per_state_file(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    first = Store(path)
+    with pytest.raises(StateFileError, match=f"in use by pid {os.getpid()}"):
+        Store(path)
+    reader = Store(path, readonly=True)  # readers are welcome
+    reader.close()
+    first.close()
+    Store(path).close()  # free again

@@ -84,7 +84,7 @@ def test_a_crash_anywhere_then_a_restart_loses_and_repeats_nothing(
     if saved:
         w.checkpoint()
     w.process(items[saved:])
-    w.store.db.close()
+    w.store.close()  # no final checkpoint: what kill -9 leaves behind
     # the log grows, and a new watcher reads the whole file again
     _write_log(log, sim.word[cut:], alphabet, mode="a")
     again = _watch(g, log, state)
@@ -170,6 +170,7 @@ def test_settings_start_and_policy(tmp_path: Path) -> None:
     _write_log(log, [Observation("e"), Observation("e")], loaded.alphabet)
     w = _watch(g, log, tmp_path / "s.sqlite", settings=WatcherSettings(("r1",), False, "skip"))
     assert w.snapshot()["possible"] == ["r1"]
+    w.store.close()
     with pytest.raises(Exception, match="other filter settings"):
         Watcher(g, open_source(f"file:{log}"), Store(tmp_path / "s.sqlite"))
     with pytest.raises(TrackerError, match="unknown policy"):

@@ -31,8 +31,11 @@ Durability. ``synchronous=FULL`` (the default) makes each commit survive a power
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
+import os
 import sqlite3
 import time
 from collections.abc import Iterator, Sequence
@@ -87,6 +90,24 @@ class StateFileError(BeamfilterError, ValueError):
     """A state file that cannot be used: not a beamfilter state file, or made for another setup."""
 
 
+def _lock(path: Path) -> int:
+    """Hold an exclusive lock on ``PATH.lock`` while the file is open for writing: two watchers
+    on one state file would interleave two filters' events. The kernel drops the lock when the
+    process dies, also by ``kill -9``."""
+    lock_path = Path(str(path) + ".lock")
+    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.read(fd, 64).decode(errors="replace").strip() or "another process"
+        os.close(fd)
+        raise StateFileError(f"{path}: the state file is in use by {holder}; stop that watcher "
+                             "or use another --state file") from None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"pid {os.getpid()}".encode())
+    return fd
+
+
 def fingerprint(text: str) -> str:
     """A short stable digest of a text (the environment's GeoJSON, settings).
 
@@ -131,7 +152,8 @@ class Store:
     path
         The SQLite file; created when missing.
     readonly
-        Open an existing file without writing anything (for ``beamfilter state``).
+        Open an existing file without writing anything (for ``beamfilter state``). A writable
+        store holds an exclusive lock (``PATH.lock``): one watcher per state file.
     synchronous
         ``"FULL"`` (survives power loss) or ``"NORMAL"`` (survives process crashes).
 
@@ -162,6 +184,9 @@ class Store:
         else:
             self.db = sqlite3.connect(str(self.path), check_same_thread=False)
         self.readonly = readonly
+        self._lock_fd: int | None = None
+        if self.path is not None and not readonly:
+            self._lock_fd = _lock(self.path)
         self.db.isolation_level = None  # explicit BEGIN/COMMIT: one transaction per batch
         try:
             if not readonly:
@@ -170,7 +195,7 @@ class Store:
                 self.db.executescript(_SCHEMA)
             self._check_schema()
         except sqlite3.DatabaseError as exc:
-            self.db.close()
+            self.close()
             raise StateFileError(f"{self.path}: not a beamfilter state file ({exc})") from exc
         self._next_seq: dict[str, int] = {}
         self.last_rejected: list[Rejected] = []
@@ -291,10 +316,14 @@ class Store:
                             "ON CONFLICT (name) DO UPDATE SET value = value + excluded.value",
                             (duplicates,))
             cur.execute("COMMIT")
-        except BaseException:
+        except BaseException as exc:
             if self.db.in_transaction:
                 cur.execute("ROLLBACK")
             self._next_seq.clear()  # the cache may hold seqs of rolled-back rows
+            if isinstance(exc, sqlite3.Error):
+                # nothing of the batch is stored (and so nothing is acknowledged): stop clearly
+                raise StateFileError(f"{self.path or 'in-memory store'}: cannot log the batch "
+                                     f"({exc})") from exc
             raise
         self.last_rejected = fresh
         return ids
@@ -368,5 +397,13 @@ class Store:
         row = self.db.execute("SELECT MAX(id) FROM events").fetchone()
         return 0 if row[0] is None else int(row[0])
 
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
+
     def close(self) -> None:
         self.db.close()
+        if getattr(self, "_lock_fd", None) is not None:
+            assert self._lock_fd is not None
+            os.close(self._lock_fd)  # closing the descriptor drops the lock
+            self._lock_fd = None
