@@ -53,14 +53,10 @@ def _counter(graph: RegionGraph, start: RegionSet, bounce: bool,
              counts: list[int] | None = None) -> SequenceCounter:
     """A :class:`~beamfilter.filters.sequences.SequenceCounter` from ``start``, or resumed from
     per-region ``counts`` saved in a checkpoint."""
-    counter = SequenceCounter(graph, start.indices, bounce=bounce)
     if counts is not None:
-        restore = getattr(SequenceCounter, "from_counts", None)
-        if restore is not None:  # pragma: no cover - when the counter learns to resume itself
-            return restore(graph, {u: c for u, c in enumerate(counts) if c}, bounce=bounce)
-        # SequenceCounter keeps one integer per possible region; resuming means setting them
-        counter._counts = {u: c for u, c in enumerate(counts) if c}
-    return counter
+        return SequenceCounter.from_counts(graph, {u: c for u, c in enumerate(counts) if c},
+                                           bounce=bounce)
+    return SequenceCounter(graph, start.indices, bounce=bounce)
 
 
 def _counts_of(counter: SequenceCounter, m: int) -> list[int]:
