@@ -11,16 +11,24 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from shapely.geometry import LineString
 
 from beamfilter.environment import Environment
 from beamfilter.errors import BeamfilterError
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.simulate import SimulatedPath, polyline_crossings, random_free_point, simulate
+from beamfilter.simulate import (
+    CLEARANCE,
+    SimulatedPath,
+    polyline_crossings,
+    random_free_point,
+    simulate,
+)
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.topology.homotopy import (
     choose_method,
+    class_loop,
     homotopy_classes,
     invariants,
     winding_vectors,
@@ -145,3 +153,35 @@ def test_open_paths_agree_across_methods(env: Environment, seed: int, steps: int
     assert next(iter(general.classes)) == truth
     vectors = winding_vectors(g, sim.word, x0, end=x1, method="forest").vectors
     assert vectors == winding_vectors(g, sim.word, x0, end=x1, method="general").vectors
+
+
+@given(env=environments(), seed=seeds, data=st.data())
+def test_class_loops_stay_strictly_inside_x_with_the_exact_class(
+        env: Environment, seed: int, data: st.DataObject) -> None:
+    d, g, basis = _setup(env)
+    assume(basis.generators)
+    try:
+        x0 = random_free_point(d, np.random.default_rng(seed))
+    except BeamfilterError:  # a cramped environment with no room away from the beams
+        assume(False)
+        raise
+    letters = data.draw(st.lists(st.tuples(st.sampled_from(basis.generators),
+                                           st.sampled_from([1, -1])), min_size=1, max_size=4))
+    w = FreeWord.from_letters(letters)
+    assume(w.letters)
+    loop = class_loop(g, w, x0)
+    assert loop[0] == loop[-1] == x0
+    assert crossing_word(basis, loop) == w
+    assert winding_by_angles(basis, loop) == abelianize(w, basis.generators)
+    line = LineString(loop)
+    assert env.free_space.contains(line)
+    # X is open: the loop keeps at least the simulator's clearance from every obstacle and wall
+    keep = 0.95 * CLEARANCE * d.environment.tolerance
+    assert all(o.shape.distance(line) >= keep for o in d.environment.obstacles)
+    assert d.environment.free_space.exterior.distance(line) >= keep
+    # a path the simulator accepts, whose sensor word allows the class drawn
+    word = [c.observation for c in polyline_crossings(d, loop)]
+    r = homotopy_classes(g, word, x0, method="general")
+    assert r.check(w) != "impossible"
+    if r.determined:
+        assert w in r.classes

@@ -47,7 +47,14 @@ from beamfilter.errors import BeamfilterError, LocationError
 from beamfilter.geometry.decomposition import Decomposition, Interval
 from beamfilter.graph.region_graph import RegionGraph
 
-__all__ = ["SamplePathError", "crossing_stub", "edge_paths", "region_path", "walk_path"]
+__all__ = [
+    "SamplePathError",
+    "TriangulatedPolygon",
+    "crossing_stub",
+    "edge_paths",
+    "region_path",
+    "walk_path",
+]
 
 #: The largest clearance tried, times the environment's diameter.
 TOP_CLEARANCE = 0.01
@@ -279,16 +286,60 @@ def _sampler(d: Decomposition) -> _Sampler:
     return s
 
 
+class TriangulatedPolygon:
+    """A polygon (holes allowed) cut into constrained Delaunay triangles, for paths inside it.
+
+    The triangles cover the polygon exactly, so a chain of adjacent triangles from the one of
+    ``a`` to the one of ``b`` is a corridor inside the polygon; :meth:`paths` pulls it tight.
+
+    Parameters
+    ----------
+    polygon
+        A shapely ``Polygon``.
+
+    Examples
+    --------
+    >>> from shapely.geometry import Polygon
+    >>> room = Polygon([(0, 0), (4, 0), (4, 4), (0, 4)], [[(1, 1), (3, 1), (3, 3), (1, 3)]])
+    >>> tight, _ = TriangulatedPolygon(room).paths((2, 0.5), (2, 3.5))
+    >>> tight[0], tight[-1], room.covers(LineString(tight))   # around the hole
+    ((2, 0.5), (2, 3.5), True)
+    """
+
+    def __init__(self, polygon: Polygon) -> None:
+        tri_geoms = np.array(shapely.get_parts(shapely.constrained_delaunay_triangles(polygon)))
+        self.triangles = shapely.get_coordinates(tri_geoms).reshape(-1, 4, 2)[:, :3, :]
+        self.polys = tri_geoms
+        self.tree = shapely.STRtree(tri_geoms)
+        self.graph = _dual_graph(self.triangles)
+
+    def paths(self, a: Point2, b: Point2) -> list[tuple[Point2, ...]]:
+        """The funnel-tightened path and, as a fallback, the plain chain of edge midpoints.
+
+        Empty when ``a`` or ``b`` is outside the polygon or they are in different parts of it.
+        """
+        tris, tree, graph, polys = self.triangles, self.tree, self.graph, self.polys
+        ta, tb = _triangle_of(tree, polys, a), _triangle_of(tree, polys, b)
+        if ta < 0 or tb < 0:
+            return []
+        if ta == tb:
+            return [(a, b)]
+        try:
+            chain = nx.shortest_path(graph, ta, tb, weight="weight")
+        except nx.NetworkXNoPath:
+            return []
+        portals = [_portal(tris[chain[i]], tris[chain[i + 1]]) for i in range(len(chain) - 1)]
+        mids = tuple([a, *[((lp[0] + rp[0]) / 2, (lp[1] + rp[1]) / 2) for lp, rp in portals], b])
+        return [_funnel(a, b, portals), mids]
+
+
 @dataclass
 class _Corridor:
-    """A region's corridor at one clearance, triangulated."""
+    """A region's corridor at one clearance, triangulated on first use."""
 
     shape: shapely.Geometry
     parts: list[Polygon]
-    triangles: list[np.ndarray] | None = None  # per part: (t, 3, 2) vertex coordinates
-    trees: list[shapely.STRtree] | None = None
-    graphs: list[nx.Graph] | None = None
-    polys: list[np.ndarray] | None = None
+    triangulated: list[TriangulatedPolygon] | None = None
 
 
 class _Sampler:
@@ -355,20 +406,6 @@ class _Sampler:
                 return n
         return -1
 
-    def _triangulate(self, corridor: _Corridor) -> None:
-        if corridor.triangles is not None:
-            return
-        tris, trees, graphs, polys = [], [], [], []
-        for part in corridor.parts:
-            tri_geoms = np.array(shapely.get_parts(shapely.constrained_delaunay_triangles(part)))
-            coords = shapely.get_coordinates(tri_geoms).reshape(-1, 4, 2)[:, :3, :]
-            tris.append(coords)
-            polys.append(tri_geoms)
-            trees.append(shapely.STRtree(tri_geoms))
-            graphs.append(_dual_graph(coords))
-        corridor.triangles, corridor.trees, corridor.graphs, corridor.polys = (
-            tris, trees, graphs, polys)
-
     # --- paths -------------------------------------------------------------------------------
 
     def path(self, region: int, a: Point2, b: Point2) -> tuple[Point2, ...]:
@@ -402,23 +439,9 @@ class _Sampler:
     def _corridor_paths(self, corridor: _Corridor, n: int, a: Point2,
                         b: Point2) -> list[tuple[Point2, ...]]:
         """The funnel-tightened path and, as a fallback, the plain chain of edge midpoints."""
-        self._triangulate(corridor)
-        assert corridor.triangles is not None and corridor.trees is not None
-        assert corridor.graphs is not None and corridor.polys is not None
-        tris, tree, graph, polys = (corridor.triangles[n], corridor.trees[n],
-                                    corridor.graphs[n], corridor.polys[n])
-        ta, tb = _triangle_of(tree, polys, a), _triangle_of(tree, polys, b)
-        if ta < 0 or tb < 0:
-            return []
-        if ta == tb:
-            return [(a, b)]
-        try:
-            chain = nx.shortest_path(graph, ta, tb, weight="weight")
-        except nx.NetworkXNoPath:
-            return []
-        portals = [_portal(tris[chain[i]], tris[chain[i + 1]]) for i in range(len(chain) - 1)]
-        mids = tuple([a, *[((lp[0] + rp[0]) / 2, (lp[1] + rp[1]) / 2) for lp, rp in portals], b])
-        return [_funnel(a, b, portals), mids]
+        if corridor.triangulated is None:
+            corridor.triangulated = [TriangulatedPolygon(part) for part in corridor.parts]
+        return corridor.triangulated[n].paths(a, b)
 
     def _straight_ok(self, region: int, a: Point2, b: Point2, clearance: float) -> bool:
         """Whether the straight segment keeps ``clearance`` from the region's boundary and cuts."""

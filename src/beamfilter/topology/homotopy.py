@@ -58,7 +58,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from beamfilter.environment import Point2
 from beamfilter.errors import BeamfilterError
 from beamfilter.filters.region_filter import encode_word
-from beamfilter.topology.basis import HomotopyBasis
+from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.topology.general import (
     closing_path,
@@ -68,7 +68,7 @@ from beamfilter.topology.general import (
     general_walks,
     region_walks,
 )
-from beamfilter.topology.homotopy_set import HomotopySet, PathContext, WalkLayers
+from beamfilter.topology.homotopy_set import HomotopySet, HomotopySetError, PathContext, WalkLayers
 from beamfilter.topology.winding import (
     invariant_set,
     vectors_as_dicts,
@@ -566,13 +566,19 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
                ) -> tuple[Point2, ...]:
     """A loop at ``basepoint`` in the free space whose class is ``klass`` (no sensor word needed).
 
-    The free space is cut along thin strips around the imaginary rays into pieces; inside a
-    piece any path has the empty crossing word, and stepping across a ray between two pieces
-    reads one letter. For each generator, a shortest closed sequence of crossings from the
-    basepoint's piece that reads exactly that generator is searched (breadth first, over pieces
-    and reduced words); its loop is drawn through the pieces, and the loop of a word is the
-    concatenation of its letters' loops (reversed for an inverse letter). The result is
-    checked: its crossing word is ``klass``.
+    ``X`` is open, so the loop keeps a clearance ``c`` from every obstacle and the wall: the
+    free space is shrunk by ``c`` and then cut along thin strips around the imaginary rays into
+    pieces. Inside a piece any path has the empty crossing word, and stepping across a ray
+    between two pieces reads one letter. For each generator, a shortest closed sequence of
+    crossings from the basepoint's piece that reads exactly that generator is searched (breadth
+    first, over pieces and reduced words); its loop is drawn through the pieces (shortest paths
+    inside each), and the loop of a word is the concatenation of its letters' loops (reversed for
+    an inverse letter). ``c`` starts at the sample paths' clearance
+    (:data:`beamfilter.geometry.sample_paths.TOP_CLEARANCE` times the environment's diameter, and
+    at most half the basepoint's distance to the boundary of ``X``) and is halved, down to the
+    simulator's :data:`beamfilter.simulate.CLEARANCE` tolerances, while shrinking would close a
+    passage between obstacles (the shrunk space must have one hole per obstacle) or no loop is
+    found. The result is checked: it lies in ``X`` and its crossing word is ``klass``.
 
     Raises
     ------
@@ -586,48 +592,90 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     >>> from beamfilter.geometry.decomposition import decompose
     >>> from beamfilter.graph.region_graph import region_graph
     >>> from beamfilter.topology.basis import crossing_word
+    >>> from shapely.geometry import LineString
     >>> g = region_graph(decompose(load_environment("examples/fig1.geojson")))
     >>> loop = class_loop(g, "o1 o2^-1", (1, 1))
     >>> loop[0] == loop[-1] == (1.0, 1.0), str(crossing_word(HomotopyBasis.of(g), loop))
     (True, 'o1 o2^-1')
+    >>> env = g.decomposition.environment
+    >>> round(env.free_space.boundary.distance(LineString(loop)), 2)   # 1% of the diameter
+    0.16
     """
-    from beamfilter.topology.basis import crossing_word
-    from beamfilter.topology.homotopy_set import HomotopySetError
+    from shapely.geometry import LineString, Point
+
+    from beamfilter.geometry.sample_paths import TOP_CLEARANCE
+    from beamfilter.simulate import CLEARANCE
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     w = _as_word(klass)
     x0 = (float(basepoint[0]), float(basepoint[1]))
-    graph.decomposition.locate(*x0)
-    cut = _CutSpace(graph.decomposition.environment, b)
-    home = cut.piece_of(x0)
-    loops: dict[str, list[Point2]] = {}
-    out: list[Point2] = [x0]
-    for g, e in w.letters:
-        if g not in loops:
-            loops[g] = cut.generator_loop(home, x0, g)
-        piece = loops[g] if e > 0 else loops[g][::-1]
-        out.extend(piece[1:])
-    loop = tuple(out)
-    if crossing_word(b, loop) != w:  # pragma: no cover - guards the construction
-        raise HomotopySetError(f"could not draw a loop of class {w}")
-    return loop
+    d = graph.decomposition
+    d.locate(*x0)
+    env = d.environment
+    room = float(env.free_space.boundary.distance(Point(x0)))
+    clearance = min(TOP_CLEARANCE * env.diameter, room / 2)
+    lowest = min(CLEARANCE * env.tolerance, clearance)
+    while clearance >= lowest:
+        cut = _CutSpace.shrunk(d, b, clearance, x0)
+        if cut is not None:
+            home = cut.piece_of(x0)
+            try:
+                loop = cut.loop(home, x0, w)
+            except _NoLoopFound:
+                pass
+            else:
+                if crossing_word(b, loop) != w or (  # pragma: no cover - guards the construction
+                        len(loop) > 1 and not env.free_space.contains(LineString(loop))):
+                    raise HomotopySetError(f"could not draw a loop of class {w}")
+                return loop
+        clearance /= 2
+    raise HomotopySetError(
+        f"found no loop of class {w} from the basepoint within the search limits (the free "
+        "space cut along the imaginary rays is too intricate here, or its passages too narrow)")
+
+
+class _NoLoopFound(Exception):
+    """The search of :meth:`_CutSpace.generator_loop` gave up (try a smaller clearance)."""
 
 
 class _CutSpace:
-    """The free space cut along thin strips around the imaginary rays, and its crossings."""
+    """The free space shrunk by a clearance and cut along thin strips around the imaginary rays."""
 
     #: Search limits of :meth:`generator_loop`: longest intermediate word, states visited.
     MAX_WORD = 12
     MAX_STATES = 200_000
 
-    def __init__(self, env: Any, basis: HomotopyBasis) -> None:
+    @classmethod
+    def shrunk(cls, d: Any, basis: HomotopyBasis, clearance: float,
+               x0: Point2) -> _CutSpace | None:
+        """The cut space at ``clearance``, or ``None`` if shrinking the free space by it changes
+        its topology around ``x0`` (closes a passage between obstacles or to the wall)."""
+        import shapely
+        from shapely.geometry import Point
+
+        env = d.environment
+        here = Point(x0)
+        parts = [p for p in shapely.get_parts(env.free_space.buffer(-clearance))
+                 if p.contains(here)]
+        # holes of the shrunk space are grown obstacles, each holding at least one obstacle: as
+        # many holes as obstacles means none merged, so loops there are loops of X, class for class
+        if len(parts) != 1 or len(parts[0].interiors) != len(env.obstacles):
+            return None
+        return cls(d, basis, parts[0])
+
+    def __init__(self, d: Any, basis: HomotopyBasis, free: Any) -> None:
         import shapely
         from shapely.geometry import LineString
 
+        from beamfilter.simulate import CLEARANCE
+
+        env = d.environment
+        self.d = d
         self.basis = basis
-        free = env.free_space
         top = env.wall.bounds[3] + env.diameter
         self.width = max(50 * env.tolerance, 2e-4 * env.diameter)
+        self.beam_clearance = CLEARANCE * env.tolerance
+        self.vertices = shapely.points(d.vertices)
         self.rays = {g: LineString([basis.anchors[g], (basis.anchors[g][0], top)])
                      for g in basis.generators}
         strips = [r.buffer(self.width, cap_style="flat") for r in self.rays.values()]
@@ -635,13 +683,11 @@ class _CutSpace:
         self.pieces = [p for p in shapely.get_parts(cut) if p.area > 0]
         self.tree = shapely.STRtree(self.pieces)
         self.free = free
-        self._planners: dict[int, _Planner] = {}
+        self._triangulations: dict[int, Any] = {}
         self._crossings: list[tuple[int, int, int, Point2, Point2]] | None = None
 
     def piece_of(self, p: Point2) -> int:
         from shapely.geometry import Point
-
-        from beamfilter.topology.homotopy_set import HomotopySetError
 
         hits = self.tree.query(Point(p), predicate="within")
         if len(hits) == 0:
@@ -658,7 +704,6 @@ class _CutSpace:
         if self._crossings is not None:
             return self._crossings
         import shapely
-        from shapely.geometry import Point
 
         anchor_ys = sorted(a[1] for a in self.basis.anchors.values())
         out: list[tuple[int, int, int, Point2, Point2]] = []
@@ -669,28 +714,78 @@ class _CutSpace:
                 ys = sorted(c[1] for c in part.coords)
                 lo, hi = ys[0], ys[-1]
                 cuts = [lo] + [y for y in anchor_ys if lo < y < hi] + [hi]
-                heights = [lo + 0.02 * (hi - lo)] + [(u + v) / 2 for u, v in
-                                                     itertools.pairwise(cuts)]
-                for y in heights:
-                    east, west = (ax + 3 * self.width, y), (ax - 3 * self.width, y)
-                    pe = self.tree.query(Point(east), predicate="within")
-                    pw = self.tree.query(Point(west), predicate="within")
-                    if len(pe) and len(pw):
-                        out.append((int(pe[0]), int(pw[0]), 2 * j, east, west))
-                        out.append((int(pw[0]), int(pe[0]), 2 * j + 1, west, east))
+                # the first site just above where the ray enters the space keeps small loops
+                # small; the others are alternatives, used when a beam is in the way
+                spans = [(lo, hi, (0.02, 0.05, 0.1))] + [
+                    (u, v, (0.5, 0.4, 0.6)) for u, v in itertools.pairwise(cuts)]
+                for u, v, fractions in spans:
+                    for f in fractions:
+                        site = self._site(ax, u + f * (v - u))
+                        if site is not None:
+                            east, west, pe, pw = site
+                            out.append((pe, pw, 2 * j, east, west))
+                            out.append((pw, pe, 2 * j + 1, west, east))
+                            break
         self._crossings = out
         return out
 
-    def planner(self, piece: int) -> _Planner:
-        if piece not in self._planners:
-            self._planners[piece] = _Planner(self.pieces[piece])
-        return self._planners[piece]
+    def _site(self, ax: float, y: float) -> tuple[Point2, Point2, int, int] | None:
+        """The two ends of a crossing of the ray at ``x = ax`` at height ``y`` and their pieces,
+        or ``None`` if that crossing would leave the space or come near a beam."""
+        import shapely
+        from shapely.geometry import LineString, Point
+
+        from beamfilter.simulate import PathError, polyline_crossings
+
+        east, west = (ax + 3 * self.width, y), (ax - 3 * self.width, y)
+        pe = self.tree.query(Point(east), predicate="within")
+        pw = self.tree.query(Point(west), predicate="within")
+        if not (len(pe) and len(pw)):
+            return None
+        seg = LineString([west, east])
+        if not self.free.contains(seg):
+            return None
+        # crossing a beam on the way is fine (the sensor word does not matter here), but not
+        # near a beam end or crossing point, along a beam or at a grazing angle
+        if len(self.vertices) and bool(shapely.dwithin(self.vertices, seg,
+                                                       self.beam_clearance).any()):
+            return None
+        try:
+            polyline_crossings(self.d, [west, east])
+        except PathError:
+            return None
+        return east, west, int(pe[0]), int(pw[0])
+
+    def path(self, piece: int, a: Point2, b: Point2) -> list[Point2]:
+        """A shortest path from ``a`` to ``b`` inside one piece."""
+        from shapely.geometry import LineString
+
+        from beamfilter.geometry.sample_paths import TriangulatedPolygon
+
+        polygon = self.pieces[piece]
+        if polygon.covers(LineString([a, b])):
+            return [a, b]
+        if piece not in self._triangulations:
+            self._triangulations[piece] = TriangulatedPolygon(polygon)
+        for candidate in self._triangulations[piece].paths(a, b):
+            if polygon.covers(LineString(candidate)):
+                return list(candidate)
+        raise _NoLoopFound(f"no path inside a piece from {a} to {b}")  # pragma: no cover
+
+    def loop(self, home: int, x0: Point2, word: FreeWord) -> tuple[Point2, ...]:
+        """The loop of ``word`` at ``x0``: its letters' loops end to end."""
+        loops: dict[str, list[Point2]] = {}
+        out: list[Point2] = [x0]
+        for g, e in word.letters:
+            if g not in loops:
+                loops[g] = self.generator_loop(home, x0, g)
+            piece = loops[g] if e > 0 else loops[g][::-1]
+            out.extend(piece[1:])
+        return tuple(out)
 
     def generator_loop(self, home: int, x0: Point2, generator: str) -> list[Point2]:
         """A loop from ``x0`` (in piece ``home``) whose crossing word is ``generator``."""
         from collections import deque
-
-        from beamfilter.topology.homotopy_set import HomotopySetError
 
         target = (2 * self.basis.generators.index(generator),)
         by_piece: dict[int, list[int]] = {}
@@ -711,9 +806,7 @@ class _CutSpace:
                     back[state] = ((piece, word), k)
                     queue.append(state)
         if goal not in back:
-            raise HomotopySetError(
-                f"found no loop from the basepoint around {generator} within the search limits "
-                "(the free space cut along the imaginary rays is too intricate here)")
+            raise _NoLoopFound(generator)
         used: list[int] = []
         state = goal
         while back[state] is not None:
@@ -725,75 +818,8 @@ class _CutSpace:
         here = home
         for k in used:
             _, nxt, _, a, bpt = sites[k]
-            out.extend(self.planner(here).path(out[-1], a)[1:])
+            out.extend(self.path(here, out[-1], a)[1:])
             out.append(bpt)
             here = nxt
-        out.extend(self.planner(here).path(out[-1], x0)[1:])
-        return out
-
-
-class _Planner:
-    """Paths inside one polygon: a chain of triangles, pulled tight where segments fit."""
-
-    def __init__(self, polygon: Any) -> None:
-        import shapely
-
-        self.polygon = polygon
-        self.prepared = shapely.prepare(polygon) or polygon
-        tris = list(shapely.get_parts(shapely.constrained_delaunay_triangles(polygon)))
-        self.tris = tris
-        self.tree = shapely.STRtree(tris)
-        edges: dict[tuple[Point2, Point2], list[int]] = {}
-        for k, t in enumerate(tris):
-            c: list[Point2] = [(float(p[0]), float(p[1])) for p in t.exterior.coords[:3]]
-            for i in range(3):
-                a, bb = c[i], c[(i + 1) % 3]
-                edges.setdefault((min(a, bb), max(a, bb)), []).append(k)
-        self.adj: dict[int, list[tuple[int, Point2]]] = {}
-        for (a, bb), ks in edges.items():
-            if len(ks) == 2:
-                mid = ((a[0] + bb[0]) / 2, (a[1] + bb[1]) / 2)
-                self.adj.setdefault(ks[0], []).append((ks[1], mid))
-                self.adj.setdefault(ks[1], []).append((ks[0], mid))
-
-    def _triangle(self, p: Point2) -> int:
-        from shapely.geometry import Point
-
-        hits = self.tree.query(Point(p), predicate="intersects")
-        if len(hits) == 0:  # pragma: no cover - points are checked to be in the polygon
-            raise ValueError(f"{p} is not in the polygon")
-        return int(hits[0])
-
-    def path(self, a: Point2, b: Point2) -> list[Point2]:
-        from collections import deque
-
-        from shapely.geometry import LineString
-
-        if self.polygon.covers(LineString([a, b])):
-            return [a, b]
-        start, goal = self._triangle(a), self._triangle(b)
-        back: dict[int, tuple[int, Point2] | None] = {start: None}
-        queue = deque([start])
-        while queue and goal not in back:
-            t = queue.popleft()
-            for u, mid in self.adj.get(t, ()):
-                if u not in back:
-                    back[u] = (t, mid)
-                    queue.append(u)
-        mids: list[Point2] = []
-        t = goal
-        while back.get(t) is not None:
-            prev, mid = back[t]  # type: ignore[misc]
-            mids.append(mid)
-            t = prev
-        chain = [a, *reversed(mids), b]
-        # pull tight: skip ahead as far as a straight segment stays inside the polygon
-        out = [chain[0]]
-        i = 0
-        while i < len(chain) - 1:
-            j = len(chain) - 1
-            while j > i + 1 and not self.polygon.covers(LineString([chain[i], chain[j]])):
-                j -= 1
-            out.append(chain[j])
-            i = j
+        out.extend(self.path(here, out[-1], x0)[1:])
         return out

@@ -1,0 +1,97 @@
+"""Loops drawn from a class alone (`class_loop`): exact class, and strictly inside the open X."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from shapely.geometry import LineString, Point
+
+from beamfilter.environment import Beam, Environment, Obstacle
+from beamfilter.geometry.decomposition import decompose
+from beamfilter.geometry.sample_paths import TOP_CLEARANCE
+from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.io.geojson import load_environment
+from beamfilter.simulate import polyline_crossings
+from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
+from beamfilter.topology.freegroup import FreeWord, abelianize
+from beamfilter.topology.homotopy import class_loop
+
+EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
+
+
+def _clearance(env: Environment, loop: tuple[tuple[float, float], ...]) -> float:
+    """Distance from the loop to the nearest obstacle or wall."""
+    line = LineString(loop)
+    dists = [o.shape.distance(line) for o in env.obstacles]
+    if env.bounded:
+        dists.append(env.wall.exterior.distance(line))
+    return min(dists)
+
+
+def _check(g: RegionGraph, w: FreeWord, loop: tuple[tuple[float, float], ...]) -> None:
+    env = g.decomposition.environment
+    basis = HomotopyBasis.of(g)
+    assert crossing_word(basis, loop) == w
+    assert winding_by_angles(basis, loop) == abelianize(w, basis.generators)
+    assert env.free_space.contains(LineString(loop))
+    polyline_crossings(g.decomposition, loop)  # raises for a path the simulator would refuse
+
+
+def _fig19() -> RegionGraph:
+    env = Environment(
+        boundary=((0, 0), (10, 0), (10, 6), (0, 6)),
+        obstacles=(Obstacle("o1", ((2, 2), (4, 2), (3, 3))),
+                   Obstacle("o2", ((6, 2), (8, 2), (7, 3)))),
+        beams=(Beam("a", (3, 3), (3, 6), label="a", directed=True),
+               Beam("b", (7, 3), (7, 6), label="b", directed=True)))
+    return region_graph(decompose(env))
+
+
+@pytest.mark.parametrize(("name", "x0"), [("fig1", (1.0, 1.0)), ("ambiguous_grid", (2.0, 2.0)),
+                                          ("unbounded_rays", (8.0, 3.0)), ("fig19", (5.0, 1.0))])
+def test_class_loops_keep_a_visible_clearance_from_obstacles_and_wall(
+        name: str, x0: tuple[float, float]) -> None:
+    g = _fig19() if name == "fig19" else region_graph(decompose(
+        load_environment(EXAMPLES / f"{name}.geojson")))
+    env = g.decomposition.environment
+    gens = HomotopyBasis.of(g).generators
+    # the clearance promised: the sample paths' one, unless the basepoint is closer to the wall;
+    # the shrunk space's rounded corners are chords of circles, which keep over 95% of it
+    room = env.free_space.boundary.distance(Point(x0))
+    promised = 0.95 * min(TOP_CLEARANCE * env.diameter, room / 2)
+    for w in (FreeWord.parse(f"{gens[0]}"), FreeWord.parse(f"{gens[-1]}^-1 {gens[0]}"),
+              FreeWord.from_letters([(gens[i % len(gens)], (-1) ** (i // 2)) for i in range(4)])):
+        loop = class_loop(g, w, x0)
+        _check(g, w, loop)
+        assert _clearance(env, loop) >= promised, (w, _clearance(env, loop), promised)
+        # in particular the loop never touches an anchor, where the rays start
+        anchors = [Point(a) for a in HomotopyBasis.of(g).anchors.values()]
+        assert min(LineString(loop).distance(a) for a in anchors) >= promised
+
+
+def test_class_loops_squeeze_through_a_passage_narrower_than_the_clearance() -> None:
+    # o1 and o2 are 0.01 apart: a loop around o1 alone must pass between them
+    env = Environment(boundary=((0, 0), (10, 0), (10, 10), (0, 10)),
+                      obstacles=(Obstacle("o1", ((2, 2), (4, 2), (4, 4), (2, 4))),
+                                 Obstacle("o2", ((4.01, 2), (6, 2), (6, 4), (4.01, 4)))))
+    g = region_graph(decompose(env))
+    for w in ("o1", "o2^-1", "o1 o2^-1 o1"):
+        loop = class_loop(g, w, (1, 1))
+        _check(g, FreeWord.parse(w), loop)
+        assert 0 < _clearance(env, loop) < 0.005
+
+
+def test_the_identity_is_the_basepoint_alone() -> None:
+    g = _fig19()
+    assert class_loop(g, "1", (5, 1)) == ((5.0, 1.0),)
+
+
+def test_class_loop_near_the_wall_keeps_half_the_basepoints_room() -> None:
+    g = _fig19()
+    x0 = (5.0, 0.02)
+    loop = class_loop(g, "o1 o2", x0)
+    _check(g, FreeWord.parse("o1 o2"), loop)
+    assert _clearance(g.decomposition.environment, loop) >= 0.95 * 0.01
+    assert math.isclose(loop[0][1], 0.02) and loop[0] == loop[-1]
