@@ -53,7 +53,7 @@ def test_emulate_command_on_a_pty(tmp_path: Path) -> None:
     loaded = example("fig1")
     proc = subprocess.Popen(
         [sys.executable, "-c", "from beamfilter.cli import main; main()", "emulate",
-         str(EXAMPLES / "fig1.geojson"), "--to", "pty", "--wait", "1.0", "--events", "150",
+         str(EXAMPLES / "fig1.geojson"), "--to", "pty", "--wait", "20", "--events", "150",
          "--seed", "2", "--rate", "1000", "--json"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -71,6 +71,8 @@ def test_emulate_command_on_a_pty(tmp_path: Path) -> None:
             proc.wait(timeout=5)
     sent = json.loads(out)
     assert proc.returncode == 0 and sent["sent"] == 150
+    logged = [e.observation for e in watcher.store.events_after(0)]
+    assert logged == sent["word"]
     state = offline_state(loaded.graph, Store(tmp_path / "s.sqlite", readonly=True))
     assert state["events"] == 150 and state["rejected"] == 0
     assert state["possible"] == list(RegionFilter(loaded.graph).run(sent["word"]).final.ids)

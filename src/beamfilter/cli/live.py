@@ -6,7 +6,6 @@ import contextlib
 import signal
 import sys
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -231,7 +230,8 @@ def emulate(
     source_name: str = typer.Option("emulator", help="JSON targets: the events' source."),
     start_seq: int = typer.Option(0, min=0, help="JSON targets: the first seq."),
     qos: int = typer.Option(1, min=0, max=1, help="MQTT QoS."),
-    wait: float = typer.Option(0.0, min=0, help="pty: seconds to wait before sending."),
+    wait: float = typer.Option(0.0, min=0, help="pty: wait up to this many seconds for a "
+                                                "reader to open the port before sending."),
     json: bool = typer.Option(False, "--json", help="Print what was sent as JSON."),
 ) -> None:
     """Play a simulated body as the paper's hardware would: serial characters, MQTT, JSON."""
@@ -242,12 +242,10 @@ def emulate(
 
     def announce(path: str) -> None:
         stderr.print(f"pty: connect with --source serial:{path}")
-        if wait:
-            time.sleep(wait)
 
     res = run_emulator(loaded.decomposition, to, steps=steps, seed=seed, events=events,
                        rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
-                       start_seq=start_seq, qos=qos, announce=announce)
+                       start_seq=start_seq, qos=qos, announce=announce, wait=wait)
     if json:
         print_json({"sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
                     "regions": list(res.regions[:res.sent + 1]),

@@ -21,6 +21,7 @@ to show that garbage is counted and survived.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -115,6 +116,7 @@ class PtyPair:
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         self.path = os.ttyname(self.slave)
+        self._attrs = termios.tcgetattr(self.slave)  # before anyone else can open it
 
     def write(self, data: bytes) -> int:
         view = memoryview(data)
@@ -123,16 +125,40 @@ class PtyPair:
             done += os.write(self.master, view[done:])
         return done
 
-    def drain(self, timeout: float) -> bool:
-        """Wait until the reader has taken every byte written (closing the master side drops
-        what is still queued); ``False`` if it did not within ``timeout`` seconds."""
+    def wait_for_reader(self, timeout: float, grace: float = 0.2) -> bool:
+        """Wait until a reader opens the slave side, seen as it configures the terminal (pyserial
+        sets speed and flags on open, then empties the input buffer — so bytes written before
+        would be lost); ``False`` if none came within ``timeout`` seconds."""
         deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if termios.tcgetattr(self.slave) != self._attrs:
+                time.sleep(grace)  # let the reader finish opening (its buffer reset comes last)
+                return True
+            time.sleep(0.02)
+        return False
+
+    def drain(self, timeout: float, settle: float = 0.1) -> bool:
+        """Wait until the reader has taken every byte written (closing the master side drops
+        what is still queued); ``False`` if it did not within ``timeout`` seconds.
+
+        The kernel moves bytes from the master to the slave's input queue asynchronously, so an
+        empty queue counts only once it has stayed empty for ``settle`` seconds.
+        """
+        with contextlib.suppress(termios.error):
+            termios.tcdrain(self.master)
+        deadline = time.monotonic() + timeout
+        empty_since: float | None = None
         while time.monotonic() < deadline:
             pending = struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD,
                                                      b"\0\0\0\0"))[0]
-            if pending == 0:
+            now = time.monotonic()
+            if pending:
+                empty_since = None
+            elif empty_since is None:
+                empty_since = now
+            elif now - empty_since >= settle:
                 return True
-            time.sleep(0.02)
+            time.sleep(0.01)
         return False
 
     def close(self) -> None:
@@ -174,8 +200,8 @@ def emulate(d: Decomposition, to: str | Any, *, steps: int = 40, seed: int | Non
             events: int | None = None, rate: float = 20.0, charmap: str | None = None,
             garbage: float = 0.0, source_name: str = "emulator", start_seq: int = 0,
             qos: int = 1, word: Word | None = None, stop: threading.Event | None = None,
-            announce: Callable[[str], None] | None = None, timeout: float = 30.0
-            ) -> EmulationResult:
+            announce: Callable[[str], None] | None = None, timeout: float = 30.0,
+            wait: float = 0.0) -> EmulationResult:
     """Send a simulated body's crossings to ``to`` (see the module docstring).
 
     Parameters
@@ -201,6 +227,8 @@ def emulate(d: Decomposition, to: str | Any, *, steps: int = 40, seed: int | Non
         Set it to stop early.
     announce
         Called with a line worth telling the user (the pty's path).
+    wait
+        pty: wait up to this many seconds for a reader to open the port before sending.
     timeout
         MQTT: seconds to wait for the broker to take every message.
 
@@ -231,6 +259,8 @@ def emulate(d: Decomposition, to: str | Any, *, steps: int = 40, seed: int | Non
         try:
             if announce is not None:
                 announce(pair.path)
+            if wait > 0:
+                pair.wait_for_reader(wait)
             sent, noise = _send_chars(pair, word, CharMap.parse(charmap, alphabet), rate,
                                       garbage, rng, stop)
             pair.drain(timeout)
