@@ -51,6 +51,17 @@ def test_filter_inconsistent_word_exits_3_with_index() -> None:
     assert table.exit_code == 3 and "impossible" in table.stdout
 
 
+def test_filter_and_sequences_name_the_same_impossible_observation() -> None:
+    from beamfilter.filters import RegionFilter
+
+    last = RegionFilter(region_graph(decompose(load_environment(FIG7)))).run("a a").last_state
+    expected = f"impossible: observation 1 (a) is impossible from every possible region {last}"
+    for cmd in (["filter", FIG7, "a a"], ["sequences", FIG7, "a a", "--count"]):
+        res = run(*cmd)
+        assert res.exit_code == 3
+        assert " ".join(res.stderr.split()) == expected, cmd
+
+
 def test_filter_initial_start_and_errors() -> None:
     from beamfilter.filters import RegionFilter
 
@@ -93,7 +104,8 @@ def test_filter_reads_logs_and_stdin(tmp_path: Path) -> None:
     assert json.loads(from_stdin.stdout)["steps"][0]["observation"] == "a"
 
 
-def test_filter_on_paired_beams_reports_the_pairing(tmp_path: Path) -> None:
+def _paired_environment(tmp_path: Path) -> Path:
+    """A box cut by the two close beams x and y, declared as a pair (paper's Fig. 4)."""
     env = tmp_path / "paired.geojson"
     feats = [
         {"type": "Feature", "id": "box", "properties": {"kind": "boundary"},
@@ -105,6 +117,11 @@ def test_filter_on_paired_beams_reports_the_pairing(tmp_path: Path) -> None:
          "geometry": {"type": "LineString", "coordinates": [[5.1, 0], [5.1, 6]]}},
     ]
     env.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    return env
+
+
+def test_filter_on_paired_beams_reports_the_pairing(tmp_path: Path) -> None:
+    env = _paired_environment(tmp_path)
     res = run("filter", str(env), "x y y x", "--json")
     assert res.exit_code == 0, res.stderr
     doc = json.loads(res.stdout)
@@ -114,6 +131,19 @@ def test_filter_on_paired_beams_reports_the_pairing(tmp_path: Path) -> None:
     assert half.exit_code == 1 and "half crossing" in half.stderr
     tolerated = run("filter", str(env), "x x", "--bounce", "--json")
     assert tolerated.exit_code == 0 and json.loads(tolerated.stdout)["steps"] == []
+
+
+def test_impossible_paired_words_name_the_raw_index(tmp_path: Path) -> None:
+    env = _paired_environment(tmp_path)
+    from beamfilter.filters.paired import pair_word
+
+    # x y then x y again: two positive crossings of the one virtual beam in a row
+    raw = pair_word(load_environment(env), "x y x y").sources[1]  # where the 2nd pair completes
+    for cmd in (["filter", str(env), "x y x y"], ["sequences", str(env), "x y x y", "--count"]):
+        res = run(*cmd)
+        assert res.exit_code == 3, cmd
+        assert f"observation 1 (raw index {raw}) (x) is impossible" in " ".join(
+            res.stderr.split()), cmd
 
 
 def test_sequences_count_check_list_sample_smooth() -> None:

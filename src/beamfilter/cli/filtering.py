@@ -13,7 +13,7 @@ import sys
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import typer
 from rich.console import Console
@@ -144,10 +144,21 @@ def _print_notes(prep: Prepared) -> None:
         stderr.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
 
 
-def _failure(prep: Prepared, index: int, last: Any) -> str:
+def _prepare_options(env: str, word: str | None, log: Path | None, fmt: str,
+                     initial: str | None, start: str | None, bounce: bool) -> Prepared:
+    """Load ENV and read the word, as the options shared by ``filter`` and ``sequences`` say."""
+    loaded = load(env)
+    start_pt = parse_point(start, "--start") if start else None
+    return prepare(loaded, _raw_word(loaded, word, log, fmt), initial=initial, start=start_pt,
+                   bounce=bounce)
+
+
+def _impossible(prep: Prepared, index: int, last: Any) -> NoReturn:
+    """Name the first impossible observation on stderr and end with exit code 3."""
     raw = "" if prep.paired is None else f" (raw index {prep.paired.sources[index]})"
-    return (f"observation {index}{raw} ({prep.word[index]}) is impossible from every possible "
-            f"region {last}")
+    stderr.print(f"[bold red]impossible:[/] observation {index}{raw} ({prep.word[index]}) is "
+                 f"impossible from every possible region {last}", highlight=False, soft_wrap=True)
+    raise typer.Exit(EXIT_IMPOSSIBLE)
 
 
 # --------------------------------------------------------------------------------------------
@@ -166,10 +177,7 @@ def filter_cmd(
     json: bool = JSON,
 ) -> None:
     """The possible regions after each observation (exit 3 if the word is impossible)."""
-    loaded = load(env)
-    start_pt = parse_point(start, "--start") if start else None
-    prep = prepare(loaded, _raw_word(loaded, word, log, fmt), initial=initial, start=start_pt,
-                   bounce=bounce)
+    prep = _prepare_options(env, word, log, fmt, initial, start, bounce)
     run = RegionFilter(prep.graph, prep.initial, bounce=bounce).run(prep.word)
     _print_notes(prep)
     if json:
@@ -181,9 +189,7 @@ def filter_cmd(
         stdout.print(_filter_table(run))
     if not run.consistent:
         assert run.failed_at is not None
-        stderr.print(f"[bold red]impossible:[/] {_failure(prep, run.failed_at, run.last_state)}",
-                     highlight=False, soft_wrap=True)
-        raise typer.Exit(EXIT_IMPOSSIBLE)
+        _impossible(prep, run.failed_at, run.last_state)
 
 
 def _filter_table(run: FilterRun) -> Table:
@@ -227,10 +233,7 @@ def sequences(
     if sum(actions) != 1:
         raise typer.BadParameter("give exactly one of --count, --check, --list, --sample, "
                                  "--smooth")
-    loaded = load(env)
-    start_pt = parse_point(start, "--start") if start else None
-    prep = prepare(loaded, _raw_word(loaded, word, log, fmt), initial=initial, start=start_pt,
-                   bounce=bounce)
+    prep = _prepare_options(env, word, log, fmt, initial, start, bounce)
     h = PossibleSequences(prep.graph, prep.word, prep.initial, bounce=bounce)
     _print_notes(prep)
     if check is not None:
@@ -244,9 +247,7 @@ def sequences(
                         "last_state": list(last.ids)})
         else:
             stdout.print("0" if count else "impossible")
-        stderr.print(f"[bold red]impossible:[/] {_failure(prep, h.failed_at, last)}",
-                     highlight=False, soft_wrap=True)
-        raise typer.Exit(EXIT_IMPOSSIBLE)
+        _impossible(prep, h.failed_at, last)
     if count:
         n = h.count()
         with _unlimited_digits():

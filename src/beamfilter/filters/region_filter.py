@@ -313,6 +313,24 @@ class _Tables:
             self._memo[key] = out
         return out
 
+    def forward(self, mask: int, codes: Iterable[int],
+                kept: list[int] | None = None) -> tuple[int, int | None]:
+        """Step ``mask`` through ``codes``: the last non-empty state and the index of the first
+        impossible code (``None`` if there is none). Each non-empty state after ``mask`` is
+        appended to ``kept`` when it is given."""
+        step = self.step
+        # the memo is consulted inline: long words are mostly memo hits, and a call per step
+        # would cost as much as the hit itself
+        memo = self._memo if self.memoise else {}
+        for i, c in enumerate(codes):
+            nxt = memo.get((False, c, mask)) or step(mask, c)
+            if not nxt:
+                return mask, i
+            mask = nxt
+            if kept is not None:
+                kept.append(mask)
+        return mask, None
+
     @cached_property
     def fixing_target(self) -> np.ndarray:
         """Per code, the single region every edge observing it ends in, or ``-1``."""
@@ -583,17 +601,8 @@ class RegionFilter:
                             else _observations(self.graph, word)).tolist()
         alphabet = self.graph.alphabet
         word_obs = tuple(alphabet[c] for c in codes)
-        step = self._tables.step
-        mask = self.initial.mask
-        masks = [mask]
-        failed: int | None = None
-        for i, c in enumerate(codes):
-            nxt = step(mask, c)
-            if not nxt:
-                failed = i
-                break
-            masks.append(nxt)
-            mask = nxt
+        masks = [self.initial.mask]
+        _, failed = self._tables.forward(self.initial.mask, codes, masks)
         run = FilterRun(word_obs, tuple(RegionSet(x) for x in masks), failed is None, failed)
         return run.check() if strict else run
 
@@ -632,18 +641,8 @@ class RegionFilter:
         if tables.all_fixing or bool(
                 (tables.fixing_target[np.bincount(arr, minlength=tables.n_codes) > 0] >= 0).all()):
             return self._run_fixing(arr, None, keep)
-        step = tables.step
-        mask = self.initial.mask
-        kept = [mask] if keep else None
-        failed: int | None = None
-        for i, c in enumerate(arr.tolist()):
-            nxt = step(mask, c)
-            if not nxt:
-                failed = i
-                break
-            mask = nxt
-            if kept is not None:
-                kept.append(mask)
+        kept = [self.initial.mask] if keep else None
+        mask, failed = tables.forward(self.initial.mask, arr.tolist(), kept)
         return CodeRun(k, self.initial, RegionSet(mask), failed,
                        masks=tuple(kept) if kept is not None else None)
 

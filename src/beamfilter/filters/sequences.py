@@ -113,25 +113,16 @@ class PossibleSequences:
         self._codes: list[int] = self.codes.tolist()
         self.word: Word = tuple(graph.alphabet[c] for c in self._codes)
         tables = self._tables
-        step = tables.step
-        # the memo is consulted inline: long words are mostly memo hits, and a call per step
-        # would cost as much as the hit itself
-        memo = tables._memo if tables.memoise else {}
-        mask = self.filter.initial.mask
-        forward = [mask]
-        failed: int | None = None
-        for i, c in enumerate(self._codes):
-            nxt = memo.get((False, c, mask)) or step(mask, c)
-            if not nxt:
-                failed = i
-                break
-            forward.append(nxt)
-            mask = nxt
+        forward = [self.filter.initial.mask]
+        _, failed = tables.forward(self.filter.initial.mask, self._codes, forward)
         self.failed_at: int | None = failed
         self._forward = forward
         k = len(self._codes)
         alive = [0] * (k + 1)
         if failed is None:
+            step = tables.step
+            # the memo consulted inline, as in _Tables.forward
+            memo = tables._memo if tables.memoise else {}
             mask = alive[k] = forward[k]
             codes = self._codes
             for i in range(k - 1, -1, -1):

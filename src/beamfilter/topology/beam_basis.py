@@ -70,6 +70,7 @@ from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.observation import Observation
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_around
 from beamfilter.topology.freegroup import FreeWord
+from beamfilter.topology.general import edge_words  # re-exported: one implementation
 
 __all__ = [
     "Forest",
@@ -438,25 +439,6 @@ def beam_loop_words(graph: RegionGraph, basis: HomotopyBasis,
     if forest is None:
         forest = sufficient_forest(graph)
     return dict(_tables(graph, basis, forest).loops)
-
-
-def edge_words(graph: RegionGraph, basis: HomotopyBasis) -> tuple[FreeWord, ...]:
-    """The crossing word of each edge's sample path (the general method's edge labels).
-
-    Examples
-    --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.topology.basis import HomotopyBasis
-    >>> env = load_environment("examples/perfect.geojson")
-    >>> g = region_graph(decompose(env))
-    >>> [str(w) for w in edge_words(g, HomotopyBasis.of(env))]
-    ['o1', 'o1^-1', 'o2', 'o2^-1', 'o3', 'o3^-1']
-    """
-    from beamfilter.geometry.sample_paths import edge_paths
-
-    return tuple(crossing_word(basis, p) for p in edge_paths(graph))
 
 
 # --------------------------------------------------------------------------------------------

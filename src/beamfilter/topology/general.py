@@ -76,6 +76,7 @@ __all__ = [
     "general_classes_by_regions",
     "general_walks",
     "region_walks",
+    "split_generators",
 ]
 
 _EDGE_WORDS: weakref.WeakKeyDictionary[Any, tuple[HomotopyBasis, tuple[FreeWord, ...]]] = (
@@ -112,6 +113,8 @@ def edge_words(graph: RegionGraph, basis: HomotopyBasis | None = None) -> tuple[
     >>> from beamfilter.graph.region_graph import region_graph
     >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
     >>> words = edge_words(g)
+    >>> [str(w) for w in words]
+    ['o1', 'o1^-1', 'o2', 'o2^-1', 'o3', 'o3^-1']
     >>> all(words[2 * k + 1] == words[2 * k].inverse() for k in range(len(words) // 2))
     True
     """
@@ -314,6 +317,27 @@ def general_classes(graph: RegionGraph, word: Any, basepoint: Point2, *,
     return HomotopySet.build(walks, ctx)
 
 
+def split_generators(graph: RegionGraph,
+                     walks: WalkLayers) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The generators the word determines and the others, each in basis order.
+
+    Undetermined are the obstacles enclosed by a region some walk visits: a body there may have
+    circled them unseen (see the module docstring).
+
+    Examples
+    --------
+    >>> from beamfilter.io.geojson import load_environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.graph.region_graph import region_graph
+    >>> g = region_graph(decompose(load_environment("examples/insufficient.geojson")))
+    >>> walks, _ = general_walks(g, "", (7, 4))     # in the region around o2
+    >>> split_generators(g, walks)
+    (('o1',), ('o2',))
+    """
+    undetermined = enclosed_generators(graph, walks.visited_regions())
+    return tuple(g for g in walks.generators if g not in undetermined), undetermined
+
+
 def determined_walks(graph: RegionGraph, walks: WalkLayers) -> tuple[WalkLayers, tuple[str, ...]]:
     """``walks`` with the generators of obstacles enclosed by visited regions deleted.
 
@@ -323,10 +347,9 @@ def determined_walks(graph: RegionGraph, walks: WalkLayers) -> tuple[WalkLayers,
         The projected walks, whose set of classes is exact, and the deleted (undetermined)
         generators.
     """
-    undetermined = enclosed_generators(graph, walks.visited_regions())
+    keep, undetermined = split_generators(graph, walks)
     if not undetermined:
         return walks, ()
-    keep = [g for g in walks.generators if g not in undetermined]
     return walks.project(keep), undetermined
 
 

@@ -63,10 +63,10 @@ from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.topology.general import (
     closing_path,
     determined_walks,
-    enclosed_generators,
     forward_regions,
     general_walks,
     region_walks,
+    split_generators,
 )
 from beamfilter.topology.homotopy_set import HomotopySet, HomotopySetError, PathContext, WalkLayers
 from beamfilter.topology.winding import (
@@ -338,6 +338,15 @@ def _point(p: Sequence[float] | None) -> Point2 | None:
     return None if p is None else (float(p[0]), float(p[1]))
 
 
+def _setup(graph: RegionGraph, basepoint: Sequence[float], end: Sequence[float] | None,
+           method: str, basis: HomotopyBasis | None,
+           ) -> tuple[HomotopyBasis, str, Point2, Point2 | None]:
+    """What each front-door function starts from: the basis, the method that runs, x_0, x_1."""
+    b = basis if basis is not None else HomotopyBasis.of(graph)
+    chosen = choose_method(graph, method)
+    return b, chosen, (float(basepoint[0]), float(basepoint[1])), _point(end)
+
+
 def homotopy_classes(graph: RegionGraph, word: Any, basepoint: Sequence[float], *,
                      end: Sequence[float] | None = None, method: str = "auto",
                      basis: HomotopyBasis | None = None) -> HomotopyResult:
@@ -383,11 +392,7 @@ def homotopy_classes(graph: RegionGraph, word: Any, basepoint: Sequence[float], 
     >>> r.method, [str(w) for w in r.classes]
     ('perfect', ['o1 o2 o1^-1 o2^-1'])
     """
-    b = basis if basis is not None else HomotopyBasis.of(graph)
-    chosen = choose_method(graph, method)
-    x0 = _point(basepoint)
-    assert x0 is not None
-    x1 = _point(end)
+    b, chosen, x0, x1 = _setup(graph, basepoint, end, method, basis)
     enclosing = _enclosing(graph)
     sufficient = graph.decomposition.sufficient
     if chosen == "general":
@@ -489,16 +494,11 @@ def winding_vectors(graph: RegionGraph, word: Any, basepoint: Sequence[float], *
     >>> winding_vectors(g, "a b a b'", (0.5, 0.5)).vectors
     [{'o1': 2, 'o2': 0, 'o3': 0}]
     """
-    b = basis if basis is not None else HomotopyBasis.of(graph)
-    chosen = choose_method(graph, method)
-    x0 = _point(basepoint)
-    assert x0 is not None
-    x1 = _point(end)
+    b, chosen, x0, x1 = _setup(graph, basepoint, end, method, basis)
     sufficient = graph.decomposition.sufficient
     if chosen == "general":
         walks, _ = general_walks(graph, word, x0, end=x1, basis=b)
-        undetermined = enclosed_generators(graph, walks.visited_regions())
-        gens = tuple(g for g in b.generators if g not in undetermined)
+        gens, undetermined = split_generators(graph, walks)
         vecs = vectors_as_dicts(winding_vector_set(walks, gens), gens)
         inv = invariant_set(walks, order, gens) if order >= 2 else None
         return WindingResult(vecs, gens, undetermined, chosen, sufficient, inv)
@@ -543,15 +543,10 @@ def invariants(graph: RegionGraph, word: Any, basepoint: Sequence[float], *,
     >>> invariants(g, "a b a' b'", (0.5, 0.5), order=2)   # the paper's Fig. 19
     [{'winding': {'o1': 0, 'o2': 0, 'o3': 0}, 'order2': {'o1 o2': 1, 'o1 o3': 0, 'o2 o3': 0}}]
     """
-    b = basis if basis is not None else HomotopyBasis.of(graph)
-    chosen = choose_method(graph, method)
-    x0 = _point(basepoint)
-    assert x0 is not None
-    x1 = _point(end)
+    b, chosen, x0, x1 = _setup(graph, basepoint, end, method, basis)
     if chosen == "general":
         walks, _ = general_walks(graph, word, x0, end=x1, basis=b)
-        undetermined = enclosed_generators(graph, walks.visited_regions())
-        gens = tuple(g for g in b.generators if g not in undetermined)
+        gens, _ = split_generators(graph, walks)
         return invariant_set(walks, order, gens)
     klass, _ = _beam_basis_class(graph, word, x0, x1, chosen, b)
     return [word_invariants(klass, b.generators, order)]

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from shapely.geometry import LineString, Point
 
-from beamfilter.environment import Beam, Environment, Obstacle
+from beamfilter.environment import Environment, Obstacle
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.geometry.sample_paths import TOP_CLEARANCE
 from beamfilter.graph.region_graph import RegionGraph, region_graph
@@ -39,22 +39,16 @@ def _check(g: RegionGraph, w: FreeWord, loop: tuple[tuple[float, float], ...]) -
     polyline_crossings(g.decomposition, loop)  # raises for a path the simulator would refuse
 
 
-def _fig19() -> RegionGraph:
-    env = Environment(
-        boundary=((0, 0), (10, 0), (10, 6), (0, 6)),
-        obstacles=(Obstacle("o1", ((2, 2), (4, 2), (3, 3))),
-                   Obstacle("o2", ((6, 2), (8, 2), (7, 3)))),
-        beams=(Beam("a", (3, 3), (3, 6), label="a", directed=True),
-               Beam("b", (7, 3), (7, 6), label="b", directed=True)))
-    return region_graph(decompose(env))
+def _graph(name: str) -> RegionGraph:
+    return region_graph(decompose(load_environment(EXAMPLES / f"{name}.geojson")))
 
 
 @pytest.mark.parametrize(("name", "x0"), [("fig1", (1.0, 1.0)), ("ambiguous_grid", (2.0, 2.0)),
-                                          ("unbounded_rays", (8.0, 3.0)), ("fig19", (5.0, 1.0))])
+                                          ("unbounded_rays", (8.0, 3.0)),
+                                          ("perfect", (0.5, 0.5))])
 def test_class_loops_keep_a_visible_clearance_from_obstacles_and_wall(
         name: str, x0: tuple[float, float]) -> None:
-    g = _fig19() if name == "fig19" else region_graph(decompose(
-        load_environment(EXAMPLES / f"{name}.geojson")))
+    g = _graph(name)  # perfect: triangles, and beams running up the rays
     env = g.decomposition.environment
     gens = HomotopyBasis.of(g).generators
     # the clearance promised: the sample paths' one, unless the basepoint is closer to the wall;
@@ -84,13 +78,12 @@ def test_class_loops_squeeze_through_a_passage_narrower_than_the_clearance() -> 
 
 
 def test_the_identity_is_the_basepoint_alone() -> None:
-    g = _fig19()
-    assert class_loop(g, "1", (5, 1)) == ((5.0, 1.0),)
+    assert class_loop(_graph("perfect"), "1", (4, 1)) == ((4.0, 1.0),)
 
 
 def test_class_loop_near_the_wall_keeps_half_the_basepoints_room() -> None:
-    g = _fig19()
-    x0 = (5.0, 0.02)
+    g = _graph("perfect")
+    x0 = (4.0, 0.02)
     loop = class_loop(g, "o1 o2", x0)
     _check(g, FreeWord.parse("o1 o2"), loop)
     assert _clearance(g.decomposition.environment, loop) >= 0.95 * 0.01
