@@ -29,6 +29,8 @@ __all__ = ["Decomposition", "Interval", "Region", "decompose"]
 
 #: Snapped beam ends are pushed this many tolerances past what they touch before noding.
 _PUSH = 8.0
+#: Sample points keep this many tolerances away from beams inside their region.
+_SAMPLE_CLEARANCE = 200.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -180,10 +182,10 @@ def decompose(env: Environment) -> Decomposition:
     noded = shapely.unary_union(np.array(rings + beam_lines, dtype=object))
     pieces = shapely.get_parts(noded)
     faces = shapely.get_parts(shapely.polygonize(pieces))
-    faces = _faces_in_free_space(env, faces, obstacles)
-    regions = _ordered_regions(env, faces)
+    faces, samples = _faces_in_free_space(env, faces, obstacles)
+    regions, samples = _ordered_regions(env, faces, samples)
     intervals = _intervals(env, pieces, regions, tol)
-    regions = _finish_regions(env, regions, intervals, obstacles)
+    regions = _finish_regions(env, regions, intervals, obstacles, samples)
     return Decomposition(env, regions, intervals)
 
 
@@ -206,38 +208,47 @@ def _pushed_beams(env: Environment, rings: list, tol: float) -> list[LineString]
     return list(shapely.linestrings(np.stack([a, b], axis=1)))
 
 
-def _faces_in_free_space(env: Environment, faces: np.ndarray, obstacles: list[Polygon]) -> list:
+def _faces_in_free_space(env: Environment, faces: np.ndarray,
+                         obstacles: list[Polygon]) -> tuple[np.ndarray, np.ndarray]:
+    """The faces inside ``X`` (not in an obstacle), with a GEOS interior point of each."""
     if len(faces) == 0:
-        return []
+        return np.array([], dtype=object), np.array([], dtype=object)
     samples = shapely.point_on_surface(faces)
     keep = shapely.within(samples, env.wall)
     if obstacles:
         tree = shapely.STRtree(obstacles)
         inside, _ = tree.query(samples, predicate="within")
         keep[inside] = False
-    return [f for f, k in zip(faces, keep, strict=True) if k]
+    return faces[keep], samples[keep]
 
 
-def _ordered_regions(env: Environment, faces: list) -> tuple[Region, ...]:
-    lows = []
-    for f in faces:
-        coords = shapely.get_coordinates(f.exterior)
-        k = int(np.lexsort((coords[:, 1], coords[:, 0]))[0])
-        lows.append((float(coords[k, 0]), float(coords[k, 1]), float(f.area)))
-    order = sorted(range(len(faces)), key=lows.__getitem__)
-    wall_ring = env.wall.exterior
-    regions = []
-    for k, i in enumerate(order):
-        f = faces[i]
-        bounded = env.bounded or f.exterior.distance(wall_ring) > env.tolerance
-        regions.append(Region(id=f"r{k + 1}", index=k, polygon=f, sample=(0.0, 0.0),
-                              bounded=bounded, encloses=()))
-    return tuple(regions)
+def _ordered_regions(env: Environment, faces: np.ndarray,
+                     samples: np.ndarray) -> tuple[tuple[Region, ...], np.ndarray]:
+    """Regions in the documented order, with their faces oriented (outer ring counterclockwise)
+    and their GEOS interior points in the same order."""
+    if len(faces) == 0:
+        return (), samples
+    coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(faces), return_index=True)
+    by_vertex = np.lexsort((coords[:, 1], coords[:, 0], owner))
+    first = by_vertex[np.unique(owner[by_vertex], return_index=True)[1]]
+    areas = shapely.area(faces)
+    order = np.lexsort((areas, coords[first, 1], coords[first, 0]))
+    faces = shapely.orient_polygons(faces[order], exterior_cw=False)
+    samples = samples[order]
+    if env.bounded:
+        bounded = np.ones(len(faces), dtype=bool)
+    else:
+        bounded = shapely.distance(shapely.get_exterior_ring(faces),
+                                   env.wall.exterior) > env.tolerance
+    regions = tuple(Region(id=f"r{k + 1}", index=k, polygon=f, sample=(0.0, 0.0),
+                           bounded=bool(b), encloses=())
+                    for k, (f, b) in enumerate(zip(faces, bounded.tolist(), strict=True)))
+    return regions, samples
 
 
 def _finish_regions(env: Environment, regions: tuple[Region, ...],
-                    intervals: tuple[Interval, ...],
-                    obstacles: list[Polygon]) -> tuple[Region, ...]:
+                    intervals: tuple[Interval, ...], obstacles: list[Polygon],
+                    quick: np.ndarray) -> tuple[Region, ...]:
     """Sample points off every beam, and the obstacles each region really encloses.
 
     GEOS polygonize drops "cut edges" (beam pieces with the same region on both sides), so a face
@@ -250,11 +261,14 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
         if iv.right == iv.left:
             inner.setdefault(iv.right, []).append(iv)
     view = _content_box(env)
-    quick = shapely.point_on_surface(np.array([r.polygon for r in regions], dtype=object))
+    crowded = _near_inner_beams(regions, inner, quick, _SAMPLE_CLEARANCE * env.tolerance)
     out = []
     for r in regions:
         cuts = inner.get(r.index, [])
-        if r.bounded:
+        if r.bounded and r.index not in crowded:
+            pt = quick[r.index]
+            sample = (float(pt.x), float(pt.y))
+        elif r.bounded:
             sample = _sample_point(r.polygon, cuts, env.tolerance, quick[r.index])
         else:
             near = r.polygon.intersection(view)
@@ -276,6 +290,22 @@ def _content_box(env: Environment) -> Polygon:
     return shapely.box(xmin + shrink, ymin + shrink, xmax - shrink, ymax - shrink)
 
 
+def _near_inner_beams(regions: Sequence[Region], inner: dict[int, list[Interval]],
+                      quick: np.ndarray, clearance: float) -> set[int]:
+    """Regions whose GEOS interior point lies within ``clearance`` of a beam inside them."""
+    rows = [(r, iv) for r, ivs in inner.items() for iv in ivs]
+    if not rows:
+        return set()
+    owner = np.array([r for r, _ in rows])
+    a = np.array([iv.start for _, iv in rows], dtype=float)
+    b = np.array([iv.end for _, iv in rows], dtype=float)
+    pts = shapely.get_coordinates(quick[owner])
+    d = b - a
+    t = np.clip(((pts - a) * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-300), 0, 1)
+    dist = np.hypot(*(a + t[:, None] * d - pts).T)
+    return set(owner[dist <= clearance].tolist())
+
+
 def _sample_point(face: Polygon, cuts: list[Interval], tol: float,
                   pt: Point | None = None) -> Point2:
     """A point strictly inside the region: inside the face and away from its inner beams.
@@ -288,7 +318,7 @@ def _sample_point(face: Polygon, cuts: list[Interval], tol: float,
         pt = shapely.point_on_surface(face)
     if not cuts:
         return (pt.x, pt.y)
-    clearance = 1000 * tol
+    clearance = _SAMPLE_CLEARANCE * tol
     ends = np.array([[iv.start, iv.end] for iv in cuts], dtype=float)
     if _distance_to_segments(pt.x, pt.y, ends) > clearance:
         return (pt.x, pt.y)
@@ -333,6 +363,60 @@ def _crossings_at(ends: np.ndarray, y: float) -> list[float]:
     t = (y - y0[span]) / (y1[span] - y0[span])
     out += (x0[span] + t * (x1[span] - x0[span])).tolist()
     return out
+
+
+def _sides(regions: Sequence[Region], a0: np.ndarray, a1: np.ndarray, u: np.ndarray,
+           tiny: float) -> tuple[np.ndarray, np.ndarray]:
+    """The regions right and left of each interval ``a0 → a1``.
+
+    Region polygons are oriented so that their interior lies left of every ring segment, and
+    noding gives ring segments the very coordinates of the beam pieces; so a piece found as a ring
+    segment ``a0 → a1`` has that ring's region on its left, found as ``a1 → a0`` on its right.
+    Pieces in no ring (a dangling beam, or a cut with one region on both sides) are located by a
+    probe point beside them.
+    """
+    n = len(a0)
+    polys = np.array([r.polygon for r in regions], dtype=object)
+    rings, owner = shapely.get_rings(polys, return_index=True)
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    same = ring_of[:-1] == ring_of[1:]
+    seg_a, seg_b = coords[:-1][same], coords[1:][same]
+    seg_face = owner[ring_of[:-1][same]]
+    points = np.ascontiguousarray(np.concatenate([a0, a1, seg_a, seg_b]), dtype=np.float64)
+    # one complex number per point: a 1-d unique is much faster than unique(axis=0)
+    _, vid = np.unique(points.view(np.complex128).ravel(), return_inverse=True)
+    vid = vid.ravel().astype(np.int64)
+    big = int(vid.max()) + 1
+    ia, ib = vid[:n], vid[n:2 * n]
+    sa, sb = vid[2 * n:2 * n + len(seg_a)], vid[2 * n + len(seg_a):]
+    keys = sa * big + sb
+    order = np.argsort(keys)
+    keys, faces = keys[order], seg_face[order]
+
+    def face_of(k: np.ndarray) -> np.ndarray:
+        pos = np.clip(np.searchsorted(keys, k), 0, max(len(keys) - 1, 0))
+        found = (keys[pos] == k) if len(keys) else np.zeros(len(k), dtype=bool)
+        return np.where(found, faces[pos] if len(keys) else -1, -1)
+
+    left = face_of(ia * big + ib)
+    right = face_of(ib * big + ia)
+    lost = np.flatnonzero((left < 0) | (right < 0))
+    if len(lost):
+        mid = (a0[lost] + a1[lost]) / 2
+        eps = np.minimum(100 * tiny, np.hypot(*(a1[lost] - a0[lost]).T) * 0.05)
+        normal = np.column_stack([u[lost, 1], -u[lost, 0]]) * eps[:, None]  # points right
+        probes = shapely.points(np.concatenate([mid + normal, mid - normal]))
+        tree = shapely.STRtree(polys)
+        side = np.full(len(probes), -1, dtype=np.int64)
+        p_idx, r_idx = _points_in(tree, polys, probes)
+        side[p_idx] = r_idx
+        for k in np.flatnonzero(side < 0).tolist():
+            # GEOS precision: fall back to the nearest region of the probe
+            side[k] = int(tree.nearest(probes[k]))
+        m = len(lost)
+        right[lost] = np.where(right[lost] < 0, side[:m], right[lost])
+        left[lost] = np.where(left[lost] < 0, side[m:], left[lost])
+    return right, left
 
 
 def _points_in(tree: shapely.STRtree, polys: np.ndarray,
@@ -421,25 +505,13 @@ def _intervals(env: Environment, pieces: np.ndarray, regions: Sequence[Region],
     bi, a0, a1 = bi[order], a0[order], a1[order]
     if len(bi) == 0:
         return ()
-    mid = (a0 + a1) / 2
-    eps = np.minimum(100 * tiny, np.hypot(*(a1 - a0).T) * 0.05)
-    normal = np.column_stack([bu[bi][:, 1], -bu[bi][:, 0]]) * eps[:, None]  # points right
-    probes = shapely.points(np.concatenate([mid + normal, mid - normal]))
-    polys = np.array([r.polygon for r in regions], dtype=object)
-    region_tree = shapely.STRtree(polys)
-    side = np.full(len(probes), -1, dtype=np.int64)
-    p_idx, r_idx = _points_in(region_tree, polys, probes)
-    side[p_idx] = r_idx
-    for k in np.flatnonzero(side < 0).tolist():
-        # GEOS precision: fall back to the nearest region of the probe
-        side[k] = int(region_tree.nearest(probes[k]))
+    right, left = _sides(regions, a0, a1, bu[bi], tiny)
     n = len(bi)
-    right, left = side[:n].tolist(), side[n:].tolist()
     first = np.r_[True, bi[1:] != bi[:-1]]
     rank = np.arange(n) - np.maximum.accumulate(np.where(first, np.arange(n), 0))
     out = []
-    for k, (b_index, r, lft, kk) in enumerate(zip(bi.tolist(), right, left, rank.tolist(),
-                                                   strict=True)):
+    for k, (b_index, r, lft, kk) in enumerate(zip(bi.tolist(), right.tolist(), left.tolist(),
+                                                   rank.tolist(), strict=True)):
         b = beams[b_index]
         out.append(Interval(
             id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
