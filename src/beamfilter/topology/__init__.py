@@ -1,21 +1,102 @@
-"""Topology of loop paths: free groups, winding numbers and the Magnus expansion (SPEC §8–9).
+"""Topology of loop paths: homotopy classes, winding numbers and the Magnus expansion (SPEC §8–9).
+
+The names below are the layer's user-facing API, re-exported from its modules:
+:mod:`~beamfilter.topology.freegroup` (reduced words), :mod:`~beamfilter.topology.basis` (the
+SPEC §8 basis and the ground truth read off the imaginary rays),
+:mod:`~beamfilter.topology.homotopy` (the front door: classes and winding numbers of a sensor
+word, by the paper's three methods), :mod:`~beamfilter.topology.homotopy_set` (the set of classes
+as an automaton), :mod:`~beamfilter.topology.beam_basis` (perfect and sufficient DDD collections,
+constant-time winding counters), :mod:`~beamfilter.topology.general` (the general method) and
+:mod:`~beamfilter.topology.magnus` (higher-order invariants of one word).
 
 Examples
 --------
->>> from beamfilter.topology import FreeWord, order2_invariants
+>>> from beamfilter.topology import FreeWord, homotopy_classes, order2_invariants
 >>> order2_invariants(FreeWord.parse("o1 o2 o1^-1 o2^-1"), ["o1", "o2"])
 {('o1', 'o2'): 1}
+>>> from beamfilter.io.geojson import load_environment
+>>> from beamfilter.geometry.decomposition import decompose
+>>> from beamfilter.graph.region_graph import region_graph
+>>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+>>> [str(w) for w in homotopy_classes(g, "a b a' b'", (0.5, 0.5)).classes]
+['o1 o2 o1^-1 o2^-1']
 """
 
+from beamfilter.topology.basis import (
+    HomotopyBasis,
+    RayCrossing,
+    crossing_word,
+    ray_crossings,
+    true_class,
+    winding_around,
+    winding_by_angles,
+)
+from beamfilter.topology.beam_basis import (
+    Forest,
+    MethodNotApplicableError,
+    NotALoopError,
+    WindingCounter,
+    beam_loop_words,
+    is_perfect,
+    is_sufficient_ddd,
+    sufficient_forest,
+    winding_counters,
+)
 from beamfilter.topology.freegroup import FreeWord, Letter, abelianize, substitute
+from beamfilter.topology.general import NoLoopError, closing_path, edge_words, general_classes
+from beamfilter.topology.homotopy import (
+    METHODS,
+    HomotopyResult,
+    MethodError,
+    WindingResult,
+    choose_method,
+    class_loop,
+    homotopy_classes,
+    homotopy_classes_by_regions,
+    invariants,
+    winding_vectors,
+)
+from beamfilter.topology.homotopy_set import HomotopySet, HomotopySetError
 from beamfilter.topology.magnus import magnus_coefficients, order2_invariants, winding_numbers
 
 __all__ = [
+    "METHODS",
+    "Forest",
     "FreeWord",
+    "HomotopyBasis",
+    "HomotopyResult",
+    "HomotopySet",
+    "HomotopySetError",
     "Letter",
+    "MethodError",
+    "MethodNotApplicableError",
+    "NoLoopError",
+    "NotALoopError",
+    "RayCrossing",
+    "WindingCounter",
+    "WindingResult",
     "abelianize",
+    "beam_loop_words",
+    "choose_method",
+    "class_loop",
+    "closing_path",
+    "crossing_word",
+    "edge_words",
+    "general_classes",
+    "homotopy_classes",
+    "homotopy_classes_by_regions",
+    "invariants",
+    "is_perfect",
+    "is_sufficient_ddd",
     "magnus_coefficients",
     "order2_invariants",
+    "ray_crossings",
     "substitute",
+    "sufficient_forest",
+    "true_class",
+    "winding_around",
+    "winding_by_angles",
+    "winding_counters",
     "winding_numbers",
+    "winding_vectors",
 ]

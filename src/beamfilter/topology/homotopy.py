@@ -85,6 +85,7 @@ __all__ = [
     "MethodError",
     "WindingResult",
     "choose_method",
+    "class_loop",
     "homotopy_classes",
     "homotopy_classes_by_regions",
     "invariants",
