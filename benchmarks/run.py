@@ -51,6 +51,15 @@ def machine() -> str:
             f"Python {platform.python_version()}; " + ", ".join(versions))
 
 
+def _sections(text: str) -> dict[str, str]:
+    """The ``## topic`` sections of an existing RESULTS.md, by topic."""
+    out: dict[str, str] = {}
+    for chunk in text.split("\n## ")[1:]:
+        topic = chunk.split("\n", 1)[0].strip()
+        out[topic] = "## " + chunk.rstrip() + "\n"
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("topics", nargs="*", default=TOPICS)
@@ -74,12 +83,21 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         return 0
     stamp = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    sections = [s.replace("_(this benchmark took", f"_(measured {stamp}; this benchmark took", 1)
+                for s in sections]
+    # a partial run replaces only its own sections and keeps the others as they were measured
+    results = HERE / "RESULTS.md"
+    kept = _sections(results.read_text(encoding="utf-8")) if results.exists() else {}
+    fresh = {s.split("\n", 1)[0][3:].strip(): s for s in sections}
+    kept.update(fresh)
+    sections = [kept[t] for t in TOPICS if t in kept] + [
+        v for k, v in kept.items() if k not in TOPICS]
     head = ("# Benchmark results\n\n"
             "Written by `python -m benchmarks.run` (see README.md beside this file). Every figure "
             "below was measured in one run, beside its peer, on this machine:\n\n"
-            f"- machine: {machine()}\n- date: {stamp}\n\n"
+            f"- machine: {machine()}\n- last written: {stamp}\n\n"
             "Ratios compare beamfilter with the peer in the same run; absolute times depend on "
-            "the machine and its load.\n\n")
+            "the machine and its load (each section says when it was measured).\n\n")
     (HERE / "RESULTS.md").write_text(head + "\n".join(sections), encoding="utf-8")
     print(f"wrote {HERE / 'RESULTS.md'}", file=sys.stderr)
     return 0
