@@ -20,6 +20,7 @@ from rich.console import Console
 from rich.table import Table
 
 from beamfilter.cli.common import (
+    ENV,
     EXIT_IMPOSSIBLE,
     handles_errors,
     load,
@@ -38,7 +39,6 @@ from beamfilter.filters.questions import (
 )
 from beamfilter.filters.reduction import Reduction, hopcroft_minimize, reduce_filter
 
-ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
 BODIES = typer.Option(..., "--bodies", "-n", min=1, help="Number of bodies.")
 LABELLED = typer.Option(False, "--labelled",
                         help="Track which body is where (assignments), not just counts.")

@@ -26,6 +26,9 @@ F = TypeVar("F", bound=Callable[..., Any])
 #: Exit code of a check whose answer is "impossible".
 EXIT_IMPOSSIBLE = 3
 
+#: The environment argument every command takes first.
+ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
+
 stderr = Console(stderr=True)
 stdout = Console(highlight=False)
 

@@ -20,6 +20,7 @@ from rich.console import Console
 from rich.table import Table
 
 from beamfilter.cli.common import (
+    ENV,
     EXIT_IMPOSSIBLE,
     Loaded,
     handles_errors,
@@ -42,7 +43,6 @@ from beamfilter.observation import Word
 
 __all__ = ["Prepared", "demo", "draw_sample_path", "draw_steps", "prepare", "register"]
 
-ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
 WORD = typer.Argument(None, help="The sensor word, e.g. \"a b' c\" ('-' reads standard input).")
 LOG = typer.Option(None, "--log", help="Read the word from an event log (JSON Lines, CSV or "
                                        "word text; '-' for standard input).")

@@ -8,6 +8,7 @@ import typer
 from rich.table import Table
 
 from beamfilter.cli.common import (
+    ENV,
     handles_errors,
     load,
     parse_point,
@@ -17,8 +18,6 @@ from beamfilter.cli.common import (
 )
 from beamfilter.io.words import format_word
 from beamfilter.simulate import simulate
-
-ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
 
 
 def register(app: typer.Typer) -> None:

@@ -18,6 +18,7 @@ import typer
 from rich.console import Console
 
 from beamfilter.cli.common import (
+    ENV,
     EXIT_IMPOSSIBLE,
     Loaded,
     handles_errors,
@@ -31,7 +32,6 @@ from beamfilter.cli.common import (
 from beamfilter.environment import Point2
 from beamfilter.errors import BeamfilterError, InconsistentWordError
 
-ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
 WORD = typer.Argument(..., help="Sensor word, e.g. \"a b' c\" ('-' for standard input).")
 METHOD_HELP = "auto, perfect, forest or general (auto: the fastest that applies)."
 
