@@ -29,6 +29,7 @@ __all__ = [
     "Environment",
     "Landmark",
     "Obstacle",
+    "beam_segments",
     "validate",
 ]
 
@@ -462,7 +463,7 @@ def _snap_beams_to_beams(beams: tuple[Beam, ...], tol: float) -> tuple[Beam, ...
     """Snap a beam end lying within ``tol`` of another beam onto that beam (T-junctions)."""
     if len(beams) < 2:
         return beams
-    segs = [b.segment for b in beams]
+    segs = beam_segments(beams)
     tree = shapely.STRtree(segs)
     ends = [[b.p, b.q] for b in beams]
     pts = shapely.points(np.array(ends, dtype=float).reshape(-1, 2))
@@ -482,18 +483,28 @@ def _snap_beams_to_beams(beams: tuple[Beam, ...], tol: float) -> tuple[Beam, ...
 
 
 def _check_overlaps(beams: tuple[Beam, ...], tol: float) -> None:
-    segs = [b.segment for b in beams]
-    if len(segs) < 2:
+    if len(beams) < 2:
         return
+    segs = beam_segments(beams)
     tree = shapely.STRtree(segs)
     left, right = tree.query(segs, predicate="intersects")
-    for i, j in zip(left.tolist(), right.tolist(), strict=True):
-        if i < j:
-            common = segs[i].intersection(segs[j])
-            if common.length > tol:
-                raise InvalidEnvironmentError(
-                    beams[j].id, f"beam overlaps beam {beams[i].id!r} along a piece of line"
-                )
+    pairs = left < right
+    left, right = left[pairs], right[pairs]
+    shared = shapely.length(shapely.intersection(segs[left], segs[right]))
+    bad = np.flatnonzero(shared > tol)
+    if len(bad):
+        # report the pair a reader meets first: the later beam of the earliest such pair
+        k = min(bad.tolist(), key=lambda n: (int(right[n]), int(left[n])))
+        i, j = int(left[k]), int(right[k])
+        raise InvalidEnvironmentError(
+            beams[j].id, f"beam overlaps beam {beams[i].id!r} along a piece of line")
+
+
+def beam_segments(beams: tuple[Beam, ...]) -> np.ndarray:
+    """The beams' segments ``p → q`` as an array of shapely LineStrings, built in one call."""
+    if not beams:
+        return np.array([], dtype=object)
+    return shapely.linestrings(np.array([[b.p, b.q] for b in beams], dtype=float))
 
 
 def _check_pairs(beams: tuple[Beam, ...]) -> tuple[Beam, ...]:

@@ -22,7 +22,13 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-from beamfilter.environment import UNBOUNDED_MARGIN, Environment, Point2, validate
+from beamfilter.environment import (
+    UNBOUNDED_MARGIN,
+    Environment,
+    Point2,
+    beam_segments,
+    validate,
+)
 from beamfilter.errors import LocationError
 
 __all__ = ["Decomposition", "Interval", "Region", "decompose"]
@@ -193,7 +199,8 @@ def _pushed_beams(env: Environment, rings: list, tol: float) -> list[LineString]
     """Beam segments with each end that touches something pushed ``_PUSH * tol`` past it."""
     if not env.beams:
         return []
-    touching = shapely.STRtree(rings + [b.segment for b in env.beams])
+    touching = shapely.STRtree(np.concatenate([np.array(rings, dtype=object),
+                                               beam_segments(env.beams)]))
     p = np.array([b.p for b in env.beams], dtype=float)
     q = np.array([b.q for b in env.beams], dtype=float)
     u = (q - p) / np.hypot(*(q - p).T)[:, None]
@@ -490,7 +497,7 @@ def _intervals(env: Environment, pieces: np.ndarray, regions: Sequence[Region],
     coords = shapely.get_coordinates(pieces).reshape(-1, 2, 2)
     mids = shapely.points(coords.mean(axis=1))
     tiny = tol * 1e-3
-    beam_tree = shapely.STRtree([b.segment for b in beams])
+    beam_tree = shapely.STRtree(beam_segments(beams))
     pi, bi = beam_tree.query(mids, predicate="dwithin", distance=tiny)
     # both ends of the piece must lie on the beam's own extent (pushed stubs lie beyond it)
     rel = coords[pi] - bp[bi][:, None, :]
