@@ -92,7 +92,9 @@ def measure(n_beams: int, n_obstacles: int, repeat: int = 1) -> dict[str, Any]:
 
 
 def run(quick: bool = False) -> dict[str, Any]:
-    rows = [measure(n, o, repeat=1 if quick else 3) for n, o in (QUICK_SIZES if quick else SIZES)]
+    # small plans take a fraction of a second, so more repeats keep their best time steady
+    rows = [measure(n, o, repeat=1 if quick else (7 if n <= 1_000 else 3))
+            for n, o in (QUICK_SIZES if quick else SIZES)]
     lines = [
         "| beams | obstacles | regions | intervals | edges of G | validate s | decompose s "
         "| graph s | beamfilter total s | shapely polygonize s | ratio |",

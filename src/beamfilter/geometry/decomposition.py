@@ -269,12 +269,13 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
             inner.setdefault(iv.right, []).append(iv)
     view = _content_box(env)
     crowded = _near_inner_beams(regions, inner, quick, _SAMPLE_CLEARANCE * env.tolerance)
+    quick_xy = shapely.get_coordinates(quick).tolist()
     out = []
     for r in regions:
         cuts = inner.get(r.index, [])
         if r.bounded and r.index not in crowded:
-            pt = quick[r.index]
-            sample = (float(pt.x), float(pt.y))
+            x, y = quick_xy[r.index]
+            sample = (x, y)
         elif r.bounded:
             sample = _sample_point(r.polygon, cuts, env.tolerance, quick[r.index])
         else:
@@ -443,6 +444,8 @@ def _enclosing_holes(face: Polygon, cuts: list[Interval], tol: float) -> list[Po
     """The face's holes that no chain of inner beam pieces joins to its outer ring."""
     if not face.interiors:
         return []
+    if not cuts:
+        return [Polygon(h) for h in face.interiors]
     rings = [face.exterior, *face.interiors]
     parent = list(range(len(rings) + len(cuts)))
 

@@ -162,11 +162,14 @@ def region_graph(decomposition: Decomposition) -> RegionGraph:
         alphabet.append(Observation(label))
         if env.is_directed(label):
             alphabet.append(Observation(label, negative=True))
+    # one observation object per label and way, shared by all its edges
+    ways = {label: (Observation(label), Observation(label, negative=env.is_directed(label)))
+            for label in env.labels}
     edges: list[Edge] = []
     for iv in decomposition.intervals:
         u, v = iv.right, iv.left
-        back = Observation(iv.label, negative=iv.directed)
-        edges.append(Edge(u, v, Observation(iv.label), iv.beam, iv.id, True))
+        there, back = ways[iv.label]
+        edges.append(Edge(u, v, there, iv.beam, iv.id, True))
         edges.append(Edge(v, u, back, iv.beam, iv.id, False))
     return RegionGraph(decomposition, tuple(edges), tuple(sorted(alphabet)))
 
