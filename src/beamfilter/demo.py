@@ -52,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in SECTIONS:
         try:
             module = importlib.import_module(f"beamfilter.cli.{name}")
-        except ModuleNotFoundError:
+        except ModuleNotFoundError as exc:  # a section not built; a missing dependency is not
+            if exc.name != f"beamfilter.cli.{name}":
+                raise
             continue
         section = getattr(module, "demo", None)
         if section is None:

@@ -133,6 +133,9 @@ class Environment:
     frame: tuple[float, float, float, float, float] | None = field(
         default=None, compare=False, repr=False
     )
+    #: For a resolved environment, the environment as the user gave it (rays as rays, ends as
+    #: drawn): what saving writes back.
+    original: Environment | None = field(default=None, compare=False, repr=False)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -159,14 +162,15 @@ class Environment:
 
     @cached_property
     def diameter(self) -> float:
-        """Diameter of the bounding box of everything in the environment (at least 1)."""
+        """Diameter of the bounding box of everything in the environment (1 if that is a point)."""
         if self.frame is not None:
             return self.frame[4]
         pts = list(_all_points(self))
         if not pts:
             return 1.0
         xs, ys = [p[0] for p in pts], [p[1] for p in pts]
-        return max(math.hypot(max(xs) - min(xs), max(ys) - min(ys)), 1.0)
+        size = math.hypot(max(xs) - min(xs), max(ys) - min(ys))
+        return size if size > 0 else 1.0
 
     @property
     def tolerance(self) -> float:
@@ -231,6 +235,8 @@ def validate(env: Environment) -> Environment:
     """
     if env.resolved:
         return env
+    if not math.isfinite(env.diameter):
+        raise InvalidEnvironmentError(None, "coordinates are too large: the plan's size overflows")
     _check_ids(env)
     wall = env.wall
     if env.boundary is not None:
@@ -249,7 +255,7 @@ def validate(env: Environment) -> Environment:
     beams = _check_pairs(beams)
     xmin, ymin, xmax, ymax = wall.bounds
     frame = (xmin, ymin, xmax, ymax, env.diameter)
-    return replace(env, beams=beams, resolved=True, frame=frame)
+    return replace(env, beams=beams, resolved=True, frame=frame, original=env)
 
 
 def _check_ids(env: Environment) -> None:

@@ -80,12 +80,19 @@ def plot_environment(d: Decomposition, *, ax: Any = None, highlight: Collection[
         for hole in r.polygon.interiors:
             ax.add_patch(MplPolygon(list(hole.coords), closed=True, facecolor="white",
                                     edgecolor="none", zorder=1.1))
-    # regions inside holes of others are drawn again on top so that hole filling never hides them
-    for r in d.regions:
-        if any(len(o.polygon.interiors) for o in d.regions if o is not r):
-            color = HIGHLIGHT if r.id in hl else REGION
-            ax.add_patch(MplPolygon(list(r.polygon.exterior.coords), closed=True,
-                                    facecolor=color, edgecolor="none", zorder=1.2))
+    # regions lying in a hole of another are drawn again on top so the hole's fill never hides
+    # them (obstacles in holes are drawn later anyway)
+    holes = [h for r in d.regions for h in r.polygon.interiors]
+    if holes:
+        from shapely.geometry import Polygon as ShapelyPolygon
+
+        shapes = [ShapelyPolygon(h) for h in holes]
+        for r in d.regions:
+            point = r.polygon.representative_point()
+            if any(h.contains(point) for h in shapes):
+                color = HIGHLIGHT if r.id in hl else REGION
+                ax.add_patch(MplPolygon(list(r.polygon.exterior.coords), closed=True,
+                                        facecolor=color, edgecolor="none", zorder=1.2))
     for o in env.obstacles:
         ax.add_patch(MplPolygon(list(o.polygon), closed=True, facecolor=OBSTACLE,
                                 edgecolor="#333333", zorder=3))

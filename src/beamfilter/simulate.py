@@ -101,6 +101,9 @@ def polyline_crossings(d: Decomposition, path: Sequence[Point2]) -> tuple[Crossi
             if sin < _MIN_ANGLE:
                 raise PathError(f"the path grazes beam {iv.beam!r}")
             t = math.dist(a, (x.x, x.y))
+            if min(t, math.dist(b, (x.x, x.y))) <= tol:
+                # a vertex on a beam would count the crossing once per segment, or a touch
+                raise PathError(f"a vertex of the path lies on beam {iv.beam!r}")
             forward = cross > 0
             obs = Observation(iv.label, negative=iv.directed and not forward)
             hits.append((t, Crossing((x.x, x.y), iv.id, iv.beam, obs, forward)))

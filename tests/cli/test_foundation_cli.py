@@ -113,3 +113,13 @@ def test_plot_with_path(tmp_path: Path) -> None:
     out = tmp_path / "p.png"
     res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(out), "--path", str(path))
     assert res.exit_code == 0 and out.exists()
+
+
+def test_plot_with_a_bad_path_file_is_bad_input(tmp_path: Path) -> None:
+    for text, what in (("[[1, 1], [5", "not JSON"), ("[[1, 1], [3]]", "point 1")):
+        path = tmp_path / "path.json"
+        path.write_text(text)
+        res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(tmp_path / "p.png"),
+                  "--path", str(path))
+        assert res.exit_code == 1 and what in res.stderr
+        assert "Traceback" not in res.stderr

@@ -9,6 +9,7 @@ import pytest
 
 from beamfilter.environment import SNAP_TOLERANCE
 from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.geometry.decomposition import decompose
 from beamfilter.io.geojson import dump_environment, load_environment
 
 
@@ -143,8 +144,44 @@ def test_ray_is_cut_at_the_first_obstacle_or_wall() -> None:
 def test_round_trip_through_geojson(examples_dir: Any) -> None:
     for path in sorted(examples_dir.glob("*.geojson")):
         env = load_environment(path)
-        again = load_environment(json.loads(dump_environment(env)))
+        text = dump_environment(env)
+        again = load_environment(json.loads(text))
         assert again == env, path.name
+        # what is written is what was read: rays stay rays, ends stay as drawn
+        assert json.loads(dump_environment(again)) == json.loads(text), path.name
+        assert [(r.simply_connected, r.encloses) for r in decompose(again).regions] == [
+            (r.simply_connected, r.encloses) for r in decompose(env).regions], path.name
+
+
+def test_saving_an_unbounded_plane_keeps_its_rays() -> None:
+    env = load_environment(collection(poly("o1", "obstacle", square(0, 0, 2, 2)),
+                                      beam("r", (1, 2), (1, 3), ray=True)))
+    text = dump_environment(env)
+    assert json.loads(text)["features"][1]["properties"]["ray"] is True
+    again = load_environment(json.loads(text))
+    assert [r.simply_connected for r in decompose(again).regions] == [True]
+
+
+def test_tiny_plans_scale_their_tolerances() -> None:
+    side = 4e-6
+    env = load_environment(collection(poly("wall", "boundary", square(0, 0, side, side)),
+                                      beam("a", (side / 2, 0), (side / 2, side))))
+    d = decompose(env)
+    assert len(d.regions) == 2
+    assert [d.locate(*r.sample).id for r in d.regions] == ["r1", "r2"]
+
+
+def test_overflowing_coordinates_are_bad_input() -> None:
+    with pytest.raises(InvalidEnvironmentError, match="too large"):
+        load_environment(collection(poly("wall", "boundary",
+                                         [(-1e308, -1e308), (1e308, -1e308), (1e308, 1e308)])))
+
+
+def test_ring_without_nesting_is_explained() -> None:
+    bad = collection({"type": "Feature", "id": "o1", "properties": {"kind": "obstacle"},
+                      "geometry": {"type": "Polygon", "coordinates": [[1, 1], [2, 1], [2, 2]]}})
+    with pytest.raises(InvalidEnvironmentError, match="list of rings"):
+        load_environment(bad)
 
 
 def test_anchor_defaults_to_topmost_then_leftmost_vertex() -> None:

@@ -9,6 +9,7 @@ from rich.table import Table
 
 from beamfilter.cli.common import (
     ENV,
+    fail,
     handles_errors,
     load,
     parse_point,
@@ -89,8 +90,6 @@ def plot(
                                      help="Draw a representative loop of this homotopy class."),
 ) -> None:
     """Draw the environment: obstacles, beams, regions; or G, filter steps, paths, classes."""
-    import json as _json
-
     from beamfilter.plotting import plot_environment, plot_graph, save_figure
 
     if output.suffix.lower() not in (".png", ".svg", ".pdf"):
@@ -113,9 +112,7 @@ def plot(
 
         draw_class(loaded, klass, parse_point(basepoint, "--basepoint"), output)
     else:
-        polyline = None
-        if path is not None:
-            polyline = [tuple(p) for p in _json.loads(path.read_text())]
+        polyline = _read_polyline(path) if path is not None else None
         if show_graph:
             ax = plot_graph(loaded.graph)
         else:
@@ -125,6 +122,25 @@ def plot(
             ax = plot_environment(loaded.decomposition, highlight=wanted, path=polyline)
         save_figure(ax, str(output))
     stderr.print(f"wrote {output}")
+
+
+def _read_polyline(path: Path) -> list[tuple[float, float]]:
+    """A JSON polyline ``[[x, y], ...]``, or a clear error naming the file and the point."""
+    import json as _json
+
+    try:
+        data = _json.loads(path.read_text(encoding="utf-8"))
+    except _json.JSONDecodeError as exc:
+        fail(f"{path}: not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})")
+    if not isinstance(data, list):
+        fail(f"{path}: expected a list of [x, y] points")
+    out = []
+    for k, pt in enumerate(data):
+        if (not isinstance(pt, list) or len(pt) != 2
+                or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in pt)):
+            fail(f"{path}: point {k} must be [x, y], got {pt!r}")
+        out.append((float(pt[0]), float(pt[1])))
+    return out
 
 
 @handles_errors

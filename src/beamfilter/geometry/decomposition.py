@@ -135,7 +135,11 @@ class Decomposition:
         pt = Point(x, y)
         tol = env.tolerance
         if not env.wall.covers(pt) or (env.bounded and env.wall.exterior.distance(pt) <= tol):
-            raise LocationError((x, y), "is outside the workspace W")
+            if env.bounded:
+                raise LocationError((x, y), "is outside the workspace W")
+            reach = UNBOUNDED_MARGIN * env.diameter
+            raise LocationError((x, y), f"is too far out: points of an unbounded plane are "
+                                        f"located up to {reach:g} from everything it contains")
         for o in env.obstacles:
             if o.shape.buffer(tol).covers(pt):
                 raise LocationError((x, y), f"is inside or on obstacle {o.id!r}")
@@ -196,22 +200,34 @@ def decompose(env: Environment) -> Decomposition:
 
 
 def _pushed_beams(env: Environment, rings: list, tol: float) -> list[LineString]:
-    """Beam segments with each end that touches something pushed ``_PUSH * tol`` past it."""
+    """Beam segments with each end that touches something pushed ``_PUSH * tol`` past it.
+
+    "Touches" is what validation snapped: a wall, an obstacle or another beam's interior within
+    ``tol``. Two beams that merely share an end point are noded exactly as they are, and pushing
+    one along the other would lay a stub over it.
+    """
     if not env.beams:
         return []
+    n_rings = len(rings)
     touching = shapely.STRtree(np.concatenate([np.array(rings, dtype=object),
                                                beam_segments(env.beams)]))
     p = np.array([b.p for b in env.beams], dtype=float)
     q = np.array([b.q for b in env.beams], dtype=float)
     u = (q - p) / np.hypot(*(q - p).T)[:, None]
-    ends = shapely.points(np.concatenate([p, q]))
-    hit, _ = touching.query(ends, predicate="dwithin", distance=2 * tol)
-    # every end is within reach of its own beam; anything more is something it touches
-    count = np.bincount(hit, minlength=len(ends))
     n = len(env.beams)
+    ends = np.concatenate([p, q])
+    hit, geom = touching.query(shapely.points(ends), predicate="dwithin", distance=tol)
+    owner = hit % n
+    other = geom - n_rings
+    is_beam = other >= 0
+    shares_end = is_beam & (np.all(ends[hit] == p[np.maximum(other, 0)], axis=1)
+                            | np.all(ends[hit] == q[np.maximum(other, 0)], axis=1))
+    touches = ~is_beam | ((other != owner) & ~shares_end)
+    pushed = np.zeros(2 * n, dtype=bool)
+    pushed[hit[touches]] = True
     push = _PUSH * tol
-    a = p - u * (push * (count[:n] > 1))[:, None]
-    b = q + u * (push * (count[n:] > 1))[:, None]
+    a = p - u * (push * pushed[:n])[:, None]
+    b = q + u * (push * pushed[n:])[:, None]
     return list(shapely.linestrings(np.stack([a, b], axis=1)))
 
 
@@ -502,11 +518,13 @@ def _intervals(env: Environment, pieces: np.ndarray, regions: Sequence[Region],
     tiny = tol * 1e-3
     beam_tree = shapely.STRtree(beam_segments(beams))
     pi, bi = beam_tree.query(mids, predicate="dwithin", distance=tiny)
-    # both ends of the piece must lie on the beam's own extent (pushed stubs lie beyond it)
+    # the piece must lie along the beam with its middle on the beam's own extent: pushed stubs
+    # lie beyond it, while a piece ending on a node a hair past the end still belongs
     rel = coords[pi] - bp[bi][:, None, :]
     t = np.einsum("kij,kj->ki", rel, bu[bi])
     off = np.abs(rel[:, :, 0] * bu[bi][:, None, 1] - rel[:, :, 1] * bu[bi][:, None, 0])
-    ok = (off.max(axis=1) <= tiny) & (t.min(axis=1) >= -tiny) & (t.max(axis=1) <= blen[bi] + tiny)
+    mid_t = t.mean(axis=1)
+    ok = (off.max(axis=1) <= tiny) & (mid_t >= 0) & (mid_t <= blen[bi])
     pi, bi, t = pi[ok], bi[ok], t[ok]
     flip = t[:, 0] > t[:, 1]
     a0 = np.where(flip[:, None], coords[pi, 1], coords[pi, 0])

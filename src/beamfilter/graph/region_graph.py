@@ -156,15 +156,13 @@ def region_graph(decomposition: Decomposition) -> RegionGraph:
     >>> [(g.region_ids[e.source], str(e.observation), g.region_ids[e.target]) for e in g.edges]
     [('r2', 'a', 'r1'), ('r1', "a'", 'r2')]
     """
-    env = decomposition.environment
-    alphabet: list[Observation] = []
-    for label in env.labels:
-        alphabet.append(Observation(label))
-        if env.is_directed(label):
-            alphabet.append(Observation(label, negative=True))
+    directed = {b.label: b.directed for b in decomposition.environment.beams}
+    alphabet = [Observation(label, negative)
+                for label, is_directed in directed.items()
+                for negative in ((False, True) if is_directed else (False,))]
     # one observation object per label and way, shared by all its edges
-    ways = {label: (Observation(label), Observation(label, negative=env.is_directed(label)))
-            for label in env.labels}
+    ways = {label: (Observation(label), Observation(label, negative=d))
+            for label, d in directed.items()}
     edges: list[Edge] = []
     for iv in decomposition.intervals:
         u, v = iv.right, iv.left

@@ -129,10 +129,12 @@ def _ring(fid: str, geom: Mapping[str, Any]) -> tuple[Point2, ...]:
     rings = geom.get("coordinates")
     if not isinstance(rings, list) or not rings:
         raise InvalidEnvironmentError(fid, "Polygon has no coordinates")
+    if not all(isinstance(r, list) and all(isinstance(p, list | tuple) for p in r)
+               for r in rings):
+        raise InvalidEnvironmentError(
+            fid, "Polygon coordinates must be a list of rings, each a list of [x, y] positions")
     if len(rings) > 1:
         raise InvalidEnvironmentError(fid, "polygons with holes are not allowed")
-    if not isinstance(rings[0], list):
-        raise InvalidEnvironmentError(fid, "Polygon ring must be a list of positions")
     pts = [_point(fid, p, "vertex") for p in rings[0]]
     if len(pts) >= 2 and pts[0] == pts[-1]:
         pts = pts[:-1]
@@ -161,7 +163,10 @@ def _beam(fid: str, geom: Mapping[str, Any], props: Mapping[str, Any]) -> Beam:
 
 
 def environment_to_geojson(env: Environment) -> dict[str, Any]:
-    """The GeoJSON form of ``env`` (resolved environments write their resolved beams)."""
+    """The GeoJSON form of ``env``; a resolved environment writes what the user gave (rays as
+    rays, beam ends as drawn), so that loading it again gives the same environment."""
+    if env.original is not None:
+        env = env.original
     feats: list[dict[str, Any]] = []
 
     def feature(fid: str, kind: str, geometry: dict[str, Any], **props: Any) -> None:

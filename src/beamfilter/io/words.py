@@ -54,8 +54,6 @@ class Alphabet:
         if negative and not self.directed[label]:
             raise ParseError(index, token,
                              f"beam {label!r} is undirected; it has no direction mark")
-        if token.count("'") > 1:
-            raise ParseError(index, token, "more than one direction mark")
         return Observation(label, negative)
 
     def observations(self) -> tuple[Observation, ...]:

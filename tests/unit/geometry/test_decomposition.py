@@ -127,3 +127,39 @@ def test_index_of_rejects_unknown_ids() -> None:
     d, _ = load("fig7")
     with pytest.raises(KeyError, match="r9"):
         d.index_of("r9")
+
+
+def _box(side: float) -> tuple[tuple[float, float], ...]:
+    return ((0.0, 0.0), (side, 0.0), (side, side), (0.0, side))
+
+
+def test_beam_ending_just_short_of_another_keeps_its_interval() -> None:
+    from beamfilter.environment import Beam, Environment, validate
+
+    tol = validate(Environment(boundary=_box(4))).tolerance
+    for gap in (0.5 * tol, 1.5 * tol, 3 * tol):  # snapped, and two dangling ends
+        env = Environment(boundary=_box(4), beams=(
+            Beam("a", (2, 0), (2, 2 - gap), label="a"), Beam("b", (0, 2), (4, 2), label="b")))
+        d = decompose(env)
+        g = region_graph(d)
+        assert [iv.beam for iv in d.intervals].count("a") == 1, gap
+        assert any(e.observation.label == "a" for e in g.edges), gap
+
+
+def test_collinear_beams_meeting_end_to_end_leave_no_gap() -> None:
+    from beamfilter.environment import Beam, Environment, Obstacle
+
+    env = Environment(boundary=_box(10),
+                      obstacles=(Obstacle("o", ((4, 4), (6, 4), (6, 6), (4, 6))),),
+                      beams=(Beam("x", (6, 5), (8, 5), label="x"),
+                             Beam("y", (8, 5), (10, 5), label="y")))
+    d = decompose(env)
+    assert [(r.simply_connected, r.encloses) for r in d.regions] == [(True, ())]
+    assert {(iv.start, iv.end) for iv in d.intervals} == {((6, 5), (8, 5)), ((8, 5), (10, 5))}
+
+
+def test_far_point_of_an_unbounded_plane_is_a_clear_error() -> None:
+    d, _ = load("unbounded_rays")
+    with pytest.raises(LocationError, match="too far out") as info:
+        d.locate(1e6, 1e6)
+    assert "box" not in str(info.value)
