@@ -95,3 +95,13 @@ def test_demo_needs_no_hardware(tmp_path: Path) -> None:
     assert code == 0
     s = json.loads(out)
     assert s["events"] == 300 and s["rejected"] > 0 and s["consistent"]
+
+
+def test_one_absurd_line_is_counted_not_fatal(tmp_path: Path) -> None:
+    log, state = tmp_path / "hugeT.jsonl", tmp_path / "s.sqlite"
+    log.write_text('{"label":"a","dir":1,"t":1' + "0" * 400 + "}\n")
+    code, out, _ = _run("watch", FIG3B, "--source", f"file:{log}", "--state", str(state),
+                        "--json", "--until-idle", "1")
+    assert code == 0 and json.loads(out)["rejected"] == 1
+    code, _, err = _run("report", FIG3B, "--log", str(log), "-o", str(tmp_path / "r.html"))
+    assert code == 1 and "line 0: 't' must be finite" in err

@@ -266,3 +266,58 @@ def test_file_source_env_unrelated_files_are_closed(tmp_path: Path) -> None:
     _poll_all(src)
     assert src.finished and src._fh is None
     os.remove(p)  # nothing keeps the file open
+
+
+def test_absurd_lines_are_rejected_not_fatal(tmp_path: Path) -> None:
+    log = tmp_path / "bad.jsonl"
+    log.write_text('{"label":"a","dir":1,"t":1' + "0" * 400 + "}\n" + "[" * 200_000 + "\n"
+                   '{"label":"b","dir":1,"seq":9223372036854775808}\n{"label":"a"}\n')
+    src = FileSource(log)
+    items = src.poll(0.1)
+    rejected = [i for i in items if isinstance(i, Rejected)]
+    assert [r.position for r in rejected] == ["line 0", "line 1", "line 2"]
+    assert all(r.replay_key == r.position for r in rejected)
+    assert [e.label for e in _events(items)] == ["a"]
+
+
+def test_any_exception_from_one_line_becomes_a_rejected_record(monkeypatch) -> None:
+    import beamfilter.io.sources.files as files
+
+    def broken(*args, **kwargs):
+        raise KeyError("surprise")
+
+    monkeypatch.setattr(files, "parse_event", broken)
+    p = LineParser("demo", "jsonl")
+    items = p.feed('{"label": "a"}', 4, 1.0)
+    assert len(items) == 1 and isinstance(items[0], Rejected)
+    assert items[0].position == "line 4" and items[0].replay_key == "line 4"
+    assert "KeyError" in items[0].reason
+
+
+def test_mqtt_absurd_messages_are_rejected_not_fatal() -> None:
+    from beamfilter.io.sources.mqtt import MqttSource, _fast_event
+
+    assert _fast_event('{"label":"a","dir":1,"t":1' + "0" * 400 + "}", 0) is None
+    assert _fast_event("[" * 200_000, 0) is None
+    assert _fast_event('{"label":"a","dir":1,"seq":9223372036854775808}', 0) is None
+    assert _fast_event('{"label":"a","dir":1,"t":3,"seq":2}', 0) == Event("a", 1, 3.0, 2)
+    src = MqttSource.__new__(MqttSource)  # no broker needed: only the message decoding runs
+    src.name, src._messages = "mqtt", 0
+    payloads = [b'{"label":"a","dir":1,"t":1' + b"0" * 400 + b"}", b"[" * 200_000,
+                b'{"label":"a","dir":1,"seq":9223372036854775808}', b'{"label":"a","dir":1}']
+    items = [src._item((1, p, k, 1, "beams", 0.0)) for k, p in enumerate(payloads)]
+    assert [type(i).__name__ for i in items] == ["Rejected"] * 3 + ["Received"]
+    assert all(i.token == (1, k, 1) for k, i in enumerate(items))  # so they get acknowledged
+
+
+def test_mqtt_any_exception_from_one_message_is_rejected(monkeypatch) -> None:
+    import beamfilter.io.sources.mqtt as mqtt_mod
+
+    def broken(*args, **kwargs):
+        raise KeyError("surprise")
+
+    monkeypatch.setattr(mqtt_mod, "_fast_event", broken)
+    src = mqtt_mod.MqttSource.__new__(mqtt_mod.MqttSource)
+    src.name, src._messages = "mqtt", 0
+    item = src._item((1, b'{"label":"a"}', 7, 1, "beams", 0.0))
+    assert isinstance(item, Rejected) and "KeyError" in item.reason and item.token == (1, 7, 1)

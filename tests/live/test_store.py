@@ -125,3 +125,15 @@ def test_one_writer_per_state_file(tmp_path: Path) -> None:
     reader.close()
     first.close()
     Store(path).close()  # free again
+
+
+def test_seqs_beyond_sqlite_integers_are_rejected_not_fatal(tmp_path: Path) -> None:
+    store = Store(tmp_path / "s.sqlite")
+    store.bind("{}", {})
+    ids = store.write([_rx("a", 2**63), _rx("b", 2**63 - 1), _rx("c")], [])
+    assert ids[0] is None and ids[1] is not None and ids[2] is None
+    assert [r.reason for r in store.last_rejected] == [
+        "'seq' 9223372036854775808 is outside 0 .. 2**63 - 1",
+        "no sequence number left for source 's'"]
+    assert store.counts() == {"events": 1, "rejected": 2, "duplicates": 0}
+    store.close()

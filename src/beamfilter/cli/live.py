@@ -23,6 +23,7 @@ from beamfilter.cli.common import (
     stderr,
     stdout,
 )
+from beamfilter.errors import BeamfilterError
 
 ENV = typer.Argument(..., help="Environment GeoJSON file.")
 
@@ -287,6 +288,12 @@ def report(
     data = (word_input(read_text_arg(word), loaded.alphabet) if word is not None
             else log_input(log, loaded.alphabet) if log is not None else None)
     assert data is not None
+    if data.rejected and not data.events:
+        # nothing to report but the errors: a report of an empty run would hide them
+        first = data.rejected[0]
+        more = f" (and {len(data.rejected) - 1} more)" if len(data.rejected) > 1 else ""
+        raise BeamfilterError(f"{data.name}: no event could be read; {first['position']}: "
+                              f"{first['reason']}{more}")
     bp = parse_point(basepoint, "--basepoint") if basepoint else None
     rep = build_report(loaded.graph, data, initial=_initial(loaded, start, initial),
                        bounce=bounce, policy=policy, basepoint=bp)

@@ -10,7 +10,8 @@ One event is one beam crossing::
   (CSV cells are text).
 - ``t``: seconds (any number), or an ISO-8601 date-time string, turned into seconds since the Unix
   epoch (a date-time without a UTC offset is taken as UTC).
-- ``seq``: an integer sequence number (optional).
+- ``seq``: an integer sequence number (optional), ``0 <= seq < 2**63`` (the state file of a live
+  run stores it as a signed 64-bit integer).
 - ``source``: a free-form string naming the sensor or the feed (optional).
 
 Other keys are ignored, so logs may carry extra fields. CSV files use the same names as columns,
@@ -59,6 +60,7 @@ from beamfilter.observation import Observation, Word
 
 __all__ = [
     "FORMATS",
+    "SEQ_LIMIT",
     "Event",
     "event_from_observation",
     "event_observation",
@@ -80,6 +82,8 @@ _SUFFIXES = {".jsonl": "jsonl", ".json": "jsonl", ".ndjson": "jsonl", ".csv": "c
 _SEPARATORS = re.compile(r"[\s,]+")
 _INT = re.compile(r"[+-]?\d+")
 _SHOWN = 60  # characters of a bad line quoted in an error
+#: ``seq`` must be below this (and at least 0): it is stored as a signed 64-bit integer.
+SEQ_LIMIT = 2**63
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +108,14 @@ class Event:
 def _shown(text: str) -> str:
     text = text.strip()
     return text if len(text) <= _SHOWN else text[: _SHOWN - 1] + "…"
+
+
+def _big(value: int | float) -> str:
+    """A number as shown in an error; an integer of thousands of digits is not spelled out
+    (``str`` refuses beyond 4300 digits)."""
+    if isinstance(value, int) and value.bit_length() > 200:
+        return f"{'-' if value < 0 else ''}an integer of {value.bit_length()} bits"
+    return str(value)
 
 
 def _label(value: Any, index: int, src: str | None) -> str:
@@ -142,7 +154,10 @@ def _time(value: Any, index: int, src: str | None) -> float | None:
     if isinstance(value, bool):
         raise ParseError(index, json.dumps(value), "'t' must be seconds or ISO-8601", source=src)
     if isinstance(value, int | float):
-        t = float(value)
+        try:
+            t = float(value)
+        except OverflowError:  # an integer beyond any float, e.g. 10**400
+            raise ParseError(index, _big(value), "'t' must be finite", source=src) from None
     elif isinstance(value, str):
         text = value.strip()
         if text == "":
@@ -168,16 +183,22 @@ def _time(value: Any, index: int, src: str | None) -> float | None:
 def _seq(value: Any, index: int, src: str | None) -> int | None:
     if value is None:
         return None
-    if isinstance(value, int) and not isinstance(value, bool):
-        return int(value)
-    if isinstance(value, float) and value.is_integer():
-        return int(value)
-    if isinstance(value, str):
+    seq: int | None = None
+    if (isinstance(value, int) and not isinstance(value, bool)) or (
+            isinstance(value, float) and value.is_integer()):
+        seq = int(value)
+    elif isinstance(value, str):
         text = value.strip()
         if text == "":
             return None
         if _INT.fullmatch(text):
-            return int(text)
+            seq = int(text)
+    if seq is not None:
+        # the state file keeps seq in a signed 64-bit SQLite integer
+        if 0 <= seq < SEQ_LIMIT:
+            return seq
+        raise ParseError(index, _shown(value) if isinstance(value, str) else _big(seq),
+                         "'seq' must be between 0 and 2**63 - 1", source=src)
     raise ParseError(index, value if isinstance(value, str) else json.dumps(value),
                      "'seq' must be an integer", source=src)
 
@@ -229,6 +250,12 @@ def parse_event(obj: Mapping[str, Any] | str, index: int, *,
             data = json.loads(obj)
         except json.JSONDecodeError as exc:
             raise ParseError(index, _shown(obj), f"not valid JSON ({exc.msg})",
+                             source=source_name) from None
+        except RecursionError:  # e.g. a line of 200000 "["
+            raise ParseError(index, _shown(obj), "not valid JSON (nested too deeply)",
+                             source=source_name) from None
+        except ValueError as exc:  # e.g. an integer of more digits than Python converts
+            raise ParseError(index, _shown(obj), f"not valid JSON ({exc})",
                              source=source_name) from None
         if not isinstance(data, dict):
             raise ParseError(index, _shown(obj), "an event must be a JSON object",

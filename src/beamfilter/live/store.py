@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from beamfilter.errors import BeamfilterError
+from beamfilter.io.logs import SEQ_LIMIT
 from beamfilter.io.sources.base import Received, Rejected
 
 __all__ = ["SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "fingerprint"]
@@ -291,6 +292,15 @@ class Store:
                 e = item.event
                 source = e.source or "?"
                 seq = e.seq if e.seq is not None else self._seq_for(source)
+                if not 0 <= seq < SEQ_LIMIT:
+                    # SQLite integers are signed 64-bit: such an event cannot be logged (nor
+                    # applied), but it must not stop the batch either
+                    why = (f"'seq' {seq} is outside 0 .. 2**63 - 1" if e.seq is not None
+                           else f"no sequence number left for source {source!r}")
+                    rejected = [*rejected, Rejected(source, item.position, e.label, why,
+                                                    item.received, token=item.token)]
+                    ids.append(None)
+                    continue
                 cur.execute(
                     "INSERT OR IGNORE INTO events (source, seq, observation, label, dir, t, "
                     "received, position) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",

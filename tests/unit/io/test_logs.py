@@ -160,7 +160,7 @@ _events = st.builds(
     label=st.sampled_from(["a", "b", "door_1", "x9"]),
     dir=st.sampled_from([1, -1, None]),
     t=st.none() | st.floats(-1e9, 1e9, allow_nan=False),
-    seq=st.none() | st.integers(-10**6, 10**6),
+    seq=st.none() | st.integers(0, 10**6),  # a live state file needs 0 <= seq < 2**63
     source=st.none() | st.text(min_size=1, max_size=8),
     index=st.integers(0, 1000),
 )
@@ -178,3 +178,31 @@ def test_observations_round_trip_through_events(word: list[Observation]) -> None
     events = [event_from_observation(o, ABC, index=i) for i, o in enumerate(word)]
     text = "\n".join(format_event(e) for e in events)
     assert events_to_word(read_events(io.StringIO(text), "jsonl"), ABC) == tuple(word)
+
+
+# a single absurd input is a ParseError naming its line, never another exception (issue 6)
+_HUGE = "1" + "0" * 400
+
+
+@pytest.mark.parametrize(("line", "problem"), [
+    ('{"label": "a", "dir": 1, "t": ' + _HUGE + "}", "'t' must be finite"),
+    ("[" * 200_000, "nested too deeply"),
+    ('{"label": "a", "seq": ' + "9" * 5000 + "}", "not valid JSON"),
+    ('{"label": "a", "dir": 1, "seq": 9223372036854775808}', "between 0 and 2**63 - 1"),
+    ('{"label": "a", "dir": 1, "seq": -1}', "between 0 and 2**63 - 1"),
+])
+def test_absurd_lines_are_parse_errors(line: str, problem: str) -> None:
+    with pytest.raises(ParseError, match="position 3") as info:
+        parse_event(line, 3)
+    assert problem in info.value.problem
+
+
+def test_seq_range_edges_are_kept() -> None:
+    assert parse_event('{"label": "a", "seq": 9223372036854775807}', 0).seq == 2**63 - 1
+    assert parse_event({"label": "a", "seq": "0"}, 0).seq == 0
+
+
+def test_huge_integer_time_in_a_mapping_is_not_spelled_out() -> None:
+    with pytest.raises(ParseError, match="an integer of") as info:
+        parse_event({"label": "a", "t": 10**5000}, 1)
+    assert len(str(info.value)) < 200

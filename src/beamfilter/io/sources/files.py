@@ -95,11 +95,17 @@ class LineParser:
             if stripped.startswith("#"):
                 return []
             self.format = sniff_format(stripped)
-        if self.format == "jsonl":
-            return self._jsonl(stripped, lineno, at)
-        if self.format == "csv":
-            return self._csv(stripped, lineno, at)
-        return self._word(stripped, lineno, at)
+        try:
+            if self.format == "jsonl":
+                return self._jsonl(stripped, lineno, at)
+            if self.format == "csv":
+                return self._csv(stripped, lineno, at)
+            return self._word(stripped, lineno, at)
+        except Exception as exc:  # one bad line must never stop a watcher
+            where = f"line {lineno}"
+            return [Rejected(self.name, where, _shown(stripped),
+                             f"unreadable ({type(exc).__name__}: {_shown(str(exc))})", at,
+                             replay_key=where)]
 
     def _received(self, event: Event, natural: int, position: str, at: float) -> Received:
         if event.seq is None and self.number_lines:

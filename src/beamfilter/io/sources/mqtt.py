@@ -32,7 +32,7 @@ from typing import Any
 from urllib.parse import parse_qs, unquote
 
 from beamfilter.errors import ParseError
-from beamfilter.io.logs import Event, parse_event
+from beamfilter.io.logs import SEQ_LIMIT, Event, parse_event
 from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now, stamp
 
 __all__ = ["MqttSource", "MqttSpec", "parse_mqtt_url", "session_client_id"]
@@ -114,6 +114,7 @@ def session_client_id(state_path: str, topic: str) -> str:
 
 
 _SIMPLE_LABEL = re.compile(r"[^\s',]+")
+_T_LIMIT = 2**1000  # integer seconds beyond this may not fit a float: the general parser says so
 
 
 def _fast_event(text: str, index: int) -> Event | None:
@@ -125,8 +126,8 @@ def _fast_event(text: str, index: int) -> Event | None:
     """
     try:
         data = json.loads(text)
-    except ValueError:
-        return None
+    except (ValueError, RecursionError):
+        return None  # parse_event words the error
     if type(data) is not dict:
         return None
     label = data.get("label")
@@ -136,8 +137,9 @@ def _fast_event(text: str, index: int) -> Event | None:
     source = data.get("source")
     if (type(label) is not str or not _SIMPLE_LABEL.fullmatch(label)
             or not (d is None or (type(d) is int and d in (1, -1)))
-            or not (t is None or (type(t) in (int, float) and math.isfinite(t)))
-            or not (seq is None or type(seq) is int)
+            or not (t is None or (type(t) is float and math.isfinite(t))
+                    or (type(t) is int and -_T_LIMIT < t < _T_LIMIT))
+            or not (seq is None or (type(seq) is int and 0 <= seq < SEQ_LIMIT))
             or not (source is None or (type(source) is str and source))):
         return None
     return Event(label, d, None if t is None else float(t), seq, source, index)
@@ -249,6 +251,17 @@ class MqttSource(Source):
         self._messages += 1
         token = (generation, mid, qos)
         where = f"message {n} (topic {topic})"
+        try:
+            return self._read(payload, n, at, where, token)
+        except Exception as exc:  # one bad message must never stop a watcher
+            # rejected, and so acknowledged: a message that is never acked blocks the queue
+            shown = payload[:40].hex(" ")
+            return Rejected(self.name, where, shown,
+                            f"unreadable ({type(exc).__name__}: {str(exc)[:_SHOWN]})", at,
+                            token=token)
+
+    def _read(self, payload: bytes, n: int, at: float, where: str,
+              token: tuple[int, int, int]) -> Item:
         try:
             text = payload.decode("utf-8")
         except UnicodeDecodeError as exc:
