@@ -137,3 +137,20 @@ def test_seqs_beyond_sqlite_integers_are_rejected_not_fatal(tmp_path: Path) -> N
         "no sequence number left for source 's'"]
     assert store.counts() == {"events": 1, "rejected": 2, "duplicates": 0}
     store.close()
+
+
+def test_an_explicit_seq_after_a_restart_keeps_implicit_ones_above_the_stored_maximum(
+        tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    store = Store(path)
+    store.bind("{}", {})
+    store.write([_rx("a", 10)], [])
+    store.close()
+    store = Store(path)
+    store.write([_rx("b", 3)], [])  # an older explicit seq, new to the file
+    ids = store.write([_rx("c") for _ in range(8)], [])
+    assert None not in ids  # none of them collides with seq 10
+    seqs = [r[0] for r in store.db.execute("SELECT seq FROM events WHERE label = 'c' ORDER BY id")]
+    assert seqs == list(range(11, 19))
+    assert store.counts()["duplicates"] == 0
+    store.close()

@@ -265,12 +265,19 @@ class Store:
 
     # the log ----------------------------------------------------------------------------------
 
-    def _seq_for(self, source: str) -> int:
+    def _next_free(self, source: str) -> int:
+        """The next implicit seq of ``source``: above every stored one (the cache is filled from
+        the file first, so a restart cannot move it below what is stored)."""
         nxt = self._next_seq.get(source)
         if nxt is None:
             row = self.db.execute("SELECT MAX(seq) FROM events WHERE source = ?",
                                   (source,)).fetchone()
             nxt = 0 if row[0] is None else int(row[0]) + 1
+            self._next_seq[source] = nxt
+        return nxt
+
+    def _seq_for(self, source: str) -> int:
+        nxt = self._next_free(source)
         self._next_seq[source] = nxt + 1
         return nxt
 
@@ -308,7 +315,7 @@ class Store:
                      item.position))
                 if cur.rowcount == 1:
                     ids.append(cur.lastrowid)
-                    if e.seq is not None and self._next_seq.get(source, 0) <= seq:
+                    if e.seq is not None and self._next_free(source) <= seq:
                         self._next_seq[source] = seq + 1
                 else:
                     ids.append(None)
