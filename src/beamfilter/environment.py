@@ -516,6 +516,9 @@ def beam_segments(beams: tuple[Beam, ...]) -> np.ndarray:
 def _check_pairs(beams: tuple[Beam, ...]) -> tuple[Beam, ...]:
     """Check paired-beam declarations (SPEC §6) and make each pair symmetric."""
     by_id = {b.id: b for b in beams}
+    users: dict[str, list[str]] = {}
+    for b in beams:
+        users.setdefault(b.label, []).append(b.id)
     partner: dict[str, str] = {}
     for b in beams:
         if b.pair is None:
@@ -531,6 +534,12 @@ def _check_pairs(beams: tuple[Beam, ...]) -> tuple[Beam, ...]:
             raise InvalidEnvironmentError(b.id, "paired beams must both be undirected")
         if b.label == other.label:
             raise InvalidEnvironmentError(b.id, "paired beams need different labels")
+        for member in (b, other):
+            shared = [x for x in users[member.label] if x != member.id]
+            if shared:
+                raise InvalidEnvironmentError(
+                    member.id, f"label {member.label!r} of paired beams {b.id!r}|{other.id!r} is "
+                               f"also used by {shared[0]!r}; a pair's labels must be its own")
         for x, y in ((b.id, other.id), (other.id, b.id)):
             if partner.setdefault(x, y) != y:
                 raise InvalidEnvironmentError(x, "beam is in two pairs")

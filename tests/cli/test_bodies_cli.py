@@ -167,3 +167,17 @@ def test_demo_section(tmp_path: Path) -> None:
     assert "matching the truth at every step" in text
     assert (tmp_path / "fig11_together_filter.png").exists()
     assert (tmp_path / "fig11_together.v").exists()
+
+
+def test_reduce_to_verilog_with_a_byte_map(tmp_path: Path) -> None:
+    out = tmp_path / "f.v"
+    res = runner.invoke(app, ["reduce", str(EXAMPLES / "fig11.geojson"), "--bodies", "2",
+                              "--initial", "r1,r1", "--question", "together",
+                              "--format", "verilog", "--labels", "a=1,b=2,c=3", "-o", str(out)])
+    assert res.exit_code == 0, res.stderr
+    text = out.read_text()
+    assert "8'h31" in text or "8'd49" in text  # '1' is the byte of a
+    bad = runner.invoke(app, ["reduce", str(EXAMPLES / "fig11.geojson"), "--bodies", "2",
+                              "--initial", "r1,r1", "--question", "together",
+                              "--format", "verilog", "--labels", "a=12"])
+    assert bad.exit_code == 2 and "OBS=CHAR" in bad.stderr

@@ -76,8 +76,9 @@ def test_filter_initial_start_and_errors() -> None:
     assert doc["final"] == list(RegionFilter(g, ["r4"]).run("a").final.ids)
     both = run("filter", FIG3B, "a", "--initial", "r1", "--start", f"{x},{y}")
     assert both.exit_code == 2
+    # a region the plan lacks is bad input, as in `plot --highlight` and `bodies --initial`
     bad_region = run("filter", FIG3B, "a", "--initial", "r99")
-    assert bad_region.exit_code == 2 and "r99" in bad_region.stderr
+    assert bad_region.exit_code == 1 and "r99" in bad_region.stderr
     bad_label = run("filter", FIG3B, "a q")
     assert bad_label.exit_code == 1 and "position 1" in bad_label.stderr and "'q'" in (
         bad_label.stderr)
@@ -263,3 +264,34 @@ def test_demo_section(tmp_path: Path) -> None:
     text = console.export_text()
     assert "possible region sequences" in text and "fig9" in text and "fig10" in text
     assert (tmp_path / "fig9_steps.png").exists() and (tmp_path / "fig10_steps.png").exists()
+
+
+def test_bounce_never_makes_a_paired_crossing_a_stay(tmp_path: Path) -> None:
+    # x|y paired act as one directed beam; a completed "x y" crossed both, so it is no bounce
+    env = tmp_path / "pair.geojson"
+    feats = [
+        {"type": "Feature", "id": "wall", "properties": {"kind": "boundary"},
+         "geometry": {"type": "Polygon",
+                      "coordinates": [[[0, 0], [10, 0], [10, 4], [0, 4], [0, 0]]]}},
+        {"type": "Feature", "id": "x", "properties": {"kind": "beam", "pair": "y"},
+         "geometry": {"type": "LineString", "coordinates": [[4, 0], [4, 4]]}},
+        {"type": "Feature", "id": "y", "properties": {"kind": "beam"},
+         "geometry": {"type": "LineString", "coordinates": [[4.2, 0], [4.2, 4]]}},
+        {"type": "Feature", "id": "z", "properties": {"kind": "beam"},
+         "geometry": {"type": "LineString", "coordinates": [[7, 0], [7, 4]]}},
+    ]
+    env.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    plain = json.loads(runner.invoke(app, ["filter", str(env), "x y", "--json"]).stdout)
+    bounce = json.loads(runner.invoke(app, ["filter", str(env), "x y", "--json",
+                                            "--bounce"]).stdout)
+    assert bounce["final"] == plain["final"] == ["r2"]
+    # bounce tolerance still applies to the unpaired beam z
+    more = json.loads(runner.invoke(app, ["filter", str(env), "x y z", "--json",
+                                          "--bounce"]).stdout)
+    assert more["final"] == ["r2", "r3"]
+
+
+def test_unknown_initial_region_is_bad_input() -> None:
+    res = runner.invoke(app, ["sequences", str(EXAMPLES / "fig3b.geojson"), "a", "--count",
+                              "--initial", "r9"])
+    assert res.exit_code == 1 and "r9" in res.stderr

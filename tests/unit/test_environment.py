@@ -196,3 +196,17 @@ def test_anchor_outside_its_obstacle_is_rejected() -> None:
     with pytest.raises(InvalidEnvironmentError, match="anchor"):
         load_environment(collection(BOX, poly("o1", "obstacle", square(2, 2, 4, 4),
                                               anchor=[8, 8])))
+
+
+def test_paired_beams_own_their_labels() -> None:
+    with pytest.raises(InvalidEnvironmentError, match="also used by 'z'"):
+        load_environment(collection(
+            BOX, beam("x", (4, 0), (4, 10), pair="y"), beam("y", (4.2, 0), (4.2, 10)),
+            beam("z", (7, 0), (7, 10), label="x")))
+
+
+def test_non_utf8_file_is_bad_input(tmp_path: Any) -> None:
+    bad = tmp_path / "bad.geojson"
+    bad.write_bytes(b"\xff\xfe{}")
+    with pytest.raises(InvalidEnvironmentError, match="not UTF-8"):
+        load_environment(bad)

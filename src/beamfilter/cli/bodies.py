@@ -166,6 +166,11 @@ def reduce_cmd(
                                    help="Cap on the question filter's states."),
     module: str = typer.Option("question_filter", "--module",
                                help="Verilog module name (--format verilog)."),
+    labels: str | None = typer.Option(
+        None, "--labels",
+        help="Input byte of each observation for --format verilog, as OBS=CHAR pairs "
+             "separated by commas (e.g. \"ab=A,ab'=a\"); default: each one-character label "
+             "is its own byte and x' is upper case."),
 ) -> None:
     """Build a question's filter for several bodies and reduce it to the fewest states.
 
@@ -203,7 +208,7 @@ def reduce_cmd(
         text = r.filter.to_dot()
         text = text if text.endswith("\n") else text + "\n"
     elif format == "verilog":
-        text = verilog_text(r.filter, module)
+        text = verilog_text(r.filter, module, _byte_map(labels))
     else:
         assert output is not None
         draw_filter(r.filter, output, title=f"{question} — {r.states_after} states")
@@ -217,13 +222,26 @@ def reduce_cmd(
     stdout.print(f"wrote {output}")
 
 
-def verilog_text(f: QuestionFilter, module: str) -> str:
+def verilog_text(f: QuestionFilter, module: str,
+                 labels: dict[str, str] | None = None) -> str:
     """The Verilog of a filter, through :mod:`beamfilter.filters.export`."""
-    try:
-        from beamfilter.filters.export import to_verilog
-    except ModuleNotFoundError:  # pragma: no cover - only until the exporter lands
-        raise BeamfilterError("Verilog export is not available in this build") from None
-    return str(to_verilog(f, module_name=module))
+    from beamfilter.filters.export import to_verilog
+
+    return str(to_verilog(f, module_name=module, labels=labels))
+
+
+def _byte_map(text: str | None) -> dict[str, str] | None:
+    """``"ab=A,ab'=a"`` → ``{"ab": "A", "ab'": "a"}`` (``--labels``)."""
+    if text is None:
+        return None
+    out: dict[str, str] = {}
+    for k, item in enumerate(t.strip() for t in text.split(",")):
+        obs, sep, char = item.rpartition("=")
+        if not sep or not obs or len(char) != 1:
+            raise typer.BadParameter(f"item {k} ({item!r}) must be OBS=CHAR with one character",
+                                     param_hint="--labels")
+        out[obs] = char
+    return out
 
 
 def _print_summary(r: Reduction, hop: int, console: Console) -> None:

@@ -13,6 +13,7 @@ from typing import Any, NoReturn, TypeVar
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from beamfilter.environment import Environment, Point2
 from beamfilter.errors import BeamfilterError
@@ -35,7 +36,8 @@ stdout = Console(highlight=False)
 
 def fail(message: str, code: int = 1) -> NoReturn:
     """Print one clear message on stderr and exit with ``code`` (1: bad input)."""
-    stderr.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    # the message is data, not markup: "[x, y]" in it must print as it is
+    stderr.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
 
 

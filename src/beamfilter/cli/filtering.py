@@ -32,6 +32,7 @@ from beamfilter.cli.common import (
     stdout,
 )
 from beamfilter.environment import Point2
+from beamfilter.errors import BeamfilterError
 from beamfilter.filters.paired import PairedWord, beam_pairs, pair_word, paired_environment
 from beamfilter.filters.region_filter import FilterRun, RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
@@ -73,6 +74,8 @@ class Prepared:
     initial: list[int] | None
     paired: PairedWord | None = None
     notes: list[str] = field(default_factory=list)
+    #: Bounce tolerance for the filter: never for a pair's crossing, which needs both beams.
+    bounce: bool | frozenset[str] = False
 
 
 @contextlib.contextmanager
@@ -122,6 +125,10 @@ def prepare(loaded: Loaded, raw: Word, *, initial: str | None = None,
         if paired.unfinished is not None:
             notes.append(f"the word ends between paired beams (crossed {paired.unfinished.label!r}"
                          f" at {paired.unfinished.index}); that half is left out")
+    filter_bounce: bool | frozenset[str] = bounce
+    if bounce and paired is not None:
+        pair_labels = {p.label for p in beam_pairs(env)}
+        filter_bounce = frozenset(o.label for o in graph.alphabet) - pair_labels
     start_regions: list[int] | None = None
     if initial is not None:
         d = graph.decomposition
@@ -130,13 +137,13 @@ def prepare(loaded: Loaded, raw: Word, *, initial: str | None = None,
             if token:
                 try:
                     start_regions.append(d.index_of(token))
-                except KeyError as exc:
-                    raise typer.BadParameter(str(exc.args[0]), param_hint="--initial") from None
+                except KeyError as exc:  # a region the plan lacks is bad input (exit 1)
+                    raise BeamfilterError(f"--initial: {exc.args[0]}") from None
         if not start_regions:
             raise typer.BadParameter("no region given", param_hint="--initial")
     elif start is not None:
         start_regions = [graph.decomposition.locate(*start).index]
-    return Prepared(graph, word, start_regions, paired, notes)
+    return Prepared(graph, word, start_regions, paired, notes, filter_bounce)
 
 
 def _print_notes(prep: Prepared) -> None:
@@ -178,7 +185,7 @@ def filter_cmd(
 ) -> None:
     """The possible regions after each observation (exit 3 if the word is impossible)."""
     prep = _prepare_options(env, word, log, fmt, initial, start, bounce)
-    run = RegionFilter(prep.graph, prep.initial, bounce=bounce).run(prep.word)
+    run = RegionFilter(prep.graph, prep.initial, bounce=prep.bounce).run(prep.word)
     _print_notes(prep)
     if json:
         doc = run.to_json()
@@ -234,7 +241,7 @@ def sequences(
         raise typer.BadParameter("give exactly one of --count, --check, --list, --sample, "
                                  "--smooth")
     prep = _prepare_options(env, word, log, fmt, initial, start, bounce)
-    h = PossibleSequences(prep.graph, prep.word, prep.initial, bounce=bounce)
+    h = PossibleSequences(prep.graph, prep.word, prep.initial, bounce=prep.bounce)
     _print_notes(prep)
     if check is not None:
         _check(prep, h, check, json)

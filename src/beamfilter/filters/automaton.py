@@ -149,6 +149,7 @@ class QuestionFilter:
     state_labels: tuple[str, ...] | None = None
     _succ: tuple[Mapping[Symbol, int], ...] = field(init=False, repr=False)
     _known: frozenset[Symbol] = field(init=False, repr=False)
+    _compact_ok: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         outputs = tuple(self.outputs)
@@ -217,6 +218,8 @@ class QuestionFilter:
         object.__setattr__(self, "state_labels", labels)
         object.__setattr__(self, "_succ", tuple(MappingProxyType(d) for d in succ))
         object.__setattr__(self, "_known", frozenset(alphabet))
+        object.__setattr__(self, "_compact_ok",
+                           all(isinstance(y, str) and len(y.rstrip("'")) == 1 for y in alphabet))
 
     # -- value semantics ------------------------------------------------------------------------
 
@@ -342,8 +345,9 @@ class QuestionFilter:
             if token in known:
                 out.append(token)
                 continue
+            # the compact form is only unambiguous when every label is one character (SPEC §4)
             compact = re.findall(r".'?", token)
-            if all(c in known for c in compact):
+            if self._compact_ok and all(c in known for c in compact):
                 out.extend(compact)
                 continue
             self._symbol(token, len(out))  # raises with the position

@@ -39,6 +39,9 @@ if TYPE_CHECKING:
     from beamfilter.environment import Point2
     from beamfilter.graph.region_graph import RegionGraph
 
+#: Bounce tolerance: off, on for every label, or on for the labels in a set.
+Bounce = bool | frozenset[str]
+
 __all__ = [
     "CodeRun",
     "FilterError",
@@ -241,7 +244,7 @@ def _observations(graph: RegionGraph,
 class _Tables:
     """Per observation code: successor and predecessor bitmasks, with bounce loops if asked."""
 
-    def __init__(self, graph: RegionGraph, bounce: bool) -> None:
+    def __init__(self, graph: RegionGraph, bounce: Bounce) -> None:
         m = graph.n_regions
         n_codes = len(graph.alphabet)
         succ = [[0] * m for _ in range(n_codes)]
@@ -254,6 +257,8 @@ class _Tables:
             # a body that enters a beam and backs out still makes it report what crossing it
             # from this side reports: a loop u → u for every observation u has an edge for
             for c in range(n_codes):
+                if bounce is not True and graph.alphabet[c].label not in bounce:
+                    continue
                 for u in range(m):
                     if succ[c][u]:
                         succ[c][u] |= 1 << u
@@ -510,7 +515,8 @@ class RegionFilter:
         Region ids or indices the body may start in; all regions when ``None``.
     bounce
         Bounce tolerance (SPEC §6): an observation may also mean "entered the beam and backed
-        out", staying in a region that borders a beam reporting it.
+        out", staying in a region that borders a beam reporting it. ``True`` for every label, or
+        the labels it applies to (a crossing of paired beams, for example, is never a bounce).
 
     Examples
     --------
@@ -536,9 +542,9 @@ class RegionFilter:
     """
 
     def __init__(self, graph: RegionGraph, initial: Iterable[str | int] | None = None, *,
-                 bounce: bool = False) -> None:
+                 bounce: bool | Iterable[str] = False) -> None:
         self.graph = graph
-        self.bounce = bounce
+        self.bounce: Bounce = bounce if isinstance(bounce, bool) else frozenset(bounce)
         m = graph.n_regions
         if initial is None:
             start = RegionSet.full(m)
@@ -547,7 +553,7 @@ class RegionFilter:
             if not start:
                 raise FilterError("the initial set of regions is empty")
         self.initial: RegionSet = start
-        self._tables = _tables(graph, bounce)
+        self._tables = _tables(graph, self.bounce)
 
     @classmethod
     def from_point(cls, graph: RegionGraph, point: Point2, bounce: bool = False) -> RegionFilter:
@@ -716,10 +722,10 @@ def _check_region(graph: RegionGraph, region: str | int, position: int) -> int:
     return idx
 
 
-_TABLE_CACHE: dict[tuple[int, bool], tuple[Any, _Tables]] = {}
+_TABLE_CACHE: dict[tuple[int, Bounce], tuple[Any, _Tables]] = {}
 
 
-def _tables(graph: RegionGraph, bounce: bool) -> _Tables:
+def _tables(graph: RegionGraph, bounce: Bounce) -> _Tables:
     """The tables of ``graph`` (shared by every filter over the same graph object)."""
     key = (id(graph), bounce)
     hit = _TABLE_CACHE.get(key)

@@ -104,7 +104,8 @@ class PossibleSequences:
     """
 
     def __init__(self, graph: RegionGraph, word: str | Iterable[Observation | int | str],
-                 initial: Iterable[str | int] | None = None, *, bounce: bool = False) -> None:
+                 initial: Iterable[str | int] | None = None, *,
+                 bounce: bool | Iterable[str] = False) -> None:
         self.graph = graph
         self.filter = RegionFilter(graph, initial, bounce=bounce)
         self._tables = self.filter._tables

@@ -51,6 +51,9 @@ def load_environment(source: str | PathLike[str] | Mapping[str, Any]) -> Environ
                 text = path.read_text(encoding="utf-8")
             except OSError as exc:
                 raise InvalidEnvironmentError(None, f"cannot read {name}: {exc.strerror}") from exc
+            except UnicodeDecodeError as exc:
+                raise InvalidEnvironmentError(
+                    None, f"{name} is not UTF-8 text (byte {exc.start})") from exc
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

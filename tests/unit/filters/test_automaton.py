@@ -393,3 +393,14 @@ def test_to_dot_lists_states_and_merged_edges() -> None:
     assert '"0" [label="say \\"hi\\"\\n{True}"];' in dot
     assert '"1" [label="B\\n{False, True}"];' in dot
     assert '"0" -> "1" [label="a, b"];' in dot and '"1" -> "0" [label="a"];' in dot
+
+
+def test_compact_words_need_one_character_labels() -> None:
+    from beamfilter.errors import ParseError
+
+    short = QuestionFilter(initial=0, alphabet=("a", "b"), transitions={}, outputs=(0,))
+    assert short.parse_word("ab") == ("a", "b")
+    mixed = QuestionFilter(initial=0, alphabet=("a", "b", "ab"), transitions={}, outputs=(0,))
+    assert mixed.parse_word("ab") == ("ab",)
+    with pytest.raises(ParseError):
+        mixed.parse_word("abab")  # two readings: no compact form when a label is longer
