@@ -29,7 +29,6 @@ from beamfilter.cli.common import (
     stderr,
     stdout,
 )
-from beamfilter.errors import BeamfilterError
 from beamfilter.filters.automaton import QuestionFilter, format_output
 from beamfilter.filters.bodies import BodiesFilter, BodiesRun
 from beamfilter.filters.questions import (
@@ -342,10 +341,7 @@ def demo(console: Console, outdir: Path) -> None:
     picture = outdir / "fig11_together_filter.png"
     draw_filter(r.filter, picture, title="Fig. 11(b): are the two bodies together?")
     console.print(f"picture: {picture}")
-    try:
-        text = verilog_text(r.filter, "fig11_together")
-    except BeamfilterError:
-        return
+    text = verilog_text(r.filter, "fig11_together")
     verilog = outdir / "fig11_together.v"
     verilog.write_text(text)
     console.print(f"Verilog for a CPLD: {verilog} ({len(text.splitlines())} lines)")
