@@ -17,6 +17,7 @@ from beamfilter.environment import Environment
 from beamfilter.errors import BeamfilterError
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.observation import Observation
 from beamfilter.simulate import (
     CLEARANCE,
     SimulatedPath,
@@ -27,6 +28,7 @@ from beamfilter.simulate import (
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.topology.homotopy import (
+    HomotopyResult,
     choose_method,
     class_loop,
     homotopy_classes,
@@ -61,6 +63,16 @@ def _project(word: FreeWord, keep: tuple[str, ...]) -> FreeWord:
     return substitute(word, {g: FreeWord.generator(g) for g in keep})
 
 
+def _check_representatives(d: Decomposition, basis: HomotopyBasis, r: HomotopyResult,
+                           word: tuple[Observation, ...]) -> None:
+    # whether or not the result is determined, the path drawn for a class has that class
+    for c in r.classes.enumerate(3):
+        rep = r.representative_path(c)
+        assert tuple(x.observation for x in polyline_crossings(d, rep)) == word
+        assert crossing_word(basis, [*rep, *r.closing[1:]]) == c
+        assert r.classes.contains_path(rep)
+
+
 def _check_sound(env: Environment, seed: int, steps: int) -> None:
     d, g, basis = _setup(env)
     sim = _loop(d, seed, steps)
@@ -81,6 +93,7 @@ def _check_sound(env: Environment, seed: int, steps: int) -> None:
         rep = r.representative_path(truth)
         assert tuple(c.observation for c in polyline_crossings(d, rep)) == sim.word
         assert crossing_word(basis, rep) == truth
+    _check_representatives(d, basis, r, sim.word)
     w = winding_vectors(g, sim.word, x0, method="general")
     assert w.generators == keep
     assert {k: angles[k] for k in keep} in w.vectors
@@ -134,6 +147,7 @@ def test_open_paths_are_closed_by_the_reported_closing_path(
     truth = crossing_word(basis, closed)
     assert r.check(truth) != "impossible"
     assert r.classes.path_class(sim.path) == truth
+    _check_representatives(d, basis, r, sim.word)
     if r.determined:
         assert truth in r.classes
         w = winding_vectors(g, sim.word, x0, end=x1)

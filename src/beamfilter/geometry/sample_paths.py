@@ -53,6 +53,7 @@ __all__ = [
     "crossing_stub",
     "edge_paths",
     "region_path",
+    "sample_connector",
     "walk_path",
 ]
 
@@ -170,6 +171,52 @@ def region_path(d: Decomposition, region_index: int, a: Point2, b: Point2) -> tu
     return _sampler(d).path(region_index, _point(a), _point(b))
 
 
+def sample_connector(d: Decomposition, region_index: int, point: Point2, *,
+                     leaving: bool = False) -> tuple[Point2, ...]:
+    """The connector between a point and its region's sample point (SPEC §8).
+
+    Every path of a walk meets the regions' sample points, so the class of a path from ``x_0``
+    to ``x_1`` is read along ``x_0 -> sample -> ... -> sample -> x_1``. In a region that is not
+    simply connected the direct path between two of its points may wind differently, so both the
+    class computation and the drawn paths go through the sample point with this one function.
+
+    Parameters
+    ----------
+    d
+        The decomposition.
+    region_index
+        Index of the region holding ``point``.
+    point
+        A point strictly inside that region, off every beam.
+    leaving
+        False: from ``point`` to the sample point; True: from the sample point to ``point``.
+
+    Returns
+    -------
+    tuple of points
+
+    Examples
+    --------
+    >>> from beamfilter.environment import Environment
+    >>> from beamfilter.geometry.decomposition import decompose
+    >>> d = decompose(Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2))))
+    >>> path = sample_connector(d, 0, (1, 1))
+    >>> path[0], path[-1] == d.regions[0].sample
+    ((1.0, 1.0), True)
+    """
+    sample = d.regions[region_index].sample
+    if leaving:
+        return region_path(d, region_index, sample, point)
+    return region_path(d, region_index, point, sample)
+
+
+def _join(pieces: Sequence[Sequence[Point2]]) -> tuple[Point2, ...]:
+    out: list[Point2] = list(pieces[0]) if pieces else []
+    for piece in pieces[1:]:
+        out.extend(piece[1:] if out and piece and piece[0] == out[-1] else piece)
+    return tuple(out)
+
+
 def crossing_stub(d: Decomposition, interval: Interval) -> tuple[Point2, Point2]:
     """The two ends of the straight stub that crosses ``interval`` at its midpoint.
 
@@ -249,20 +296,17 @@ def walk_path(graph: RegionGraph, edge_indices: Sequence[int], start: Point2 | N
         r = d.locate(*s).index
         if d.locate(*t).index != r:
             raise ValueError(f"an empty walk cannot go from {s} to {t}: different regions")
-        return region_path(d, r, s, t)
+        # through the sample point, as the classes are computed (the direct path may wind
+        # differently in a region that is not simply connected)
+        return _join([sample_connector(d, r, s), sample_connector(d, r, t, leaving=True)])
     paths = edge_paths(graph)
     pieces: list[tuple[Point2, ...]] = []
     if start is not None:
-        pieces.append(region_path(d, edges[0].source, _point(start),
-                                  d.regions[edges[0].source].sample))
+        pieces.append(sample_connector(d, edges[0].source, _point(start)))
     pieces.extend(paths[int(k)] for k in edge_indices)
     if end is not None:
-        pieces.append(region_path(d, edges[-1].target, d.regions[edges[-1].target].sample,
-                                  _point(end)))
-    out: list[Point2] = list(pieces[0])
-    for piece in pieces[1:]:
-        out.extend(piece[1:] if out and piece and piece[0] == out[-1] else piece)
-    return tuple(out)
+        pieces.append(sample_connector(d, edges[-1].target, _point(end), leaving=True))
+    return _join(pieces)
 
 
 # --------------------------------------------------------------------------------------------

@@ -7,7 +7,8 @@ the basepoint's region that spells the sensor word and ends in the end region) i
 
     connector(x_0 → first sample point) · w_{e_1} ⋯ w_{e_k} · connector(last sample → x_1) · closing
 
-where a connector is the crossing word of a path inside one region (:func:`region_path`) and
+where a connector is the crossing word of a path inside one region through its sample point
+(:func:`~beamfilter.geometry.sample_paths.sample_connector`, also used to draw the paths) and
 ``closing`` is the crossing word of the fixed path back from ``x_1`` to ``x_0`` (none for a loop).
 :class:`~beamfilter.topology.homotopy_set.HomotopySet` turns the walks into the set of distinct
 reduced words without listing walks or region sequences.
@@ -277,7 +278,7 @@ def general_walks(graph: RegionGraph, word: Any, basepoint: Point2, *,
     LocationError
         If a point is on a beam, in an obstacle or outside ``W``.
     """
-    from beamfilter.geometry.sample_paths import region_path
+    from beamfilter.geometry.sample_paths import sample_connector
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     d = graph.decomposition
@@ -288,8 +289,8 @@ def general_walks(graph: RegionGraph, word: Any, basepoint: Point2, *,
     codes = encode_word(graph, word)
     forward = forward_regions(graph, codes, r0, r1)
     closing = closing_path(graph, x0, x1)
-    enter = _path_word(b, region_path(d, r0, x0, d.regions[r0].sample))
-    leave = _path_word(b, [*region_path(d, r1, d.regions[r1].sample, x1), *closing[1:]])
+    enter = _path_word(b, sample_connector(d, r0, x0))
+    leave = _path_word(b, [*sample_connector(d, r1, x1, leaving=True), *closing[1:]])
     walks = WalkLayers.build(b.generators, edge_words(graph, b),
                              _candidate_steps(graph, codes, forward), {r0: enter}, {r1: leave})
     return walks, PathContext(graph, b, x0, x1, closing)

@@ -240,3 +240,22 @@ def test_representative_paths_produce_the_word() -> None:
         path = r.representative_path(c)
         assert [str(x.observation) for x in polyline_crossings(d, path)] == word.split()
         assert crossing_word(r.basis, path) == c
+
+
+def test_an_open_path_in_one_holed_region_is_drawn_through_the_sample_point() -> None:
+    # The region of both ends encloses an obstacle: the direct path between them winds
+    # differently from x0 -> sample -> x1, which is what the classes are computed along.
+    from beamfilter.testing import random_environment
+
+    env = random_environment(2, "general")
+    d = decompose(env)
+    g = region_graph(d)
+    sim = simulate(d, 5, seed=1, closed=False)
+    r = homotopy_classes(g, sim.word, sim.path[0], end=sim.path[-1], method="general")
+    classes = list(r.classes.enumerate(5))
+    assert classes
+    for c in classes:
+        rep = r.representative_path(c)
+        assert r.classes.path_class(rep) == c
+        assert r.classes.contains_path(rep)
+        assert tuple(x.observation for x in polyline_crossings(d, rep)) == sim.word
