@@ -141,16 +141,18 @@ def test_bad_events_are_rejected_with_position_and_reason(tmp_path: Path) -> Non
     loaded = example("fig3b")  # a is directed, b is not
     log = tmp_path / "log.jsonl"
     log.write_text('{"label": "a", "dir": 1}\n{"label": "a"}\n{"label": "b", "dir": -1}\n'
-                   '{"label": "zz"}\n{"label": "b"}\n{"label": "b", "seq": 4}\n')
+                   '{"label": "zz"}\n{"label": "b"}\n{"label": "b", "seq": 4}\n'
+                   '{"label": "b", "seq": 4}\n')
     w = _watch(loaded.graph, log, tmp_path / "s.sqlite")
     snap = w.snapshot()
-    assert (snap["events"], snap["rejected"], snap["duplicates"]) == (2, 3, 1)
+    # line 4 (numbered) and "seq": 4 are two events (issue 6); the second "seq": 4 is a replay
+    assert (snap["events"], snap["rejected"], snap["duplicates"]) == (3, 3, 1)
     reasons = {r["position"]: r["reason"] for r in snap["latest_rejected"]}
     assert "needs dir" in reasons["line 1"]
     assert "undirected" in reasons["line 2"]
     assert "unknown beam label" in reasons["line 3"]
     state = offline_state(loaded.graph, Store(tmp_path / "s.sqlite", readonly=True))
-    assert state["rejected"] == 3 and state["events"] == 2
+    assert state["rejected"] == 3 and state["events"] == 3
 
 
 def test_debounce_in_the_watcher(tmp_path: Path) -> None:
@@ -297,3 +299,18 @@ def test_live_view_runs_the_watcher(tmp_path: Path) -> None:
     console = Console(record=True, force_terminal=True, width=120)
     run_with_view(w, console, live=True)
     assert w.events == 2 and "2 accepted" in console.export_text()
+
+
+def test_a_line_without_seq_and_an_explicit_seq_0_are_two_events(tmp_path: Path) -> None:
+    g = example("fig3b").graph
+    log, state = tmp_path / "log.jsonl", tmp_path / "s.sqlite"
+    log.write_text('{"label":"a","dir":1}\n{"label":"a","dir":-1,"seq":0}\n')
+    w = _watch(g, log, state)
+    assert w.events == 2 and w.duplicates == 0
+    w.store.close()
+    again = _watch(g, log, state)  # reading the same file again applies nothing twice
+    assert again.events == 2 and again.store.counts() == {"events": 2, "rejected": 0,
+                                                          "duplicates": 2}
+    offline = RegionFilter(g).run([Observation("a"), Observation("a", True)])
+    assert again.snapshot()["possible"] == list(offline.final.ids)
+    again.store.close()

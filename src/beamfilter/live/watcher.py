@@ -419,7 +419,8 @@ class Reorderer:
             return items
         out: list[Item] = []
         for item in items:
-            if isinstance(item, Rejected) or item.event.seq is None or self.window <= 0:
+            if (isinstance(item, Rejected) or item.event.seq is None or item.numbered
+                    or self.window <= 0):
                 out.append(item)
                 continue
             source = item.event.source or ""

@@ -43,13 +43,17 @@ class Received:
     ``event.source`` is always set (the event's own ``source`` field, else the source's name);
     ``position`` says where in the stream it was (``"line 3"``, ``"byte 17"``, ``"message 5"``);
     ``received`` is the wall-clock time it was read; ``token`` is the source's private handle for
-    acknowledging it.
+    acknowledging it. ``numbered`` says that ``event.seq`` is not the event's own but its line
+    (token) number in a file: the store keeps such events under the source ``SOURCE#line``, apart
+    from the file's explicit seqs, so that line 0 and an event with ``"seq": 0`` are not taken for
+    one another.
     """
 
     event: Event
     received: float
     position: str
     token: Any = field(default=None, compare=False)
+    numbered: bool = False
 
 
 @dataclass(frozen=True, slots=True)

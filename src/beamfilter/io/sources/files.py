@@ -7,8 +7,11 @@ word). Lines are read one at a time and a bad line (or token) becomes a
 
 Sequence numbers: an event from a file without its own ``seq`` gets its line number (its token
 number in a word file) as ``seq``, so watching the same file again, or after a crash, applies no
-line twice. A file read without ``follow`` is read whole, and processed in ``seq`` order when every
-event carries its own ``seq`` (SPEC §4); a followed file is processed in the order lines appear.
+line twice. Such line numbers are kept apart from the explicit seqs of the same file (the store
+logs them under the source ``SOURCE#line``, see :class:`~beamfilter.io.sources.base.Received`):
+a line without ``seq`` and another line with ``"seq": 0`` are two events. A file read without
+``follow`` is read whole, and processed in ``seq`` order when every event carries its own ``seq``
+(SPEC §4); a followed file is processed in the order lines appear.
 Events from standard input without a ``seq`` get one from the store (the next free number for the
 source), since a pipe cannot be told apart from the next one.
 """
@@ -111,6 +114,7 @@ class LineParser:
         if event.seq is None and self.number_lines:
             event = replace(event, seq=natural)
             self.numbered += 1
+            return Received(stamp(event, self.name), at, position, numbered=True)
         return Received(stamp(event, self.name), at, position)
 
     def _jsonl(self, text: str, lineno: int, at: float) -> list[Item]:
