@@ -314,3 +314,16 @@ def test_a_line_without_seq_and_an_explicit_seq_0_are_two_events(tmp_path: Path)
     offline = RegionFilter(g).run([Observation("a"), Observation("a", True)])
     assert again.snapshot()["possible"] == list(offline.final.ids)
     again.store.close()
+
+
+def test_rejections_of_the_watcher_are_not_counted_again_on_a_restart(tmp_path: Path) -> None:
+    g = example("fig3b").graph  # a is directed, b is not
+    log, state = tmp_path / "log.jsonl", tmp_path / "s.sqlite"
+    log.write_text('{"label": "zz"}\n{"label": "a"}\n{"label": "b", "dir": 1, "t": 0}\n'
+                   '{"label": "b", "dir": 1, "t": 0.01}\n{"label": "zz", "seq": 7}\n')
+    for run in range(3):
+        w = _watch(g, log, state, debounce=0.05)
+        counts = w.store.counts()
+        assert counts["rejected"] == 4, run  # unknown, no dir, debounced, unknown with a seq
+        assert w.rejected == 4  # the running count, read back from the file on a restart
+        w.store.close()
