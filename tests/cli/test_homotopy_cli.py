@@ -145,3 +145,15 @@ def test_plot_class_and_representatives(tmp_path: Path) -> None:
     rep = tmp_path / "rep.png"
     res = run("homotopy", AMB, "a a", "--basepoint", "13,7", "--list", "3", "--plot", str(rep))
     assert res.exit_code == 0 and rep.stat().st_size > 0
+
+
+def test_winding_refuses_an_order_too_large_for_memory() -> None:
+    res = run("winding", AMB, "a a", "--basepoint", "13,7", "--order", "8")
+    assert res.exit_code == 1 and not isinstance(res.exception, MemoryError)
+    assert "order 8 over 4 generators" in res.stderr
+    # only the generators that occur count: o3 does not, so order 9 fits
+    res = run("winding", PERFECT, "a b a' b'", "--basepoint", "0.5,0.5", "--order", "9",
+              "--method", "general", "--json")
+    assert res.exit_code == 0
+    inv = json.loads(res.stdout)["invariants"]
+    assert [i["order2"] for i in inv] == [{"o1 o2": 1, "o1 o3": 0, "o2 o3": 0}]

@@ -48,14 +48,20 @@ from beamfilter.topology.homotopy_set import WalkLayers
 from beamfilter.topology.magnus import magnus_coefficients
 
 __all__ = [
+    "MAX_MONOMIALS",
     "MagnusSpace",
     "invariant_set",
     "magnus_series_set",
+    "monomial_count",
     "winding_vector_set",
     "word_invariants",
 ]
 
 _INT64_SAFE = 1 << 62
+
+#: The most monomials a :class:`MagnusSpace` may have: the exact set propagates dense
+#: ``n x n`` matrices (one per edge), so ``n`` much larger would not fit in memory.
+MAX_MONOMIALS = 1024
 
 
 class WindingError(BeamfilterError, ValueError):
@@ -170,6 +176,33 @@ def _python_vectors(walks: WalkLayers, vec: Mapping[int, np.ndarray],
 # Magnus series
 
 
+def monomial_count(generators: int, degree: int) -> int:
+    """``Σ_{k=1..degree} generators^k``, stopping once it passes ``10^12`` (not computed further).
+
+    Examples
+    --------
+    >>> monomial_count(2, 3), monomial_count(1, 5), monomial_count(0, 9)
+    (14, 5, 0)
+    """
+    if generators <= 1:
+        return generators * degree
+    total, term = 0, 1
+    for _ in range(degree):
+        term *= generators
+        total += term
+        if total > 10**12:
+            break
+    return total
+
+
+def _occurring(walks: WalkLayers, generators: Sequence[str]) -> tuple[str, ...]:
+    """The generators with a letter on some walk, in ``generators`` order."""
+    words = [walks.edge_words[e] for layer in walks.steps for _, _, e in layer]
+    words += [*walks.starts.values(), *walks.ends.values()]
+    seen = set().union(*(w.generators for w in words)) if words else set()
+    return tuple(g for g in generators if g in seen)
+
+
 @dataclass(frozen=True, eq=False)
 class MagnusSpace:
     """Truncated Magnus series over ordered generators, as coefficient vectors.
@@ -194,6 +227,12 @@ class MagnusSpace:
         if self.degree < 1:
             raise WindingError(f"the Magnus degree must be at least 1, not {self.degree}")
         object.__setattr__(self, "generators", tuple(self.generators))
+        size = monomial_count(len(self.generators), self.degree)
+        if size > MAX_MONOMIALS:
+            raise WindingError(
+                f"order {self.degree} over {len(self.generators)} generators needs more than "
+                f"{MAX_MONOMIALS} Magnus monomials (has {size if size <= 10**12 else 'over 10^12'})"
+                "; ask for a lower order")
 
     @cached_property
     def monomials(self) -> tuple[tuple[str, ...], ...]:
@@ -307,13 +346,19 @@ def _pair_key(gi: str, gj: str) -> str:
     return f"{gi} {gj}"
 
 
-def _invariants_of_vector(space: MagnusSpace, vector: Sequence[int],
-                          order: int) -> dict[str, Any]:
-    gens = space.generators
+def _invariants_of_vector(space: MagnusSpace, vector: Sequence[int], order: int,
+                          generators: Sequence[str] | None = None) -> dict[str, Any]:
+    # ``space`` may leave out generators with no letter anywhere: their coefficients are 0
+    gens = space.generators if generators is None else tuple(generators)
     idx = space.index
-    out: dict[str, Any] = {"winding": {g: int(vector[idx[(g,)]]) for g in gens}}
+
+    def coeff(m: tuple[str, ...]) -> int:
+        i = idx.get(m)
+        return 0 if i is None else int(vector[i])
+
+    out: dict[str, Any] = {"winding": {g: coeff((g,)) for g in gens}}
     if order >= 2:
-        out["order2"] = {_pair_key(gi, gj): -int(vector[idx[(gj, gi)]])
+        out["order2"] = {_pair_key(gi, gj): -coeff((gj, gi))
                          for a, gi in enumerate(gens) for gj in gens[a + 1:]}
     if order >= 3:
         out["magnus"] = {" ".join(m): c for m, c in space.coefficients(vector).items()}
@@ -335,8 +380,9 @@ def word_invariants(word: FreeWord, generators: Sequence[str], order: int = 2) -
     """
     if order < 1:
         raise WindingError(f"the order must be at least 1, not {order}")
-    space = MagnusSpace(tuple(generators), order)
-    return _invariants_of_vector(space, space.series(word), order)
+    # only the word's generators: the others' coefficients are all 0
+    space = MagnusSpace(tuple(g for g in generators if g in word.generators), order)
+    return _invariants_of_vector(space, space.series(word), order, generators)
 
 
 def invariant_set(walks: WalkLayers, order: int,
@@ -357,7 +403,9 @@ def invariant_set(walks: WalkLayers, order: int,
     """
     if order < 1:
         raise WindingError(f"the order must be at least 1, not {order}")
-    space, vectors = magnus_series_set(walks, order, generators)
+    every = tuple(walks.generators if generators is None else generators)
+    # exact over the generators that occur: a monomial with any other one has coefficient 0
+    space, vectors = magnus_series_set(walks, order, _occurring(walks, every))
     gens = space.generators
     idx = space.index
     ordered = [idx[(g,)] for g in gens]
@@ -370,7 +418,7 @@ def invariant_set(walks: WalkLayers, order: int,
         head[len(gens):] = [-x for x in head[len(gens):]]
         return (*head, *v)
 
-    return [_invariants_of_vector(space, v, order) for v in sorted(vectors, key=key)]
+    return [_invariants_of_vector(space, v, order, every) for v in sorted(vectors, key=key)]
 
 
 def vectors_as_dicts(vectors: Iterable[Sequence[int]],

@@ -122,3 +122,24 @@ def test_winding_of_long_walks_is_exact() -> None:
     vecs = winding_vector_set(w)
     assert len(vecs) == 61 * 62 // 2
     assert (60, 0) in vecs and (30, 30) in vecs and (31, 30) not in vecs
+
+
+def test_too_large_a_magnus_space_is_refused_up_front() -> None:
+    with pytest.raises(WindingError, match="order 8 over 4 generators"):
+        MagnusSpace(("a", "b", "c", "d"), 8)
+    with pytest.raises(WindingError, match="order 10000 over 3 generators"):
+        MagnusSpace(("a", "b", "c"), 10_000)
+
+
+def test_high_orders_work_over_the_generators_that_occur() -> None:
+    # o3 occurs nowhere: its coefficients are 0, and leaving it out keeps the space small
+    one, c = FreeWord.identity(), FreeWord.parse("o1 o2 o1^-1 o2^-1")
+    gens = ("o1", "o2", "o3")
+    w = WalkLayers.build(gens, (c, one), [[(0, 0, 0), (0, 0, 1)]], {0: one}, {0: one})
+    got = invariant_set(w, 9)
+    assert len(got) == 2
+    for inv, klass in zip(got, [one, c], strict=True):
+        assert inv == word_invariants(klass, gens, 9)
+        mu = magnus_coefficients(klass, gens, 9)
+        assert inv.get("magnus", {}) == {" ".join(m): x for m, x in mu.items() if m and x}
+        assert list(inv["winding"]) == list(gens)
