@@ -154,3 +154,24 @@ def test_an_explicit_seq_after_a_restart_keeps_implicit_ones_above_the_stored_ma
     assert seqs == list(range(11, 19))
     assert store.counts()["duplicates"] == 0
     store.close()
+
+
+def test_an_unrelated_sqlite_database_is_refused_untouched(tmp_path: Path) -> None:
+    path = tmp_path / "other.sqlite"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE meta (key TEXT, value TEXT)")  # even a table of the same name
+    db.execute("CREATE TABLE photos (id INTEGER, name TEXT)")
+    db.commit()
+    db.close()
+    before = path.read_bytes()
+    with pytest.raises(StateFileError, match=r"not a beamfilter state file.*meta, photos"):
+        Store(path)
+    assert path.read_bytes() == before
+    db = sqlite3.connect(path)
+    assert {r[0] for r in db.execute("SELECT name FROM sqlite_master")} == {"meta", "photos"}
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] != "wal"
+    db.close()
+    # an empty database file, and our own file, are fine
+    sqlite3.connect(tmp_path / "empty.sqlite").close()
+    Store(tmp_path / "empty.sqlite").close()
+    Store(tmp_path / "empty.sqlite").close()

@@ -191,15 +191,33 @@ class Store:
         self.db.isolation_level = None  # explicit BEGIN/COMMIT: one transaction per batch
         try:
             if not readonly:
+                self._check_ours()  # before the first write: WAL mode already changes the file
                 self.db.execute("PRAGMA journal_mode=WAL")
                 self.db.execute(f"PRAGMA synchronous={synchronous.upper()}")
-                self.db.executescript(_SCHEMA)
+                # tables and marker in one transaction: a crash cannot leave tables unmarked
+                self.db.executescript(f"BEGIN; {_SCHEMA} INSERT OR IGNORE INTO meta (key, value) "
+                                      f"VALUES ('schema', '{SCHEMA_VERSION}'); COMMIT;")
             self._check_schema()
         except sqlite3.DatabaseError as exc:
             self.close()
             raise StateFileError(f"{self.path}: not a beamfilter state file ({exc})") from exc
         self._next_seq: dict[str, int] = {}
         self.last_rejected: list[Rejected] = []
+
+    def _check_ours(self) -> None:
+        """Refuse a database that is not empty and not a beamfilter state file (its ``meta``
+        table holds the ``schema`` marker): ``--state`` pointed at another program's database
+        must not get our tables added to it."""
+        names = {r[0] for r in self.db.execute("SELECT name FROM sqlite_master")}
+        if not names:
+            return
+        marked = "meta" in names and self.db.execute(
+            "SELECT 1 FROM meta WHERE key = 'schema'").fetchone() is not None
+        if not marked:
+            shown = ", ".join(sorted(names)[:5]) + (", ..." if len(names) > 5 else "")
+            raise StateFileError(f"{self.path}: an SQLite database that is not a beamfilter "
+                                 f"state file (it holds {shown}); nothing was changed — use "
+                                 "a new --state file")
 
     def _check_schema(self) -> None:
         tables = {r[0] for r in self.db.execute("SELECT name FROM sqlite_master "
