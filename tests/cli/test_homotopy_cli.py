@@ -157,3 +157,23 @@ def test_winding_refuses_an_order_too_large_for_memory() -> None:
     assert res.exit_code == 0
     inv = json.loads(res.stdout)["invariants"]
     assert [i["order2"] for i in inv] == [{"o1 o2": 1, "o1 o3": 0, "o2 o3": 0}]
+
+
+def test_check_path_refuses_a_path_through_an_obstacle(tmp_path: Path) -> None:
+    path = tmp_path / "through.json"
+    # a loop under the beams but straight through o2 ([5, 7] x [1.5, 3.2])
+    path.write_text(json.dumps([[4, 0.5], [4, 2.5], [8, 2.5], [8, 0.5], [4, 0.5]]))
+    res = run("homotopy", PERFECT, "", "--basepoint", "4,0.5", "--check-path", str(path))
+    assert res.exit_code == 1 and "segment 1" in res.stderr and "(4, 2.5)" in res.stderr
+    # the same loop around o2 is fine
+    path.write_text(json.dumps([[4, 0.5], [4, 1], [8, 1], [8, 0.5], [4, 0.5]]))
+    res = run("homotopy", PERFECT, "", "--basepoint", "4,0.5", "--check-path", str(path))
+    assert res.exit_code == 0 and res.stdout.strip() == "possible"
+
+
+def test_check_path_refuses_points_without_two_coordinates(tmp_path: Path) -> None:
+    path = tmp_path / "bad.json"
+    for bad in ([[4, 0.5, 1], [4, 0.5]], [[4, 0.5], [4]], [[4, 0.5], "ab"]):
+        path.write_text(json.dumps(bad))
+        res = run("homotopy", PERFECT, "", "--basepoint", "4,0.5", "--check-path", str(path))
+        assert res.exit_code == 1 and "point" in res.stderr and "[x, y]" in res.stderr, bad

@@ -11,6 +11,7 @@ X,Y -o FILE`` draws a loop of class ``C`` (:func:`draw_class`). See docs/homotop
 from __future__ import annotations
 
 import json as _json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -64,10 +65,21 @@ def _read_polyline(path: Path) -> list[Point2]:
         raise BeamfilterError(f"{path}: not JSON ({exc.msg} at line {exc.lineno})") from None
     if isinstance(data, dict) and "path" in data:  # the output of `beamfilter simulate --json`
         data = data["path"]
-    try:
-        pts = [(float(p[0]), float(p[1])) for p in data]
-    except (TypeError, ValueError, IndexError):
-        raise BeamfilterError(f"{path}: expected a polyline [[x, y], ...]") from None
+    if not isinstance(data, list):
+        raise BeamfilterError(f"{path}: expected a polyline [[x, y], ...]")
+    pts: list[Point2] = []
+    for k, p in enumerate(data):
+        # [x, y, z] or [x] are mistakes, not points to truncate or pad
+        if not isinstance(p, (list, tuple)) or len(p) != 2:
+            raise BeamfilterError(f"{path}: point {k} is {_json.dumps(p)}, not [x, y]")
+        try:
+            x, y = float(p[0]), float(p[1])
+        except (TypeError, ValueError):
+            raise BeamfilterError(
+                f"{path}: point {k} is {_json.dumps(p)}, not two numbers") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise BeamfilterError(f"{path}: point {k} has a coordinate that is not finite")
+        pts.append((x, y))
     if not pts:
         raise BeamfilterError(f"{path}: the polyline has no points")
     return pts

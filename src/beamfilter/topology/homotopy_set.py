@@ -574,7 +574,8 @@ class HomotopySet:
         Raises
         ------
         HomotopySetError
-            If the set was built without geometry, or the path does not start at the basepoint.
+            If the set was built without geometry, the path does not start at the basepoint, or
+            it leaves the free space (the first segment that does is named).
         """
         return self.path_class(polyline) in self
 
@@ -593,6 +594,7 @@ class HomotopySet:
         if _far(pts[-1], ctx.end, tol):
             raise HomotopySetError(f"the path ends at ({pts[-1][0]:g}, {pts[-1][1]:g}), not at "
                                    f"({ctx.end[0]:g}, {ctx.end[1]:g})")
+        _check_in_free_space(ctx, pts)
         full = pts + list(ctx.closing[1:])
         word = crossing_word(ctx.basis, full)
         return word
@@ -777,6 +779,30 @@ class HomotopySet:
 
     def __repr__(self) -> str:
         return f"<HomotopySet of {self.count()} classes over {list(self._generators)}>"
+
+
+def _check_in_free_space(ctx: PathContext, pts: Sequence[Point2]) -> None:
+    # a path through an obstacle has no homotopy class in X: refuse it rather than count rays
+    from shapely.geometry import LineString, Point
+
+    free = ctx.graph.decomposition.environment.free_space
+
+    def inside(a: Point2, b: Point2) -> bool:
+        return bool(free.covers(Point(a) if a == b else LineString([a, b])))
+
+    if len(pts) == 1:
+        if not free.covers(Point(pts[0])):
+            raise HomotopySetError(
+                f"the path's point ({pts[0][0]:g}, {pts[0][1]:g}) is outside the free space")
+        return
+    if free.covers(LineString(pts)):
+        return
+    for k in range(len(pts) - 1):
+        a, b = pts[k], pts[k + 1]
+        if not inside(a, b):
+            raise HomotopySetError(
+                f"segment {k} of the path, from ({a[0]:g}, {a[1]:g}) to ({b[0]:g}, {b[1]:g}), "
+                "leaves the free space (crosses an obstacle or the boundary)")
 
 
 def _tolerance(ctx: PathContext) -> float:
