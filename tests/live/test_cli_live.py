@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from live_helpers import EXAMPLES, example
 from rich.console import Console
 from typer.testing import CliRunner
@@ -105,3 +106,33 @@ def test_one_absurd_line_is_counted_not_fatal(tmp_path: Path) -> None:
     assert code == 0 and json.loads(out)["rejected"] == 1
     code, _, err = _run("report", FIG3B, "--log", str(log), "-o", str(tmp_path / "r.html"))
     assert code == 1 and "line 0: 't' must be finite" in err
+
+
+@pytest.mark.parametrize(("sql", "problem"), [
+    ("UPDATE meta SET value = 'not json' WHERE key = 'settings'", "stored settings"),
+    ("UPDATE meta SET value = '[1, 2]' WHERE key = 'settings'", "stored settings"),
+    ("UPDATE checkpoint SET state = '{oops'", "checkpoint"),
+    ("UPDATE checkpoint SET applied = 'x'", "checkpoint"),
+    ("UPDATE checkpoint SET state = '{\"possible\": 5}'", "checkpoint"),
+    ("UPDATE meta SET value = 'examples/fig1.geojson' WHERE key = 'environment'",
+     "stored environment"),
+])
+def test_a_damaged_state_file_is_an_error_not_a_traceback(tmp_path: Path, sql: str,
+                                                          problem: str) -> None:
+    import sqlite3
+
+    log, state = tmp_path / "log.jsonl", tmp_path / "s.sqlite"
+    log.write_text('{"label": "a", "dir": 1}\n')
+    assert _run("watch", FIG3B, "--source", f"file:{log}", "--state", str(state), "--json")[0] == 0
+    db = sqlite3.connect(state)
+    db.execute(sql)
+    db.commit()
+    db.close()
+    res = runner.invoke(app, ["state", str(state), "--json"])
+    assert res.exit_code == 1 and isinstance(res.exception, SystemExit), res.exception
+    assert problem in res.stderr
+    if "environment" not in problem:  # watch checks the environment by its fingerprint
+        res = runner.invoke(app, ["watch", FIG3B, "--source", f"file:{log}", "--state",
+                                  str(state), "--json"])
+        assert res.exit_code == 1 and isinstance(res.exception, SystemExit), res.exception
+        assert problem in res.stderr

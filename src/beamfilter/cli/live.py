@@ -201,7 +201,8 @@ def state_cmd(
 
     store = Store(file, readonly=True)
     try:
-        env = load_environment(store.environment_text())
+        # the parsed object: text that does not look like JSON must not be opened as a path
+        env = load_environment(store.environment_data())
         result = offline_state(region_graph(decompose(env)), store)
     finally:
         store.close()

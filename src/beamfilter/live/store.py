@@ -277,9 +277,37 @@ class Store:
             raise StateFileError(f"{self.path}: the state file holds no environment yet")
         return text
 
+    def environment_data(self) -> dict[str, Any]:
+        """The stored environment, parsed (never taken for a path, whatever the text is).
+
+        Raises
+        ------
+        StateFileError
+            When there is none, or it is not a JSON object.
+        """
+        return self._json_object(self.environment_text(), "the stored environment")
+
     def settings(self) -> dict[str, Any]:
+        """The filter settings the file is bound to (``{}`` before :meth:`bind`).
+
+        Raises
+        ------
+        StateFileError
+            When the stored settings are not a JSON object.
+        """
         text = self.meta("settings")
-        return {} if text is None else dict(json.loads(text))
+        return {} if text is None else self._json_object(text, "the stored settings")
+
+    def _json_object(self, text: str, what: str) -> dict[str, Any]:
+        try:
+            data = json.loads(text)
+        except (ValueError, RecursionError) as exc:
+            raise StateFileError(f"{self.path}: {what} cannot be read ({exc}); the state "
+                                 "file is damaged") from None
+        if not isinstance(data, dict):
+            raise StateFileError(f"{self.path}: {what} is not a JSON object; the state file "
+                                 "is damaged")
+        return data
 
     # the log ----------------------------------------------------------------------------------
 
@@ -387,8 +415,20 @@ class Store:
             raise
 
     def load_checkpoint(self) -> tuple[int, dict[str, Any]] | None:
+        """``(applied, state)`` of the saved checkpoint, ``None`` when there is none yet.
+
+        Raises
+        ------
+        StateFileError
+            When the checkpoint row cannot be read.
+        """
         row = self.db.execute("SELECT applied, state FROM checkpoint WHERE one = 1").fetchone()
-        return None if row is None else (int(row[0]), dict(json.loads(row[1])))
+        if row is None:
+            return None
+        if type(row[0]) is not int or not isinstance(row[1], str):
+            raise StateFileError(f"{self.path}: the checkpoint cannot be read (applied "
+                                 f"{row[0]!r:.40}); the state file is damaged")
+        return row[0], self._json_object(row[1], "the checkpoint")
 
     def events_after(self, applied: int, *, batch: int = 10_000) -> Iterator[LoggedEvent]:
         """Logged events with ``id > applied``, in order (what a restart re-applies)."""
