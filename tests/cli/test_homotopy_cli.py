@@ -177,3 +177,10 @@ def test_check_path_refuses_points_without_two_coordinates(tmp_path: Path) -> No
         path.write_text(json.dumps(bad))
         res = run("homotopy", PERFECT, "", "--basepoint", "4,0.5", "--check-path", str(path))
         assert res.exit_code == 1 and "point" in res.stderr and "[x, y]" in res.stderr, bad
+
+
+def test_check_refuses_a_generator_not_in_the_basis() -> None:
+    res = run("homotopy", PERFECT, "a b", "--basepoint", "0.5,0.5", "--check", "o9")
+    assert res.exit_code == 1 and "'o9'" in res.stderr and "impossible" not in res.stdout
+    res = run("homotopy", PERFECT, "a b", "--basepoint", "0.5,0.5", "--check", "o1 o2")
+    assert res.exit_code in (0, 3) and res.stdout.strip() in ("possible", "impossible")

@@ -238,8 +238,18 @@ class HomotopyResult:
         >>> r = homotopy_classes(g, "", (7, 4))     # in the region around o2
         >>> r.check("1"), r.check("o2 o2"), r.check("o1")
         ('possible', 'undetermined', 'impossible')
+
+        Raises
+        ------
+        beamfilter.topology.homotopy_set.HomotopySetError
+            If the class uses a generator that is not in the basis (a typo, not a class).
         """
         w = _as_word(klass)
+        unknown = sorted(w.generators.difference(self.basis.generators))
+        if unknown:
+            raise HomotopySetError(
+                f"the class {w} uses {', '.join(repr(g) for g in unknown)}, not a generator of "
+                f"the basis ({' '.join(self.basis.generators) or 'none'})")
         if w in self.classes:
             return "possible"
         keep = self.determined_generators

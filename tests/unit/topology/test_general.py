@@ -270,3 +270,11 @@ def test_path_class_refuses_a_path_through_an_obstacle() -> None:
         r.classes.path_class([(4, 0.5), (4, 2.5), (8, 2.5), (8, 0.5), (4, 0.5)])
     with pytest.raises(HomotopySetError, match="segment 0"):
         r.classes.contains_path([(4, 0.5), (13, 0.5), (4, 0.5)])  # out through the wall
+
+
+def test_check_refuses_a_generator_not_in_the_basis() -> None:
+    g = graph("insufficient")
+    r = homotopy_classes(g, "", (7, 4))
+    with pytest.raises(HomotopySetError, match="'o9'"):
+        r.check("o1 o9^2")
+    assert r.check("o1") == "impossible"
