@@ -35,6 +35,7 @@ from beamfilter.topology.homotopy import (
     invariants,
     winding_vectors,
 )
+from beamfilter.topology.homotopy_set import HomotopySetError
 from beamfilter.topology.winding import word_invariants
 from strategies import environments, seeds, sufficient_ddd_environments, undirected_environments
 
@@ -183,7 +184,11 @@ def test_class_loops_stay_strictly_inside_x_with_the_exact_class(
                                            st.sampled_from([1, -1])), min_size=1, max_size=4))
     w = FreeWord.from_letters(letters)
     assume(w.letters)
-    loop = class_loop(g, w, x0)
+    try:
+        loop = class_loop(g, w, x0)
+    except HomotopySetError as exc:  # refused by design: x0 within a ray's cut strip
+        assume("imaginary ray" not in str(exc))
+        raise
     assert loop[0] == loop[-1] == x0
     assert crossing_word(basis, loop) == w
     assert winding_by_angles(basis, loop) == abelianize(w, basis.generators)
