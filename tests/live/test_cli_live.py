@@ -136,3 +136,12 @@ def test_a_damaged_state_file_is_an_error_not_a_traceback(tmp_path: Path, sql: s
                                   str(state), "--json"])
         assert res.exit_code == 1 and isinstance(res.exception, SystemExit), res.exception
         assert problem in res.stderr
+
+
+def test_debounce_on_a_timeless_file_warns_once(tmp_path: Path) -> None:
+    log = tmp_path / "log.jsonl"
+    log.write_text('{"label": "a", "dir": 1}\n{"label": "a", "dir": -1}\n')
+    code, out, err = _run("watch", FIG3B, "--source", f"file:{log}", "--debounce", "50",
+                          "--json")
+    assert code == 0 and json.loads(out)["events"] == 2
+    assert " ".join(err.split()).count("not debounced") == 1  # rich wraps long lines

@@ -327,3 +327,23 @@ def test_rejections_of_the_watcher_are_not_counted_again_on_a_restart(tmp_path: 
         assert counts["rejected"] == 4, run  # unknown, no dir, debounced, unknown with a seq
         assert w.rejected == 4  # the running count, read back from the file on a restart
         w.store.close()
+
+
+def test_debounce_keeps_timeless_file_and_stdin_lines(tmp_path: Path) -> None:
+    import io
+
+    from beamfilter.io.sources.files import StdinSource
+
+    loaded = example("fig3b")  # a is directed
+    word = [Observation("a"), Observation("a", True), Observation("a")]
+    log = tmp_path / "log.jsonl"
+    _write_log(log, word, loaded.alphabet)  # no t: one read gives all lines one arrival time
+    w = _watch(loaded.graph, log, None, debounce=0.05)
+    offline = RegionFilter(loaded.graph).run(word)
+    assert (w.events, w.rejected) == (3, 0)
+    assert w.snapshot()["possible"] == list(offline.final.ids)
+    stream = io.BytesIO(log.read_bytes())
+    w = Watcher(loaded.graph, StdinSource(stream, alphabet=loaded.alphabet), Store(None),
+                debounce=0.05)
+    w.run()
+    assert (w.events, w.rejected) == (3, 0)

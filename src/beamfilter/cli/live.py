@@ -118,6 +118,9 @@ def watch(
     src = open_source(source, alphabet=loaded.alphabet, charmap=charmap,
                       follow=True if follow else None,
                       format=None if log_format == "auto" else log_format, **options)
+    if debounce > 0 and not src.timed_arrivals:
+        stderr.print(f"warning: {source}: --debounce only looks at the events' own 't' here; "
+                     "events without 't' are not debounced (lines of a file arrive together)")
     dashboard = None
     answers = None
     if basepoint is not None or bodies is not None:

@@ -208,7 +208,8 @@ class Watcher:
                                          _raw(item), exc.problem, item.received,
                                          token=item.token, replay_key=_replay_key(item)))
                 continue
-            why = self.debouncer.check(event, item.received)
+            why = self.debouncer.check(
+                event, item.received if self.source.timed_arrivals else None)
             if why is not None:
                 rejected.append(Rejected(event.source or self.source.name, item.position,
                                          _raw(item), why, item.received, token=item.token,

@@ -89,6 +89,10 @@ class Source:
 
     name: str = "source"
     finished: bool = False
+    #: Whether the time an item is read says when it happened: not for files and stdin, whose
+    #: lines arrive in bursts (every line of one read gets the same time), so the debouncer only
+    #: looks at their events' own ``t``.
+    timed_arrivals: bool = True
 
     def poll(self, timeout: float) -> list[Item]:  # pragma: no cover - abstract
         """Wait at most ``timeout`` seconds; return every item available, in arrival order."""
@@ -125,13 +129,16 @@ class Debouncer:
     of the same label from the same source is less than ``window`` seconds older; the direction is
     not looked at (a real body cannot cross a beam and come back within a debounce window, so
     ``a a'`` that close is chatter too). Time is the event's ``t`` when it has one, else the time
-    it was received.
+    it was received; with neither (``received=None``: a source whose arrival times mean nothing,
+    such as a file) the event is kept and not remembered.
 
     Examples
     --------
     >>> d = Debouncer(0.05)
     >>> [d.check(Event("a", t=t), t) is None for t in (0.0, 0.01, 0.2)]
     [True, False, True]
+    >>> [d.check(Event("b"), None) is None for _ in range(3)]
+    [True, True, True]
     """
 
     def __init__(self, window: float) -> None:
@@ -140,11 +147,13 @@ class Debouncer:
         self.window = window
         self._last: dict[tuple[str | None, str], float] = {}
 
-    def check(self, event: Event, received: float) -> str | None:
+    def check(self, event: Event, received: float | None) -> str | None:
         """``None`` to keep the event, else the reason it is dropped."""
         if self.window <= 0:
             return None
         now = event.t if event.t is not None else received
+        if now is None:
+            return None
         key = (event.source, event.label)
         last = self._last.get(key)
         if last is not None and 0 <= now - last < self.window:

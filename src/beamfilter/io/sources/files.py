@@ -215,6 +215,8 @@ class FileSource(Source):
     ([('Received', 'line 0'), ('Rejected', 'line 1')], True)
     """
 
+    timed_arrivals = False  # lines come in bursts: only an event's own t is its time
+
     def __init__(self, path: str | os.PathLike[str], *, follow: bool = False,
                  format: str = "auto", alphabet: Alphabet | None = None,
                  name: str | None = None) -> None:
@@ -312,6 +314,8 @@ class StdinSource(Source):
     Events without a ``seq`` get one from the store, so piping the same log twice into one state
     file applies it twice; give events a ``seq`` (or use ``file:``) to make that idempotent.
     """
+
+    timed_arrivals = False  # lines come in bursts: only an event's own t is its time
 
     def __init__(self, stream: BinaryIO | None = None, *, format: str = "auto",
                  alphabet: Alphabet | None = None, name: str = "stdin") -> None:
