@@ -138,6 +138,10 @@ def _rank_table(order: tuple[str, ...]) -> dict[int, int]:
     return table
 
 
+#: The largest ``|n|`` in a token ``g^n``: a power is expanded into letters, one per unit.
+MAX_EXPONENT = 10**6
+
+
 def _parse_token(token: str, position: int) -> tuple[int, int]:
     """Read one token as ``(positive code, exponent)``; the identity token gives ``(0, 0)``."""
     name, caret, power = token.partition("^")
@@ -150,6 +154,11 @@ def _parse_token(token: str, position: int) -> tuple[int, int]:
     elif _POWER.match(power) is None:
         raise ParseError(position, token, "the exponent must be an integer such as 2 or -1")
     else:
+        # checked on the digits first: a huge literal would be slow even to convert
+        digits = power.lstrip("+-").lstrip("0")
+        if len(digits) > len(str(MAX_EXPONENT)) or abs(int(power)) > MAX_EXPONENT:
+            raise ParseError(position, token,
+                             f"the exponent is too large (at most {MAX_EXPONENT} either way)")
         exponent = int(power)
     if name == "1":
         raise ParseError(position, token, "the identity '1' takes no exponent")

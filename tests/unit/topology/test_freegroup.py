@@ -398,3 +398,15 @@ def test_docstring_examples(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0
     assert result.failed == 0
+
+
+def test_parse_caps_exponents() -> None:
+    from beamfilter.topology.freegroup import MAX_EXPONENT
+
+    assert len(FreeWord.parse(f"o1^{MAX_EXPONENT}")) == MAX_EXPONENT
+    assert len(FreeWord.parse(f"o1^-{MAX_EXPONENT}")) == MAX_EXPONENT
+    for token in ("o1^100000000", f"o2^-{MAX_EXPONENT + 1}", "o1^" + "9" * 5000):
+        with pytest.raises(ParseError, match="too large") as info:
+            FreeWord.parse(f"o3 {token}")
+        assert "position 1" in str(info.value) and token[:12] in str(info.value)
+    assert FreeWord.parse("o1^-0000002") == FreeWord.parse("o1^-2")
