@@ -148,6 +148,9 @@ def test_open_paths_are_closed_by_the_reported_closing_path(
     truth = crossing_word(basis, closed)
     assert r.check(truth) != "impossible"
     assert r.classes.path_class(sim.path) == truth
+    # independently of the rays: the exponent sums are the angle sums around the anchors
+    assert abelianize(r.classes.path_class(sim.path), basis.generators) == \
+        winding_by_angles(basis, closed)
     _check_representatives(d, basis, r, sim.word)
     if r.determined:
         assert truth in r.classes

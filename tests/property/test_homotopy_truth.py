@@ -26,8 +26,7 @@ from beamfilter.topology.freegroup import FreeWord, abelianize
 from strategies import environments, seeds
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-# sufficient_tree has two anchors with the same x and so no SPEC §8 basis of its own
-NAMES = sorted(p.stem for p in EXAMPLES.glob("*.geojson") if p.stem != "sufficient_tree")
+NAMES = sorted(p.stem for p in EXAMPLES.glob("*.geojson"))
 
 
 def check_truth(env: Environment, seed: int, n: int) -> None:
