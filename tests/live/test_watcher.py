@@ -347,3 +347,35 @@ def test_debounce_keeps_timeless_file_and_stdin_lines(tmp_path: Path) -> None:
                 debounce=0.05)
     w.run()
     assert (w.events, w.rejected) == (3, 0)
+
+
+def test_the_reorderer_is_not_quadratic_while_events_are_held() -> None:
+    from dataclasses import dataclass
+
+    from beamfilter.io.logs import Event
+    from beamfilter.live.watcher import Reorderer
+
+    reads = [0]
+
+    @dataclass(frozen=True)
+    class Counted(Received):  # counts how often the reorderer looks at a receipt time
+        __slots__ = ("_at",)
+
+        @property
+        def received(self) -> float:  # type: ignore[override]
+            reads[0] += 1
+            return self._at
+
+        @received.setter
+        def received(self, value: float) -> None:
+            object.__setattr__(self, "_at", value)
+
+    n = 3000
+    r = Reorderer(60.0, lambda source: None)
+    held = [Counted(Event("a", seq=k, source="s"), float(k) / n, f"#{k}") for k in range(1, n)]
+    for k in range(0, n - 1, 100):  # seq 0 is missing: everything is held, batch by batch
+        assert r.order(held[k:k + 100], now=1.0) == []
+    assert r.held == n - 1 and reads[0] <= 4 * n  # a scan per event would be ~n * n / 2
+    released = r.order([], now=61.0)  # the wait is over: all of them, in order, one gap
+    assert [i.event.seq for i in released] == list(range(1, n)) and r.gaps == 1
+    assert r.held == 0 and reads[0] <= 8 * n

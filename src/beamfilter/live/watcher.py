@@ -395,6 +395,10 @@ class Reorderer:
         self.last_seq = last_seq
         self.expected: dict[str, int] = {}
         self.pending: dict[str, list[tuple[int, int, Received]]] = {}
+        # per source, the receipt times of the held events as a heap (lazily pruned of released
+        # ones), so the oldest is found in O(log n) instead of a scan of everything held
+        self._arrivals: dict[str, list[tuple[float, int]]] = {}
+        self._released: set[int] = set()
         self.gaps = 0
         self._n = 0
         self._late: set[int] = set()
@@ -433,7 +437,10 @@ class Reorderer:
                 out.append(item)
                 continue
             heapq.heappush(self.pending.setdefault(source, []), (seq, self._n, item))
+            heapq.heappush(self._arrivals.setdefault(source, []), (item.received, self._n))
             self._n += 1
+            # released at once when it is the next one: events without seq that follow in the
+            # batch keep their place after it
             self._release(source, out, flush, now)
         for source in list(self.pending):
             self._release(source, out, flush, now)
@@ -445,22 +452,32 @@ class Reorderer:
             return
         t = time.time() if now is None else now
         while heap:
-            seq, _, item = heap[0]
+            seq, n, item = heap[0]
             expected = self.expected[source]
-            due = flush or t - min(i.received for _, _, i in heap) >= self.window
             if seq < expected:  # a second copy of something held: let the store drop it
                 heapq.heappop(heap)
+                self._released.add(n)
                 out.append(item)
-            elif seq == expected or due:
+            elif seq == expected or flush or t - self._oldest(source) >= self.window:
                 if seq > expected:
                     self.gaps += 1
                 heapq.heappop(heap)
+                self._released.add(n)
                 out.append(item)
                 self.expected[source] = seq + 1
             else:
                 break
         if not heap:
             del self.pending[source]
+            for _, n in self._arrivals.pop(source, ()):
+                self._released.discard(n)
+
+    def _oldest(self, source: str) -> float:
+        """The receipt time of the oldest event of ``source`` still held."""
+        arrivals = self._arrivals[source]
+        while arrivals[0][1] in self._released:
+            self._released.discard(heapq.heappop(arrivals)[1])
+        return arrivals[0][0]
 
 
 def _latest_json(entry: Any) -> dict[str, Any]:
