@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import weakref
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -64,13 +64,18 @@ from shapely.geometry import Point
 
 from beamfilter.environment import Environment, Point2
 from beamfilter.errors import BeamfilterError
+from beamfilter.filters.region_filter import encode_word
 from beamfilter.geometry.decomposition import Decomposition, Interval, decompose
-from beamfilter.geometry.sample_paths import region_path, walk_path
+from beamfilter.geometry.sample_paths import sample_connector, walk_path
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.observation import Observation
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_around
 from beamfilter.topology.freegroup import FreeWord
-from beamfilter.topology.general import edge_words  # re-exported: one implementation
+from beamfilter.topology.general import (  # edge_words re-exported: one implementation
+    NoLoopError,
+    edge_words,
+    forward_regions,
+)
 
 __all__ = [
     "Forest",
@@ -388,7 +393,6 @@ class _Tables:
     loops: dict[str, FreeWord]
     to_region: tuple[FreeWord, ...]  # P(u): class of the tree path root sample -> u sample
     images: dict[int, FreeWord]  # observation code -> image (forest letters only)
-    step: np.ndarray  # (regions, codes) -> next region, -1 where impossible
 
 
 _TABLES: weakref.WeakKeyDictionary[RegionGraph, dict[Any, _Tables]] = weakref.WeakKeyDictionary()
@@ -402,7 +406,6 @@ def _tables(graph: RegionGraph, basis: HomotopyBasis, forest: Forest) -> _Tables
         return got
     loops = {label: crossing_word(basis, path)
              for label, path in beam_loop_paths(graph, forest).items()}
-    d = graph.decomposition
     to_region = []
     for u in range(graph.n_regions):
         path = walk_path(graph, forest.path_to(u))
@@ -411,9 +414,7 @@ def _tables(graph: RegionGraph, basis: HomotopyBasis, forest: Forest) -> _Tables
     for obs, code in graph.code.items():
         if obs.label in loops:
             images[code] = loops[obs.label].inverse() if obs.negative else loops[obs.label]
-    step = np.full((len(d.regions), len(graph.alphabet)), -1, dtype=np.int64)
-    step[graph.src, graph.obs] = graph.dst
-    got = _Tables(loops, tuple(to_region), images, step)
+    got = _Tables(loops, tuple(to_region), images)
     per_graph[key] = got
     return got
 
@@ -443,31 +444,6 @@ def beam_loop_words(graph: RegionGraph, basis: HomotopyBasis,
 
 # --------------------------------------------------------------------------------------------
 # Classes
-
-
-def _codes(graph: RegionGraph, word: Iterable[Observation]) -> list[int]:
-    code = graph.code
-    out = []
-    for i, obs in enumerate(word):
-        c = code.get(obs)
-        if c is None:
-            raise MethodNotApplicableError(
-                f"observation {i} ({obs}) is not an observation of this environment")
-        out.append(c)
-    return out
-
-
-def _walk_end(graph: RegionGraph, step: np.ndarray, start: int, codes: Sequence[int]) -> int:
-    from beamfilter.errors import InconsistentWordError
-
-    r = start
-    table = step.tolist()
-    for i, c in enumerate(codes):
-        nxt = table[r][c]
-        if nxt < 0:
-            raise InconsistentWordError(i, graph.alphabet[c], (graph.region_ids[r],))
-        r = nxt
-    return int(r)
 
 
 def forest_class(graph: RegionGraph, word: Sequence[Observation], forest: Forest,
@@ -527,29 +503,31 @@ def forest_class(graph: RegionGraph, word: Sequence[Observation], forest: Forest
     """
     d = graph.decomposition
     tables = _tables(graph, basis, forest)
-    codes = _codes(graph, word)
+    codes = encode_word(graph, word)
     if basepoint is None:
         x0 = d.regions[forest.root].sample
         r0 = forest.root
     else:
         x0 = (float(basepoint[0]), float(basepoint[1]))
         r0 = d.locate(*x0).index
-    rk = _walk_end(graph, tables.step, r0, codes)
     x1 = x0 if end is None else (float(end[0]), float(end[1]))
-    if end is None and rk != r0:
+    rk = r0 if end is None else d.locate(*x1).index
+    try:
+        forward_regions(graph, codes, r0, rk)
+    except NoLoopError as exc:  # G is deterministic here: the walk ends in one other region
+        there = ", ".join(exc.last_state)
+        if end is None:
+            raise NotALoopError(
+                f"the word's walk from {graph.region_ids[r0]} ends in {there}: it is not a "
+                "loop; give the end point") from None
         raise NotALoopError(
-            f"the word's walk from {graph.region_ids[r0]} ends in {graph.region_ids[rk]}: it is "
-            "not a loop; give the end point")
-    if end is not None and d.locate(*x1).index != rk:
-        raise NotALoopError(
-            f"the word's walk ends in {graph.region_ids[rk]}, but the end point {x1} is in "
-            f"{d.locate(*x1).id}")
-    sample0, samplek = d.regions[r0].sample, d.regions[rk].sample
-    head = crossing_word(basis, region_path(d, r0, x0, sample0)) * tables.to_region[r0].inverse()
-    tail = (tables.to_region[rk] * crossing_word(basis, region_path(d, rk, samplek, x1))
+            f"the word's walk ends in {there}, but the end point {x1} is in "
+            f"{graph.region_ids[rk]}") from None
+    head = crossing_word(basis, sample_connector(d, r0, x0)) * tables.to_region[r0].inverse()
+    tail = (tables.to_region[rk] * crossing_word(basis, sample_connector(d, rk, x1, leaving=True))
             * crossing_word(basis, [x1, x0]))
     images = tables.images
-    middle = [images[c] for c in codes if c in images]
+    middle = [images[c] for c in codes.tolist() if c in images]
     return FreeWord.product([head, *middle, tail])
 
 
@@ -628,7 +606,7 @@ def beam_counts(graph: RegionGraph, word: Sequence[Observation]) -> dict[str, in
     >>> beam_counts(g, parse_word("a a b' a'", Alphabet.of(env)))
     {'a': 1, 'b': -1, 'c': 0}
     """
-    codes = np.asarray(_codes(graph, word), dtype=np.int64)
+    codes = encode_word(graph, word).astype(np.int64)
     counts = np.bincount(codes, minlength=len(graph.alphabet))
     out = dict.fromkeys(graph.decomposition.environment.labels, 0)
     for obs, c in graph.code.items():
@@ -714,7 +692,7 @@ class WindingCounter:
 
     def update_many(self, word: Sequence[Observation]) -> None:
         """Count a whole word at once (vectorised)."""
-        codes = np.asarray(_codes(self.graph, word), dtype=np.int64)
+        codes = encode_word(self.graph, word).astype(np.int64)
         self._counts += np.bincount(codes, minlength=len(self._counts))
 
     def winding(self) -> dict[str, int]:

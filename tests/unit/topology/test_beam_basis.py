@@ -330,3 +330,22 @@ def test_winding_counters_need_no_valid_basis() -> None:
     sim = simulate(g.decomposition, 20, seed=2, closed=True)
     anchors = {o.id: o.anchor_point for o in env.obstacles}
     assert winding_counters(g, sim.word) == winding_around(anchors, sim.path)
+
+
+def test_forest_words_are_read_by_the_shared_encoder() -> None:
+    # one reading of words for every method: an unknown observation is a ParseError naming
+    # its position, as in the general method and the filters
+    from beamfilter.errors import ParseError
+    from beamfilter.topology.homotopy import homotopy_classes
+
+    g, basis = _setup(_load("sufficient_tree"))
+    f = sufficient_forest(g)
+    sim = simulate(g.decomposition, 6, seed=3)
+    word = (*sim.word, Observation("zz"))
+    where = f"position {len(sim.word)}: 'zz'"
+    with pytest.raises(ParseError, match=where):
+        forest_class(g, word, f, basis, basepoint=sim.path[0])
+    with pytest.raises(ParseError, match=where):
+        beam_counts(g, word)
+    with pytest.raises(ParseError, match=where):
+        homotopy_classes(g, word, sim.path[0], method="general")
