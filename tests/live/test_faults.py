@@ -87,14 +87,16 @@ def test_kill_9_mid_stream_over_mqtt(mosquitto: Broker, tmp_path: Path) -> None:
     assert pre.wait_connected(10)
     pre.close()
     word, regions = emulation_path(loaded.decomposition, seed=9, events=3000)
-    sender = threading.Thread(target=emulate, args=(loaded.decomposition, url),
-                              kwargs={"word": word, "rate": 1500})
+    part = 1000
     first = _watch_process(url, state, idle=30)
-    sender.start()
-    killed_at = _kill_when(first, state, 600)
-    assert killed_at < len(word)
+    # the first part waits in the session until the watcher is up, however long that takes
+    emulate(loaded.decomposition, url, word=word[:part], rate=0)
+    killed_at = _kill_when(first, state, 400)
+    assert killed_at <= part < len(word)
+    # the rest arrives while no watcher runs: the broker queues it with the unacknowledged
+    # messages of the first part
+    emulate(loaded.decomposition, url, word=word[part:], start_seq=part, rate=0)
     second = _watch_process(url, state, idle=2)
-    sender.join(timeout=60)
     assert second.wait(timeout=60) == 0, second.stderr.read().decode()
     _check_final(state, word, regions[-1])
 
@@ -104,14 +106,13 @@ def test_kill_9_mid_stream_following_a_file(tmp_path: Path) -> None:
     state, log = tmp_path / "s.sqlite", tmp_path / "log.jsonl"
     log.touch()
     word, regions = emulation_path(loaded.decomposition, seed=10, events=2500)
-    sender = threading.Thread(target=emulate, args=(loaded.decomposition, f"file:{log}"),
-                              kwargs={"word": word, "rate": 2000})
+    part = 1000
+    emulate(loaded.decomposition, f"file:{log}", word=word[:part], rate=0)
     first = _watch_process(f"file:{log}?follow=1", state, idle=30)
-    sender.start()
-    killed_at = _kill_when(first, state, 500)
-    assert killed_at < len(word)
+    killed_at = _kill_when(first, state, 400)
+    assert killed_at <= part < len(word)
+    emulate(loaded.decomposition, f"file:{log}", word=word[part:], start_seq=part, rate=0)
     second = _watch_process(f"file:{log}?follow=1", state, idle=1.5)
-    sender.join(timeout=60)
     assert second.wait(timeout=60) == 0, second.stderr.read().decode()
     s = _check_final(state, word, regions[-1])
     assert s["duplicates"] >= killed_at  # the second watcher read the whole file again
