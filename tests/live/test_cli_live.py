@@ -145,3 +145,12 @@ def test_debounce_on_a_timeless_file_warns_once(tmp_path: Path) -> None:
                           "--json")
     assert code == 0 and json.loads(out)["events"] == 2
     assert " ".join(err.split()).count("not debounced") == 1  # rich wraps long lines
+
+
+def test_serving_off_loopback_without_a_token_is_refused_before_anything_opens(
+        tmp_path: Path) -> None:
+    state = tmp_path / "s.sqlite"
+    code, _, err = _run("watch", FIG3B, "--source", f"file:{tmp_path / 'missing.jsonl'}",
+                        "--state", str(state), "--serve", "0.0.0.0:0", "--json")
+    assert code == 1 and "needs --token" in " ".join(err.split())
+    assert not state.exists() and not (tmp_path / "s.sqlite.lock").exists()

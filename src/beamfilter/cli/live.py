@@ -95,13 +95,17 @@ def watch(
 ) -> None:
     """Watch a live source: filter every event, persist it, show the state as it changes."""
     from beamfilter.io.sources import open_source, source_kind
-    from beamfilter.live.server import Dashboard, parse_bind
+    from beamfilter.live.server import Dashboard, check_access, parse_bind
     from beamfilter.live.store import Store
     from beamfilter.live.tracker import POLICIES
     from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state, run_with_view
 
     if policy not in POLICIES:
         raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")
+    dash_bind = parse_bind(serve) if serve else None
+    if dash_bind is not None:
+        # before the state file is touched or the source opened (an MQTT session, a serial port)
+        check_access(dash_bind[0], token)
     loaded = load(env)
     settings = WatcherSettings(_initial(loaded, start, initial), bounce, policy)
     kind = source_kind(source)
@@ -113,7 +117,6 @@ def watch(
         if spec.client_id is None:
             # the same state file resumes the same broker session (messages queued meanwhile)
             options["client_id"] = session_client_id(str(state.resolve()), spec.topic)
-    dash_bind = parse_bind(serve) if serve else None
     store = Store(state, synchronous="FULL" if durable else "NORMAL")
     src = open_source(source, alphabet=loaded.alphabet, charmap=charmap,
                       follow=True if follow else None,

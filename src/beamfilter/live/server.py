@@ -41,7 +41,8 @@ from beamfilter.errors import BeamfilterError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 
-__all__ = ["Dashboard", "DashboardError", "SnapshotSource", "is_loopback", "parse_bind"]
+__all__ = ["Dashboard", "DashboardError", "SnapshotSource", "check_access", "is_loopback",
+           "parse_bind"]
 
 _CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
         "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
@@ -76,6 +77,25 @@ def is_loopback(host: str) -> bool:
         return ipaddress.ip_address(host.strip("[]")).is_loopback
     except ValueError:
         return False
+
+
+def check_access(host: str, token: str | None) -> None:
+    """Refuse to serve off loopback without a token (and an empty token anywhere).
+
+    Examples
+    --------
+    >>> check_access("127.0.0.1", None); check_access("0.0.0.0", "s3cret")
+    >>> try:
+    ...     check_access("0.0.0.0", None)
+    ... except DashboardError as exc:
+    ...     print(str(exc)[:46])
+    serving the dashboard on 0.0.0.0 (not a loopba
+    """
+    if token is not None and not token:
+        raise DashboardError("--token must not be empty")
+    if not is_loopback(host) and token is None:
+        raise DashboardError(f"serving the dashboard on {host} (not a loopback address) "
+                             "needs --token; or serve on 127.0.0.1")
 
 
 def parse_bind(text: str) -> tuple[str, int]:
@@ -287,11 +307,7 @@ class Dashboard:
                  host: str = "127.0.0.1", port: int = 0, token: str | None = None,
                  title: str = "beamfilter", max_rate: float = 10.0, keepalive: float = 10.0,
                  extras: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> None:
-        if token is not None and not token:
-            raise DashboardError("--token must not be empty")
-        if not is_loopback(host) and token is None:
-            raise DashboardError(f"serving the dashboard on {host} (not a loopback address) "
-                                 "needs --token; or serve on 127.0.0.1")
+        check_access(host, token)
         self.source = source
         self.decomposition = decomposition
         self.token = token
