@@ -17,7 +17,7 @@ from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.logs import event_from_observation, format_event
+from beamfilter.io.logs import Event, event_from_observation, format_event
 from beamfilter.io.sources import Received, Source, open_source
 from beamfilter.io.words import Alphabet
 from beamfilter.live.counts import count_digits, decimal_text, format_count
@@ -379,3 +379,20 @@ def test_the_reorderer_is_not_quadratic_while_events_are_held() -> None:
     released = r.order([], now=61.0)  # the wait is over: all of them, in order, one gap
     assert [i.event.seq for i in released] == list(range(1, n)) and r.gaps == 1
     assert r.held == 0 and reads[0] <= 8 * n
+
+
+def test_an_unstorable_seq_is_a_rejection_in_the_watcher_not_a_duplicate() -> None:
+    g = example("fig3b").graph
+    items = [Received(Event("a", 1, seq=2**63, source="s"), 0.0, "message 0"),
+             Received(Event("a", -1, seq=0, source="s"), 0.0, "message 1"),
+             Received(Event("a", -1, seq=0, source="s"), 0.0, "message 2")]
+
+    class Once(Source):
+        def poll(self, timeout: float) -> list:
+            got, self.finished = ([] if self.finished else items), True
+            return got
+
+    w = Watcher(g, Once(), Store(None))
+    w.run()
+    assert (w.events, w.rejected, w.duplicates) == (1, 1, 1)
+    assert w.snapshot()["duplicates"] == w.store.counts()["duplicates"] == 1

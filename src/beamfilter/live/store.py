@@ -203,6 +203,8 @@ class Store:
             raise StateFileError(f"{self.path}: not a beamfilter state file ({exc})") from exc
         self._next_seq: dict[str, int] = {}
         self.last_rejected: list[Rejected] = []
+        #: How many events of the last :meth:`write` were copies of logged ones.
+        self.last_duplicates = 0
 
     def _check_ours(self) -> None:
         """Refuse a database that is not empty and not a beamfilter state file (its ``meta``
@@ -333,7 +335,9 @@ class Store:
 
         ``accepted`` pairs each event with the text of its observation. An event without ``seq``
         gets the next free one of its source. Afterwards :attr:`last_rejected` holds the rejected
-        inputs that were new (not already logged under the same ``replay_key``).
+        inputs that were new (not already logged under the same ``replay_key``) and
+        :attr:`last_duplicates` the number of copies; an event whose ``seq`` cannot be stored
+        (outside ``0 .. 2**63 - 1``) gets ``None`` too, but is a rejected input, not a copy.
         """
         ids: list[int | None] = []
         fresh: list[Rejected] = []
@@ -390,6 +394,7 @@ class Store:
                                      f"({exc})") from exc
             raise
         self.last_rejected = fresh
+        self.last_duplicates = duplicates
         return ids
 
     def flag(self, flags: Sequence[tuple[int, str]]) -> None:

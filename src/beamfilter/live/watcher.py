@@ -223,8 +223,7 @@ class Watcher:
         applied_at = time.time()
         with self.lock:
             for (item, text), obs, eid in zip(accepted, observations, ids, strict=True):
-                if eid is None:
-                    self.duplicates += 1
+                if eid is None:  # a copy (counted below), or rejected by the store
                     continue
                 step = self.tracker.apply(obs, eid)
                 if step.impossible:
@@ -242,6 +241,7 @@ class Watcher:
                     self.latencies.append(applied_at - (e.t if e.t is not None
                                                         else item.received))
             self.events += new
+            self.duplicates += self.store.last_duplicates
             for r in self.store.last_rejected:
                 self.rejected += r.count
                 self.latest_rejected.append({"source": r.source, "position": r.position,
