@@ -396,11 +396,12 @@ def read_events(source: str | PathLike[str] | TextIO, format: str = "auto", *,
     name: str | None
     if isinstance(source, str | PathLike):
         if str(source) == "-":
-            name, text = "<stdin>", sys.stdin.read()
+            name, data = "<stdin>", sys.stdin.buffer.read()
         else:
             path = Path(source)
             name = str(path)
-            text = path.read_text(encoding="utf-8")
+            data = path.read_bytes()
+        text = _utf8(data, name)
     else:
         name = getattr(source, "name", None)
         name = name if isinstance(name, str) else None
@@ -417,6 +418,17 @@ def read_events(source: str | PathLike[str] | TextIO, format: str = "auto", *,
     if events and all(e.seq is not None for e in events):
         events.sort(key=lambda e: e.seq if e.seq is not None else 0)
     return events
+
+
+def _utf8(data: bytes, name: str) -> str:
+    """Decode a log, or say on which line its first byte that is not UTF-8 stands."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n")
+        bad = data[exc.start : exc.start + 1].hex()
+        raise ParseError(line, f"0x{bad}", f"not UTF-8 text (byte offset {exc.start})",
+                         source=name) from None
 
 
 def event_observation(event: Event, alphabet: Alphabet, index: int) -> Observation:
@@ -465,7 +477,10 @@ def event_observation(event: Event, alphabet: Alphabet, index: int) -> Observati
 
 
 def events_to_word(events: Iterable[Event], alphabet: Alphabet) -> Word:
-    """The sensor word of a list of events (errors carry the index of the event in the list).
+    """The sensor word of a list of events.
+
+    Errors carry each event's own :attr:`Event.index` (its line in the log, or its position in a
+    word file), which is where a reader finds it even after sorting by ``seq``.
 
     Examples
     --------
@@ -475,7 +490,7 @@ def events_to_word(events: Iterable[Event], alphabet: Alphabet) -> Word:
     >>> [str(o) for o in events_to_word(read_events(log), abc)]
     ['a', 'b', "a'"]
     """
-    return tuple(event_observation(e, alphabet, i) for i, e in enumerate(events))
+    return tuple(event_observation(e, alphabet, e.index) for e in events)
 
 
 def read_word_log(source: str | PathLike[str] | TextIO, alphabet: Alphabet,

@@ -148,11 +148,20 @@ def test_event_observation_rules() -> None:
         assert (info.value.index, info.value.token) == (4, token)
 
 
-def test_events_to_word_error_is_the_event_position() -> None:
+def test_events_to_word_error_names_the_events_own_line() -> None:
+    # the line in the log is where a reader finds the event, also after sorting by seq
     events = [Event("a", 1, index=10), Event("b", index=12), Event("q", index=13)]
     with pytest.raises(ParseError) as info:
         events_to_word(events, ABC)
-    assert info.value.index == 2
+    assert info.value.index == 13
+
+
+def test_a_log_that_is_not_utf8_names_its_line(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.jsonl"
+    bad.write_bytes(b'{"label": "a", "dir": 1}\n\xff\xfe\n')
+    with pytest.raises(ParseError, match="not UTF-8") as info:
+        read_events(bad)
+    assert info.value.index == 1 and info.value.source == str(bad)
 
 
 _events = st.builds(
