@@ -603,8 +603,7 @@ class RegionFilter:
             Raise :class:`~beamfilter.errors.InconsistentWordError` for an inconsistent word
             instead of returning a run with ``consistent=False``.
         """
-        codes = encode_word(self.graph, word if isinstance(word, np.ndarray)
-                            else _observations(self.graph, word)).tolist()
+        codes = encode_word(self.graph, word).tolist()
         alphabet = self.graph.alphabet
         word_obs = tuple(alphabet[c] for c in codes)
         masks = [self.initial.mask]

@@ -44,7 +44,6 @@ from beamfilter.filters.region_filter import (
     RegionSet,
     _bits,
     _check_region,
-    _observations,
     encode_word,
 )
 from beamfilter.observation import Observation, Word
@@ -109,8 +108,7 @@ class PossibleSequences:
         self.graph = graph
         self.filter = RegionFilter(graph, initial, bounce=bounce)
         self._tables = self.filter._tables
-        self.codes: np.ndarray = encode_word(
-            graph, word if isinstance(word, np.ndarray) else _observations(graph, word))
+        self.codes: np.ndarray = encode_word(graph, word)
         self._codes: list[int] = self.codes.tolist()
         self.word: Word = tuple(graph.alphabet[c] for c in self._codes)
         tables = self._tables
