@@ -31,6 +31,17 @@ def test_validate_ok_and_bad(tmp_path: Path) -> None:
     assert "Traceback" not in res.stderr + res.stdout
 
 
+def test_validate_line_is_not_wrapped_in_a_deep_directory(tmp_path: Path) -> None:
+    # a summary piped to a file must stay one line however long the path is
+    deep = tmp_path.joinpath(*["a-rather-long-directory-name"] * 4)
+    deep.mkdir(parents=True)
+    plan = deep / "fig3b.geojson"
+    plan.write_text((EXAMPLES / "fig3b.geojson").read_text())
+    ok = run("validate", str(plan))
+    assert ok.exit_code == 0
+    assert ok.stdout.count("\n") == 1 and "8 regions, 14 intervals" in ok.stdout
+
+
 def test_missing_file_exit_1() -> None:
     res = run("regions", "does-not-exist.geojson")
     assert res.exit_code == 1 and "does not exist" in res.stderr

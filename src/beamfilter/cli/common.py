@@ -30,8 +30,9 @@ EXIT_IMPOSSIBLE = 3
 #: The environment argument every command takes first.
 ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
 
-stderr = Console(stderr=True)
-stdout = Console(highlight=False)
+# soft wrap: a line piped to a file or grep must stay one line, whatever the terminal's width
+stderr = Console(stderr=True, soft_wrap=True)
+stdout = Console(highlight=False, soft_wrap=True)
 
 
 def fail(message: str, code: int = 1) -> NoReturn:
