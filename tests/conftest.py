@@ -28,3 +28,12 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 def examples_dir() -> Path:
     """The folder of the shipped example environments."""
     return EXAMPLES
+
+
+@pytest.fixture(autouse=True)
+def _cli_console_width() -> None:
+    # Tables wrap their cells to the terminal's width, which CI does not fix; tests that read
+    # a table must see the same layout on every machine, whatever COLUMNS says.
+    from beamfilter.cli.common import stderr, stdout
+
+    stdout.width = stderr.width = 100
