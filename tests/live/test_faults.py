@@ -138,7 +138,7 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
         watcher.process(src.poll(0.05))
     assert 300 <= watcher.events < len(word)
     mosquitto.stop()  # SIGTERM: mosquitto saves the session and its queued messages
-    assert _disconnected(src)
+    assert _disconnected(src, watcher)
     time.sleep(0.5)
     mosquitto.start()
     deadline = time.monotonic() + 45
@@ -153,10 +153,11 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
     _check_final(tmp_path / "s.sqlite", word, regions[-1])
 
 
-def _disconnected(src: MqttSource, timeout: float = 10.0) -> bool:
+def _disconnected(src: MqttSource, watcher: Watcher, timeout: float = 10.0) -> bool:
+    # the source notices a lost connection while it is polled (what a watcher keeps doing)
     deadline = time.monotonic() + timeout
     while src.connected.is_set() and time.monotonic() < deadline:
-        time.sleep(0.02)
+        watcher.process(src.poll(0.02))
     return not src.connected.is_set()
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from pathlib import Path
@@ -12,7 +13,7 @@ from live_helpers import Broker, example
 
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.io.sources import open_source
-from beamfilter.io.sources.mqtt import MqttSource
+from beamfilter.io.sources.mqtt import MqttSource, parse_mqtt_url
 from beamfilter.live.emulator import emulate, emulation_path
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher
@@ -113,3 +114,46 @@ def test_watcher_started_before_the_broker_connects_later(tmp_path: Path) -> Non
     finally:
         src.close()
         broker.stop()
+
+
+def test_an_idle_source_that_is_polled_keeps_its_connection(mosquitto: Broker) -> None:
+    # the source has no network thread: its polls must send the keepalive pings, or a broker
+    # drops it after 1.5 keepalive periods without a packet (paho logs each ping it sends)
+    src = MqttSource(parse_mqtt_url(mosquitto.url("beams")), client_id="idle",
+                     clean_session=False, keepalive=1)
+    log: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: log.append(record.getMessage())  # type: ignore[method-assign]
+    logger = logging.getLogger("test-mqtt-idle")
+    logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG)
+    src.client.enable_logger(logger)
+    try:
+        assert src.wait_connected(10)
+        end = time.monotonic() + 3.5
+        while time.monotonic() < end:
+            assert src.poll(0.1) == []
+        assert src.connected.is_set()
+        assert (src.connects, src.disconnects) == (1, 0), src.last_error
+        assert sum("Sending PINGREQ" in m for m in log) >= 2
+        assert sum("Received PINGRESP" in m for m in log) >= 2
+    finally:
+        src.close()
+        logger.removeHandler(handler)
+
+
+def test_a_poll_while_the_broker_is_down_waits_and_does_not_fail(tmp_path: Path) -> None:
+    from live_helpers import MOSQUITTO
+
+    if MOSQUITTO is None:
+        pytest.skip("mosquitto is not installed")
+    broker = Broker(tmp_path)  # not started: nothing listens on its port
+    src = MqttSource(parse_mqtt_url(broker.url("beams")), reconnect_min=1, reconnect_max=1)
+    try:
+        start = time.monotonic()
+        assert src.poll(0.3) == []
+        assert 0.25 <= time.monotonic() - start < 2.0
+        assert src.last_error is not None and "cannot connect" in src.last_error
+        assert not src.connected.is_set()
+    finally:
+        src.close()

@@ -9,10 +9,19 @@ gets it again after a restart; the store's ``(source, seq)`` key makes the secon
 Publishers should put a ``seq`` in every message for that reason (the emulator does); without one
 a redelivered message cannot be recognised and is counted again.
 
-Reconnection. paho's network thread reconnects by itself with exponential backoff (from
-``reconnect_min`` up to ``reconnect_max`` seconds), also when the broker is not up yet when the
-watcher starts. After a reconnect, acknowledgements of messages received on the old connection
-are dropped (their packet ids belong to the old connection); the broker sends those messages again.
+The network. The source has no thread of its own: paho's client runs in the thread that polls
+(paho's ``loop_read``/``loop_write``/``loop_misc``). With paho's network thread, every message
+crossed the GIL between two threads several times (its socket reads and the store's statements
+each let the GIL go), and that cost more than the rest of the watcher together: the thread made
+the watcher half as fast and gave it seconds of latency on a busy machine. A consequence is that
+a source only reads, acknowledges and keeps its connection alive while it is polled, which a
+watcher does every tenth of a second.
+
+Reconnection. A lost connection is taken up again by :meth:`MqttSource.poll` with exponential
+backoff (from ``reconnect_min`` up to ``reconnect_max`` seconds), also when the broker is not up
+yet when the watcher starts. After a reconnect, acknowledgements of messages received on the old
+connection are dropped (their packet ids belong to the old connection); the broker sends those
+messages again.
 
 Bad messages (not UTF-8, not JSON, not an event) are rejected items naming the message number
 and topic; they are acknowledged too, so the broker does not send them again.
@@ -23,9 +32,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import queue
 import re
+import select
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -38,7 +48,7 @@ from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceE
 __all__ = ["MqttSource", "MqttSpec", "parse_mqtt_url", "session_client_id"]
 
 _SHOWN = 80
-_BATCH = 5000
+_BATCH = 5000  # messages per poll at most: a backlog is taken in bounded bites
 
 
 @dataclass(frozen=True)
@@ -148,6 +158,9 @@ def _fast_event(text: str, index: int) -> Event | None:
 class MqttSource(Source):
     """Subscribe to a topic and yield its messages as events.
 
+    The source is driven by the thread that polls it (see the module docstring): call
+    :meth:`poll`, :meth:`commit`, :meth:`wait_connected` and :meth:`close` from one thread.
+
     Parameters
     ----------
     spec
@@ -179,36 +192,38 @@ class MqttSource(Source):
             raise SourceError(f"{spec.name}: a persistent session (clean=0) needs a client id")
         self.client_id = cid
         self.clean_session = clean
-        self._queue: queue.SimpleQueue[tuple[int, bytes, int, int, str, float]] = (
-            queue.SimpleQueue())
+        self._inbox: list[tuple[int, bytes, int, int, str, float]] = []
         self._generation = 0
-        self._lock = threading.Lock()
         self._messages = 0
         self.connects = 0
         self.disconnects = 0
+        #: Set while connected and subscribed (other threads, such as a view, may look).
         self.connected = threading.Event()
         self.last_error: str | None = None
+        self._backoff = (float(reconnect_min), float(max(reconnect_min, reconnect_max)))
+        self._delay = self._backoff[0]
+        self._next_attempt = 0.0  # time.monotonic() of the next connection attempt
         self.client = mqtt.Client(
             mqtt.CallbackAPIVersion.VERSION2, client_id=cid, clean_session=clean,
             protocol=mqtt.MQTTv311, manual_ack=spec.qos > 0)
-        self.client.reconnect_delay_set(reconnect_min, reconnect_max)
         self.client.on_connect = self._on_connect
         self.client.on_disconnect = self._on_disconnect
         self.client.on_message = self._on_message
         self.client.on_subscribe = self._on_subscribe
+        # only records where to connect; the first poll (or wait_connected) connects
         self.client.connect_async(spec.host, spec.port, keepalive=keepalive)
-        self.client.loop_start()
+        self._attempt()
 
-    # paho's network thread ------------------------------------------------------------------
+    # paho's callbacks (run inside poll) -----------------------------------------------------
 
     def _on_connect(self, client: Any, userdata: Any, flags: Any, reason: Any,
                     properties: Any = None) -> None:
         if getattr(reason, "is_failure", False):
             self.last_error = f"connection refused: {reason}"
             return
-        with self._lock:
-            self._generation += 1
-            self.connects += 1
+        self._generation += 1
+        self.connects += 1
+        self._delay = self._backoff[0]
         client.subscribe(self.spec.topic, qos=self.spec.qos)
 
     def _on_subscribe(self, client: Any, userdata: Any, mid: Any, reason_codes: Any,
@@ -222,28 +237,66 @@ class MqttSource(Source):
     def _on_disconnect(self, client: Any, userdata: Any, flags: Any, reason: Any,
                        properties: Any = None) -> None:
         self.connected.clear()
-        with self._lock:
-            self.disconnects += 1
+        self.disconnects += 1
         self.last_error = f"disconnected: {reason}"
+        self._schedule_retry()
 
     def _on_message(self, client: Any, userdata: Any, message: Any) -> None:
-        self._queue.put((self._generation, message.payload, message.mid, message.qos,
-                         message.topic, now()))
+        self._inbox.append((self._generation, message.payload, message.mid, message.qos,
+                            message.topic, now()))
+
+    # the connection ---------------------------------------------------------------------------
+
+    def _schedule_retry(self) -> None:
+        self._next_attempt = time.monotonic() + self._delay
+        self._delay = min(2 * self._delay, self._backoff[1])
+
+    def _attempt(self) -> None:
+        """Open the connection if it is down and the backoff allows a try now."""
+        if self.client.socket() is not None or time.monotonic() < self._next_attempt:
+            return
+        try:
+            self.client.reconnect()  # TCP connect and CONNECT; CONNACK comes in a later read
+        except (OSError, ValueError) as exc:
+            self.last_error = f"cannot connect to {self.spec.host}:{self.spec.port}: {exc}"
+            self._schedule_retry()
+
+    def _pump(self, timeout: float) -> None:
+        """Wait at most ``timeout`` seconds for the broker, then read every packet already here
+        (up to a batch), send what is queued and keep the connection alive."""
+        self._attempt()
+        sock = self.client.socket()
+        if sock is None:  # down, and the next try is later: wait for it (or the timeout)
+            wait = min(timeout, self._next_attempt - time.monotonic())
+            if wait > 0:
+                time.sleep(wait)
+            return
+        writing = [sock] if self.client.want_write() else []
+        try:
+            readable = select.select([sock], writing, [], max(timeout, 0.0))[0]
+        except (OSError, ValueError):  # closed under us: paho notices it on the next read
+            readable = [sock]
+        # loop_read takes one packet per call; select says whether more are waiting
+        while readable and len(self._inbox) < _BATCH:
+            if self.client.loop_read() != 0 or self.client.socket() is not sock:
+                return  # the connection is lost: _on_disconnect scheduled the next try
+            readable = select.select([sock], [], [], 0.0)[0]
+        if self.client.want_write():
+            self.client.loop_write()
+        self.client.loop_misc()
 
     # the consumer's side ----------------------------------------------------------------------
 
     def poll(self, timeout: float) -> list[Item]:
-        try:
-            first = self._queue.get(timeout=max(timeout, 0.0))
-        except queue.Empty:
-            return []
-        out: list[Item] = [self._item(first)]
-        for _ in range(_BATCH - 1):
-            try:
-                out.append(self._item(self._queue.get_nowait()))
-            except queue.Empty:
-                break
-        return out
+        deadline = time.monotonic() + max(timeout, 0.0)
+        self._pump(0.0)
+        while not self._inbox:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return []
+            self._pump(left)
+        raw, self._inbox = self._inbox[:_BATCH], self._inbox[_BATCH:]
+        return [self._item(r) for r in raw]
 
     def _item(self, raw: tuple[int, bytes, int, int, str, float]) -> Item:
         generation, payload, mid, qos, topic, at = raw
@@ -285,14 +338,25 @@ class MqttSource(Source):
             generation, mid, qos = token
             if qos > 0 and generation == current:
                 self.client.ack(mid, qos)
+        if self.client.want_write():  # what the socket did not take at once
+            self.client.loop_write()
 
     def close(self) -> None:
-        self.client.disconnect()
-        self.client.loop_stop()
+        if self.client.socket() is not None:
+            self.client.disconnect()  # sends DISCONNECT and closes the socket
 
     def wait_connected(self, timeout: float) -> bool:
-        """Block until connected and subscribed (or ``timeout`` seconds)."""
-        return self.connected.wait(timeout)
+        """Connect and subscribe, waiting at most ``timeout`` seconds; return whether it is.
+
+        Messages that arrive meanwhile are kept for the next :meth:`poll`.
+        """
+        deadline = time.monotonic() + timeout
+        while not self.connected.is_set():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            self._pump(min(left, 0.05))
+        return True
 
     @property
     def stats(self) -> dict[str, int]:
