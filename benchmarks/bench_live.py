@@ -14,8 +14,10 @@ Rows, all in the same run:
   applied, so it includes the broker, the batching and the fsync'd commit.
 - **watcher, flat out**: the publisher sends as fast as it can; events/s is what the watcher
   sustains (first event received to last applied).
-- peer **bare paho subscriber**: the same flat-out stream into a paho client that only counts
-  messages (QoS 1, paho's automatic acknowledgement): the ceiling of Python + paho here.
+- peer **bare paho subscriber**: the same flat-out stream into a paho client used the usual way
+  (its network thread, ``loop_start``; QoS 1, paho's automatic acknowledgement) that only counts
+  messages. The watcher's source runs paho inside its polls instead, without a network thread
+  (see :mod:`beamfilter.io.sources.mqtt`), so it can come close to this while doing everything.
 - peer **SQLite only**: the same events written through the watcher's store in the same batch
   sizes, with no broker and no filter: the cost of persistence alone.
 """
@@ -309,7 +311,8 @@ def run(quick: bool = False) -> dict[str, Any]:
                  f"Watcher flat out vs the bare subscriber: "
                  f"{flat['rate'] / bare['rate']:.2f}×; vs SQLite alone: "
                  f"{flat['rate'] / sqlite['rate']:.2f}×. Mean batch {flat['batch']:.0f} events "
-                 "per commit (flat out). Flat-out latency is mostly queueing in the broker.")
+                 "per commit (flat out). Flat-out latency is the backlog waiting in the broker "
+                 "and the socket.")
     return {"markdown": "\n".join(lines), "paced": paced, "flat": flat, "bare": bare,
             "sqlite": sqlite, "goal_met": ok}
 
