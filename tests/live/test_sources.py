@@ -304,9 +304,11 @@ def test_mqtt_absurd_messages_are_rejected_not_fatal() -> None:
     src = MqttSource.__new__(MqttSource)  # no broker needed: only the message decoding runs
     src.name, src._messages = "mqtt", 0
     payloads = [b'{"label":"a","dir":1,"t":1' + b"0" * 400 + b"}", b"[" * 200_000,
-                b'{"label":"a","dir":1,"seq":9223372036854775808}', b'{"label":"a","dir":1}']
+                b'{"label":"a","dir":1,"seq":9223372036854775808}',
+                b'{"label":"a","dir":1,"source":"\\ud83d"}', b'{"label":"a","dir":1}']
     items = [src._item((1, p, k, 1, "beams", 0.0)) for k, p in enumerate(payloads)]
-    assert [type(i).__name__ for i in items] == ["Rejected"] * 3 + ["Received"]
+    assert [type(i).__name__ for i in items] == ["Rejected"] * 4 + ["Received"]
+    assert "not valid Unicode" in items[3].reason
     assert all(i.token == (1, k, 1) for k, i in enumerate(items))  # so they get acknowledged
 
 

@@ -118,12 +118,25 @@ def _big(value: int | float) -> str:
     return str(value)
 
 
+def _unicode(value: str, field: str, index: int, src: str | None) -> str:
+    """``value``, if it is text that can be stored and printed: a JSON ``"\\ud800"`` escape
+    gives a lone surrogate, which no UTF-8 file, database or terminal takes."""
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ParseError(index, json.dumps(value),
+                         f"'{field}' is not valid Unicode (a lone surrogate at character "
+                         f"{exc.start})", source=src) from None
+    return value
+
+
 def _label(value: Any, index: int, src: str | None) -> str:
     if value is None or value == "":
         raise ParseError(index, "" if value is None else str(value),
                          "event has no 'label'", source=src)
     if not isinstance(value, str):
         raise ParseError(index, json.dumps(value), "'label' must be a string", source=src)
+    _unicode(value, "label", index, src)
     label = value.strip()
     if not label or any(c.isspace() for c in label) or "'" in label or "," in label:
         raise ParseError(index, value,
@@ -207,7 +220,7 @@ def _source(value: Any, index: int, src: str | None) -> str | None:
     if value is None:
         return None
     if isinstance(value, str):
-        return value if value != "" else None
+        return _unicode(value, "source", index, src) if value != "" else None
     if isinstance(value, int | float) and not isinstance(value, bool):
         return str(value)
     raise ParseError(index, json.dumps(value), "'source' must be a string", source=src)

@@ -199,11 +199,19 @@ _HUGE = "1" + "0" * 400
     ('{"label": "a", "seq": ' + "9" * 5000 + "}", "not valid JSON"),
     ('{"label": "a", "dir": 1, "seq": 9223372036854775808}', "between 0 and 2**63 - 1"),
     ('{"label": "a", "dir": 1, "seq": -1}', "between 0 and 2**63 - 1"),
+    # a lone surrogate cannot be stored, logged or printed: bad input, not a crash later
+    ('{"label": "a", "dir": 1, "source": "door\\ud800"}', "'source' is not valid Unicode"),
+    ('{"label": "a\\udfff", "dir": 1}', "'label' is not valid Unicode"),
 ])
 def test_absurd_lines_are_parse_errors(line: str, problem: str) -> None:
     with pytest.raises(ParseError, match="position 3") as info:
         parse_event(line, 3)
     assert problem in info.value.problem
+
+
+def test_text_beyond_ascii_is_kept() -> None:
+    e = parse_event('{"label": "\u00e9", "dir": 1, "source": "porte d\u2019entr\u00e9e"}', 0)
+    assert (e.label, e.source) == ("é", "porte d’entrée")
 
 
 def test_seq_range_edges_are_kept() -> None:

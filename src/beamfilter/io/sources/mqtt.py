@@ -145,12 +145,13 @@ def _fast_event(text: str, index: int) -> Event | None:
     t = data.get("t")
     seq = data.get("seq")
     source = data.get("source")
-    if (type(label) is not str or not _SIMPLE_LABEL.fullmatch(label)
+    # ASCII text only: anything else (a lone surrogate from a "\\ud800" escape, say) needs checks
+    if (type(label) is not str or not label.isascii() or not _SIMPLE_LABEL.fullmatch(label)
             or not (d is None or (type(d) is int and d in (1, -1)))
             or not (t is None or (type(t) is float and math.isfinite(t))
                     or (type(t) is int and -_T_LIMIT < t < _T_LIMIT))
             or not (seq is None or (type(seq) is int and 0 <= seq < SEQ_LIMIT))
-            or not (source is None or (type(source) is str and source))):
+            or not (source is None or (type(source) is str and source and source.isascii()))):
         return None
     return Event(label, d, None if t is None else float(t), seq, source, index)
 
