@@ -276,7 +276,10 @@ def test_absurd_lines_are_rejected_not_fatal(tmp_path: Path) -> None:
     items = src.poll(0.1)
     rejected = [i for i in items if isinstance(i, Rejected)]
     assert [r.position for r in rejected] == ["line 0", "line 1", "line 2"]
-    assert all(r.replay_key == r.position for r in rejected)
+    # the replay key names the line in this file: its position and the file's incarnation
+    ids = {r.replay_key.partition("@")[2] for r in rejected if r.replay_key}
+    assert len(ids) == 1 and len(ids.pop()) == 10
+    assert all(r.replay_key and r.replay_key.startswith(r.position + "@") for r in rejected)
     assert [e.label for e in _events(items)] == ["a"]
 
 

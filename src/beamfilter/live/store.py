@@ -348,7 +348,7 @@ class Store:
             for item, observation in accepted:
                 e = item.event
                 # a file's line numbers are not its explicit seqs: separate key spaces
-                source = (e.source or "?") + ("#line" if item.numbered else "")
+                source = item.store_source
                 seq = e.seq if e.seq is not None else self._seq_for(source)
                 if not 0 <= seq < SEQ_LIMIT:
                     # SQLite integers are signed 64-bit: such an event cannot be logged (nor

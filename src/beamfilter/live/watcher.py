@@ -199,21 +199,21 @@ class Watcher:
                 rejected.append(Rejected(
                     event.source or self.source.name, item.position, _raw(item),
                     f"late: seq {event.seq} arrived after later events were applied", item.received,
-                    token=item.token, replay_key=_replay_key(item)))
+                    token=item.token, replay_key=item.replay_key))
                 continue
             try:
                 obs = event_observation(event, self.alphabet, event.index)
             except ParseError as exc:
                 rejected.append(Rejected(event.source or self.source.name, item.position,
                                          _raw(item), exc.problem, item.received,
-                                         token=item.token, replay_key=_replay_key(item)))
+                                         token=item.token, replay_key=item.replay_key))
                 continue
             why = self.debouncer.check(
                 event, item.received if self.source.timed_arrivals else None)
             if why is not None:
                 rejected.append(Rejected(event.source or self.source.name, item.position,
                                          _raw(item), why, item.received, token=item.token,
-                                         replay_key=_replay_key(item)))
+                                         replay_key=item.replay_key))
                 continue
             accepted.append((item, str(obs)))
             observations.append(obs)
@@ -488,17 +488,6 @@ def _latest_json(entry: Any) -> dict[str, Any]:
     return {"id": eid, "source": e.source, "seq": e.seq, "observation": text, "label": e.label,
             "dir": e.dir, "t": e.t, "received": item.received, "position": item.position,
             "flag": "impossible" if impossible else None, "possible": list(possible.ids)}
-
-
-def _replay_key(item: Received) -> str | None:
-    """What makes a rejected event the same input when it comes again (a file read again after a
-    restart, a message redelivered): its line for a numbered file line (the key the line parser
-    gives the file's unreadable lines), else its own ``seq``; ``None`` when it has neither."""
-    if item.numbered:
-        return item.position
-    if item.event.seq is not None:
-        return f"seq {item.event.seq}"
-    return None
 
 
 def _raw(item: Received) -> str:

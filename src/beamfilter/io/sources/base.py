@@ -44,9 +44,11 @@ class Received:
     ``position`` says where in the stream it was (``"line 3"``, ``"byte 17"``, ``"message 5"``);
     ``received`` is the wall-clock time it was read; ``token`` is the source's private handle for
     acknowledging it. ``numbered`` says that ``event.seq`` is not the event's own but its line
-    (token) number in a file: the store keeps such events under the source ``SOURCE#line``, apart
-    from the file's explicit seqs, so that line 0 and an event with ``"seq": 0`` are not taken for
-    one another.
+    (token) number in a file: the store keeps such events under the source ``SOURCE#line@ID``
+    (:attr:`store_source`), apart from the file's explicit seqs, so that line 0 and an event with
+    ``"seq": 0`` are not taken for one another; ``incarnation`` is the ``ID``, which tells a file
+    from the one that replaced it at the same path after a log rotation (see
+    :class:`~beamfilter.io.sources.files.FileSource`).
     """
 
     event: Event
@@ -54,6 +56,26 @@ class Received:
     position: str
     token: Any = field(default=None, compare=False)
     numbered: bool = False
+    incarnation: str = ""
+
+    @property
+    def store_source(self) -> str:
+        """The source the store keys this event under (with ``event.seq``)."""
+        source = self.event.source or "?"
+        if not self.numbered:
+            return source
+        return f"{source}#line@{self.incarnation}" if self.incarnation else f"{source}#line"
+
+    @property
+    def replay_key(self) -> str | None:
+        """What makes this event, if it is rejected, the same input when it comes again (a file
+        read again after a restart, a message redelivered): its place in its file, else its own
+        ``seq``; ``None`` when it has neither."""
+        if self.numbered:
+            return f"{self.position}@{self.incarnation}" if self.incarnation else self.position
+        if self.event.seq is not None:
+            return f"seq {self.event.seq}"
+        return None
 
 
 @dataclass(frozen=True, slots=True)

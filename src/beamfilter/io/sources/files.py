@@ -14,11 +14,26 @@ a line without ``seq`` and another line with ``"seq": 0`` are two events. A file
 (SPEC §4); a followed file is processed in the order lines appear.
 Events from standard input without a ``seq`` get one from the store (the next free number for the
 source), since a pipe cannot be told apart from the next one.
+
+Log rotation. Line numbers only name a line together with the file they are in, so a file source
+tells the files that come one after the other at the same path apart by an *incarnation* id: a
+hash of the file's device and inode numbers and of its first line that holds an event or a
+rejected input (comments, blank lines and a CSV header do not count). The id is part of the key
+of every numbered event (``SOURCE#line@ID``) and of every rejected line, so a restart that reads
+the same file again finds its lines logged, and the file that replaced it after a rotation is
+new. A followed file notices a rotation when it has read everything and the path names another
+file (``logrotate``'s default: the old one renamed, a new one created) or a shorter one
+(``copytruncate``): it reads the old file to its end (an unfinished last line counts as a line)
+and goes on with the new one from its first line. Truncated in place, a file keeps its inode, so
+if its new first line is the old one's to the byte (no ``t``, no ``seq``) its lines are taken for
+the old ones and counted as duplicates; and a file copied or edited into a new inode is a new
+incarnation. Events with a ``seq`` of their own are keyed by it and need none of this.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import os
 import queue
 import sys
@@ -225,13 +240,20 @@ class FileSource(Source):
         self.name = name or f"file:{self.path.resolve()}"
         if not follow and not self.path.exists():
             raise SourceError(f"log file {str(self.path)!r} does not exist")
-        self.parser = LineParser(self.name, format, alphabet=alphabet,
-                                 suffix_hint=self.path.name)
+        self._format, self._alphabet = format, alphabet
+        self.parser = self._new_parser()
         self.finished = False
         self._fh: BinaryIO | None = None
         self._buffer = b""
         self._lineno = 0
+        self._lines = 0
         self._bytes = 0
+        self._incarnation = ""  # set by the first line that gives an item
+        self.rotations = 0
+
+    def _new_parser(self) -> LineParser:
+        return LineParser(self.name, self._format, alphabet=self._alphabet,
+                          suffix_hint=self.path.name)
 
     def _open(self) -> bool:
         if self._fh is None:
@@ -264,31 +286,71 @@ class FileSource(Source):
             return []
         assert self._fh is not None
         chunk = self._fh.read()
-        if not chunk and not (not self.follow and self._buffer):
+        if not chunk and self.follow:
+            return self._rotate() if self._rotated() else []
+        if not chunk and not self._buffer:
             return []
         self._bytes += len(chunk)
-        data = self._buffer + chunk
-        lines = data.split(b"\n")
+        lines = (self._buffer + chunk).split(b"\n")
         if self.follow:
             self._buffer = lines.pop()  # an unfinished last line waits for its newline
         else:
             self._buffer = b""
             if lines and lines[-1] == b"":
                 lines.pop()
+        return self._lines_items(lines)
+
+    def _lines_items(self, lines: list[bytes]) -> list[Item]:
         at = now()
         out: list[Item] = []
         for raw in lines:
             n = self._lineno
             self._lineno += 1
+            self._lines += 1
             try:
                 text = raw.decode("utf-8").rstrip("\r")
             except UnicodeDecodeError as exc:
-                out.append(Rejected(self.name, f"line {n}", _shown(raw.decode("utf-8", "replace")),
-                                    f"not UTF-8 (byte {exc.start})", at,
-                                    replay_key=f"line {n}"))
-                continue
-            out.extend(self.parser.feed(text, n, at))
+                items: list[Item] = [Rejected(
+                    self.name, f"line {n}", _shown(raw.decode("utf-8", "replace")),
+                    f"not UTF-8 (byte {exc.start})", at, replay_key=f"line {n}")]
+            else:
+                items = self.parser.feed(text, n, at)
+            if items:
+                if not self._incarnation:
+                    self._incarnation = self._identify(raw.rstrip(b"\r"))
+                out.extend(_in_incarnation(i, self._incarnation) for i in items)
         return out
+
+    def _identify(self, first: bytes) -> str:
+        """The incarnation id of the open file, whose first line with an item is ``first``."""
+        assert self._fh is not None
+        opened = os.fstat(self._fh.fileno())
+        # the inode tells a new file from the old one even when their first lines are alike
+        # (logrotate's default); truncated in place, only the first line can
+        ident = f"{opened.st_dev}:{opened.st_ino}:".encode() + first
+        return hashlib.sha1(ident).hexdigest()[:10]
+
+    def _rotated(self) -> bool:
+        """Whether the path now names another file than the open one, or a shorter one."""
+        assert self._fh is not None
+        try:
+            named = os.stat(self.path)
+        except OSError:  # moved away and not created again (yet): the open file is still it
+            return False
+        opened = os.fstat(self._fh.fileno())
+        return ((named.st_dev, named.st_ino) != (opened.st_dev, opened.st_ino)
+                or named.st_size < self._fh.tell())
+
+    def _rotate(self) -> list[Item]:
+        """Finish the open file and go on with the one at the path now, from its first line."""
+        assert self._fh is not None
+        last = [self._buffer] if self._buffer.strip() else []
+        out = self._lines_items(last)  # the old file is complete: so is its last line
+        self.close()
+        self._buffer, self._lineno, self._incarnation = b"", 0, ""
+        self.parser = self._new_parser()  # a CSV header or a sniffed format belongs to one file
+        self.rotations += 1
+        return out + self._read_available()
 
     def close(self) -> None:
         if self._fh is not None:
@@ -297,7 +359,16 @@ class FileSource(Source):
 
     @property
     def stats(self) -> dict[str, int]:
-        return {"bytes": self._bytes, "lines": self._lineno}
+        return {"bytes": self._bytes, "lines": self._lines, "rotations": self.rotations}
+
+
+def _in_incarnation(item: Item, incarnation: str) -> Item:
+    """``item`` as read from the file ``incarnation``: its line-number key and replay key say so."""
+    if isinstance(item, Received):
+        return replace(item, incarnation=incarnation) if item.numbered else item
+    if item.replay_key is None:
+        return item
+    return replace(item, replay_key=f"{item.replay_key}@{incarnation}")
 
 
 def _seq_order(items: list[Item]) -> list[Item]:
