@@ -36,6 +36,28 @@ def test_same_source_and_seq_is_logged_once(tmp_path: Path) -> None:
     assert rows == [("s", 5, "a"), ("s", 6, "b"), ("other", 5, "a")]
 
 
+def test_a_seq_used_again_for_another_event_is_a_rejected_input(tmp_path: Path) -> None:
+    # a device that reboots and counts from 0 again: its new events are not replays, and must
+    # not vanish as duplicates without a word
+    store = Store(tmp_path / "s.sqlite")
+    store.bind("{}", {})
+
+    def rx(label: str, d: int, t: float) -> tuple[Received, str]:
+        return Received(Event(label, d, t, 0, "door"), t, "message 9"), label
+
+    assert store.write([rx("a", 1, 10.0)], [])[0] is not None
+    assert store.write([rx("a", 1, 10.0)], []) == [None]  # the same event again: a replay
+    assert (store.last_duplicates, store.last_rejected) == (1, [])
+    assert store.write([rx("b", -1, 99.5)], []) == [None]
+    assert store.last_duplicates == 0 and len(store.last_rejected) == 1
+    reason = store.last_rejected[0].reason
+    assert reason.startswith("seq reused: seq 0 of 'door'") and "a +1 at t=10.0" in reason
+    assert store.last_rejected[0].raw == "b -1 at t=99.5"
+    store.write([rx("b", -1, 99.5)], [])  # the same clash again (redelivered): logged once
+    assert store.counts() == {"events": 1, "rejected": 1, "duplicates": 1}
+    assert store.rejected_by_reason() == {"seq reused": 1}
+
+
 def test_assigned_seqs_continue_after_reopening(tmp_path: Path) -> None:
     path = tmp_path / "s.sqlite"
     store = Store(path)

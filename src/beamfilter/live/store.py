@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from beamfilter.errors import BeamfilterError
-from beamfilter.io.logs import SEQ_LIMIT
+from beamfilter.io.logs import SEQ_LIMIT, Event
 from beamfilter.io.sources.base import Received, Rejected
 
 __all__ = ["SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "fingerprint"]
@@ -368,9 +368,15 @@ class Store:
                     ids.append(cur.lastrowid)
                     if e.seq is not None and self._next_free(source) <= seq:
                         self._next_seq[source] = seq + 1
-                else:
-                    ids.append(None)
+                    continue
+                ids.append(None)
+                clash = self._clash(cur, source, seq, e)
+                if clash is None:
                     duplicates += 1
+                else:
+                    rejected = [*rejected, Rejected(source, item.position, _described(e), clash,
+                                                    item.received, token=item.token,
+                                                    replay_key=f"seq {seq} reused")]
             for r in rejected:
                 # a file read again after a restart brings its bad lines again: log them once
                 cur.execute(
@@ -396,6 +402,19 @@ class Store:
         self.last_rejected = fresh
         self.last_duplicates = duplicates
         return ids
+
+    def _clash(self, cur: sqlite3.Cursor, source: str, seq: int, event: Event) -> str | None:
+        """``None`` when the event logged under ``(source, seq)`` is ``event`` again (a replay);
+        else why ``event`` is not: the source used the seq for another event, as a device does
+        that restarts its numbering after a reboot. Such an event is a rejected input, not a
+        silent duplicate, so that a user sees it."""
+        row = cur.execute("SELECT label, dir, t FROM events WHERE source = ? AND seq = ?",
+                          (source, seq)).fetchone()
+        if row is None or (row[0], row[1], row[2]) == (event.label, event.dir, event.t):
+            return None
+        stored = _described(Event(row[0], row[1], row[2]))
+        return (f"seq reused: seq {seq} of {source!r} is logged for another event ({stored}); "
+                "a device that restarts its numbering needs a new source name")
 
     def flag(self, flags: Sequence[tuple[int, str]]) -> None:
         """Set ``events.flag`` for ``(id, flag)`` pairs (flags are recomputed on replay)."""
@@ -488,3 +507,9 @@ class Store:
             assert self._lock_fd is not None
             os.close(self._lock_fd)  # closing the descriptor drops the lock
             self._lock_fd = None
+
+
+def _described(event: Event) -> str:
+    """``a +1 at t=3.5``: an event in a few characters, for reasons and raw columns."""
+    sign = "" if event.dir is None else (" +1" if event.dir == 1 else " -1")
+    return f"{event.label}{sign}" + ("" if event.t is None else f" at t={event.t}")
