@@ -93,6 +93,26 @@ def test_a_truncated_log_is_read_again_from_its_first_line(tmp_path: Path) -> No
     watcher.store.close()
 
 
+def test_a_log_truncated_to_the_same_first_line_shows_as_lines_reused(tmp_path: Path) -> None:
+    # the documented limit: same inode, same first line (no seq, no t) is the same incarnation;
+    # the lines that differ from the old ones must show, not vanish as duplicates
+    loaded = example("fig3b")
+    log, state = tmp_path / "beams.jsonl", tmp_path / "s.sqlite"
+    a, b = '{"label": "a", "dir": 1}\n', '{"label": "b"}\n'
+    log.write_text(a + b + a)
+    src = FileSource(log, follow=True)
+    watcher = Watcher(loaded.graph, src, Store(state))
+    _drain(watcher, 3)
+    log.open("w").close()
+    watcher.process(src.poll(0.1))
+    log.write_text(a + '{"label": "c"}\n')
+    _drain(watcher, 4, timeout=0.5)
+    snap = watcher.snapshot()
+    assert (snap["events"], snap["duplicates"], snap["rejected"]) == (3, 1, 1)
+    assert watcher.store.rejected_by_reason() == {"line reused": 1}
+    watcher.store.close()
+
+
 def _keys(path: Path) -> set[tuple[str, int | None]]:
     items = FileSource(path, name="file:beams").poll(0.1)
     return {(i.store_source, i.event.seq) for i in items if isinstance(i, Received)}

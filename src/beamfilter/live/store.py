@@ -370,7 +370,7 @@ class Store:
                         self._next_seq[source] = seq + 1
                     continue
                 ids.append(None)
-                clash = self._clash(cur, source, seq, e)
+                clash = self._clash(cur, source, seq, e, numbered=item.numbered)
                 if clash is None:
                     duplicates += 1
                 else:
@@ -403,16 +403,21 @@ class Store:
         self.last_duplicates = duplicates
         return ids
 
-    def _clash(self, cur: sqlite3.Cursor, source: str, seq: int, event: Event) -> str | None:
+    def _clash(self, cur: sqlite3.Cursor, source: str, seq: int, event: Event, *,
+               numbered: bool) -> str | None:
         """``None`` when the event logged under ``(source, seq)`` is ``event`` again (a replay);
         else why ``event`` is not: the source used the seq for another event, as a device does
-        that restarts its numbering after a reboot. Such an event is a rejected input, not a
-        silent duplicate, so that a user sees it."""
+        that restarts its numbering after a reboot (or a file rewritten in place, for line
+        numbers). Such an event is a rejected input, not a silent duplicate, so that a user
+        sees it."""
         row = cur.execute("SELECT label, dir, t FROM events WHERE source = ? AND seq = ?",
                           (source, seq)).fetchone()
         if row is None or (row[0], row[1], row[2]) == (event.label, event.dir, event.t):
             return None
         stored = _described(Event(row[0], row[1], row[2]))
+        if numbered:
+            return (f"line reused: line (or token) {seq} of {source!r} is logged for another event "
+                    f"({stored}); was the file rewritten in place? Give its events a seq")
         return (f"seq reused: seq {seq} of {source!r} is logged for another event ({stored}); "
                 "a device that restarts its numbering needs a new source name")
 

@@ -25,9 +25,11 @@ new. A followed file notices a rotation when it has read everything and the path
 file (``logrotate``'s default: the old one renamed, a new one created) or a shorter one
 (``copytruncate``): it reads the old file to its end (an unfinished last line counts as a line)
 and goes on with the new one from its first line. Truncated in place, a file keeps its inode, so
-if its new first line is the old one's to the byte (no ``t``, no ``seq``) its lines are taken for
-the old ones and counted as duplicates; and a file copied or edited into a new inode is a new
-incarnation. Events with a ``seq`` of their own are keyed by it and need none of this.
+if its new first line is the old one's to the byte (no ``t``, no ``seq``) it is taken for the old
+file: its lines alike to the old ones count as duplicates and the others are rejected as ``line
+reused`` (see :meth:`~beamfilter.live.store.Store.write`); and a file copied or edited into a new
+inode is a new incarnation. Events with a ``seq`` of their own are keyed by it and need none of
+this.
 """
 
 from __future__ import annotations

@@ -201,7 +201,9 @@ class MqttSource(Source):
         #: Set while connected and subscribed (other threads, such as a view, may look).
         self.connected = threading.Event()
         self.last_error: str | None = None
-        self._backoff = (float(reconnect_min), float(max(reconnect_min, reconnect_max)))
+        # at least a tenth of a second between tries: a zero minimum would spin on a dead broker
+        low = max(float(reconnect_min), 0.1)
+        self._backoff = (low, max(low, float(reconnect_max)))
         self._delay = self._backoff[0]
         self._next_attempt = 0.0  # time.monotonic() of the next connection attempt
         self.client = mqtt.Client(
