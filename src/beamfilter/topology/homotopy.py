@@ -610,7 +610,7 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     from shapely.geometry import LineString, Point
 
     from beamfilter.geometry.sample_paths import TOP_CLEARANCE
-    from beamfilter.simulate import CLEARANCE
+    from beamfilter.simulate import CLEARANCE, PathError, polyline_crossings
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     w = _as_word(klass)
@@ -621,20 +621,30 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     room = float(env.free_space.boundary.distance(Point(x0)))
     clearance = min(TOP_CLEARANCE * env.diameter, room / 2)
     lowest = min(CLEARANCE * env.tolerance, clearance)
+    fallback: tuple[Point2, ...] | None = None
     while clearance >= lowest:
         cut = _CutSpace.shrunk(d, b, clearance, x0)
         if cut is not None:
             home = cut.piece_of(x0)
             try:
-                loop = cut.loop(home, x0, w)
+                loop = cut.off_beams(cut.loop(home, x0, w))
             except _NoLoopFound:
                 pass
             else:
                 if crossing_word(b, loop) != w or (  # pragma: no cover - guards the construction
                         len(loop) > 1 and not env.free_space.contains(LineString(loop))):
                     raise HomotopySetError(f"could not draw a loop of class {w}")
-                return loop
+                try:
+                    polyline_crossings(d, loop)
+                except PathError:
+                    # the loop touches a beam end or runs too close along a beam, so it reads
+                    # no clear sensor word: another clearance draws it elsewhere
+                    fallback = fallback or loop
+                else:
+                    return loop
         clearance /= 2
+    if fallback is not None:  # a loop of the class in X all the same
+        return fallback
     raise HomotopySetError(
         f"found no loop of class {w} from the basepoint within the search limits (the free "
         "space cut along the imaginary rays is too intricate here, or its passages too narrow)")
@@ -761,6 +771,36 @@ class _CutSpace:
         except PathError:
             return None
         return east, west, int(pe[0]), int(pw[0])
+
+    def off_beams(self, loop: Sequence[Point2]) -> tuple[Point2, ...]:
+        """``loop`` with every vertex that lies on a beam (within twice the environment's
+        tolerance) moved a little off it, inside the shrunk space: shortest paths bend at corners
+        of the pieces, and a beam through such a corner would put a vertex on it, where a path
+        reads no clear sensor word (the simulator refuses it)."""
+        import math
+
+        import shapely
+
+        tree = self.d.interval_tree
+        margin = 2 * self.d.environment.tolerance
+
+        def near_beam(p: Point2) -> bool:
+            return bool(len(tree.query(shapely.Point(p), predicate="dwithin", distance=margin)))
+
+        out = list(loop)
+        for k in range(1, len(out) - 1):
+            if not near_beam(out[k]):
+                continue
+            a, (vx, vy), b = out[k - 1], out[k], out[k + 1]
+            for r in (2 * margin, 4 * margin, 8 * margin, 16 * margin):
+                moved = [(vx + r * math.cos(t), vy + r * math.sin(t))
+                         for t in (i * math.pi / 8 for i in range(16))]
+                fits = [q for q in moved if not near_beam(q)
+                        and self.free.covers(shapely.LineString([a, q, b]))]
+                if fits:
+                    out[k] = fits[0]
+                    break
+        return tuple(out)
 
     def path(self, piece: int, a: Point2, b: Point2) -> list[Point2]:
         """A shortest path from ``a`` to ``b`` inside one piece."""

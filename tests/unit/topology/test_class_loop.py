@@ -88,3 +88,17 @@ def test_class_loop_near_the_wall_keeps_half_the_basepoints_room() -> None:
     _check(g, FreeWord.parse("o1 o2"), loop)
     assert _clearance(g.decomposition.environment, loop) >= 0.95 * 0.01
     assert math.isclose(loop[0][1], 0.02) and loop[0] == loop[-1]
+
+
+def test_a_loop_bending_at_a_corner_on_a_beam_is_moved_off_it() -> None:
+    # found by the property test: a shortest path inside a piece bent at a corner that a beam
+    # (b3) passes through, so a vertex of the loop lay on the beam and the simulator refused it
+    import numpy as np
+
+    from beamfilter.simulate import random_free_point
+    from beamfilter.testing import random_environment
+
+    env = random_environment(0, "general", bounded=False, max_obstacles=4, max_beams=7)
+    g = region_graph(decompose(env))
+    x0 = random_free_point(g.decomposition, np.random.default_rng(1))
+    _check(g, FreeWord.from_letters([("o1", 1)]), class_loop(g, "o1", x0))
