@@ -135,6 +135,30 @@ def test_source_specifications() -> None:
                       ("mqtt://h/t?qos=2", "qos"), ("mqtt://h/t?foo=1", "unknown option")]:
         with pytest.raises(SourceError, match=what):
             parse_mqtt_url(bad)
+    assert parse_mqtt_url("mqtt://[::1]/t").name == "mqtt://[::1]:1883/t"
+
+
+def test_mqtt_credentials_and_tls_in_the_url(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("BEAMFILTER_MQTT_PASSWORD", raising=False)
+    spec = parse_mqtt_url("mqtts://door:p%40ss@broker.lan/beams?ca=/etc/ca.pem&insecure=1")
+    assert (spec.username, spec.password, spec.tls, spec.port, spec.ca, spec.insecure) == (
+        "door", "p@ss", True, 8883, "/etc/ca.pem", True)
+    assert spec.name == "mqtts://broker.lan:8883/beams" and "p@ss" not in repr(spec)
+    assert parse_mqtt_url("mqtt://door@h/t").password is None
+    monkeypatch.setenv("BEAMFILTER_MQTT_PASSWORD", "from-env")
+    assert parse_mqtt_url("mqtt://door@h/t").password == "from-env"
+    assert parse_mqtt_url("mqtt://door:given@h/t").password == "given"
+    assert source_kind("mqtts://h/t") == "mqtt"
+    # errors show the URL without its password
+    for bad, what in [("mqtt://door:hunter2@h/t?qos=7", "qos"),
+                      ("mqtt://door:hunter2@h/t?ca=x.pem", "TLS options"),
+                      ("mqtt://:hunter2@h/t", "no user name")]:
+        with pytest.raises(SourceError, match=what) as info:
+            parse_mqtt_url(bad)
+        assert "hunter2" not in str(info.value)
+
+
+def test_serial_specifications() -> None:
     assert split_serial_url("/dev/ttyUSB0?baud=115200") == ("/dev/ttyUSB0", {"baudrate": 115200})
     with pytest.raises(SourceError, match="baud"):
         split_serial_url("/dev/ttyUSB0?baud=fast")

@@ -53,7 +53,8 @@ def _initial(loaded: Loaded, start: str | None, initial: str | None) -> tuple[st
 def watch(
     env: str = ENV,
     source: str = typer.Option(..., "--source", "-s",
-                               help="mqtt://HOST:PORT/TOPIC, serial:URL, file:PATH or -."),
+                               help="mqtt[s]://[USER@]HOST:PORT/TOPIC, serial:URL, file:PATH "
+                                    "or -."),
     state: Path | None = typer.Option(None, "--state",
                                       help="SQLite state file (created when missing)."),
     serve: str | None = typer.Option(None, "--serve",
@@ -134,8 +135,9 @@ def watch(
                               if basepoint else None)
     if kind == "mqtt" and not src.wait_connected(3.0):  # type: ignore[attr-defined]
         why = getattr(src, "last_error", None) or "no answer"
-        stderr.print(f"warning: {source}: not connected to the broker yet ({why}); "
-                     "retrying in the background")
+        # src.name: the URL without its password
+        stderr.print(f"warning: {src.name}: not connected to the broker yet ({why}); "
+                     "retrying while it watches")
     try:
         watcher = Watcher(loaded.graph, src, store, settings=settings,
                           debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
@@ -225,7 +227,8 @@ def state_cmd(
 def emulate(
     env: str = ENV,
     to: str = typer.Option(..., "--to", help="serial:URL, a pyserial URL, pty, "
-                                             "mqtt://HOST:PORT/TOPIC, file:PATH or -."),
+                                             "mqtt[s]://[USER@]HOST:PORT/TOPIC, file:PATH "
+                                             "or -."),
     steps: int = typer.Option(40, min=1, help="Segments of the simulated path."),
     events: int | None = typer.Option(None, min=0,
                                       help="Exactly this many crossings (a loop, repeated)."),

@@ -10,7 +10,8 @@ repeated to any length and stays a valid path). Its crossings are sent, at a cho
 ``pty``                    a new pseudo-terminal pair; the slave's path is announced and the
                            watcher opens it as ``serial:/dev/pts/N``
 ``mqtt://HOST:PORT/TOPIC`` one JSON message per crossing (SPEC §4), QoS 1, with ``seq`` and
-                           ``t`` (the send time, so a watcher can measure latency)
+                           ``t`` (the send time, so a watcher can measure latency);
+                           ``mqtts://`` and ``USER:PASSWORD@`` as for the MQTT source
 ``file:PATH``              JSON Lines appended to a file, flushed per event
 ``-``                      JSON Lines on standard output
 =========================  ===================================================================
@@ -266,7 +267,7 @@ def emulate(d: Decomposition, to: str | Any, *, steps: int = 40, seed: int | Non
             pair.drain(timeout)
         finally:
             pair.close()
-    elif to.startswith("mqtt://"):
+    elif to.startswith(("mqtt://", "mqtts://")):
         sent, noise = _send_mqtt(to, word, alphabet, rate, source_name, start_seq, qos, stop,
                                  timeout), 0
     elif to.startswith("file:") or to == "-":
@@ -341,8 +342,9 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
 
     spec = parse_mqtt_url(to)
     if any(c in spec.topic for c in "+#"):
-        raise EmulatorError(f"{to}: cannot publish to a wildcard topic")
+        raise EmulatorError(f"{spec.name}: cannot publish to a wildcard topic")
     client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, protocol=mqtt.MQTTv311)
+    spec.configure(client)
     client.max_inflight_messages_set(1000)
     client.max_queued_messages_set(0)
     connected = threading.Event()
@@ -356,13 +358,23 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
             done[0] += 1
             acked.notify_all()
 
-    client.on_connect = lambda *a, **k: connected.set()
+    refused: list[str] = []
+
+    def on_connect(client: Any, userdata: Any, flags: Any, reason: Any,
+                   properties: Any = None) -> None:
+        if getattr(reason, "is_failure", False):
+            refused.append(str(reason))  # bad user name or password, not authorised
+        connected.set()
+
+    client.on_connect = on_connect
     client.on_publish = on_publish
     client.connect_async(spec.host, spec.port, keepalive=30)
     client.loop_start()
     try:
         if not connected.wait(timeout):
-            raise EmulatorError(f"{to}: no connection to the broker within {timeout:g} s")
+            raise EmulatorError(f"{spec.name}: no connection to the broker within {timeout:g} s")
+        if refused:
+            raise EmulatorError(f"{spec.name}: the broker refused the connection ({refused[0]})")
         pacer = _Pacer(rate, stop)
         sent = 0
         for k, o in enumerate(word):
@@ -374,8 +386,8 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
         if qos > 0:
             with acked:
                 if not acked.wait_for(lambda: done[0] >= sent, timeout):
-                    raise EmulatorError(f"{to}: the broker took {done[0]} of {sent} messages "
-                                        f"within {timeout:g} s")
+                    raise EmulatorError(f"{spec.name}: the broker took {done[0]} of {sent} "
+                                        f"messages within {timeout:g} s")
         return sent
     finally:
         client.disconnect()

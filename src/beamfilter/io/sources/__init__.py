@@ -4,7 +4,9 @@
 
 =============================  ==============================================================
 ``mqtt://HOST:PORT/TOPIC``     an MQTT topic, one JSON event per message (options ``?qos=0|1``,
-                               ``client_id=``, ``clean=0|1``); see :mod:`.mqtt`
+                               ``client_id=``, ``clean=0|1``; ``mqtts://`` for TLS, with
+                               ``ca=``, ``insecure=1``; ``USER:PASSWORD@`` before the host);
+                               see :mod:`.mqtt`
 ``serial:URL``                 a serial port through pyserial's ``serial_for_url``:
                                ``serial:/dev/ttyUSB0?baud=9600``, ``serial:loop://``,
                                ``serial:socket://127.0.0.1:7000``; one character per crossing,
@@ -57,7 +59,7 @@ def source_kind(spec: str) -> str:
     """
     if spec == "-":
         return "stdin"
-    if spec.startswith("mqtt://"):
+    if spec.startswith(("mqtt://", "mqtts://")):
         return "mqtt"
     if spec.startswith("serial:"):
         return "serial"

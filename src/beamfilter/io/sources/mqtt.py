@@ -32,12 +32,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import re
 import select
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import parse_qs, unquote
 
@@ -51,9 +52,20 @@ _SHOWN = 80
 _BATCH = 5000  # messages per poll at most: a backlog is taken in bounded bites
 
 
+#: Where a password comes from when the URL names a user but no password (a password in a URL
+#: shows in ``ps`` and in shell histories).
+PASSWORD_ENV = "BEAMFILTER_MQTT_PASSWORD"
+
+_OPTIONS = ("qos", "client_id", "clean", "ca", "insecure")
+
+
 @dataclass(frozen=True)
 class MqttSpec:
-    """The parts of ``mqtt://HOST:PORT/TOPIC?qos=1&client_id=ID&clean=0``."""
+    """The parts of ``mqtt[s]://[USER[:PASSWORD]@]HOST[:PORT]/TOPIC?qos=1&client_id=ID&clean=0``.
+
+    ``tls`` is true for ``mqtts://``; ``ca`` is a CA certificate file to trust instead of the
+    system's; ``insecure`` skips the check that the broker's certificate names ``host``.
+    """
 
     host: str
     port: int
@@ -61,54 +73,128 @@ class MqttSpec:
     qos: int = 1
     client_id: str | None = None
     clean_session: bool | None = None
+    username: str | None = None
+    password: str | None = field(default=None, repr=False)  # never printed
+    tls: bool = False
+    ca: str | None = None
+    insecure: bool = False
 
     @property
     def name(self) -> str:
-        return f"mqtt://{self.host}:{self.port}/{self.topic}"
+        """The URL without credentials and options: the source name of its events."""
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"{'mqtts' if self.tls else 'mqtt'}://{host}:{self.port}/{self.topic}"
+
+    def configure(self, client: Any) -> None:
+        """Give a paho client the credentials and TLS settings of this URL."""
+        if self.username is not None:
+            client.username_pw_set(self.username, self.password)
+        if self.tls:
+            import ssl
+
+            try:
+                client.tls_set(ca_certs=self.ca, cert_reqs=ssl.CERT_REQUIRED)
+            except (OSError, ssl.SSLError) as exc:
+                raise SourceError(f"{self.name}: cannot use CA file {self.ca!r} ({exc})") from None
+            client.tls_insecure_set(self.insecure)
 
 
 def parse_mqtt_url(url: str) -> MqttSpec:
-    """Read an ``mqtt://`` URL. The topic is everything after the first ``/`` (wildcards ``+`` and
-    ``#`` allowed, ``%23`` too); the port defaults to 1883.
+    """Read an ``mqtt://`` or ``mqtts://`` (TLS) URL.
+
+    The topic is everything after the first ``/`` (wildcards ``+`` and ``#`` allowed, ``%23``
+    too); the port defaults to 1883 (8883 for ``mqtts``). A user with no password in the URL
+    takes it from the environment variable ``BEAMFILTER_MQTT_PASSWORD`` when it is set. Error
+    messages show the URL without its password.
 
     Examples
     --------
     >>> spec = parse_mqtt_url("mqtt://127.0.0.1:1884/beams/#?qos=0")
     >>> spec.host, spec.port, spec.topic, spec.qos
     ('127.0.0.1', 1884, 'beams/#', 0)
+    >>> spec = parse_mqtt_url("mqtts://door:s3cret@broker.lan/beams?ca=/etc/ca.pem")
+    >>> spec.name, spec.username, spec.tls, spec.ca, "s3cret" in repr(spec)
+    ('mqtts://broker.lan:8883/beams', 'door', True, '/etc/ca.pem', False)
     """
-    if not url.startswith("mqtt://"):
-        raise SourceError(f"{url!r} is not an mqtt:// URL")
-    rest = url[len("mqtt://"):]
-    hostport, slash, tail = rest.partition("/")
+    scheme, sep, rest = url.partition("://")
+    if not sep or scheme not in ("mqtt", "mqtts"):
+        raise SourceError(f"{_redacted(url)!r} is not an mqtt:// or mqtts:// URL")
+    shown = _redacted(url)
+    authority, slash, tail = rest.partition("/")
     topic, _, query = tail.partition("?")
     topic = unquote(topic)
     if not slash or not topic:
-        raise SourceError(f"{url}: no topic (expected mqtt://HOST:PORT/TOPIC)")
-    host, colon, port_text = hostport.rpartition(":")
-    if not colon:
-        host, port_text = hostport, "1883"
-    host = host.strip("[]")
+        raise SourceError(f"{shown}: no topic (expected {scheme}://HOST:PORT/TOPIC)")
+    userinfo, at, hostport = authority.rpartition("@")
+    username = password = None
+    if at:
+        user, colon, secret = userinfo.partition(":")
+        username = unquote(user)
+        password = unquote(secret) if colon else os.environ.get(PASSWORD_ENV)
+        if not username:
+            raise SourceError(f"{shown}: no user name before '@'")
+    default_port = "8883" if scheme == "mqtts" else "1883"
+    if hostport.startswith("["):  # an IPv6 address: [::1] or [::1]:1883
+        host, _, after = hostport[1:].partition("]")
+        port_text = after[1:] if after.startswith(":") else (after or default_port)
+    else:
+        host, colon, port_text = hostport.rpartition(":")
+        if not colon:
+            host, port_text = hostport, default_port
     if not host:
-        raise SourceError(f"{url}: no host (expected mqtt://HOST:PORT/TOPIC)")
+        raise SourceError(f"{shown}: no host (expected {scheme}://HOST:PORT/TOPIC)")
     try:
         port = int(port_text)
     except ValueError:
-        raise SourceError(f"{url}: port must be a number, got {port_text!r}") from None
+        raise SourceError(f"{shown}: port must be a number, got {port_text!r}") from None
     opts = {k: v[-1] for k, v in parse_qs(query, keep_blank_values=True).items()}
-    unknown = set(opts) - {"qos", "client_id", "clean"}
+    unknown = set(opts) - set(_OPTIONS)
     if unknown:
-        raise SourceError(f"{url}: unknown option(s) {', '.join(sorted(unknown))} "
-                          "(known: qos, client_id, clean)")
+        raise SourceError(f"{shown}: unknown option(s) {', '.join(sorted(unknown))} "
+                          f"(known: {', '.join(_OPTIONS)})")
+    if scheme == "mqtt" and ("ca" in opts or "insecure" in opts):
+        raise SourceError(f"{shown}: 'ca' and 'insecure' are TLS options: use mqtts://")
     qos = 1
     if "qos" in opts:
         if opts["qos"] not in ("0", "1"):
-            raise SourceError(f"{url}: qos must be 0 or 1, got {opts['qos']!r}")
+            raise SourceError(f"{shown}: qos must be 0 or 1, got {opts['qos']!r}")
         qos = int(opts["qos"])
     clean = None
     if "clean" in opts:
-        clean = opts["clean"].lower() in ("1", "true", "yes")
-    return MqttSpec(host, port, topic, qos, opts.get("client_id") or None, clean)
+        clean = _flag(opts["clean"])
+    return MqttSpec(host, port, topic, qos, opts.get("client_id") or None, clean,
+                    username=username, password=password, tls=scheme == "mqtts",
+                    ca=opts.get("ca") or None, insecure=_flag(opts.get("insecure", "0")))
+
+
+def _flag(text: str) -> bool:
+    return text.lower() in ("1", "true", "yes")
+
+
+def _redacted(url: str) -> str:
+    """``url`` with the password, if any, replaced by ``***``.
+
+    Examples
+    --------
+    >>> _redacted("mqtt://door:s3cret@h/t")
+    'mqtt://door:***@h/t'
+    """
+    return re.sub(r"^([a-z]+://[^/@:]*):[^/@]*@", r"\1:***@", url)
+
+
+def _waiting(sock: Any, writing: list[Any], timeout: float) -> bool:
+    """Whether bytes from the broker wait to be read, after waiting up to ``timeout`` seconds.
+
+    TLS decrypts whole records, so bytes may wait inside the TLS socket while the raw socket has
+    none; select does not see those (paho's own loop asks ``pending()`` for the same reason).
+    """
+    pending = getattr(sock, "pending", None)
+    if pending is not None and pending() > 0:
+        return True
+    try:
+        return bool(select.select([sock], writing, [], max(timeout, 0.0))[0])
+    except (OSError, ValueError):  # closed under us: paho notices it on the next read
+        return True
 
 
 def session_client_id(state_path: str, topic: str) -> str:
@@ -206,9 +292,11 @@ class MqttSource(Source):
         self._backoff = (low, max(low, float(reconnect_max)))
         self._delay = self._backoff[0]
         self._next_attempt = 0.0  # time.monotonic() of the next connection attempt
+        self._refused = False  # the broker said no to the last CONNECT
         self.client = mqtt.Client(
             mqtt.CallbackAPIVersion.VERSION2, client_id=cid, clean_session=clean,
             protocol=mqtt.MQTTv311, manual_ack=spec.qos > 0)
+        spec.configure(self.client)
         self.client.on_connect = self._on_connect
         self.client.on_disconnect = self._on_disconnect
         self.client.on_message = self._on_message
@@ -222,7 +310,8 @@ class MqttSource(Source):
     def _on_connect(self, client: Any, userdata: Any, flags: Any, reason: Any,
                     properties: Any = None) -> None:
         if getattr(reason, "is_failure", False):
-            self.last_error = f"connection refused: {reason}"
+            self.last_error = f"connection refused: {reason}"  # bad password, not authorised
+            self._refused = True
             return
         self._generation += 1
         self.connects += 1
@@ -241,7 +330,8 @@ class MqttSource(Source):
                        properties: Any = None) -> None:
         self.connected.clear()
         self.disconnects += 1
-        self.last_error = f"disconnected: {reason}"
+        if not self._refused:  # the refusal says more than the disconnection that follows it
+            self.last_error = f"disconnected: {reason}"
         self._schedule_retry()
 
     def _on_message(self, client: Any, userdata: Any, message: Any) -> None:
@@ -258,6 +348,7 @@ class MqttSource(Source):
         """Open the connection if it is down and the backoff allows a try now."""
         if self.client.socket() is not None or time.monotonic() < self._next_attempt:
             return
+        self._refused = False
         try:
             self.client.reconnect()  # TCP connect and CONNECT; CONNACK comes in a later read
         except (OSError, ValueError) as exc:
@@ -275,15 +366,12 @@ class MqttSource(Source):
                 time.sleep(wait)
             return
         writing = [sock] if self.client.want_write() else []
-        try:
-            readable = select.select([sock], writing, [], max(timeout, 0.0))[0]
-        except (OSError, ValueError):  # closed under us: paho notices it on the next read
-            readable = [sock]
+        readable = _waiting(sock, writing, timeout)
         # loop_read takes one packet per call; select says whether more are waiting
         while readable and len(self._inbox) < _BATCH:
             if self.client.loop_read() != 0 or self.client.socket() is not sock:
                 return  # the connection is lost: _on_disconnect scheduled the next try
-            readable = select.select([sock], [], [], 0.0)[0]
+            readable = _waiting(sock, [], 0.0)
         if self.client.want_write():
             self.client.loop_write()
         self.client.loop_misc()
