@@ -19,7 +19,12 @@ settings.register_profile(
 settings.register_profile(
     "ci", max_examples=40, deadline=None, derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-settings.load_profile("ci" if os.environ.get("CI") else "default")
+# A long hunt for counterexamples, when a change touches the geometry: BEAMFILTER_HYPOTHESIS=stress
+settings.register_profile(
+    "stress", max_examples=400, deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+settings.load_profile(os.environ.get("BEAMFILTER_HYPOTHESIS")
+                      or ("ci" if os.environ.get("CI") else "default"))
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
