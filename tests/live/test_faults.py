@@ -139,6 +139,7 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
     assert 300 <= watcher.events < len(word)
     mosquitto.stop()  # SIGTERM: mosquitto saves the session and its queued messages
     assert _disconnected(src, watcher)
+    assert watcher.snapshot()["source_status"].startswith("not connected (disconnected")
     time.sleep(0.5)
     mosquitto.start()
     deadline = time.monotonic() + 45
@@ -146,6 +147,7 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
         watcher.process(src.poll(0.1))
     sender.join(timeout=60)
     assert watcher.reorderer.gaps == 0 and watcher.reorderer.held == 0
+    assert watcher.snapshot()["source_status"] == "connected"
     src.close()
     assert src.connects >= 2 and src.disconnects >= 1
     watcher.checkpoint()

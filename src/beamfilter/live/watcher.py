@@ -326,6 +326,7 @@ class Watcher:
                 "version": self.version,
                 "source": self.source.name,
                 "source_stats": dict(self.source.stats),
+                "source_status": self.source.status,
                 "finished": self.source.finished,
                 "events": self.events,
                 "rejected": self.rejected,
@@ -555,7 +556,10 @@ def render(snap: dict[str, Any], *, title: str = "beamfilter watch") -> Any:
     head = Table.grid(padding=(0, 2))
     head.add_column(style="bold")
     head.add_column()
-    head.add_row("source", snap["source"] + ("  (finished)" if snap["finished"] else ""))
+    status = snap.get("source_status")
+    head.add_row("source", Text(snap["source"] + ("  (finished)" if snap["finished"] else ""))
+                 + (Text("") if status is None else
+                    Text(f"  {status}", style="green" if status == "connected" else "bold red")))
     head.add_row("possible regions", regions)
     head.add_row("possible sequences", snap["sequences_text"] +
                  ("" if not snap["segment_start"] else

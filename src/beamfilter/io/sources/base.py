@@ -131,6 +131,11 @@ class Source:
         """Counters of the source itself (bytes read, messages, reconnects, ...)."""
         return {}
 
+    @property
+    def status(self) -> str | None:
+        """A few words on the connection, for sources that have one (``None``: nothing to say)."""
+        return None
+
     def __enter__(self) -> Source:
         return self
 

@@ -453,3 +453,9 @@ class MqttSource(Source):
     def stats(self) -> dict[str, int]:
         return {"messages": self._messages, "connects": self.connects,
                 "disconnects": self.disconnects}
+
+    @property
+    def status(self) -> str:
+        if self.connected.is_set():
+            return "connected"
+        return f"not connected ({self.last_error or 'connecting'}); retrying"

@@ -25,7 +25,8 @@
 
   function render(s) {
     text($("title"), s.title || "beamfilter");
-    text($("source"), s.source + (s.finished ? " (finished)" : ""));
+    text($("source"), s.source + (s.finished ? " (finished)" : "") +
+      (s.source_status ? " · " + s.source_status : ""));
     highlight(s.possible);
     const chips = $("possible");
     chips.replaceChildren();
