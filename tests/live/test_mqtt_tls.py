@@ -112,3 +112,11 @@ def test_the_cli_never_prints_the_password(tls_broker: TlsBroker, tmp_path: Path
     assert res.exit_code == 0, res.stderr
     assert "not connected to the broker yet" in res.stderr and "refused" in res.stderr
     assert "not-the-password" not in res.stderr + res.stdout
+
+
+def test_the_emulator_reports_a_refused_login(tls_broker: TlsBroker) -> None:
+    res = CliRunner().invoke(app, [
+        "emulate", str(Path(__file__).resolve().parents[2] / "examples" / "fig3b.geojson"),
+        "--to", tls_broker.url("wrong-one"), "--events", "5", "--rate", "0"])
+    assert res.exit_code == 1
+    assert "refused the connection" in res.stderr and "wrong-one" not in res.stderr
