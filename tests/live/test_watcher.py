@@ -376,8 +376,9 @@ def test_the_reorderer_is_not_quadratic_while_events_are_held() -> None:
     for k in range(0, n - 1, 100):  # seq 0 is missing: everything is held, batch by batch
         assert r.order(held[k:k + 100], now=1.0) == []
     assert r.held == n - 1 and reads[0] <= 4 * n  # a scan per event would be ~n * n / 2
-    released = r.order([], now=61.0)  # the wait is over: all of them, in order, one gap
-    assert [i.event.seq for i in released] == list(range(1, n)) and r.gaps == 1
+    released = r.order([], now=61.0)  # the wait is over: all of them, in order
+    # (a source never logged before may start anywhere: where it starts is no gap)
+    assert [i.event.seq for i in released] == list(range(1, n)) and r.gaps == 0
     assert r.held == 0 and reads[0] <= 8 * n
 
 

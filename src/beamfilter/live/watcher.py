@@ -374,7 +374,8 @@ class Reorderer:
     *late* (it cannot be applied after its successors). Events without ``seq`` and all events
     when ``window`` is 0 pass straight through. The next expected ``seq`` of a source is the one
     after its last logged event (``last_seq``); a source seen for the first time is expected to
-    start at 0 (one that starts higher waits ``window`` once, and that counts as a gap).
+    start at 0: one that starts higher (a device that was counting before the watcher started)
+    waits ``window`` once, and where it starts is not counted as a gap.
 
     Examples
     --------
@@ -389,6 +390,11 @@ class Reorderer:
     ([], 0)
     >>> [i.event.seq for i in r.order([], now=11.0)], r.gaps   # the wait is over: 4, 5 missing
     ([6, 7], 1)
+    >>> late = Reorderer(10.0, lambda source: None)   # a source that was at 500 already
+    >>> [i.event.seq for i in late.order([rx(501), rx(500)], now=1.0) + late.order([], now=12.0)]
+    [500, 501]
+    >>> late.gaps
+    0
     """
 
     def __init__(self, window: float, last_seq: Callable[[str], int | None]) -> None:
@@ -403,6 +409,7 @@ class Reorderer:
         self.gaps = 0
         self._n = 0
         self._late: set[int] = set()
+        self._fresh: set[str] = set()  # sources never logged, none of whose events went on yet
 
     @property
     def held(self) -> int:
@@ -416,6 +423,8 @@ class Reorderer:
         if source not in self.expected:
             last = self.last_seq(source)
             self.expected[source] = 0 if last is None else last + 1
+            if last is None:
+                self._fresh.add(source)
         return self.expected[source]
 
     def order(self, items: list[Item], *, flush: bool = False,
@@ -460,8 +469,9 @@ class Reorderer:
                 self._released.add(n)
                 out.append(item)
             elif seq == expected or flush or t - self._oldest(source) >= self.window:
-                if seq > expected:
+                if seq > expected and source not in self._fresh:
                     self.gaps += 1
+                self._fresh.discard(source)
                 heapq.heappop(heap)
                 self._released.add(n)
                 out.append(item)
