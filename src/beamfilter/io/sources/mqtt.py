@@ -258,7 +258,8 @@ class MqttSource(Source):
     clean_session
         Default: ``False`` when there is a client id, else ``True``.
     name
-        Source name for events without one (default: the URL without options).
+        Source name for events without one (default: the URL without credentials and
+        options).
     keepalive, reconnect_min, reconnect_max
         Seconds.
     """
@@ -301,7 +302,8 @@ class MqttSource(Source):
         self.client.on_disconnect = self._on_disconnect
         self.client.on_message = self._on_message
         self.client.on_subscribe = self._on_subscribe
-        # only records where to connect; the first poll (or wait_connected) connects
+        # connect_async only records where to connect; the first try is made here, and polls
+        # (or wait_connected) read the broker's answer and make the later tries
         self.client.connect_async(spec.host, spec.port, keepalive=keepalive)
         self._attempt()
 
