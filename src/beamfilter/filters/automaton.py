@@ -85,6 +85,29 @@ class InvalidFilterError(BeamfilterError, ValueError):
         super().__init__(f"{where}: {problem}")
 
 
+StatePair = tuple[int, int]
+
+
+def traced_word(parent: Mapping[StatePair, tuple[StatePair, Symbol] | None],
+                pair: StatePair) -> tuple[Symbol, ...]:
+    """The word that led a breadth-first search over pairs of states from its start to ``pair``;
+    ``parent`` maps each pair reached to the pair and symbol it was reached from (``None`` for
+    the start).
+
+    Examples
+    --------
+    >>> traced_word({(0, 0): None, (1, 0): ((0, 0), "a"), (1, 1): ((1, 0), "b")}, (1, 1))
+    ('a', 'b')
+    """
+    word: list[Symbol] = []
+    link = parent[pair]
+    while link is not None:
+        pair, y = link
+        word.append(y)
+        link = parent[pair]
+    return tuple(reversed(word))
+
+
 def _as_state(value: object, n: int, where: str) -> int:
     # bool is an int subclass; True as a state is almost certainly a bug upstream.
     if isinstance(value, bool) or not isinstance(value, SupportsIndex):
@@ -541,23 +564,13 @@ class QuestionFilter:
         """
         symbols = tuple(dict.fromkeys(self.alphabet + other.alphabet))
         start = (self.initial, other.initial)
-        parent: dict[tuple[int, int], tuple[tuple[int, int], Symbol] | None] = {start: None}
+        parent: dict[StatePair, tuple[StatePair, Symbol] | None] = {start: None}
         queue = deque([start])
-
-        def word_to(pair: tuple[int, int]) -> list[Symbol]:
-            word: list[Symbol] = []
-            link = parent[pair]
-            while link is not None:
-                pair, y = link
-                word.append(y)
-                link = parent[pair]
-            return word[::-1]
-
         while queue:
             pair = queue.popleft()
             p, q = pair
             if self.outputs[p] != other.outputs[q]:
-                return tuple(word_to(pair))
+                return traced_word(parent, pair)
             sp = self._succ[p]
             sq = other._succ[q]
             for y in symbols:
@@ -566,7 +579,7 @@ class QuestionFilter:
                 if tp is None and (not strict or tq is None):
                     continue
                 if tp is None or tq is None:
-                    return (*word_to(pair), y)
+                    return (*traced_word(parent, pair), y)
                 nxt = (tp, tq)
                 if nxt not in parent:
                     parent[nxt] = (pair, y)

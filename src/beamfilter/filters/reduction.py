@@ -45,7 +45,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beamfilter.errors import BeamfilterError
-from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter, Symbol
+from beamfilter.filters.automaton import (
+    IMPOSSIBLE,
+    QuestionFilter,
+    StatePair,
+    Symbol,
+    traced_word,
+)
 
 __all__ = [
     "IMPOSSIBLE",
@@ -887,18 +893,9 @@ def _check_behaviour(
 ) -> None:
     # Deliberately ignores the mapping, so that a wrong mapping cannot hide a wrong machine.
     start = (original.initial, reduced.initial)
-    parent: dict[tuple[int, int], tuple[tuple[int, int], Symbol] | None] = {start: None}
+    parent: dict[StatePair, tuple[StatePair, Symbol] | None] = {start: None}
     frontier = [start]
     depth = 0
-
-    def word_to(pair: tuple[int, int]) -> tuple[Symbol, ...]:
-        word: list[Symbol] = []
-        link = parent[pair]
-        while link is not None:
-            pair, y = link
-            word.append(y)
-            link = parent[pair]
-        return tuple(reversed(word))
 
     while frontier:
         next_frontier: list[tuple[int, int]] = []
@@ -908,7 +905,7 @@ def _check_behaviour(
                 raise ReductionError(
                     f"outputs differ: original {original.outputs[s]!r}, reduced "
                     f"{reduced.outputs[c]!r}",
-                    word_to(pair),
+                    traced_word(parent, pair),
                 )
             if max_length is not None and depth >= max_length:
                 continue
@@ -918,7 +915,7 @@ def _check_behaviour(
                 if c2 is None:
                     raise ReductionError(
                         f"the reduced filter rejects an observation {y!r} the original accepts",
-                        (*word_to(pair), y),
+                        (*traced_word(parent, pair), y),
                     )
                 nxt = (s2, c2)
                 if nxt not in parent:
