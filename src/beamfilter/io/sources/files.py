@@ -134,40 +134,40 @@ class LineParser:
             return Received(stamp(event, self.name), at, position, numbered=True)
         return Received(stamp(event, self.name), at, position)
 
+    def _bad_line(self, text: str, lineno: int, at: float, problem: str) -> list[Item]:
+        """A line that is no event, keyed by its line so a second reading logs it once."""
+        return [Rejected(self.name, f"line {lineno}", _shown(text), problem, at,
+                         replay_key=f"line {lineno}")]
+
     def _jsonl(self, text: str, lineno: int, at: float) -> list[Item]:
         if text.startswith("#"):
             return []
         try:
             event = parse_event(text, lineno, source_name=self.name)
         except ParseError as exc:
-            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at,
-                             replay_key=f"line {lineno}")]
+            return self._bad_line(text, lineno, at, exc.problem)
         return [self._received(event, lineno, f"line {lineno}", at)]
 
     def _csv(self, text: str, lineno: int, at: float) -> list[Item]:
         try:
             row = next(csv.reader([text]))
         except (csv.Error, StopIteration) as exc:
-            return [Rejected(self.name, f"line {lineno}", _shown(text), f"bad CSV ({exc})", at,
-                             replay_key=f"line {lineno}")]
+            return self._bad_line(text, lineno, at, f"bad CSV ({exc})")
         if self._header is None:
             header = [c.strip().lower() for c in row]
             if "label" not in header:
-                return [Rejected(self.name, f"line {lineno}", _shown(text),
-                                 "CSV header has no 'label' column (waiting for one)", at,
-                             replay_key=f"line {lineno}")]
+                return self._bad_line(text, lineno, at,
+                                      "CSV header has no 'label' column (waiting for one)")
             self._header = header
             return []
         if len(row) > len(self._header):
-            return [Rejected(self.name, f"line {lineno}", _shown(text),
-                             f"{len(row)} cells but the header has {len(self._header)}", at,
-                             replay_key=f"line {lineno}")]
+            return self._bad_line(text, lineno, at,
+                                  f"{len(row)} cells but the header has {len(self._header)}")
         record = {h: c for h, c in zip(self._header, row, strict=False) if h in _FIELDS}
         try:
             event = parse_event(record, lineno, source_name=self.name)
         except ParseError as exc:
-            return [Rejected(self.name, f"line {lineno}", _shown(text), exc.problem, at,
-                             replay_key=f"line {lineno}")]
+            return self._bad_line(text, lineno, at, exc.problem)
         return [self._received(event, lineno, f"line {lineno}", at)]
 
     def _word(self, text: str, lineno: int, at: float) -> list[Item]:
