@@ -1,12 +1,13 @@
 """The model of SPEC §2–3: workspace, obstacles, beams and landmarks, and their validation.
 
 An :class:`Environment` is an immutable value. :func:`validate` checks it against every rule of the
-model and returns the *resolved* environment: beam ends within :data:`SNAP_TOLERANCE` of a wall,
-an obstacle or another beam are snapped onto it, and rays are cut where they first meet a wall or an
-obstacle. Everything downstream works on resolved environments.
+model and returns the *resolved* environment: rays cut where they first meet a wall or an obstacle,
+beam ends within :data:`SNAP_TOLERANCE` of a vertex, a wall, an obstacle or another beam put
+exactly on it, and the linework noded once (:mod:`beamfilter.geometry.noding`), which is what the
+decomposition polygonizes. Everything downstream works on resolved environments.
 
-Tolerances are relative to the environment's size (the diameter of everything it contains), so the
-same file behaves the same in millimetres or in metres.
+Tolerances are relative to the environment's size (the diameter of everything it contains), so
+the same file behaves the same in millimetres or in metres, here or a thousand kilometres away.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ import shapely
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 
 from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.geometry.noding import Noding, node_linework, polylines
 
 __all__ = [
     "MIN_BEAM_LENGTH",
+    "RESOLUTION",
     "SNAP_TOLERANCE",
     "Beam",
     "Environment",
@@ -35,9 +38,11 @@ __all__ = [
 
 Point2 = tuple[float, float]
 
-#: A beam end within this distance (times the environment's diameter) of a wall, an obstacle or
-#: another beam is snapped onto it; a beam's interior closer than this to an obstacle or the wall
-#: counts as touching it.
+#: The resolution, times the environment's diameter: distinct features (vertices, crossing points,
+#: edges, beams) closer than this are refused, naming both (docs/environments.md).
+RESOLUTION = 1e-9
+#: A beam end within this distance (times the environment's diameter) of a vertex, a wall, an
+#: obstacle or another beam is put exactly on it.
 SNAP_TOLERANCE = 1e-6
 #: Beams shorter than this (times the environment's diameter) are rejected as zero-length.
 MIN_BEAM_LENGTH = 1e-6
@@ -136,6 +141,8 @@ class Environment:
     #: For a resolved environment, the environment as the user gave it (rays as rays, ends as
     #: drawn): what saving writes back.
     original: Environment | None = field(default=None, compare=False, repr=False)
+    #: For a resolved environment, its noded linework (what validation checked).
+    noding: Noding | None = field(default=None, compare=False, repr=False)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -171,6 +178,11 @@ class Environment:
         xs, ys = [p[0] for p in pts], [p[1] for p in pts]
         size = math.hypot(max(xs) - min(xs), max(ys) - min(ys))
         return size if size > 0 else 1.0
+
+    @property
+    def resolution(self) -> float:
+        """The absolute resolution, :data:`RESOLUTION` times the diameter."""
+        return RESOLUTION * self.diameter
 
     @property
     def tolerance(self) -> float:
@@ -226,12 +238,26 @@ def _all_points(env: Environment) -> Iterable[Point2]:
 
 
 def validate(env: Environment) -> Environment:
-    """Check ``env`` against SPEC §2–3 and return it resolved (rays cut, ends snapped).
+    """Check ``env`` against SPEC §2–3 and return it resolved (rays cut, ends put on what they
+    touch, the linework noded).
+
+    A beam end within the snapping tolerance of a vertex (a corner of the wall or an obstacle,
+    another beam's end) is moved onto it; else, within it of an edge or another beam, it is put
+    on that edge or beam. Any other two features closer than the resolution are refused.
+    See ``docs/environments.md`` and :mod:`beamfilter.geometry.noding`.
 
     Raises
     ------
     InvalidEnvironmentError
-        Naming the feature and the problem, for every case listed in SPEC §3.
+        Naming the feature and the problem, for every case listed in SPEC §3; for two features
+        too close, naming both.
+
+    Examples
+    --------
+    >>> env = Environment(boundary=((0, 0), (10, 0), (10, 10), (0, 10)),
+    ...                   beams=(Beam("a", (0, 5), (10, 1e-7), label="a"),))
+    >>> validate(env).beams[0].q       # within the snapping tolerance of the corner (10, 0)
+    (10.0, 0.0)
     """
     if env.resolved:
         return env
@@ -246,16 +272,28 @@ def validate(env: Environment) -> Environment:
     tol = env.tolerance
     _check_obstacles(env, wall, tol)
     walls = _Walls(env, wall, tuple(o.shape for o in env.obstacles))
-    careful = _needs_care(env, walls, tol)
-    beams = tuple(_resolve_beam(env, b, walls, tol) if k in careful else b
-                  for k, b in enumerate(env.beams))
+    beams = tuple(_resolve_beam(env, b, walls, tol) for b in env.beams)
     _check_labels(beams)
-    beams = _snap_beams_to_beams(beams, tol)
-    _check_overlaps(beams, tol)
-    beams = _check_pairs(beams)
+    placed = _place_ends(beams, walls, tol)
+    beams = _check_pairs(placed.beams)
+    _check_ring_contacts(env, beams, walls, placed, tol)
+    _check_sides(env, beams, walls)
     xmin, ymin, xmax, ymax = wall.bounds
     frame = (xmin, ymin, xmax, ymax, env.diameter)
-    return replace(env, beams=beams, resolved=True, frame=frame, original=env)
+    resolved = replace(env, beams=beams, resolved=True, frame=frame, original=env)
+    noding = node_linework(
+        [_inserted_ring(r, placed.on_rings.get(k, [])) for k, r in enumerate(walls.rings)],
+        [env.boundary_id if env.bounded else "virtual wall", *(o.id for o in env.obstacles)],
+        ["the wall", *("obstacle" for _ in env.obstacles)],
+        [_beam_polyline(b, placed.on_beams.get(k, ())) for k, b in enumerate(beams)],
+        [b.id for b in beams], resolved.resolution, noding_source(resolved),
+        contacts=placed.contacts)
+    return replace(resolved, noding=noding)
+
+
+def noding_source(env: Environment) -> tuple[object, ...]:
+    """What a noding depends on: the noding of a plan edited after validation is stale."""
+    return (env.boundary, env.obstacles, env.beams)
 
 
 def _check_ids(env: Environment) -> None:
@@ -308,24 +346,29 @@ def _check_obstacles(env: Environment, wall: Polygon, tol: float) -> None:
 
 @dataclass(frozen=True, eq=False)
 class _Walls:
-    """Spatial indices over the obstacles and the wall, built once per validation."""
+    """The rings (the wall first, then the obstacles) and spatial indices over them."""
 
     env: Environment
     wall: Polygon
     shapes: tuple[Polygon, ...]
 
     @cached_property
+    def rings(self) -> tuple[np.ndarray, ...]:
+        """Closed coordinate arrays of the wall (the virtual one too) and the obstacles."""
+        return tuple(np.asarray(p.exterior.coords, dtype=float)
+                     for p in (self.wall, *self.shapes))
+
+    @cached_property
     def obstacle_tree(self) -> shapely.STRtree:
         return shapely.STRtree(self.shapes)
 
     @cached_property
-    def lines(self) -> tuple[LineString, ...]:
-        rings = tuple(s.exterior for s in self.shapes)
-        return (*rings, self.wall.exterior) if self.env.bounded else rings
+    def ring_lines(self) -> np.ndarray:
+        return polylines(self.rings)
 
     @cached_property
-    def line_tree(self) -> shapely.STRtree:
-        return shapely.STRtree(self.lines)
+    def ring_tree(self) -> shapely.STRtree:
+        return shapely.STRtree(self.ring_lines)
 
     @cached_property
     def wall_zone(self) -> Polygon:
@@ -334,8 +377,20 @@ class _Walls:
         return zone
 
     @cached_property
-    def all_lines_tree(self) -> shapely.STRtree:
-        return shapely.STRtree([*(s.exterior for s in self.shapes), self.wall.exterior])
+    def corners(self) -> tuple[np.ndarray, np.ndarray, shapely.STRtree]:
+        """Every ring vertex: coordinates, ``(ring, index)`` and a tree over them."""
+        xy = np.concatenate([r[:-1] for r in self.rings])
+        owner = np.concatenate([np.column_stack([np.full(len(r) - 1, k), np.arange(len(r) - 1)])
+                                for k, r in enumerate(self.rings)])
+        return xy, owner, shapely.STRtree(shapely.points(xy))
+
+    @cached_property
+    def edges(self) -> tuple[np.ndarray, np.ndarray, shapely.STRtree]:
+        """Every ring edge: ``(k, 2, 2)`` coordinates, ``(ring, index)`` and a tree over them."""
+        seg = np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in self.rings])
+        owner = np.concatenate([np.column_stack([np.full(len(r) - 1, k), np.arange(len(r) - 1)])
+                                for k, r in enumerate(self.rings)])
+        return seg, owner, shapely.STRtree(shapely.linestrings(seg))
 
     def near_obstacles(self, geom: shapely.Geometry, distance: float) -> list[int]:
         if not self.shapes:
@@ -344,70 +399,16 @@ class _Walls:
                                                distance=distance).tolist())
 
 
-def _needs_care(env: Environment, walls: _Walls, tol: float) -> set[int]:
-    """Indices of the beams that may need snapping or be invalid, screened in bulk.
-
-    Most beams of a large plan touch nothing within the tolerance and are valid as drawn; checking
-    them all at once with GEOS's vectorised predicates, and only the rest one by one, keeps
-    validation linear-time in practice.
-    """
-    beams = env.beams
-    if not beams:
-        return set()
-    ends = np.array([[b.p, b.q] for b in beams], dtype=float)
-    flagged = {k for k, b in enumerate(beams) if b.ray}
-    finite = np.isfinite(ends).all(axis=(1, 2))
-    lengths = np.hypot(*(ends[:, 1] - ends[:, 0]).T)
-    bad = ~finite | (lengths <= MIN_BEAM_LENGTH * env.diameter * 4)
-    flagged |= set(np.flatnonzero(bad).tolist())
-    ok = np.flatnonzero(~bad)
-    pts = shapely.points(ends[ok].reshape(-1, 2))
-    if walls.lines:
-        hit, _ = walls.line_tree.query(pts, predicate="dwithin", distance=2 * tol)
-        flagged |= set(ok[hit // 2].tolist())
-    segs = shapely.linestrings(ends[ok])
-    outside = ~shapely.covers(walls.wall_zone, segs)
-    flagged |= set(ok[outside].tolist())
-    if walls.shapes:
-        hit, _ = walls.obstacle_tree.query(segs, predicate="dwithin", distance=2 * tol)
-        flagged |= set(ok[hit].tolist())
-    if env.bounded:
-        near_wall = shapely.distance(segs, walls.wall.exterior) < 2 * tol
-        flagged |= set(ok[near_wall].tolist())
-    return flagged
-
-
 def _resolve_beam(env: Environment, b: Beam, walls: _Walls, tol: float) -> Beam:
+    """Finite coordinates, a length, and a ray cut where it first meets something."""
     coords = (b.p, b.q)
     if any(not (math.isfinite(x) and math.isfinite(y)) for x, y in coords):
         raise InvalidEnvironmentError(b.id, "beam has a non-finite coordinate")
     if math.dist(b.p, b.q) <= MIN_BEAM_LENGTH * env.diameter:
         raise InvalidEnvironmentError(b.id, "zero-length beam")
-    wall = walls.wall
-    p, q = b.p, b.q
-    if b.ray:
-        q = _ray_end(env, b, walls, tol)
-    p = _snap_to_walls(walls, p, tol)
-    q = _snap_to_walls(walls, q, tol)
-    seg = LineString([p, q])
-    if not walls.wall_zone.covers(seg):
-        raise InvalidEnvironmentError(b.id, "beam leaves the workspace W")
-    interior = _trimmed(p, q, 2 * tol)
-    if interior is not None:
-        if env.bounded and interior.distance(wall.exterior) < tol:
-            raise InvalidEnvironmentError(b.id, "beam runs into the outer wall between its ends")
-        for k in walls.near_obstacles(interior, tol):
-            o = env.obstacles[k]
-            inside = interior.intersection(walls.shapes[k]).length > tol
-            what = "passes through" if inside else "touches"
-            raise InvalidEnvironmentError(b.id, f"beam {what} obstacle {o.id!r}")
-    for end in (p, q):
-        pt = Point(end)
-        for k in walls.near_obstacles(pt, 0.0):
-            if walls.shapes[k].exterior.distance(pt) > tol:
-                raise InvalidEnvironmentError(
-                    b.id, f"beam ends inside obstacle {env.obstacles[k].id!r}")
-    return replace(b, p=p, q=q, ray=False) if b.ray else replace(b, p=p, q=q)
+    if not b.ray:
+        return b
+    return replace(b, q=_ray_end(env, b, walls, tol), ray=False)
 
 
 def _ray_end(env: Environment, b: Beam, walls: _Walls, tol: float) -> Point2:
@@ -415,11 +416,9 @@ def _ray_end(env: Environment, b: Beam, walls: _Walls, tol: float) -> Point2:
     dx, dy = b.direction
     far = 4 * (env.diameter + abs(b.p[0]) + abs(b.p[1])) + 1
     ray = LineString([b.p, (b.p[0] + far * dx, b.p[1] + far * dy)])
-    tree = walls.all_lines_tree
-    lines = [*(s.exterior for s in walls.shapes), walls.wall.exterior]
     best = math.inf
-    for k in tree.query(ray, predicate="intersects").tolist():
-        hit = ray.intersection(lines[k])
+    for k in walls.ring_tree.query(ray, predicate="intersects").tolist():
+        hit = ray.intersection(walls.ring_lines[k])
         for pt in shapely.get_parts(shapely.extract_unique_points(hit)):
             d = math.dist(b.p, (pt.x, pt.y))
             if d > tol:
@@ -431,23 +430,197 @@ def _ray_end(env: Environment, b: Beam, walls: _Walls, tol: float) -> Point2:
     return (b.p[0] + best * dx, b.p[1] + best * dy)
 
 
-def _snap_to_walls(walls: _Walls, pt: Point2, tol: float) -> Point2:
-    point = Point(pt)
-    if not walls.lines:
-        return pt
-    for k in walls.line_tree.query(point, predicate="dwithin", distance=tol).tolist():
-        line = walls.lines[k]
-        near = line.interpolate(line.project(point))
-        return (near.x, near.y)
-    return pt
+@dataclass(frozen=True)
+class _Placed:
+    """Beams with their ends put on what they touch, and where those contacts are."""
+
+    beams: tuple[Beam, ...]
+    #: ``(beam index, ring index) -> points`` where a beam end lies on a ring.
+    contacts: dict[tuple[int, int], set[Point2]]
+    #: ``ring index -> [(edge index, point)]`` to insert into the ring.
+    on_rings: dict[int, list[tuple[int, Point2]]]
+    #: ``beam index -> points`` (other beams' ends) to insert into the beam.
+    on_beams: dict[int, set[Point2]]
 
 
-def _trimmed(p: Point2, q: Point2, by: float) -> LineString | None:
-    length = math.dist(p, q)
-    if length <= 2 * by:
-        return None
-    ux, uy = (q[0] - p[0]) / length, (q[1] - p[1]) / length
-    return LineString([(p[0] + by * ux, p[1] + by * uy), (q[0] - by * ux, q[1] - by * uy)])
+def _place_ends(beams: tuple[Beam, ...], walls: _Walls, tol: float) -> _Placed:
+    """Put every beam end that lies within ``tol`` of something exactly on it.
+
+    Ends within ``tol`` of each other become one point first (so beams drawn to a common point
+    meet there); such a point goes onto a ring vertex within ``tol``, else onto the nearest ring
+    edge within ``tol``, else onto the nearest other beam within ``tol``. Candidates are found in
+    bulk with GEOS's spatial index, so a large plan costs only its few touching ends.
+    """
+    n = len(beams)
+    contacts: dict[tuple[int, int], set[Point2]] = {}
+    on_rings: dict[int, list[tuple[int, Point2]]] = {}
+    on_beams: dict[int, set[Point2]] = {}
+    if not n:
+        return _Placed(beams, contacts, on_rings, on_beams)
+    ends = np.array([[b.p, b.q] for b in beams], dtype=float).reshape(-1, 2)
+    pts = shapely.points(ends)
+    root = _clusters(pts, tol)
+    placed: dict[int, Point2] = {}
+    ring_of: dict[int, int] = {}
+    # onto ring vertices, then ring edges
+    c_xy, c_owner, c_tree = walls.corners
+    hit, corner = c_tree.query(pts, predicate="dwithin", distance=tol)
+    for h, c in sorted(zip(hit.tolist(), corner.tolist(), strict=True),
+                       key=lambda hc: (hc[0], math.dist(ends[hc[0]], c_xy[hc[1]]))):
+        r = root[h]
+        if r not in placed:
+            placed[r] = (float(c_xy[c, 0]), float(c_xy[c, 1]))
+            ring_of[r] = int(c_owner[c, 0])
+    e_xy, e_owner, e_tree = walls.edges
+    hit, edge = e_tree.query(pts, predicate="dwithin", distance=tol)
+    for h, e in sorted(zip(hit.tolist(), edge.tolist(), strict=True),
+                       key=lambda he: (he[0], _seg_dist(ends[he[0]], e_xy[he[1]]))):
+        r = root[h]
+        if r not in placed:
+            placed[r] = _project(ends[r], e_xy[e])
+            ring_of[r] = int(e_owner[e, 0])
+            on_rings.setdefault(ring_of[r], []).append((int(e_owner[e, 1]), placed[r]))
+    # onto other beams, as they are once their own ends are placed on rings
+    fixed = ends.copy()
+    for h in range(2 * n):
+        if root[h] in placed:
+            fixed[h] = placed[root[h]]
+    segs = fixed.reshape(n, 2, 2)
+    members: dict[int, set[int]] = {}
+    for h in range(2 * n):
+        members.setdefault(root[h], set()).add(h // 2)
+    loose = [h for h in range(2 * n) if root[h] == h and h not in placed]
+    if loose and n > 1:
+        tree = shapely.STRtree(shapely.linestrings(segs))
+        hit, other = tree.query(pts[loose], predicate="dwithin", distance=tol)
+        for k, j in sorted(zip(hit.tolist(), other.tolist(), strict=True),
+                           key=lambda kj: (kj[0], _seg_dist(ends[loose[kj[0]]], segs[kj[1]]))):
+            r = loose[k]
+            if r in placed or j in members[r]:
+                continue
+            placed[r] = _project(ends[r], segs[j])
+            on_beams.setdefault(j, set()).add(placed[r])
+    out = []
+    for i, b in enumerate(beams):
+        rp, rq = root[2 * i], root[2 * i + 1]
+        p = placed.get(rp, (float(ends[rp, 0]), float(ends[rp, 1])))
+        q = placed.get(rq, (float(ends[rq, 0]), float(ends[rq, 1])))
+        for h, pt in ((2 * i, p), (2 * i + 1, q)):
+            if root[h] in ring_of:
+                contacts.setdefault((i, ring_of[root[h]]), set()).add(pt)
+        out.append(b if (p, q) == (b.p, b.q) else replace(b, p=p, q=q))
+    return _Placed(tuple(out), contacts, on_rings, on_beams)
+
+
+def _clusters(pts: np.ndarray, tol: float) -> list[int]:
+    """For each point, the lowest-numbered point of its group of points within ``tol``."""
+    root = list(range(len(pts)))
+    left, right = shapely.STRtree(pts).query(pts, predicate="dwithin", distance=tol)
+    pairs = left < right
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for i, j in zip(left[pairs].tolist(), right[pairs].tolist(), strict=True):
+        a, b = find(i), find(j)
+        if a != b:
+            root[max(a, b)] = min(a, b)
+    return [find(i) for i in range(len(pts))]
+
+
+def _project(pt: np.ndarray, seg: np.ndarray) -> Point2:
+    """The point of segment ``seg`` nearest to ``pt``."""
+    a, b = seg[0], seg[1]
+    d = b - a
+    if (pt[0] - a[0]) * d[1] - (pt[1] - a[1]) * d[0] == 0 and (
+            min(a[0], b[0]) <= pt[0] <= max(a[0], b[0])
+            and min(a[1], b[1]) <= pt[1] <= max(a[1], b[1])):
+        return (float(pt[0]), float(pt[1]))  # on it already: projecting would only round
+    t = min(1.0, max(0.0, float(np.dot(pt - a, d) / np.dot(d, d))))
+    if t == 0.0:
+        return (float(a[0]), float(a[1]))
+    if t == 1.0:
+        return (float(b[0]), float(b[1]))
+    return (float(a[0] + t * d[0]), float(a[1] + t * d[1]))
+
+
+def _seg_dist(pt: np.ndarray, seg: np.ndarray) -> float:
+    x, y = _project(pt, seg)
+    return math.dist((float(pt[0]), float(pt[1])), (x, y))
+
+
+def _inserted_ring(ring: np.ndarray, points: list[tuple[int, Point2]]) -> np.ndarray:
+    """The closed ring with each contact point inserted into its edge, in order along it."""
+    if not points:
+        return ring
+    by_edge: dict[int, set[Point2]] = {}
+    for e, pt in points:
+        by_edge.setdefault(e, set()).add(pt)
+    out: list[Point2] = []
+    for e in range(len(ring) - 1):
+        a = (float(ring[e, 0]), float(ring[e, 1]))
+        out.append(a)
+        extra = by_edge.get(e, set()) - {a, (float(ring[e + 1, 0]), float(ring[e + 1, 1]))}
+        out += sorted(extra, key=lambda pt: math.dist(a, pt))
+    out.append(out[0])
+    return np.array(out, dtype=float)
+
+
+def _beam_polyline(b: Beam, points: set[Point2] | tuple[Point2, ...]) -> np.ndarray:
+    """``p``, the other beams' ends lying on this beam in order, ``q``."""
+    inner = sorted(set(points) - {b.p, b.q}, key=lambda pt: math.dist(b.p, pt))
+    return np.array([b.p, *inner, b.q], dtype=float)
+
+
+def _check_ring_contacts(env: Environment, beams: tuple[Beam, ...], walls: _Walls,
+                         placed: _Placed, tol: float) -> None:
+    """A beam meets a ring only where one of its ends was put on it."""
+    if not beams:
+        return
+    segs = beam_segments(beams)
+    hit, ring = walls.ring_tree.query(segs, predicate="intersects")
+    rings = {k: LineString(_inserted_ring(r, placed.on_rings.get(k, [])))
+             for k, r in enumerate(walls.rings) if k in set(ring.tolist())}
+    for i, k in sorted(zip(hit.tolist(), ring.tolist(), strict=True)):
+        b = beams[i]
+        allowed = placed.contacts.get((i, k), set())
+        meet = segs[i].intersection(rings[k])
+        extra = [g for g in shapely.get_parts(meet)
+                 if g.geom_type != "Point" or (g.x, g.y) not in allowed]
+        if not extra:
+            continue
+        if k == 0:
+            if not walls.wall_zone.covers(segs[i]):
+                raise InvalidEnvironmentError(b.id, "beam leaves the workspace W")
+            raise InvalidEnvironmentError(b.id, "beam runs into the outer wall between its ends")
+        o = env.obstacles[k - 1]
+        inside = segs[i].intersection(walls.shapes[k - 1]).length > tol
+        what = "passes through" if inside else "touches"
+        raise InvalidEnvironmentError(b.id, f"beam {what} obstacle {o.id!r}")
+
+
+def _check_sides(env: Environment, beams: tuple[Beam, ...], walls: _Walls) -> None:
+    """A beam meeting no ring between its ends is wholly inside ``W`` and outside every obstacle,
+    or wholly on the wrong side: its middle tells which."""
+    if not beams:
+        return
+    ends = np.array([[b.p, b.q] for b in beams], dtype=float)
+    mids = shapely.points(ends.mean(axis=1))
+    outside = np.flatnonzero(~shapely.contains(walls.wall, mids))
+    if len(outside):
+        raise InvalidEnvironmentError(beams[int(outside[0])].id, "beam leaves the workspace W")
+    if not walls.shapes:
+        return
+    hit, obstacle = walls.obstacle_tree.query(mids, predicate="within")
+    if len(hit):
+        i, k = min(zip(hit.tolist(), obstacle.tolist(), strict=True))
+        b, shape = beams[i], walls.shapes[k]
+        ends_in = any(shape.contains(Point(e)) for e in (b.p, b.q))
+        what = "ends inside" if ends_in else "passes through"
+        raise InvalidEnvironmentError(b.id, f"beam {what} obstacle {env.obstacles[k].id!r}")
 
 
 def _check_labels(beams: tuple[Beam, ...]) -> None:
@@ -463,47 +636,6 @@ def _check_labels(beams: tuple[Beam, ...]) -> None:
                 b.id, f"beam shares label {b.label!r} with {other!r} but not directedness"
             )
         directed.setdefault(b.label, (b.directed, b.id))
-
-
-def _snap_beams_to_beams(beams: tuple[Beam, ...], tol: float) -> tuple[Beam, ...]:
-    """Snap a beam end lying within ``tol`` of another beam onto that beam (T-junctions)."""
-    if len(beams) < 2:
-        return beams
-    segs = beam_segments(beams)
-    tree = shapely.STRtree(segs)
-    ends = [[b.p, b.q] for b in beams]
-    pts = shapely.points(np.array(ends, dtype=float).reshape(-1, 2))
-    hit, other = tree.query(pts, predicate="dwithin", distance=tol)
-    done: set[int] = set()
-    for h, j in zip(hit.tolist(), other.tolist(), strict=True):
-        i, k = divmod(h, 2)
-        if j == i or h in done:
-            continue
-        done.add(h)
-        pt = pts[h]
-        if pt.distance(segs[j]) > 0:
-            near = segs[j].interpolate(segs[j].project(pt))
-            ends[i][k] = (near.x, near.y)
-    return tuple(b if (b.p, b.q) == tuple(e) else replace(b, p=e[0], q=e[1])
-                 for b, e in zip(beams, ends, strict=True))
-
-
-def _check_overlaps(beams: tuple[Beam, ...], tol: float) -> None:
-    if len(beams) < 2:
-        return
-    segs = beam_segments(beams)
-    tree = shapely.STRtree(segs)
-    left, right = tree.query(segs, predicate="intersects")
-    pairs = left < right
-    left, right = left[pairs], right[pairs]
-    shared = shapely.length(shapely.intersection(segs[left], segs[right]))
-    bad = np.flatnonzero(shared > tol)
-    if len(bad):
-        # report the pair a reader meets first: the later beam of the earliest such pair
-        k = min(bad.tolist(), key=lambda n: (int(right[n]), int(left[n])))
-        i, j = int(left[k]), int(right[k])
-        raise InvalidEnvironmentError(
-            beams[j].id, f"beam overlaps beam {beams[i].id!r} along a piece of line")
 
 
 def beam_segments(beams: tuple[Beam, ...]) -> np.ndarray:

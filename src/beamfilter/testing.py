@@ -9,16 +9,17 @@ but would make every test about floating point rather than about the filters.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-from beamfilter.environment import Beam, Environment, Obstacle, Point2, validate
+from beamfilter.environment import Beam, Environment, Landmark, Obstacle, Point2, validate
 from beamfilter.errors import InvalidEnvironmentError
 
-__all__ = ["EnvironmentKind", "random_environment"]
+__all__ = ["EnvironmentKind", "random_environment", "transformed"]
 
 EnvironmentKind = Literal["general", "ddd", "sufficient_ddd", "undirected"]
 
@@ -57,6 +58,33 @@ def random_environment(seed: int, kind: EnvironmentKind = "general", *, bounded:
         except InvalidEnvironmentError:  # pragma: no cover - a rare unlucky draw
             continue
     raise RuntimeError(f"could not draw a valid environment for seed {seed}")  # pragma: no cover
+
+
+def transformed(env: Environment, scale: float = 1.0,
+                shift: tuple[float, float] = (0.0, 0.0)) -> Environment:
+    """The unvalidated environment ``env`` as drawn, every coordinate mapped to
+    ``(x * scale + shift[0], y * scale + shift[1])``: the same plan in other units or elsewhere.
+
+    Examples
+    --------
+    >>> env = Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2)),
+    ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),))
+    >>> transformed(env, scale=1e3, shift=(5.0, 0.0)).beams[0].q
+    (2005.0, 2000.0)
+    """
+    env = env.original if env.original is not None else env
+
+    def move(pt: Point2) -> Point2:
+        return (pt[0] * scale + shift[0], pt[1] * scale + shift[1])
+
+    return Environment(
+        boundary=None if env.boundary is None else tuple(move(v) for v in env.boundary),
+        obstacles=tuple(replace(o, polygon=tuple(move(v) for v in o.polygon),
+                                anchor=None if o.anchor is None else move(o.anchor))
+                        for o in env.obstacles),
+        beams=tuple(replace(b, p=move(b.p), q=move(b.q)) for b in env.beams),
+        landmarks=tuple(Landmark(lm.id, move(lm.point)) for lm in env.landmarks),
+        boundary_id=env.boundary_id)
 
 
 def _draw(rng: np.random.Generator, kind: EnvironmentKind, bounded: bool, max_obstacles: int,

@@ -12,10 +12,9 @@ vertex of their outer ring (smallest ``x``, then smallest ``y``), then by area.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -23,20 +22,21 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from beamfilter.environment import (
+    RESOLUTION,
     UNBOUNDED_MARGIN,
     Environment,
     Point2,
-    beam_segments,
+    noding_source,
     validate,
 )
 from beamfilter.errors import LocationError
+from beamfilter.geometry.noding import Noding
 
-__all__ = ["Decomposition", "Interval", "Region", "decompose"]
+__all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Region", "decompose"]
 
-#: Snapped beam ends are pushed this many tolerances past what they touch before noding.
-_PUSH = 8.0
-#: Sample points keep this many tolerances away from beams inside their region.
-_SAMPLE_CLEARANCE = 200.0
+#: Sample points keep at least this far (times the diameter) from every beam, wall and obstacle —
+#: or, in a region too narrow for that, half the radius of the largest disc inside it.
+SAMPLE_CLEARANCE = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +50,8 @@ class Region:
     bounded: bool
     encloses: tuple[str, ...]
     hole_count: int = 0
+    #: Distance from ``sample`` to the nearest beam, wall or obstacle.
+    clearance: float = 0.0
 
     @property
     def area(self) -> float:
@@ -124,7 +126,11 @@ class Decomposition:
         raise KeyError(f"unknown region {region_id!r} (regions are r1..r{len(self.regions)})")
 
     def locate(self, x: float, y: float) -> Region:
-        """The region containing ``(x, y)``.
+        """The region containing ``(x, y)``, anywhere in the plane.
+
+        In an unbounded plane, a point beyond the virtual wall is in the region reached by going
+        straight out from the part of the plan nearest to it, across the rays (which go on to
+        infinity) met on the way.
 
         Raises
         ------
@@ -134,15 +140,14 @@ class Decomposition:
         env = self.environment
         pt = Point(x, y)
         tol = env.tolerance
-        if not env.wall.covers(pt) or (env.bounded and env.wall.exterior.distance(pt) <= tol):
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise LocationError((x, y), "is not a finite point")
+        if not env.wall.covers(pt) or env.wall.exterior.distance(pt) <= tol:
             if env.bounded:
                 raise LocationError((x, y), "is outside the workspace W")
-            reach = UNBOUNDED_MARGIN * env.diameter
-            raise LocationError((x, y), f"is too far out: points of an unbounded plane are "
-                                        f"located up to {reach:g} from everything it contains")
-        for o in env.obstacles:
-            if o.shape.buffer(tol).covers(pt):
-                raise LocationError((x, y), f"is inside or on obstacle {o.id!r}")
+            return self._locate_far(x, y)
+        for k in self._obstacle_tree.query(pt, predicate="dwithin", distance=tol).tolist():
+            raise LocationError((x, y), f"is inside or on obstacle {env.obstacles[k].id!r}")
         if self.intervals:
             near = self.interval_tree.query(pt, predicate="dwithin", distance=tol)
             if len(near):
@@ -152,6 +157,61 @@ class Decomposition:
         if len(hits) == 0:  # pragma: no cover - only with GEOS precision trouble
             raise LocationError((x, y), "is in no region")
         return self.regions[int(hits[0])]
+
+    @cached_property
+    def _obstacle_tree(self) -> shapely.STRtree:
+        return shapely.STRtree([o.shape for o in self.environment.obstacles])
+
+    def _locate_far(self, x: float, y: float) -> Region:
+        """Locate a point beyond the virtual wall of an unbounded plane.
+
+        The walk starts half a diameter inside the virtual wall, where nothing but rays lies (all
+        else is at least ``UNBOUNDED_MARGIN`` diameters inside it), and goes straight to the
+        point; each ray line it crosses, inside the wall or on the ray's way to infinity, moves
+        it across that ray's last interval there.
+        """
+        env = self.environment
+        xmin, ymin, xmax, ymax = env.wall.bounds
+        inset = 0.5 * env.diameter
+        sx = min(max(x, xmin + inset), xmax - inset)
+        sy = min(max(y, ymin + inset), ymax - inset)
+        region = None
+        for shift in (0.0, 1e-3, -1e-3, 2e-3, -2e-3):  # off a ray, should the start be on one
+            try:
+                region = self.locate(sx + shift * env.diameter, sy + shift * env.diameter).index
+                sx, sy = sx + shift * env.diameter, sy + shift * env.diameter
+                break
+            except LocationError:
+                continue
+        if region is None:  # pragma: no cover - five rays through five nearby points
+            raise LocationError((x, y), "could not be located among the rays")
+        original = env.original.beams if env.original is not None else env.beams
+        ivs_of: dict[str, list[Interval]] = {}
+        for iv in self.intervals:
+            ivs_of.setdefault(iv.beam, []).append(iv)
+        crossings: list[tuple[float, Interval]] = []
+        for given, b in zip(original, env.beams, strict=True):
+            if not given.ray:
+                continue
+            (ux, uy), (ex, ey) = b.direction, (x - b.p[0], y - b.p[1])
+            if ex * ux + ey * uy >= 0 and abs(ex * uy - ey * ux) <= env.tolerance:
+                raise LocationError((x, y), f"is on beam {b.id!r}")
+            hit = _crossing(b.p, b.direction, (sx, sy), (x, y))
+            if hit is None:
+                continue
+            s, t = hit
+            if s >= 1.0:
+                raise LocationError((x, y), f"is on beam {b.id!r}")
+            ivs = ivs_of[b.id]
+            along = [math.dist(b.p, iv.start) for iv in ivs]
+            k = max(i for i, a in enumerate(along) if a <= t or i == 0)
+            crossings.append((s, ivs[k]))
+        for _, iv in sorted(crossings, key=lambda c: c[0]):
+            if region == iv.right:
+                region = iv.left
+            elif region == iv.left:
+                region = iv.right
+        return self.regions[region]
 
     def locate_many(self, points: np.ndarray) -> np.ndarray:
         """Region indices of many points (``-1`` where a point is in no region), vectorised."""
@@ -166,6 +226,22 @@ class Decomposition:
     def sufficient(self) -> bool:
         """True when no region encloses an obstacle, so words determine homotopy (SPEC §8)."""
         return all(not r.encloses for r in self.regions)
+
+
+def _crossing(p: Point2, u: Point2, a: Point2, b: Point2) -> tuple[float, float] | None:
+    """Where segment ``a → b`` meets the half-line from ``p`` along unit ``u``: ``(s, t)`` with
+    the point at ``a + s (b - a) = p + t u``, ``0 < s <= 1`` and ``t >= 0``; ``None`` if it does
+    not (a segment along the half-line does not cross it)."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    den = dx * u[1] - dy * u[0]
+    if den == 0:
+        return None
+    ex, ey = p[0] - a[0], p[1] - a[1]
+    s = (ex * u[1] - ey * u[0]) / den
+    t = (ex * dy - ey * dx) / den
+    if 0.0 < s <= 1.0 and t >= 0.0:
+        return s, t
+    return None
 
 
 def decompose(env: Environment) -> Decomposition:
@@ -185,50 +261,23 @@ def decompose(env: Environment) -> Decomposition:
     """
     env = validate(env)
     tol = env.tolerance
-    wall = env.wall
+    noding = noding_of(env)
     obstacles = [o.shape for o in env.obstacles]
-    rings = [wall.exterior] + [s.exterior for s in obstacles]
-    beam_lines = _pushed_beams(env, rings, tol)
-    noded = shapely.unary_union(np.array(rings + beam_lines, dtype=object))
-    pieces = shapely.get_parts(noded)
-    faces = shapely.get_parts(shapely.polygonize(pieces))
+    faces = shapely.get_parts(shapely.polygonize(noding.pieces))
     faces, samples = _faces_in_free_space(env, faces, obstacles)
     regions, samples = _ordered_regions(env, faces, samples)
-    intervals = _intervals(env, pieces, regions, tol)
+    intervals = _intervals(env, noding, regions, tol)
     regions = _finish_regions(env, regions, intervals, obstacles, samples)
     return Decomposition(env, regions, intervals)
 
 
-def _pushed_beams(env: Environment, rings: list, tol: float) -> list[LineString]:
-    """Beam segments with each end that touches something pushed ``_PUSH * tol`` past it.
-
-    "Touches" is what validation snapped: a wall, an obstacle or another beam's interior within
-    ``tol``. Two beams that merely share an end point are noded exactly as they are, and pushing
-    one along the other would lay a stub over it.
-    """
-    if not env.beams:
-        return []
-    n_rings = len(rings)
-    touching = shapely.STRtree(np.concatenate([np.array(rings, dtype=object),
-                                               beam_segments(env.beams)]))
-    p = np.array([b.p for b in env.beams], dtype=float)
-    q = np.array([b.q for b in env.beams], dtype=float)
-    u = (q - p) / np.hypot(*(q - p).T)[:, None]
-    n = len(env.beams)
-    ends = np.concatenate([p, q])
-    hit, geom = touching.query(shapely.points(ends), predicate="dwithin", distance=tol)
-    owner = hit % n
-    other = geom - n_rings
-    is_beam = other >= 0
-    shares_end = is_beam & (np.all(ends[hit] == p[np.maximum(other, 0)], axis=1)
-                            | np.all(ends[hit] == q[np.maximum(other, 0)], axis=1))
-    touches = ~is_beam | ((other != owner) & ~shares_end)
-    pushed = np.zeros(2 * n, dtype=bool)
-    pushed[hit[touches]] = True
-    push = _PUSH * tol
-    a = p - u * (push * pushed[:n])[:, None]
-    b = q + u * (push * pushed[n:])[:, None]
-    return list(shapely.linestrings(np.stack([a, b], axis=1)))
+def noding_of(env: Environment) -> Noding:
+    """The noded linework of a resolved environment (noded afresh if it was edited since)."""
+    if env.noding is not None and env.noding.source == noding_source(env):
+        return env.noding
+    again = validate(replace(env, resolved=False))
+    assert again.noding is not None
+    return again.noding
 
 
 def _faces_in_free_space(env: Environment, faces: np.ndarray,
@@ -248,15 +297,30 @@ def _faces_in_free_space(env: Environment, faces: np.ndarray,
 def _ordered_regions(env: Environment, faces: np.ndarray,
                      samples: np.ndarray) -> tuple[tuple[Region, ...], np.ndarray]:
     """Regions in the documented order, with their faces oriented (outer ring counterclockwise)
-    and their GEOS interior points in the same order."""
+    and their GEOS interior points in the same order.
+
+    The order is computed on coordinates normalised to the plan's frame (its lower-left corner
+    and diameter) and rounded to the resolution, so that a scaled or moved plan, whose crossing
+    points round differently in the last digits, numbers its regions the same way.
+    """
     if len(faces) == 0:
         return (), samples
+    faces = shapely.orient_polygons(faces, exterior_cw=False)
     coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(faces), return_index=True)
-    by_vertex = np.lexsort((coords[:, 1], coords[:, 0], owner))
+    xmin, ymin = env.wall.bounds[:2]
+    unit = env.diameter
+    norm = (coords - (xmin, ymin)) / unit
+    cell = np.round(norm / RESOLUTION)
+    # the closing vertex repeats the first one: never pick it
+    last = np.r_[owner[1:] != owner[:-1], True]
+    by_vertex = np.lexsort((norm[:, 1], norm[:, 0], cell[:, 1], cell[:, 0], last, owner))
     first = by_vertex[np.unique(owner[by_vertex], return_index=True)[1]]
-    areas = shapely.area(faces)
-    order = np.lexsort((areas, coords[first, 1], coords[first, 0]))
-    faces = shapely.orient_polygons(faces[order], exterior_cw=False)
+    # regions sharing that vertex lie in disjoint angular sectors around it: the direction of
+    # the edge leaving it counterclockwise tells them apart
+    step = norm[first + 1] - norm[first]
+    angle = np.arctan2(step[:, 1], step[:, 0])
+    order = np.lexsort((angle, cell[first, 1], cell[first, 0]))
+    faces = faces[order]
     samples = samples[order]
     if env.bounded:
         bounded = np.ones(len(faces), dtype=bool)
@@ -272,7 +336,7 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
 def _finish_regions(env: Environment, regions: tuple[Region, ...],
                     intervals: tuple[Interval, ...], obstacles: list[Polygon],
                     quick: np.ndarray) -> tuple[Region, ...]:
-    """Sample points off every beam, and the obstacles each region really encloses.
+    """Sample points clear of every beam, and the obstacles each region really encloses.
 
     GEOS polygonize drops "cut edges" (beam pieces with the same region on both sides), so a face
     polygon can show an obstacle as a hole although a beam cuts the region from that obstacle to
@@ -284,25 +348,76 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
         if iv.right == iv.left:
             inner.setdefault(iv.right, []).append(iv)
     view = _content_box(env)
-    crowded = _near_inner_beams(regions, inner, quick, _SAMPLE_CLEARANCE * env.tolerance)
-    quick_xy = shapely.get_coordinates(quick).tolist()
+    want = SAMPLE_CLEARANCE * env.diameter
+    polys = np.array([r.polygon for r in regions], dtype=object)
+    bounded = np.array([r.bounded for r in regions], dtype=bool)
+    if not bounded.all():
+        # regions reaching infinity: sample near what the user drew, not by the virtual wall
+        clipped = shapely.intersection(polys[~bounded], view)
+        quick = quick.copy()
+        quick[~bounded] = shapely.point_on_surface(
+            np.where(shapely.is_empty(clipped), polys[~bounded], clipped))
+    clear = _clearances(polys, quick, inner)
     out = []
     for r in regions:
         cuts = inner.get(r.index, [])
-        if r.bounded and r.index not in crowded:
-            x, y = quick_xy[r.index]
-            sample = (x, y)
-        elif r.bounded:
-            sample = _sample_point(r.polygon, cuts, env.tolerance, quick[r.index])
-        else:
-            near = r.polygon.intersection(view)
-            sample = _sample_point(r.polygon if near.is_empty else near, cuts, env.tolerance)
+        sample = shapely.get_coordinates(quick[r.index])[0]
+        room = float(clear[r.index])
+        if room < want:
+            face = r.polygon if r.bounded else r.polygon.intersection(view)
+            sample, room = _roomier_sample(face if not face.is_empty else r.polygon, r.polygon,
+                                           cuts, want, (sample, room))
         holes = _enclosing_holes(r.polygon, cuts, env.tolerance)
         encloses = _obstacles_in(env, holes, obstacles)
-        out.append(Region(id=r.id, index=r.index, polygon=r.polygon, sample=sample,
-                          bounded=r.bounded, encloses=encloses,
-                          hole_count=len(holes)))
+        out.append(Region(id=r.id, index=r.index, polygon=r.polygon,
+                          sample=(float(sample[0]), float(sample[1])), bounded=r.bounded,
+                          encloses=encloses, hole_count=len(holes), clearance=room))
     return tuple(out)
+
+
+def _clearances(polys: np.ndarray, points: np.ndarray,
+                inner: dict[int, list[Interval]]) -> np.ndarray:
+    """Distance from each region's point to the region's boundary and the beams inside it."""
+    clear = shapely.distance(points, shapely.boundary(polys))
+    rows = [(r, iv) for r, ivs in inner.items() for iv in ivs]
+    if rows:
+        owner = np.array([r for r, _ in rows])
+        segs = shapely.linestrings(np.array([[iv.start, iv.end] for _, iv in rows], dtype=float))
+        np.minimum.at(clear, owner, shapely.distance(points[owner], segs))
+    return np.asarray(clear, dtype=float)
+
+
+def _roomier_sample(face: Polygon, polygon: Polygon, cuts: list[Interval], want: float,
+                    best: tuple[np.ndarray, float]) -> tuple[np.ndarray, float]:
+    """The centre of (nearly) the largest disc in the region, when GEOS's interior point is too
+    close to its boundary or to a beam inside it: at least ``min(want, r / 2)`` from both, for
+    ``r`` the radius of the largest disc.
+    """
+    if face.geom_type != "Polygon":  # a clipped unbounded region: use its largest piece
+        face = max(shapely.get_parts(face), key=lambda g: g.area)
+    lines = (shapely.linestrings(np.array([[iv.start, iv.end] for iv in cuts], dtype=float))
+             if cuts else np.array([], dtype=object))
+    shape = face
+    if cuts:
+        # the beams inside the region are slits: keep away from them like from its boundary
+        shape = shape.difference(shapely.union_all(shapely.buffer(lines, want * 1e-3)))
+        if shape.geom_type != "Polygon":
+            shape = max(shapely.get_parts(shape), key=lambda g: g.area)
+    edge = polygon.boundary
+    for tolerance in (want / 8, best[1] / 8):
+        if tolerance <= 0:
+            break
+        circle = shapely.maximum_inscribed_circle(shape, tolerance)
+        centre = shapely.get_coordinates(circle)[0]
+        pt = shapely.points(centre)
+        room = float(edge.distance(pt))
+        if cuts:
+            room = min(room, float(shapely.distance(pt, lines).min()))
+        if room > best[1] and polygon.contains(pt):
+            best = (centre, room)
+        if best[1] >= want:
+            break
+    return best
 
 
 def _content_box(env: Environment) -> Polygon:
@@ -314,90 +429,15 @@ def _content_box(env: Environment) -> Polygon:
     return shapely.box(xmin + shrink, ymin + shrink, xmax - shrink, ymax - shrink)
 
 
-def _near_inner_beams(regions: Sequence[Region], inner: dict[int, list[Interval]],
-                      quick: np.ndarray, clearance: float) -> set[int]:
-    """Regions whose GEOS interior point lies within ``clearance`` of a beam inside them."""
-    rows = [(r, iv) for r, ivs in inner.items() for iv in ivs]
-    if not rows:
-        return set()
-    owner = np.array([r for r, _ in rows])
-    a = np.array([iv.start for _, iv in rows], dtype=float)
-    b = np.array([iv.end for _, iv in rows], dtype=float)
-    pts = shapely.get_coordinates(quick[owner])
-    d = b - a
-    t = np.clip(((pts - a) * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-300), 0, 1)
-    dist = np.hypot(*(a + t[:, None] * d - pts).T)
-    return set(owner[dist <= clearance].tolist())
-
-
-def _sample_point(face: Polygon, cuts: list[Interval], tol: float,
-                  pt: Point | None = None) -> Point2:
-    """A point strictly inside the region: inside the face and away from its inner beams.
-
-    ``pt`` is the face's GEOS interior point when already computed.
-    """
-    if face.geom_type != "Polygon":  # a clipped unbounded region: use its largest piece
-        face = max(shapely.get_parts(face), key=lambda g: g.area)
-    if pt is None:
-        pt = shapely.point_on_surface(face)
-    if not cuts:
-        return (pt.x, pt.y)
-    clearance = _SAMPLE_CLEARANCE * tol
-    ends = np.array([[iv.start, iv.end] for iv in cuts], dtype=float)
-    if _distance_to_segments(pt.x, pt.y, ends) > clearance:
-        return (pt.x, pt.y)
-    # like GEOS's interior point, the middle of the widest horizontal chord, but with the chord
-    # also cut where inner beam pieces cross it; a few heights are tried, the widest piece wins
-    xmin, ymin, xmax, ymax = face.bounds
-    best: tuple[float, Point2] | None = None
-    for frac in (0.5, 0.3, 0.7, 0.15, 0.85, 0.41, 0.59):
-        y = ymin + frac * (ymax - ymin)
-        chord = face.intersection(LineString([(xmin - 1, y), (xmax + 1, y)]))
-        cuts_x = _crossings_at(ends, y)
-        for part in shapely.get_parts(chord):
-            if part.geom_type != "LineString":
-                continue
-            x0, x1 = sorted(c[0] for c in part.coords)
-            xs = [x0, *sorted(x for x in cuts_x if x0 < x < x1), x1]
-            for a, b in itertools.pairwise(xs):
-                cand = ((a + b) / 2, y)
-                if b - a > 2 * clearance and (best is None or b - a > best[0]) and (
-                        _distance_to_segments(cand[0], cand[1], ends) > clearance):
-                    best = (b - a, cand)
-        if best is not None and frac == 0.5:
-            break
-    return best[1] if best is not None else (pt.x, pt.y)
-
-
-def _distance_to_segments(x: float, y: float, ends: np.ndarray) -> float:
-    a, b = ends[:, 0], ends[:, 1]
-    d = b - a
-    t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1])
-                / np.maximum((d * d).sum(axis=1), 1e-300), 0.0, 1.0)
-    return float(np.hypot(a[:, 0] + t * d[:, 0] - x, a[:, 1] + t * d[:, 1] - y).min())
-
-
-def _crossings_at(ends: np.ndarray, y: float) -> list[float]:
-    """x where the segments cross the horizontal line at ``y`` (segments along it: both ends)."""
-    (x0, y0), (x1, y1) = ends[:, 0].T, ends[:, 1].T
-    out: list[float] = []
-    flat = y0 == y1
-    out += [float(v) for v in np.concatenate([x0[flat & (y0 == y)], x1[flat & (y0 == y)]])]
-    span = ~flat & (np.minimum(y0, y1) <= y) & (y <= np.maximum(y0, y1))
-    t = (y - y0[span]) / (y1[span] - y0[span])
-    out += (x0[span] + t * (x1[span] - x0[span])).tolist()
-    return out
-
-
-def _sides(regions: Sequence[Region], a0: np.ndarray, a1: np.ndarray, u: np.ndarray,
-           tiny: float) -> tuple[np.ndarray, np.ndarray]:
+def _sides(regions: Sequence[Region], a0: np.ndarray,
+           a1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The regions right and left of each interval ``a0 → a1``.
 
     Region polygons are oriented so that their interior lies left of every ring segment, and
     noding gives ring segments the very coordinates of the beam pieces; so a piece found as a ring
     segment ``a0 → a1`` has that ring's region on its left, found as ``a1 → a0`` on its right.
-    Pieces in no ring (a dangling beam, or a cut with one region on both sides) are located by a
-    probe point beside them.
+    A piece in no ring is one GEOS polygonize drops: a dangling beam, or a cut with one region on
+    both sides. It lies inside that region's polygon, and so does its middle.
     """
     n = len(a0)
     polys = np.array([r.polygon for r in regions], dtype=object)
@@ -426,20 +466,15 @@ def _sides(regions: Sequence[Region], a0: np.ndarray, a1: np.ndarray, u: np.ndar
     right = face_of(ib * big + ia)
     lost = np.flatnonzero((left < 0) | (right < 0))
     if len(lost):
-        mid = (a0[lost] + a1[lost]) / 2
-        eps = np.minimum(100 * tiny, np.hypot(*(a1[lost] - a0[lost]).T) * 0.05)
-        normal = np.column_stack([u[lost, 1], -u[lost, 0]]) * eps[:, None]  # points right
-        probes = shapely.points(np.concatenate([mid + normal, mid - normal]))
+        mids = shapely.points((a0[lost] + a1[lost]) / 2)
         tree = shapely.STRtree(polys)
-        side = np.full(len(probes), -1, dtype=np.int64)
-        p_idx, r_idx = _points_in(tree, polys, probes)
-        side[p_idx] = r_idx
-        for k in np.flatnonzero(side < 0).tolist():
-            # GEOS precision: fall back to the nearest region of the probe
-            side[k] = int(tree.nearest(probes[k]))
-        m = len(lost)
-        right[lost] = np.where(right[lost] < 0, side[:m], right[lost])
-        left[lost] = np.where(left[lost] < 0, side[m:], left[lost])
+        inside = np.full(len(lost), -1, dtype=np.int64)
+        p_idx, r_idx = _points_in(tree, polys, mids)
+        inside[p_idx] = r_idx
+        for k in np.flatnonzero(inside < 0).tolist():  # pragma: no cover - GEOS precision
+            inside[k] = int(tree.nearest(mids[k]))
+        right[lost] = np.where(right[lost] < 0, inside, right[lost])
+        left[lost] = np.where(left[lost] < 0, inside, left[lost])
     return right, left
 
 
@@ -501,39 +536,25 @@ def _obstacles_in(env: Environment, holes: list[Polygon],
     return tuple(env.obstacles[k].id for k in sorted(set(inside.tolist())))
 
 
-def _intervals(env: Environment, pieces: np.ndarray, regions: Sequence[Region],
+def _intervals(env: Environment, noding: Noding, regions: Sequence[Region],
                tol: float) -> tuple[Interval, ...]:
-    """Match noded pieces to beams and find the regions on either side, vectorised."""
-    if not env.beams or len(pieces) == 0:
+    """The beams' noded pieces, oriented and counted along their beams, with their sides."""
+    if not env.beams:
+        return ()
+    coords, bi = noding.beam_pieces()
+    if len(bi) == 0:
         return ()
     beams = env.beams
     bp = np.array([b.p for b in beams], dtype=float)
     bq = np.array([b.q for b in beams], dtype=float)
-    blen = np.hypot(*(bq - bp).T)
-    bu = (bq - bp) / blen[:, None]
-    two = shapely.get_num_coordinates(pieces) == 2
-    pieces = pieces[two]
-    coords = shapely.get_coordinates(pieces).reshape(-1, 2, 2)
-    mids = shapely.points(coords.mean(axis=1))
-    tiny = tol * 1e-3
-    beam_tree = shapely.STRtree(beam_segments(beams))
-    pi, bi = beam_tree.query(mids, predicate="dwithin", distance=tiny)
-    # the piece must lie along the beam with its middle on the beam's own extent: pushed stubs
-    # lie beyond it, while a piece ending on a node a hair past the end still belongs
-    rel = coords[pi] - bp[bi][:, None, :]
-    t = np.einsum("kij,kj->ki", rel, bu[bi])
-    off = np.abs(rel[:, :, 0] * bu[bi][:, None, 1] - rel[:, :, 1] * bu[bi][:, None, 0])
-    mid_t = t.mean(axis=1)
-    ok = (off.max(axis=1) <= tiny) & (mid_t >= 0) & (mid_t <= blen[bi])
-    pi, bi, t = pi[ok], bi[ok], t[ok]
+    bu = (bq - bp) / np.hypot(*(bq - bp).T)[:, None]
+    t = np.einsum("kij,kj->ki", coords - bp[bi][:, None, :], bu[bi])
     flip = t[:, 0] > t[:, 1]
-    a0 = np.where(flip[:, None], coords[pi, 1], coords[pi, 0])
-    a1 = np.where(flip[:, None], coords[pi, 0], coords[pi, 1])
+    a0 = np.where(flip[:, None], coords[:, 1], coords[:, 0])
+    a1 = np.where(flip[:, None], coords[:, 0], coords[:, 1])
     order = np.lexsort((t.min(axis=1), bi))
     bi, a0, a1 = bi[order], a0[order], a1[order]
-    if len(bi) == 0:
-        return ()
-    right, left = _sides(regions, a0, a1, bu[bi], tiny)
+    right, left = _sides(regions, a0, a1)
     n = len(bi)
     first = np.r_[True, bi[1:] != bi[:-1]]
     rank = np.arange(n) - np.maximum.accumulate(np.where(first, np.arange(n), 0))

@@ -5,6 +5,12 @@ features back, so ``load ∘ dump`` is the identity on environments.
 
 Besides the properties of SPEC §3, a beam may carry ``pair``: the ``id`` of a parallel undirected
 beam that, together with this one, acts as one directed beam (SPEC §6, paper Fig. 4).
+
+Files written by GIS tools are read as they come (docs/environments.md, "GeoJSON dialects"): a
+UTF-8 byte order mark, 3-D positions (the height is ignored), ``null`` properties (as if absent,
+which is how GDAL writes unset fields), integer feature ids, and features without an ``id``
+(named by their ``id``, ``fid`` or ``name`` property, else ``beam1``, ``obstacle2`` … by kind and
+position in the file). A ``crs`` member is ignored: coordinates are plane coordinates.
 """
 
 from __future__ import annotations
@@ -48,12 +54,13 @@ def load_environment(source: str | PathLike[str] | Mapping[str, Any]) -> Environ
             path = Path(source)
             name = str(path)
             try:
-                text = path.read_text(encoding="utf-8")
+                text = path.read_text(encoding="utf-8-sig")
             except OSError as exc:
                 raise InvalidEnvironmentError(None, f"cannot read {name}: {exc.strerror}") from exc
             except UnicodeDecodeError as exc:
                 raise InvalidEnvironmentError(
                     None, f"{name} is not UTF-8 text (byte {exc.start})") from exc
+        text = text.removeprefix("\ufeff")
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
@@ -76,8 +83,10 @@ def environment_from_geojson(data: Any) -> Environment:
     beams: list[Beam] = []
     landmarks: list[Landmark] = []
     seen: set[str] = set()
+    ids = _feature_ids(features)
     for n, feat in enumerate(features):
-        fid, kind, geom, props = _feature_parts(feat, n)
+        kind, geom, props = _feature_parts(feat, n)
+        fid = ids[n]
         if fid in seen:
             raise InvalidEnvironmentError(fid, "duplicate feature id")
         seen.add(fid)
@@ -98,15 +107,13 @@ def environment_from_geojson(data: Any) -> Environment:
                        landmarks=tuple(landmarks), boundary_id=boundary_id)
 
 
-def _feature_parts(feat: Any, n: int) -> tuple[str, str, Mapping[str, Any], Mapping[str, Any]]:
-    if not isinstance(feat, Mapping) or feat.get("type") != "Feature":
-        raise InvalidEnvironmentError(None, f"features[{n}] is not a GeoJSON Feature")
-    fid = feat.get("id")
-    if not isinstance(fid, str) or not fid:
-        raise InvalidEnvironmentError(None, f"features[{n}] needs a non-empty string 'id'")
+def _feature_parts(feat: Any, n: int) -> tuple[str, Mapping[str, Any], Mapping[str, Any]]:
+    fid = _given_id(feat, n) or f"features[{n}]"
     props = feat.get("properties") or {}
     if not isinstance(props, Mapping):
         raise InvalidEnvironmentError(fid, "'properties' must be an object")
+    # GDAL writes null for every unset field: null means absent
+    props = {k: v for k, v in props.items() if v is not None}
     kind = props.get("kind")
     if kind not in _KINDS:
         raise InvalidEnvironmentError(
@@ -115,11 +122,57 @@ def _feature_parts(feat: Any, n: int) -> tuple[str, str, Mapping[str, Any], Mapp
     if not isinstance(geom, Mapping) or geom.get("type") != _KINDS[kind]:
         got = geom.get("type") if isinstance(geom, Mapping) else geom
         raise InvalidEnvironmentError(fid, f"a {kind} needs a {_KINDS[kind]} geometry, got {got!r}")
-    return fid, kind, geom, props
+    return kind, geom, props
+
+
+def _given_id(feat: Any, n: int) -> str | None:
+    """The feature's ``id`` member as a string (RFC 7946 allows a string or a number)."""
+    if not isinstance(feat, Mapping) or feat.get("type") != "Feature":
+        raise InvalidEnvironmentError(None, f"features[{n}] is not a GeoJSON Feature")
+    fid = feat.get("id")
+    if fid is None:
+        return None
+    if isinstance(fid, int) and not isinstance(fid, bool):
+        return str(fid)
+    if not isinstance(fid, str) or not fid:
+        raise InvalidEnvironmentError(
+            None, f"features[{n}] has id {fid!r}: an id must be a non-empty string or an integer")
+    return fid
+
+
+def _feature_ids(features: list[Any]) -> list[str]:
+    """Every feature's id: its own, else its ``id``/``fid``/``name`` property, else one made from
+    its kind and rank among the features of that kind (``beam3``), unused by any other feature."""
+    given = [_given_id(f, n) for n, f in enumerate(features)]
+    taken = {g for g in given if g is not None}
+    rank: dict[str, int] = {}
+    out: list[str] = []
+    for feat, fid in zip(features, given, strict=True):
+        props = feat.get("properties")
+        props = props if isinstance(props, Mapping) else {}
+        kind = props.get("kind")
+        kind = kind if isinstance(kind, str) and kind else "feature"
+        rank[kind] = rank.get(kind, 0) + 1
+        if fid is None:
+            for key in ("id", "fid", "name"):
+                value = props.get(key)
+                if isinstance(value, int) and not isinstance(value, bool):
+                    value = str(value)
+                if isinstance(value, str) and value and value not in taken:
+                    fid = value
+                    break
+        if fid is None:
+            fid = f"{kind}{rank[kind]}"
+            while fid in taken:
+                fid += "_"
+        taken.add(fid)
+        out.append(fid)
+    return out
 
 
 def _point(fid: str, value: Any, what: str) -> Point2:
-    if (not isinstance(value, list | tuple) or len(value) != 2
+    # RFC 7946 allows a third number (a height): it plays no part in a floor plan
+    if (not isinstance(value, list | tuple) or len(value) not in (2, 3)
             or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in value)):
         raise InvalidEnvironmentError(fid, f"{what} must be a pair of numbers, got {value!r}")
     x, y = float(value[0]), float(value[1])

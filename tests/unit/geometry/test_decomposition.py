@@ -158,8 +158,10 @@ def test_collinear_beams_meeting_end_to_end_leave_no_gap() -> None:
     assert {(iv.start, iv.end) for iv in d.intervals} == {((6, 5), (8, 5)), ((8, 5), (10, 5))}
 
 
-def test_far_point_of_an_unbounded_plane_is_a_clear_error() -> None:
+def test_far_point_of_an_unbounded_plane_is_located() -> None:
+    # issue 9: every point of the plane off the beams is in some region (no "too far out")
     d, _ = load("unbounded_rays")
-    with pytest.raises(LocationError, match="too far out") as info:
-        d.locate(1e6, 1e6)
-    assert "box" not in str(info.value)
+    far = d.locate(1e6, 1e6)
+    # going out diagonally from the plan's upper right crosses no ray of this plan
+    xmin, ymin, xmax, ymax = d.environment.wall.bounds
+    assert far.id == d.locate(xmax - 1e-3 * (xmax - xmin), ymax - 1e-3 * (ymax - ymin)).id

@@ -1,0 +1,264 @@
+"""The noded linework of a plan, and the checks that make its topology exact.
+
+Method
+------
+Every piece of linework — the wall's ring, the obstacles' rings and the beams — is noded once, by
+GEOS (``unary_union``), and that one noding is what validation checks and what the decomposition
+polygonizes, so a plan that validates decomposes, and the other way round.
+
+Exactness comes from two rules, not from any trimming or angle-dependent distance:
+
+1. **Contacts are shared coordinates.** Validation puts each beam end that touches something
+   (within the resolution) *on* it by construction: onto a vertex when one is that close, else at
+   its projection on the edge or beam, and that very point is then inserted as a vertex of the
+   ring or beam it lies on. GEOS nodes shared coordinates exactly, whatever the angle between the
+   beam and the edge, so a beam from an obstacle corner, a triangle apex, a reflex corner or to a
+   wall corner is always a node of the arrangement (bug 1 of issue 9), and a beam meeting a wall
+   at 0.5° is as good as one meeting it at 90° (bug 2).
+2. **Everything else is at least the resolution apart.** The only coordinates GEOS computes are
+   crossings of beams, correct to a few units in the last place (its intersection arithmetic is
+   double-double). After noding, every vertex of the result (input vertices and crossing points)
+   must be at least the resolution ``eps`` (``RESOLUTION`` times the plan's diameter) from every
+   piece it is not an end of, and every piece at least ``eps`` long. Rounding moves points by
+   about 1e-16 of the plan's size, ten orders of magnitude below ``eps``, so no rounding can
+   change which pieces meet where: the noded topology *is* the exact topology of the plan. Pairs
+   that fail are refused, naming both features; they are never merged or swapped (bug 3), and
+   no sliver smaller than ``eps`` can appear.
+
+Snap rounding on a fixed grid (GEOS OverlayNG with ``grid_size``) was the alternative; it moves
+every crossing onto the grid and silently merges features closer than a grid cell, which would
+need the same separation check on top, and it is several times slower than floating noding on
+large plans.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from beamfilter.errors import InvalidEnvironmentError
+
+__all__ = ["Noding", "node_linework", "polylines"]
+
+Point2 = tuple[float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class Noding:
+    """The noded linework of a plan.
+
+    ``pieces`` are the GEOS-noded pieces (LineStrings between nodes); ``feature[k]`` says whose
+    piece ``k`` is: ``0`` the wall, ``1 … n_rings - 1`` the obstacles in order, ``n_rings + j``
+    beam ``j``. ``source`` holds the plan's feature tuples the noding was made from, so that a
+    plan edited after validation is noded afresh.
+    """
+
+    source: tuple[object, ...]
+    pieces: np.ndarray
+    feature: np.ndarray
+    n_rings: int
+
+    def beam_pieces(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(k, 2, 2)`` coordinates of the beams' pieces and the beam index of each."""
+        mask = self.feature >= self.n_rings
+        coords = shapely.get_coordinates(self.pieces[mask]).reshape(-1, 2, 2)
+        return coords, self.feature[mask] - self.n_rings
+
+
+@dataclass(frozen=True)
+class _Names:
+    """How to name the features in messages."""
+
+    rings: Sequence[str]  # ring ids, wall first
+    ring_kinds: Sequence[str]  # "the wall", "obstacle"
+    beams: Sequence[str]
+
+    def of(self, f: int) -> tuple[str, str]:
+        """(feature id, "beam 'b1'" / "obstacle 'o1'" / "the wall 'boundary'")."""
+        n = len(self.rings)
+        if f >= n:
+            return self.beams[f - n], f"beam {self.beams[f - n]!r}"
+        return self.rings[f], f"{self.ring_kinds[f]} {self.rings[f]!r}"
+
+
+def node_linework(rings: Sequence[np.ndarray], ring_names: Sequence[str],
+                  ring_kinds: Sequence[str], beams: Sequence[np.ndarray],
+                  beam_names: Sequence[str], eps: float, source: tuple[object, ...],
+                  *, contacts: dict[tuple[int, int], set[Point2]] | None = None) -> Noding:
+    """Node rings and beam polylines together and check the result (see the module docstring).
+
+    Parameters
+    ----------
+    rings
+        Closed coordinate arrays (first vertex repeated last), the wall first; contact points of
+        beam ends already inserted as vertices.
+    beams
+        Each beam as a polyline ``p, t1, …, q`` whose inner points are other beams' ends lying on
+        it.
+    eps
+        The resolution (absolute).
+    contacts
+        ``(beam index, ring index) -> points`` where a beam end was put on a ring: the only places
+        a beam may meet a ring.
+
+    Raises
+    ------
+    InvalidEnvironmentError
+        For a beam meeting a ring anywhere else, two features overlapping, or two features closer
+        than ``eps`` without meeting; the message names both.
+    """
+    names = _Names(ring_names, ring_kinds, beam_names)
+    n_rings = len(rings)
+    lines = polylines([*rings, *beams])
+    noded = shapely.unary_union(lines)
+    pieces = shapely.get_parts(noded)
+    big = max(float(np.abs(shapely.get_coordinates(lines)).max(initial=1.0)), 1.0)
+    # matching a piece to its feature must absorb the rounding of computed crossing points
+    tiny = max(1e-3 * eps, 64 * math.ulp(big))
+    _check_short(pieces, lines, eps, names)
+    feature = _provenance(pieces, lines, tiny, names)
+    start = shapely.get_coordinates(shapely.get_point(pieces, 0))
+    end = shapely.get_coordinates(shapely.get_point(pieces, -1))
+    _check_ring_contacts(start, end, feature, n_rings, contacts or {}, names)
+    _check_separation(pieces, feature, eps, names)
+    return Noding(source=source, pieces=pieces, feature=feature, n_rings=n_rings)
+
+
+def polylines(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    """LineStrings from coordinate arrays of any lengths, built in one call."""
+    if not len(arrays):
+        return np.array([], dtype=object)
+    coords = np.concatenate([np.asarray(a, dtype=float).reshape(-1, 2) for a in arrays])
+    index = np.repeat(np.arange(len(arrays)), [len(a) for a in arrays])
+    return shapely.linestrings(coords, indices=index)
+
+
+def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Names) -> np.ndarray:
+    """The feature each piece lies on, from the middle of its first segment."""
+    first = shapely.get_coordinates(pieces, return_index=False)
+    counts = shapely.get_num_coordinates(pieces)
+    offsets = np.r_[0, np.cumsum(counts)[:-1]]
+    mids = shapely.points((first[offsets] + first[offsets + 1]) / 2)
+    tree = shapely.STRtree(lines)
+    pi, fi = tree.query(mids, predicate="dwithin", distance=tiny)
+    feature = np.full(len(pieces), -1, dtype=np.int64)
+    order = np.lexsort((fi, pi))
+    pi, fi = pi[order], fi[order]
+    dup = np.flatnonzero(pi[1:] == pi[:-1])
+    if len(dup):
+        k = int(dup[0])
+        a, b = int(fi[k]), int(fi[k + 1])
+        fid, what = names.of(b)
+        _, other = names.of(a)
+        xy = shapely.get_coordinates(mids[pi[k]])[0]
+        both_beams = a >= len(names.rings) and b >= len(names.rings)
+        verb = "overlaps" if both_beams else "runs along"
+        raise InvalidEnvironmentError(
+            fid, f"{what} {verb} {other} along a piece of line, near ({xy[0]:g}, {xy[1]:g})")
+    feature[pi] = fi
+    if (feature < 0).any():  # pragma: no cover - GEOS returned a piece on no input line
+        raise InvalidEnvironmentError(None, "internal error: a noded piece lies on no feature")
+    return feature
+
+
+def _check_short(pieces: np.ndarray, lines: np.ndarray, eps: float, names: _Names) -> None:
+    """No piece shorter than the resolution: its ends would be distinct points closer than it."""
+    short = np.flatnonzero(shapely.length(pieces) < eps)
+    if not len(short):
+        return
+    k = int(short[0])
+    near = shapely.STRtree(lines).query(pieces[k], predicate="dwithin", distance=eps)
+    parts = [names.of(int(f)) for f in sorted(near.tolist())]
+    (x0, y0), (x1, y1) = shapely.get_coordinates(pieces[k])[[0, -1]]
+    whats = " and ".join(w for _, w in parts)
+    raise InvalidEnvironmentError(
+        parts[-1][0], f"{whats} meet at distinct points {math.dist((x0, y0), (x1, y1)):.3g} apart "
+                      f"near ({x0:g}, {y0:g}), closer than the resolution {eps:.3g}: make them "
+                      f"meet at one point or move them apart")
+
+
+def _check_ring_contacts(start: np.ndarray, end: np.ndarray, feature: np.ndarray, n_rings: int,
+                         contacts: dict[tuple[int, int], set[Point2]], names: _Names) -> None:
+    """Beams may meet rings only where validation put a beam end on the ring."""
+    pts = np.concatenate([start, end])
+    feat = np.concatenate([feature, feature])
+    _, node = np.unique(np.ascontiguousarray(pts).view(np.complex128).ravel(),
+                        return_inverse=True)
+    node = node.ravel()
+    ring_nodes = np.unique(node[feat < n_rings])
+    on_ring = np.isin(node, ring_nodes)
+    beam_rows = np.flatnonzero(on_ring & (feat >= n_rings))
+    if not len(beam_rows):
+        return
+    rings_at: dict[int, set[int]] = {}
+    for r in np.flatnonzero(on_ring & (feat < n_rings)).tolist():
+        rings_at.setdefault(int(node[r]), set()).add(int(feat[r]))
+    bad: list[tuple[int, int, Point2]] = []
+    for r in beam_rows.tolist():
+        b = int(feat[r]) - n_rings
+        xy = (float(pts[r, 0]), float(pts[r, 1]))
+        for ring in rings_at[int(node[r])]:
+            if xy not in contacts.get((b, ring), ()):
+                bad.append((b, ring, xy))
+    if bad:
+        b, ring, xy = min(bad)
+        fid, what = names.of(n_rings + b)
+        _, rwhat = names.of(ring)
+        raise InvalidEnvironmentError(fid, f"{what} meets {rwhat} between its ends, at "
+                                           f"({xy[0]:g}, {xy[1]:g})")
+
+
+def _check_separation(pieces: np.ndarray, feature: np.ndarray, eps: float,
+                      names: _Names) -> None:
+    """Every vertex is an end of each piece within ``eps`` of it, or at least ``eps`` away."""
+    coords, owner = shapely.get_coordinates(pieces, return_index=True)
+    keys = np.ascontiguousarray(coords).view(np.complex128).ravel()
+    uniq, first, vid = np.unique(keys, return_index=True, return_inverse=True)
+    vid = vid.ravel()
+    points = shapely.points(coords[first])
+    tree = shapely.STRtree(pieces)
+    pv, pp = tree.query(points, predicate="dwithin", distance=eps)
+    if not len(pv):
+        return
+    # a vertex of the piece itself (its ends, or a ring's own corner) is incident to it
+    n_vertices = len(uniq)
+    incident = np.unique(owner.astype(np.int64) * n_vertices + vid)
+    pair = pp.astype(np.int64) * n_vertices + pv
+    pos = np.clip(np.searchsorted(incident, pair), 0, len(incident) - 1)
+    loose = incident[pos] != pair
+    pv, pp = pv[loose], pp[loose]
+    if not len(pv):
+        return
+    dist = shapely.distance(points[pv], pieces[pp])
+    near = np.flatnonzero(dist < eps)
+    if not len(near):
+        return
+    # report the pair a reader meets first: lowest features first
+    wanted = set(pv[near].tolist())
+    feats_at: dict[int, set[int]] = {}
+    for v, o in zip(vid.tolist(), owner.tolist(), strict=True):
+        if v in wanted:
+            feats_at.setdefault(v, set()).add(int(feature[o]))
+    rows = sorted(near.tolist(), key=lambda k: (int(feature[pp[k]]), sorted(feats_at[int(pv[k])])))
+    k = rows[0]
+    v, p = int(pv[k]), int(pp[k])
+    xy = coords[first[v]]
+    fid, what = names.of(int(feature[p]))
+    raise InvalidEnvironmentError(
+        fid, f"{what} comes within {float(dist[k]):.3g} of {_describe(feats_at[v], names)} at "
+             f"({xy[0]:g}, {xy[1]:g}), closer than the resolution {eps:.3g}: make them meet "
+             f"or move them apart")
+
+
+def _describe(features: set[int], names: _Names) -> str:
+    parts = [names.of(f)[1] for f in sorted(features)]
+    beams = [f for f in features if f >= len(names.rings)]
+    if len(parts) == 1:
+        return f"a point of {parts[0]}"
+    if len(beams) == len(features):
+        return "the crossing of " + " and ".join(parts)
+    return "where " + " and ".join(parts) + " meet"
