@@ -22,7 +22,7 @@ import shapely
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 
 from beamfilter.errors import InvalidEnvironmentError
-from beamfilter.geometry.noding import Noding, node_linework, polylines
+from beamfilter.geometry.noding import Noding, close_pairs, node_linework, polylines
 
 __all__ = [
     "MIN_BEAM_LENGTH",
@@ -416,18 +416,20 @@ def _ray_end(env: Environment, b: Beam, walls: _Walls, tol: float) -> Point2:
     dx, dy = b.direction
     far = 4 * (env.diameter + abs(b.p[0]) + abs(b.p[1])) + 1
     ray = LineString([b.p, (b.p[0] + far * dx, b.p[1] + far * dy)])
-    best = math.inf
+    best, ring = math.inf, -1
     for k in walls.ring_tree.query(ray, predicate="intersects").tolist():
         hit = ray.intersection(walls.ring_lines[k])
         for pt in shapely.get_parts(shapely.extract_unique_points(hit)):
             d = math.dist(b.p, (pt.x, pt.y))
-            if d > tol:
-                best = min(best, d)
+            if tol < d < best:
+                best, ring = d, k
     if not math.isfinite(best):
         raise InvalidEnvironmentError(b.id, "ray never meets the wall")
     if best < math.dist(b.p, b.q) - tol:
         raise InvalidEnvironmentError(b.id, "ray meets an obstacle or the wall before q")
-    return (b.p[0] + best * dx, b.p[1] + best * dy)
+    line = walls.ring_lines[ring]
+    near = line.interpolate(line.project(Point(b.p[0] + best * dx, b.p[1] + best * dy)))
+    return (float(near.x), float(near.y))
 
 
 @dataclass(frozen=True)
@@ -448,8 +450,8 @@ def _place_ends(beams: tuple[Beam, ...], walls: _Walls, tol: float) -> _Placed:
 
     Ends within ``tol`` of each other become one point first (so beams drawn to a common point
     meet there); such a point goes onto a ring vertex within ``tol``, else onto the nearest ring
-    edge within ``tol``, else onto the nearest other beam within ``tol``. Candidates are found in
-    bulk with GEOS's spatial index, so a large plan costs only its few touching ends.
+    edge within ``tol``, else onto the nearest other beam within ``tol``. The ends near anything
+    are found in bulk first, so a large plan costs only its few touching ends.
     """
     n = len(beams)
     contacts: dict[tuple[int, int], set[Point2]] = {}
@@ -458,23 +460,32 @@ def _place_ends(beams: tuple[Beam, ...], walls: _Walls, tol: float) -> _Placed:
     if not n:
         return _Placed(beams, contacts, on_rings, on_beams)
     ends = np.array([[b.p, b.q] for b in beams], dtype=float).reshape(-1, 2)
-    pts = shapely.points(ends)
-    root = _clusters(pts, tol)
+    e_xy, e_owner, e_tree = walls.edges
+    seg_a = np.concatenate([e_xy[:, 0], ends[0::2]])
+    seg_b = np.concatenate([e_xy[:, 1], ends[1::2]])
+    hit, seg, _ = close_pairs(ends, seg_a, seg_b, tol)
+    own = seg - len(e_xy) == hit // 2
+    near = np.unique(hit[~own])
+    if not len(near):
+        return _Placed(beams, contacts, on_rings, on_beams)
+    sub = ends[near]
+    pts = shapely.points(sub)
+    # root[k]: the end (an index into ends) whose point the k-th near end takes
+    root = [int(near[r]) for r in _clusters(pts, tol)]
     placed: dict[int, Point2] = {}
     ring_of: dict[int, int] = {}
     # onto ring vertices, then ring edges
     c_xy, c_owner, c_tree = walls.corners
     hit, corner = c_tree.query(pts, predicate="dwithin", distance=tol)
     for h, c in sorted(zip(hit.tolist(), corner.tolist(), strict=True),
-                       key=lambda hc: (hc[0], math.dist(ends[hc[0]], c_xy[hc[1]]))):
+                       key=lambda hc: (hc[0], math.dist(sub[hc[0]], c_xy[hc[1]]))):
         r = root[h]
         if r not in placed:
             placed[r] = (float(c_xy[c, 0]), float(c_xy[c, 1]))
             ring_of[r] = int(c_owner[c, 0])
-    e_xy, e_owner, e_tree = walls.edges
     hit, edge = e_tree.query(pts, predicate="dwithin", distance=tol)
     for h, e in sorted(zip(hit.tolist(), edge.tolist(), strict=True),
-                       key=lambda he: (he[0], _seg_dist(ends[he[0]], e_xy[he[1]]))):
+                       key=lambda he: (he[0], _seg_dist(sub[he[0]], e_xy[he[1]]))):
         r = root[h]
         if r not in placed:
             placed[r] = _project(ends[r], e_xy[e])
@@ -482,33 +493,37 @@ def _place_ends(beams: tuple[Beam, ...], walls: _Walls, tol: float) -> _Placed:
             on_rings.setdefault(ring_of[r], []).append((int(e_owner[e, 1]), placed[r]))
     # onto other beams, as they are once their own ends are placed on rings
     fixed = ends.copy()
-    for h in range(2 * n):
-        if root[h] in placed:
-            fixed[h] = placed[root[h]]
-    segs = fixed.reshape(n, 2, 2)
     members: dict[int, set[int]] = {}
-    for h in range(2 * n):
-        members.setdefault(root[h], set()).add(h // 2)
-    loose = [h for h in range(2 * n) if root[h] == h and h not in placed]
+    for h, r in zip(near.tolist(), root, strict=True):
+        members.setdefault(r, set()).add(h // 2)
+        if r in placed:
+            fixed[h] = placed[r]
+    segs = fixed.reshape(n, 2, 2)
+    loose = [k for k, (h, r) in enumerate(zip(near.tolist(), root, strict=True))
+             if r == h and r not in placed]
     if loose and n > 1:
         tree = shapely.STRtree(shapely.linestrings(segs))
         hit, other = tree.query(pts[loose], predicate="dwithin", distance=tol)
         for k, j in sorted(zip(hit.tolist(), other.tolist(), strict=True),
-                           key=lambda kj: (kj[0], _seg_dist(ends[loose[kj[0]]], segs[kj[1]]))):
-            r = loose[k]
+                           key=lambda kj: (kj[0], _seg_dist(sub[loose[kj[0]]], segs[kj[1]]))):
+            r = root[loose[k]]
             if r in placed or j in members[r]:
                 continue
             placed[r] = _project(ends[r], segs[j])
             on_beams.setdefault(j, set()).add(placed[r])
-    out = []
-    for i, b in enumerate(beams):
-        rp, rq = root[2 * i], root[2 * i + 1]
-        p = placed.get(rp, (float(ends[rp, 0]), float(ends[rp, 1])))
-        q = placed.get(rq, (float(ends[rq, 0]), float(ends[rq, 1])))
-        for h, pt in ((2 * i, p), (2 * i + 1, q)):
-            if root[h] in ring_of:
-                contacts.setdefault((i, ring_of[root[h]]), set()).add(pt)
-        out.append(b if (p, q) == (b.p, b.q) else replace(b, p=p, q=q))
+    moved = dict(zip(near.tolist(), root, strict=True))
+    out = list(beams)
+    for i in sorted({h // 2 for h in near.tolist()}):
+        b = beams[i]
+        new = []
+        for h, given in ((2 * i, b.p), (2 * i + 1, b.q)):
+            r = moved.get(h, h)
+            pt = placed.get(r, (float(ends[r, 0]), float(ends[r, 1])) if r != h else given)
+            if r in ring_of:
+                contacts.setdefault((i, ring_of[r]), set()).add(pt)
+            new.append(pt)
+        p, q = new
+        out[i] = b if (p, q) == (b.p, b.q) else replace(b, p=p, q=q)
     return _Placed(tuple(out), contacts, on_rings, on_beams)
 
 
@@ -539,6 +554,10 @@ def _project(pt: np.ndarray, seg: np.ndarray) -> Point2:
             min(a[0], b[0]) <= pt[0] <= max(a[0], b[0])
             and min(a[1], b[1]) <= pt[1] <= max(a[1], b[1])):
         return (float(pt[0]), float(pt[1]))  # on it already: projecting would only round
+    if d[1] == 0 and min(a[0], b[0]) <= pt[0] <= max(a[0], b[0]):
+        return (float(pt[0]), float(a[1]))  # along an axis the projection is exact
+    if d[0] == 0 and min(a[1], b[1]) <= pt[1] <= max(a[1], b[1]):
+        return (float(a[0]), float(pt[1]))
     t = min(1.0, max(0.0, float(np.dot(pt - a, d) / np.dot(d, d))))
     if t == 0.0:
         return (float(a[0]), float(a[1]))

@@ -315,11 +315,13 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
     last = np.r_[owner[1:] != owner[:-1], True]
     by_vertex = np.lexsort((norm[:, 1], norm[:, 0], cell[:, 1], cell[:, 0], last, owner))
     first = by_vertex[np.unique(owner[by_vertex], return_index=True)[1]]
-    # regions sharing that vertex lie in disjoint angular sectors around it: the direction of
-    # the edge leaving it counterclockwise tells them apart
+    # regions sharing that vertex: the smaller first (areas rounded, as the coordinates are);
+    # equal ones lie in disjoint angular sectors around it, told apart by the direction of the
+    # edge leaving it counterclockwise
+    area = np.round(shapely.area(faces) / unit**2 / RESOLUTION)
     step = norm[first + 1] - norm[first]
     angle = np.arctan2(step[:, 1], step[:, 0])
-    order = np.lexsort((angle, cell[first, 1], cell[first, 0]))
+    order = np.lexsort((angle, area, cell[first, 1], cell[first, 0]))
     faces = faces[order]
     samples = samples[order]
     if env.bounded:
@@ -351,73 +353,79 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
     want = SAMPLE_CLEARANCE * env.diameter
     polys = np.array([r.polygon for r in regions], dtype=object)
     bounded = np.array([r.bounded for r in regions], dtype=bool)
+    shapes = polys.copy()
     if not bounded.all():
         # regions reaching infinity: sample near what the user drew, not by the virtual wall
         clipped = shapely.intersection(polys[~bounded], view)
+        shapes[~bounded] = np.where(shapely.is_empty(clipped), polys[~bounded], clipped)
         quick = quick.copy()
-        quick[~bounded] = shapely.point_on_surface(
-            np.where(shapely.is_empty(clipped), polys[~bounded], clipped))
-    clear = _clearances(polys, quick, inner)
+        quick[~bounded] = shapely.point_on_surface(shapes[~bounded])
+    edges = shapely.boundary(polys)
+    clear = _clearances(edges, quick, inner)
+    samples = shapely.get_coordinates(quick)
+    crowded = np.flatnonzero(clear < want)
+    if len(crowded):
+        _roomier_samples(shapes, edges, inner, want, crowded, samples, clear)
+    obstacle_points = (shapely.STRtree(shapely.point_on_surface(np.array(obstacles, dtype=object)))
+                       if obstacles else None)
     out = []
-    for r in regions:
+    for r, (x, y), room in zip(regions, samples.tolist(), clear.tolist(), strict=True):
         cuts = inner.get(r.index, [])
-        sample = shapely.get_coordinates(quick[r.index])[0]
-        room = float(clear[r.index])
-        if room < want:
-            face = r.polygon if r.bounded else r.polygon.intersection(view)
-            sample, room = _roomier_sample(face if not face.is_empty else r.polygon, r.polygon,
-                                           cuts, want, (sample, room))
-        holes = _enclosing_holes(r.polygon, cuts, env.tolerance)
-        encloses = _obstacles_in(env, holes, obstacles)
-        out.append(Region(id=r.id, index=r.index, polygon=r.polygon,
-                          sample=(float(sample[0]), float(sample[1])), bounded=r.bounded,
-                          encloses=encloses, hole_count=len(holes), clearance=room))
+        holes, hole_count = _enclosing_holes(r.polygon, cuts, env.tolerance)
+        encloses = _obstacles_in(env, holes, obstacle_points)
+        out.append(Region(id=r.id, index=r.index, polygon=r.polygon, sample=(x, y),
+                          bounded=r.bounded, encloses=encloses, hole_count=hole_count,
+                          clearance=room))
     return tuple(out)
 
 
-def _clearances(polys: np.ndarray, points: np.ndarray,
+def _clearances(edges: np.ndarray, points: np.ndarray,
                 inner: dict[int, list[Interval]]) -> np.ndarray:
     """Distance from each region's point to the region's boundary and the beams inside it."""
-    clear = shapely.distance(points, shapely.boundary(polys))
+    clear = np.asarray(shapely.distance(points, edges), dtype=float)
     rows = [(r, iv) for r, ivs in inner.items() for iv in ivs]
     if rows:
         owner = np.array([r for r, _ in rows])
         segs = shapely.linestrings(np.array([[iv.start, iv.end] for _, iv in rows], dtype=float))
         np.minimum.at(clear, owner, shapely.distance(points[owner], segs))
-    return np.asarray(clear, dtype=float)
+    return clear
 
 
-def _roomier_sample(face: Polygon, polygon: Polygon, cuts: list[Interval], want: float,
-                    best: tuple[np.ndarray, float]) -> tuple[np.ndarray, float]:
-    """The centre of (nearly) the largest disc in the region, when GEOS's interior point is too
-    close to its boundary or to a beam inside it: at least ``min(want, r / 2)`` from both, for
+def _roomier_samples(shapes: np.ndarray, edges: np.ndarray, inner: dict[int, list[Interval]],
+                     want: float, crowded: np.ndarray, samples: np.ndarray,
+                     clear: np.ndarray) -> None:
+    """Move crowded sample points (in place) to the centre of (nearly) the largest disc in their
+    region: then at least ``min(want, r / 2)`` from its boundary and the beams inside it, for
     ``r`` the radius of the largest disc.
+
+    GEOS's interior point is the middle of the widest horizontal chord, which can lie close to a
+    beam crossing the region or ending inside it; GEOS's maximum inscribed circle is vectorised,
+    so all crowded regions are done in one call.
     """
-    if face.geom_type != "Polygon":  # a clipped unbounded region: use its largest piece
-        face = max(shapely.get_parts(face), key=lambda g: g.area)
-    lines = (shapely.linestrings(np.array([[iv.start, iv.end] for iv in cuts], dtype=float))
-             if cuts else np.array([], dtype=object))
-    shape = face
-    if cuts:
-        # the beams inside the region are slits: keep away from them like from its boundary
-        shape = shape.difference(shapely.union_all(shapely.buffer(lines, want * 1e-3)))
-        if shape.geom_type != "Polygon":
-            shape = max(shapely.get_parts(shape), key=lambda g: g.area)
-    edge = polygon.boundary
-    for tolerance in (want / 8, best[1] / 8):
-        if tolerance <= 0:
-            break
-        circle = shapely.maximum_inscribed_circle(shape, tolerance)
-        centre = shapely.get_coordinates(circle)[0]
-        pt = shapely.points(centre)
-        room = float(edge.distance(pt))
+    shape = shapes[crowded].copy()
+    for k, r in enumerate(crowded.tolist()):
+        part = shape[k]
+        cuts = inner.get(r, [])
         if cuts:
-            room = min(room, float(shapely.distance(pt, lines).min()))
-        if room > best[1] and polygon.contains(pt):
-            best = (centre, room)
-        if best[1] >= want:
+            # the beams inside the region are slits: keep away from them as from its boundary
+            lines = shapely.linestrings(np.array([[iv.start, iv.end] for iv in cuts],
+                                                 dtype=float))
+            part = part.difference(shapely.union_all(shapely.buffer(lines, want * 1e-3)))
+        if part.geom_type != "Polygon":  # a clipped or slit region in pieces: its largest
+            part = max(shapely.get_parts(part), key=lambda g: g.area)
+        shape[k] = part
+    for attempt in range(2):
+        tolerance = want / 8 if attempt == 0 else np.maximum(clear[crowded], want * 1e-6) / 8
+        circles = shapely.maximum_inscribed_circle(shape, tolerance)
+        centres = shapely.get_coordinates(shapely.get_point(circles, 0))
+        points = shapely.points(centres)
+        room = _clearances(edges[crowded], points, {k: inner.get(r, []) for k, r in
+                                                     enumerate(crowded.tolist())})
+        better = room > clear[crowded]
+        samples[crowded[better]] = centres[better]
+        clear[crowded[better]] = room[better]
+        if (clear[crowded] >= want).all():
             break
-    return best
 
 
 def _content_box(env: Environment) -> Polygon:
@@ -491,12 +499,14 @@ def _points_in(tree: shapely.STRtree, polys: np.ndarray,
     return p_idx[inside], r_idx[inside]
 
 
-def _enclosing_holes(face: Polygon, cuts: list[Interval], tol: float) -> list[Polygon]:
-    """The face's holes that no chain of inner beam pieces joins to its outer ring."""
+def _enclosing_holes(face: Polygon, cuts: list[Interval],
+                     tol: float) -> tuple[list[Polygon], int]:
+    """The face's holes that no chain of inner beam pieces joins to its outer ring, and how many
+    holes the region has (those holes, counted once per group joined by inner beams)."""
     if not face.interiors:
-        return []
+        return [], 0
     if not cuts:
-        return [Polygon(h) for h in face.interiors]
+        return [Polygon(h) for h in face.interiors], len(face.interiors)
     rings = [face.exterior, *face.interiors]
     parent = list(range(len(rings) + len(cuts)))
 
@@ -523,16 +533,17 @@ def _enclosing_holes(face: Polygon, cuts: list[Interval], tol: float) -> list[Po
     for h, n in zip(hit.tolist(), ring.tolist(), strict=True):
         union(len(rings) + h // 2, n)
     outside = find(0)
-    return [Polygon(h) for n, h in enumerate(face.interiors, start=1) if find(n) != outside]
+    inner = [n for n in range(1, len(rings)) if find(n) != outside]
+    # holes joined to each other by beams inside the region make one hole of it
+    return [Polygon(rings[n]) for n in inner], len({find(n) for n in inner})
 
 
 def _obstacles_in(env: Environment, holes: list[Polygon],
-                  obstacles: list[Polygon]) -> tuple[str, ...]:
-    if not holes or not obstacles:
+                  obstacle_points: shapely.STRtree | None) -> tuple[str, ...]:
+    """The obstacles inside the holes (``obstacle_points``: a tree of a point inside each)."""
+    if not holes or obstacle_points is None:
         return ()
-    points = shapely.point_on_surface(np.array(obstacles, dtype=object))
-    tree = shapely.STRtree(holes)
-    inside, _ = tree.query(points, predicate="within")
+    _, inside = obstacle_points.query(np.array(holes, dtype=object), predicate="contains")
     return tuple(env.obstacles[k].id for k in sorted(set(inside.tolist())))
 
 

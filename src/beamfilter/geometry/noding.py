@@ -121,8 +121,9 @@ def node_linework(rings: Sequence[np.ndarray], ring_names: Sequence[str],
     tiny = max(1e-3 * eps, 64 * math.ulp(big))
     _check_short(pieces, lines, eps, names)
     feature = _provenance(pieces, lines, tiny, names)
-    start = shapely.get_coordinates(shapely.get_point(pieces, 0))
-    end = shapely.get_coordinates(shapely.get_point(pieces, -1))
+    coords = shapely.get_coordinates(pieces)
+    offsets = np.r_[0, np.cumsum(shapely.get_num_coordinates(pieces))]
+    start, end = coords[offsets[:-1]], coords[offsets[1:] - 1]
     _check_ring_contacts(start, end, feature, n_rings, contacts or {}, names)
     _check_separation(pieces, feature, eps, names)
     return Noding(source=source, pieces=pieces, feature=feature, n_rings=n_rings)
@@ -137,25 +138,59 @@ def polylines(arrays: Sequence[np.ndarray]) -> np.ndarray:
     return shapely.linestrings(coords, indices=index)
 
 
+def segments(lines: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every segment of the lines: start and end coordinates and the index of its line."""
+    coords, owner = shapely.get_coordinates(lines, return_index=True)
+    same = owner[:-1] == owner[1:]
+    return coords[:-1][same], coords[1:][same], owner[:-1][same]
+
+
+def close_pairs(points: np.ndarray, a: np.ndarray, b: np.ndarray,
+                radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (point, segment ``a → b``) closer than ``radius``, with their distances.
+
+    Candidates come from a bounding-box query (boxes around the points), distances from numpy:
+    several times faster than GEOS's ``dwithin`` predicate on a large plan.
+    """
+    if not len(points) or not len(a):
+        empty = np.array([], dtype=np.int64)
+        return empty, empty, np.array([], dtype=float)
+    tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], axis=1)))
+    x, y = points[:, 0], points[:, 1]
+    pi, si = tree.query(shapely.box(x - radius, y - radius, x + radius, y + radius))
+    d = point_segment_distance(points[pi], a[si], b[si])
+    keep = d < radius
+    return pi[keep], si[keep], d[keep]
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances from points ``p`` to segments ``a → b`` (row by row)."""
+    d = b - a
+    length2 = (d * d).sum(axis=1)
+    t = np.clip(((p - a) * d).sum(axis=1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return np.hypot(*(a + t[:, None] * d - p).T)
+
+
 def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Names) -> np.ndarray:
     """The feature each piece lies on, from the middle of its first segment."""
     first = shapely.get_coordinates(pieces, return_index=False)
     counts = shapely.get_num_coordinates(pieces)
     offsets = np.r_[0, np.cumsum(counts)[:-1]]
-    mids = shapely.points((first[offsets] + first[offsets + 1]) / 2)
-    tree = shapely.STRtree(lines)
-    pi, fi = tree.query(mids, predicate="dwithin", distance=tiny)
+    mid_xy = (first[offsets] + first[offsets + 1]) / 2
+    seg_a, seg_b, owner = segments(lines)
+    pi, si, _ = close_pairs(mid_xy, seg_a, seg_b, tiny)
+    pairs = np.unique(pi.astype(np.int64) * len(lines) + owner[si])
+    pi, fi = pairs // len(lines), pairs % len(lines)
+    mids = shapely.points(mid_xy)
     feature = np.full(len(pieces), -1, dtype=np.int64)
-    order = np.lexsort((fi, pi))
-    pi, fi = pi[order], fi[order]
     dup = np.flatnonzero(pi[1:] == pi[:-1])
     if len(dup):
         k = int(dup[0])
-        a, b = int(fi[k]), int(fi[k + 1])
-        fid, what = names.of(b)
-        _, other = names.of(a)
+        f0, f1 = int(fi[k]), int(fi[k + 1])
+        fid, what = names.of(f1)
+        _, other = names.of(f0)
         xy = shapely.get_coordinates(mids[pi[k]])[0]
-        both_beams = a >= len(names.rings) and b >= len(names.rings)
+        both_beams = f0 >= len(names.rings) and f1 >= len(names.rings)
         verb = "overlaps" if both_beams else "runs along"
         raise InvalidEnvironmentError(
             fid, f"{what} {verb} {other} along a piece of line, near ({xy[0]:g}, {xy[1]:g})")
@@ -219,9 +254,9 @@ def _check_separation(pieces: np.ndarray, feature: np.ndarray, eps: float,
     keys = np.ascontiguousarray(coords).view(np.complex128).ravel()
     uniq, first, vid = np.unique(keys, return_index=True, return_inverse=True)
     vid = vid.ravel()
-    points = shapely.points(coords[first])
-    tree = shapely.STRtree(pieces)
-    pv, pp = tree.query(points, predicate="dwithin", distance=eps)
+    a, b, seg_piece = segments(pieces)
+    pv, ps, dist = close_pairs(coords[first], a, b, eps)
+    pp = seg_piece[ps]
     if not len(pv):
         return
     # a vertex of the piece itself (its ends, or a ring's own corner) is incident to it
@@ -229,12 +264,7 @@ def _check_separation(pieces: np.ndarray, feature: np.ndarray, eps: float,
     incident = np.unique(owner.astype(np.int64) * n_vertices + vid)
     pair = pp.astype(np.int64) * n_vertices + pv
     pos = np.clip(np.searchsorted(incident, pair), 0, len(incident) - 1)
-    loose = incident[pos] != pair
-    pv, pp = pv[loose], pp[loose]
-    if not len(pv):
-        return
-    dist = shapely.distance(points[pv], pieces[pp])
-    near = np.flatnonzero(dist < eps)
+    near = np.flatnonzero(incident[pos] != pair)
     if not len(near):
         return
     # report the pair a reader meets first: lowest features first
