@@ -1,14 +1,25 @@
-"""Decomposition and region graph at scale, beside bare shapely noding + polygonize (issue 2).
+"""Decomposition and region graph at scale, beside bare shapely noding + polygonize (issue 2),
+and beside the code as it was before the exact geometry of issue 9.
 
 The peer does only what GEOS does for us — ``polygonize(unary_union(linework))`` of the very same
 rings and beam segments — so the ratio says what validation, interval extraction, region
 bookkeeping and ``G`` cost on top of the geometry kernel.
+
+The "before" columns run the same plans through the code of commit :data:`BEFORE` (the last one
+before issue 9), unpacked with ``git archive`` into a temporary directory and run in a
+subprocess of the same benchmark run; they are left out when git or that commit is missing.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,6 +31,9 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 
 SIZES = [(1_000, 100), (5_000, 500), (20_000, 2_000)]
+#: The code before issue 9 (exact geometry), measured side by side.
+BEFORE = "41841ca"
+ROOT = Path(__file__).resolve().parents[1]
 QUICK_SIZES = [(300, 30)]
 
 
@@ -91,21 +105,56 @@ def measure(n_beams: int, n_obstacles: int, repeat: int = 1) -> dict[str, Any]:
             "ratio": best_ours / best_peer, **stats}
 
 
+def measure_before(sizes: list[tuple[int, int]], repeats: list[int]) -> list[dict[str, Any]] | None:
+    """:func:`measure` on the code of commit :data:`BEFORE`, in a subprocess (``None`` if git
+    cannot provide it)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            archive = subprocess.run(["git", "-C", str(ROOT), "archive", BEFORE, "src"],
+                                     check=True, capture_output=True).stdout
+            subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        except (OSError, subprocess.CalledProcessError):
+            return None
+        script = (
+            "import json, sys\n"
+            f"sys.path.insert(0, {str(ROOT)!r})\n"
+            "from benchmarks.bench_decomposition import measure\n"
+            f"print(json.dumps([measure(n, o, repeat=r) for (n, o), r in "
+            f"zip({sizes!r}, {repeats!r})]))\n")
+        env = {**os.environ, "PYTHONPATH": str(Path(tmp) / "src")}
+        out = subprocess.run([sys.executable, "-c", script], env=env, check=True,
+                             capture_output=True, text=True).stdout
+        rows: list[dict[str, Any]] = json.loads(out.strip().splitlines()[-1])
+        return rows
+
+
 def run(quick: bool = False) -> dict[str, Any]:
+    sizes = QUICK_SIZES if quick else SIZES
     # small plans take a fraction of a second, so more repeats keep their best time steady
-    rows = [measure(n, o, repeat=1 if quick else (7 if n <= 1_000 else 3))
-            for n, o in (QUICK_SIZES if quick else SIZES)]
+    repeats = [1 if quick else (7 if n <= 1_000 else (3 if n <= 5_000 else 2)) for n, _ in sizes]
+    rows = [measure(n, o, repeat=r) for (n, o), r in zip(sizes, repeats, strict=True)]
+    before = measure_before(sizes, repeats)
     lines = [
         "| beams | obstacles | regions | intervals | edges of G | validate s | decompose s "
-        "| graph s | beamfilter total s | shapely polygonize s | ratio |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| graph s | beamfilter total s | shapely polygonize s | ratio | before total s "
+        "| before ratio | now / before |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for r in rows:
+    for k, r in enumerate(rows):
+        b = before[k] if before else None
+        tail = (f"| {b['ours']:.3f} | {b['ratio']:.2f}× | {r['ratio'] / b['ratio']:.2f}× |"
+                if b else "| – | – | – |")
         lines.append(
             f"| {r['beams']:,} | {r['obstacles']:,} | {r['regions']:,} | {r['intervals']:,} "
             f"| {r['edges']:,} | {r['validate']:.3f} | {r['decompose']:.3f} | {r['graph']:.3f} "
-            f"| {r['ours']:.3f} | {r['peer']:.3f} | {r['ratio']:.2f}× |")
-    return {"rows": rows, "markdown": "\n".join(lines)}
+            f"| {r['ours']:.3f} | {r['peer']:.3f} | {r['ratio']:.2f}× " + tail)
+    lines.append("")
+    lines.append(
+        "Ratio: beamfilter's total over bare polygonize in the same process. \"Before\": the "
+        f"code of commit {BEFORE} (before issue 9) on the same plans, in a subprocess of the same "
+        "run, with its own polygonize ratio; \"now / before\" compares the two ratios, so the "
+        "machine's load, which differs between the two processes, cancels out.")
+    return {"rows": rows, "before": before, "markdown": "\n".join(lines)}
 
 
 if __name__ == "__main__":

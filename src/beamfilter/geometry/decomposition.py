@@ -1,15 +1,15 @@
 """Cutting the free space into regions and beams into intervals (SPEC §5).
 
-The obstacles' rings, the wall and the beams are noded together by GEOS (``unary_union``) and
-polygonized; the faces inside ``X`` are the regions and the noded beam pieces inside ``X`` are the
-intervals. Beam ends that were snapped onto a wall, an obstacle or another beam are first pushed a
-little past it, so that GEOS nodes them for certain; the pushed-out stubs are dangles, which
-polygonize drops, and lie outside the beam's own extent, so they never become intervals.
+The wall, the obstacles' rings and the beams were noded once, at validation
+(:mod:`beamfilter.geometry.noding`, which explains why that noding's topology is exact); here the
+very same pieces are polygonized: the faces inside ``X`` are the regions and the beams' pieces are
+the intervals, so a plan that validates decomposes.
 
 Region ids ``r1, r2, …`` follow a deterministic rule: regions are ordered by the lowest-leftmost
-vertex of their outer ring (smallest ``x``, then smallest ``y``), then by area.
+vertex of their outer ring (smallest ``x``, then smallest ``y``), then by area, then by the
+direction of the ring's edge leaving that vertex — all on coordinates normalised to the plan's
+frame and rounded to the resolution, so that scaling or moving a plan keeps its ids.
 """
-
 from __future__ import annotations
 
 import math
@@ -371,7 +371,7 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
     out = []
     for r, (x, y), room in zip(regions, samples.tolist(), clear.tolist(), strict=True):
         cuts = inner.get(r.index, [])
-        holes, hole_count = _enclosing_holes(r.polygon, cuts, env.tolerance)
+        holes, hole_count = _enclosing_holes(r.polygon, cuts)
         encloses = _obstacles_in(env, holes, obstacle_points)
         out.append(Region(id=r.id, index=r.index, polygon=r.polygon, sample=(x, y),
                           bounded=r.bounded, encloses=encloses, hole_count=hole_count,
@@ -499,14 +499,16 @@ def _points_in(tree: shapely.STRtree, polys: np.ndarray,
     return p_idx[inside], r_idx[inside]
 
 
-def _enclosing_holes(face: Polygon, cuts: list[Interval],
-                     tol: float) -> tuple[list[Polygon], int]:
-    """The face's holes that no chain of inner beam pieces joins to its outer ring, and how many
-    holes the region has (those holes, counted once per group joined by inner beams)."""
+def _enclosing_holes(face: Polygon, cuts: list[Interval]) -> tuple[list[Polygon], int]:
+    """The face's holes that nothing joins to its outer ring, and how many holes the region has
+    (those holes, counted once per group joined to each other).
+
+    A hole is joined to a ring by a chain of beam pieces inside the region, or by touching it at
+    a point (a node where beams cross): a loop around it would have to pass through that node,
+    which is not in the region. The noding is exact, so joins are shared coordinates.
+    """
     if not face.interiors:
         return [], 0
-    if not cuts:
-        return [Polygon(h) for h in face.interiors], len(face.interiors)
     rings = [face.exterior, *face.interiors]
     parent = list(range(len(rings) + len(cuts)))
 
@@ -516,25 +518,21 @@ def _enclosing_holes(face: Polygon, cuts: list[Interval],
             i = parent[i]
         return i
 
-    def union(i: int, j: int) -> None:
-        parent[find(i)] = find(j)
+    owner: dict[Point2, int] = {}
 
-    ends: dict[Point2, int] = {}
+    def join(pt: Point2, node: int) -> None:
+        other = owner.setdefault(pt, node)
+        if other != node:
+            parent[find(node)] = find(other)
+
+    for n, ring in enumerate(rings):
+        for x, y in ring.coords:
+            join((x, y), n)
     for k, iv in enumerate(cuts):
-        node = len(rings) + k
-        for end in (iv.start, iv.end):
-            if end in ends:
-                union(node, ends[end])
-            ends.setdefault(end, node)
-    ring_tree = shapely.STRtree(rings)
-    cut_ends = shapely.points(np.array([[iv.start, iv.end] for iv in cuts],
-                                       dtype=float).reshape(-1, 2))
-    hit, ring = ring_tree.query(cut_ends, predicate="dwithin", distance=2 * tol)
-    for h, n in zip(hit.tolist(), ring.tolist(), strict=True):
-        union(len(rings) + h // 2, n)
+        join(iv.start, len(rings) + k)
+        join(iv.end, len(rings) + k)
     outside = find(0)
     inner = [n for n in range(1, len(rings)) if find(n) != outside]
-    # holes joined to each other by beams inside the region make one hole of it
     return [Polygon(rings[n]) for n in inner], len({find(n) for n in inner})
 
 

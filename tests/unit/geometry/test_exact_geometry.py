@@ -259,3 +259,14 @@ def test_far_point_lies_between_the_rays_that_bound_it() -> None:
             assert d.locate(far * ux, far * uy).id == here
     with pytest.raises(LocationError, match="on beam 'r0'"):
         d.locate(0.0, 1e7)
+
+
+# --- holes joined at a node ------------------------------------------------------------------------
+
+def test_a_hole_touching_the_outer_ring_at_a_node_is_not_enclosed() -> None:
+    # found by the independent arrangement of tests/truth: o3 is joined by the inner piece b2.2
+    # to a small triangle of beams whose corner touches r1's outer ring at a crossing, so no loop
+    # in r1 goes around o3
+    env = random_environment(180262, "general", bounded=True)
+    r1 = decompose(env).regions[0]
+    assert r1.encloses == ("o1", "o2")
