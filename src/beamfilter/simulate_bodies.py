@@ -23,7 +23,7 @@ from beamfilter.environment import Beam, Environment, Obstacle, Point2, validate
 from beamfilter.errors import BeamfilterError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.observation import Word
-from beamfilter.simulate import SimulatedPath, simulate
+from beamfilter.simulate import RegionTruth, SimulatedPath, simulate
 
 __all__ = ["MultiBodyPath", "ring_environment", "simulate_bodies"]
 
@@ -81,7 +81,8 @@ class MultiBodyPath:
 def simulate_bodies(d: Decomposition, n_bodies: int, steps: int = 10, *,
                     seed: int | None = None, starts: Sequence[Point2] | None = None,
                     start_regions: Sequence[str] | None = None,
-                    step_length: float | None = None) -> MultiBodyPath:
+                    step_length: float | None = None,
+                    truth: RegionTruth | None = None) -> MultiBodyPath:
     """Move ``n_bodies`` bodies on random polylines and interleave their crossings at random.
 
     Parameters
@@ -101,6 +102,8 @@ def simulate_bodies(d: Decomposition, n_bodies: int, steps: int = 10, *,
         point (so ``["r1", "r1"]`` starts two bodies together in ``r1``).
     step_length
         Mean segment length, as for :func:`~beamfilter.simulate.simulate`.
+    truth
+        Where the true regions come from, as for :func:`~beamfilter.simulate.simulate`.
 
     Examples
     --------
@@ -130,28 +133,30 @@ def simulate_bodies(d: Decomposition, n_bodies: int, steps: int = 10, *,
         points = [None] * n_bodies
     rng = np.random.default_rng(seed)
     seeds = rng.integers(0, 2**31 - 1, size=n_bodies)
-    bodies = tuple(simulate(d, steps, seed=int(s), start=p, step_length=step_length)
+    bodies = tuple(simulate(d, steps, seed=int(s), start=p, step_length=step_length, truth=truth)
                    for s, p in zip(seeds, points, strict=True))
 
-    # A uniformly random interleaving: the next crossing belongs to body i with probability
-    # proportional to the crossings i has left.
-    left = [len(b.word) for b in bodies]
+    movers = _interleaving(rng, [len(b.word) for b in bodies])
     position = [0] * n_bodies
     current = [b.regions[0] for b in bodies]
     assignments = [tuple(current)]
     word = []
-    movers = []
-    while any(left):
-        total = sum(left)
-        i = int(np.searchsorted(np.cumsum(left), rng.integers(0, total), side="right"))
+    for i in movers:
         k = position[i]
         word.append(bodies[i].word[k])
-        movers.append(i)
         current[i] = bodies[i].regions[k + 1]
         assignments.append(tuple(current))
         position[i] += 1
-        left[i] -= 1
     return MultiBodyPath(bodies, tuple(word), tuple(movers), tuple(assignments))
+
+
+def _interleaving(rng: np.random.Generator, counts: list[int]) -> list[int]:
+    """A uniformly random interleaving of sequences of the given lengths, as the index of the
+    sequence each element comes from: a random permutation of the multiset of indices is
+    exactly that, drawn in linear time."""
+    movers = np.repeat(np.arange(len(counts)), counts)
+    rng.shuffle(movers)
+    return movers.tolist()
 
 
 def _region_index(d: Decomposition, region_id: str) -> int:

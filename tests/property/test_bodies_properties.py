@@ -20,6 +20,7 @@ from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate_bodies import MultiBodyPath, ring_environment, simulate_bodies
 from strategies import environments, seeds
+from truth.compare import truth_regions
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 EXAMPLE_NAMES = ["fig1", "fig3b", "fig7", "fig11", "insufficient", "perfect", "sufficient_tree",
@@ -40,7 +41,7 @@ ENVIRONMENTS = st.one_of(
 def check_contains_truth(env: Environment, n: int, labelled: bool, seed: int) -> MultiBodyPath:
     d = decompose(env)
     g = region_graph(d)
-    sim = simulate_bodies(d, n, steps=5, seed=seed)
+    sim = simulate_bodies(d, n, steps=5, seed=seed, truth=truth_regions(d))
     bf = BodiesFilter(g, n, labelled=labelled)
     start = ",".join(sim.assignments[0])
     for initial in (start, "any"):
@@ -80,7 +81,7 @@ def test_question_outputs_contain_the_true_answer(env: Environment, n: int, ques
                                                   seed: int) -> None:
     d = decompose(env)
     g = region_graph(d)
-    sim = simulate_bodies(d, n, steps=5, seed=seed)
+    sim = simulate_bodies(d, n, steps=5, seed=seed, truth=truth_regions(d))
     bf = BodiesFilter(g, n)
     try:
         f = question_filter(bf, ",".join(sim.assignments[0]), question, max_states=300)

@@ -13,6 +13,7 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.simulate import simulate
 from strategies import environments
+from truth.compare import truth_regions
 
 
 @given(environments(bounded=True))
@@ -46,7 +47,7 @@ def test_simulated_region_sequence_is_a_walk_of_G_spelling_the_word(
         env: Environment, seed: int, closed: bool) -> None:
     d = decompose(env)
     g = region_graph(d)
-    sim = simulate(d, 12, seed=seed, closed=closed)
+    sim = simulate(d, 12, seed=seed, closed=closed, truth=truth_regions(d))
     assert len(sim.regions) == len(sim.word) + 1
     assert g.is_walk(sim.region_indices, sim.word)
     if closed:

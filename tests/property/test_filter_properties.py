@@ -14,12 +14,14 @@ from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.observation import Observation
 from beamfilter.simulate import SimulatedPath, simulate
 from strategies import ddd_environments, environments, seeds, undirected_environments
+from truth.compare import truth_regions
 
 
 def setup(env: Environment, seed: int, steps: int = 14) -> tuple[RegionGraph, SimulatedPath]:
     d = decompose(env)
     g = region_graph(d)
-    return g, simulate(d, steps, seed=seed)
+    # the true regions come from the exact arrangement, never from the decomposition under test
+    return g, simulate(d, steps, seed=seed, truth=truth_regions(d))
 
 
 def reference_failure(g: RegionGraph, word: list[Observation]) -> int | None:

@@ -38,6 +38,7 @@ from beamfilter.topology.homotopy import (
 from beamfilter.topology.homotopy_set import HomotopySetError
 from beamfilter.topology.winding import word_invariants
 from strategies import environments, seeds, sufficient_ddd_environments, undirected_environments
+from truth.compare import truth_regions
 
 
 def _setup(env: Environment) -> tuple[Decomposition, RegionGraph, HomotopyBasis]:
@@ -52,9 +53,10 @@ def _setup(env: Environment) -> tuple[Decomposition, RegionGraph, HomotopyBasis]
 
 def _loop(d: Decomposition, seed: int, steps: int, closed: bool = True) -> SimulatedPath:
     rng = np.random.default_rng(seed)
+    truth = truth_regions(d)  # a disagreement with the exact truth fails the test
     try:
         x0 = random_free_point(d, rng)
-        return simulate(d, steps, seed=seed, closed=closed, start=x0)
+        return simulate(d, steps, seed=seed, closed=closed, start=x0, truth=truth)
     except BeamfilterError:  # the simulator found no way home in a cramped environment
         assume(False)
         raise

@@ -24,6 +24,7 @@ from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_a
 from beamfilter.topology.beam_basis import edge_words
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from strategies import environments, seeds
+from truth.compare import truth_regions
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.geojson"))
@@ -35,8 +36,9 @@ def check_truth(env: Environment, seed: int, n: int) -> None:
     basis = HomotopyBasis.of(env)
     words = edge_words(g, basis)
     index = {(e.interval, e.forward): k for k, e in enumerate(g.edges)}
+    regions = truth_regions(d)
     for k in range(n):
-        sim = simulate(d, 12, seed=seed + k, closed=True)
+        sim = simulate(d, 12, seed=seed + k, closed=True, truth=regions)
         truth = crossing_word(basis, sim.path)
         assert abelianize(truth, basis.generators) == winding_by_angles(basis, sim.path)
         if d.sufficient:

@@ -1,0 +1,1 @@
+"""The tests' independent ground truth for regions (shares no code with beamfilter.geometry)."""
