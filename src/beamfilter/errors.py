@@ -13,6 +13,7 @@ __all__ = [
     "BeamfilterError",
     "InconsistentWordError",
     "InvalidEnvironmentError",
+    "Kiss2Error",
     "LocationError",
     "ParseError",
 ]
@@ -80,3 +81,21 @@ class InconsistentWordError(BeamfilterError, ValueError):
             f"observation {index} ({observation}) is impossible from every possible state "
             f"{last_state}"
         )
+
+
+class Kiss2Error(BeamfilterError, ValueError):
+    """A KISS2 machine file could not be read.
+
+    ``line`` is the 1-based line number (``None`` for a problem of the whole file), ``text`` that
+    line and ``problem`` what is wrong.
+    """
+
+    def __init__(self, line: int | None, text: str, problem: str, *,
+                 source: str | None = None) -> None:
+        self.line = line
+        self.text = text
+        self.problem = problem
+        self.source = source
+        where = f"{source}: " if source else ""
+        at = f"line {line}: {text.strip()!r}: " if line is not None else ""
+        super().__init__(f"{where}{at}{problem}")

@@ -2,7 +2,8 @@
 
 ``beamfilter bodies ENV WORD --bodies N [--labelled] --initial SPEC [--question Q] [--json]``
 ``beamfilter reduce ENV --bodies N --initial SPEC --question Q [--exact|--heuristic]
-[--format json|dot|verilog|png] [-o FILE]``
+[--format json|dot|verilog|png|kiss2] [-o FILE]``
+``beamfilter reduce --machine FILE.kiss2 [--exact|--heuristic] [--format kiss2|json] [-o FILE]``
 
 See ``docs/bodies.md`` for the JSON shapes and the choices made.
 """
@@ -44,9 +45,9 @@ LABELLED = typer.Option(False, "--labelled",
 INITIAL_HELP = ("Initial state: one region per body 'r1,r1', alternatives 'r1,r1;r2,r2', 'any', "
                 "or 'together' (all in one region, any region).")
 QUESTION_HELP = "Question: together, count:rK, parity or occupied."
-FORMATS = ("json", "dot", "verilog", "png")
+FORMATS = ("json", "dot", "verilog", "png", "kiss2")
 _SUFFIXES = {".json": "json", ".dot": "dot", ".gv": "dot", ".v": "verilog", ".png": "png",
-             ".svg": "png"}
+             ".svg": "png", ".kiss2": "kiss2", ".kiss": "kiss2"}
 _SHOW = 20  # configurations printed per state in text output
 
 
@@ -148,15 +149,20 @@ def _reduce(loaded: Any, bodies: int, labelled: bool, initial: str, question: st
 
 @handles_errors
 def reduce_cmd(
-    env: str = ENV,
-    bodies: int = BODIES,
+    env: str | None = typer.Argument(
+        None, help="Environment GeoJSON file ('-' for standard input); not with --machine."),
+    bodies: int | None = typer.Option(None, "--bodies", "-n", min=1, help="Number of bodies."),
     labelled: bool = LABELLED,
-    initial: str = typer.Option(..., "--initial", help=INITIAL_HELP),
-    question: str = typer.Option(..., "--question", "-q", help=QUESTION_HELP),
+    initial: str | None = typer.Option(None, "--initial", help=INITIAL_HELP),
+    question: str | None = typer.Option(None, "--question", "-q", help=QUESTION_HELP),
+    machine: str | None = typer.Option(
+        None, "--machine", "-m",
+        help="Reduce this KISS2 machine (incompletely specified Mealy or Moore; '-' for "
+             "standard input) instead of a question's filter."),
     exact: bool = typer.Option(False, "--exact", help="Search for the proven minimum (SAT)."),
     heuristic: bool = typer.Option(False, "--heuristic", help="Greedy merging only (fast)."),
     format: str | None = typer.Option(None, "--format",
-                                      help="json, dot, verilog or png (png needs -o); "
+                                      help="json, dot, verilog, png (needs -o) or kiss2; "
                                            "default from the -o suffix."),
     output: Path | None = typer.Option(None, "-o", "--output", help="Write the result here."),
     time_limit: float = typer.Option(10.0, "--time-limit", min=0,
@@ -175,7 +181,7 @@ def reduce_cmd(
 
     Prints the states before and after and whether the result is proven minimal; with
     --format json (and no -o) prints exactly {"states_before", "states_after", "minimal",
-    "filter"}.
+    "filter"}. With --machine FILE.kiss2, reduces that machine instead (docs/bodies.md, KISS2).
     """
     if exact and heuristic:
         raise typer.BadParameter("give --exact or --heuristic, not both", param_hint="--exact")
@@ -190,6 +196,19 @@ def reduce_cmd(
     if format == "png" and output is None:
         raise typer.BadParameter("--format png needs -o FILE", param_hint="--format")
     method = "exact" if exact else "heuristic" if heuristic else "auto"
+    if machine is not None:
+        from beamfilter.cli.kiss2 import reduce_machine
+
+        reduce_machine(machine, env, format, output, method, time_limit)
+        return
+    if env is None:
+        raise typer.BadParameter("give an environment file, or --machine FILE.kiss2",
+                                 param_hint="ENV")
+    for value, name in ((bodies, "--bodies"), (initial, "--initial"), (question, "--question")):
+        if value is None:
+            raise typer.BadParameter(f"missing option {name} (needed with an environment)",
+                                     param_hint=name)
+    assert bodies is not None and initial is not None and question is not None
     loaded = load(env)
     original, r, hop = _reduce(loaded, bodies, labelled, initial, question, method,
                                time_limit, max_states)
@@ -208,6 +227,11 @@ def reduce_cmd(
         text = text if text.endswith("\n") else text + "\n"
     elif format == "verilog":
         text = verilog_text(r.filter, module, _byte_map(labels))
+    elif format == "kiss2":
+        from beamfilter.filters.mealy import mealy_from_filter
+        from beamfilter.io.kiss2 import dump_kiss2
+
+        text = dump_kiss2(mealy_from_filter(r.filter))
     else:
         assert output is not None
         draw_filter(r.filter, output, title=f"{question} — {r.states_after} states")

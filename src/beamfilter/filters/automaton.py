@@ -109,8 +109,11 @@ def traced_word(parent: Mapping[StatePair, tuple[StatePair, Symbol] | None],
 
 
 def _as_state(value: object, n: int, where: str) -> int:
-    # bool is an int subclass; True as a state is almost certainly a bug upstream.
-    if isinstance(value, bool) or not isinstance(value, SupportsIndex):
+    # bool is an int subclass; True as a state is almost certainly a bug upstream. Plain ints
+    # skip the protocol check, which costs tens of microseconds per call.
+    if type(value) is not int and (
+        isinstance(value, bool) or not isinstance(value, SupportsIndex)
+    ):
         raise InvalidFilterError(where, f"state {value!r} is not an integer")
     state = operator.index(value)
     if not 0 <= state < n:

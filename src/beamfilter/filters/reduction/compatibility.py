@@ -1,0 +1,142 @@
+"""Compatible states, and what the greedy and exact searches need to know of a machine.
+
+Two states are *incompatible* when some input sequence defined from both leads to different
+outputs. Both kinds of machine the reduction handles, question filters (partial Moore machines)
+and incompletely specified Mealy machines, come down to the same :class:`Spec`: the successor
+arrays, the incompatibility matrix and the initial state. Everything after that (greedy merging,
+SAT, covers) is shared.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from beamfilter.filters.automaton import QuestionFilter
+
+__all__ = ["Spec", "delta_of_filter", "greedy_clique", "incompatibility_matrix", "propagate"]
+
+
+@dataclass(frozen=True, eq=False)
+class Spec:
+    """A machine as the searches see it.
+
+    Attributes
+    ----------
+    delta
+        ``delta[y, s]``: the successor of state ``s`` on input ``y``, ``-1`` where undefined
+        (shape ``(n_symbols, n_states)``).
+    inc
+        The symmetric incompatibility matrix (``n_states × n_states``).
+    initial
+        The initial state.
+    """
+
+    delta: NDArray[np.intp]
+    inc: NDArray[np.bool_]
+    initial: int
+
+    @property
+    def n_states(self) -> int:
+        """Number of states."""
+        return int(self.inc.shape[0])
+
+    @property
+    def n_symbols(self) -> int:
+        """Number of inputs."""
+        return int(self.delta.shape[0])
+
+
+def delta_of_filter(f: QuestionFilter) -> NDArray[np.intp]:
+    """The successor arrays of a question filter, ``-1`` where an observation is impossible."""
+    delta = np.full((len(f.alphabet), f.n_states), -1, dtype=np.intp)
+    index = {y: i for i, y in enumerate(f.alphabet)}
+    for (s, y), t in f.transitions.items():
+        delta[index[y], s] = t
+    return delta
+
+
+def propagate(inc: NDArray[np.bool_], delta: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """The least fixpoint of "``inc``, or some input defined in both leads to an incompatible pair".
+
+    Pairs are updated a whole input at a time with numpy, which is why this is fast enough for
+    thousands of states.
+    """
+    inc = inc.copy()
+    moves = []
+    for row in delta:
+        idx = np.nonzero(row >= 0)[0]
+        if len(idx) > 1:
+            moves.append((np.ix_(idx, idx), np.ix_(row[idx], row[idx])))
+    count = int(inc.sum())
+    while True:
+        for here, there in moves:
+            inc[here] |= inc[there]
+        new_count = int(inc.sum())
+        if new_count == count:
+            return inc
+        count = new_count
+
+
+def incompatibility_matrix(f: QuestionFilter) -> NDArray[np.bool_]:
+    """Which pairs of states of a question filter are incompatible, as an ``n × n`` matrix.
+
+    States ``p`` and ``q`` are incompatible when some observation sequence possible from both
+    leads to different outputs.
+
+    Examples
+    --------
+    >>> from beamfilter.filters.automaton import QuestionFilter
+    >>> f = QuestionFilter(initial=0, alphabet=("a",),
+    ...                    transitions={(0, "a"): 2, (1, "a"): 3}, outputs=(0, 0, 1, 2))
+    >>> incompatibility_matrix(f).astype(int)
+    array([[0, 1, 1, 1],
+           [1, 0, 1, 1],
+           [1, 1, 0, 1],
+           [1, 1, 1, 0]])
+    """
+    codes: dict[Hashable, int] = {}
+    out = np.array([codes.setdefault(v, len(codes)) for v in f.outputs], dtype=np.intp)
+    return propagate(out[:, None] != out[None, :], delta_of_filter(f))
+
+
+def greedy_clique(inc: NDArray[np.bool_], tries: int = 16, target: int | None = None) -> list[int]:
+    """A large set of pairwise incompatible states: a lower bound and the SAT symmetry breaker.
+
+    Greedy from up to ``tries`` start vertices (most incompatible first): each step adds the
+    candidate with the most incompatibilities among the remaining candidates, so that many
+    survive. The scores are updated by what each step removes, so a try costs ``O(n²)`` in all.
+    Stops early at ``target`` states (when a clique that large settles the question).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> inc = np.array([[0, 1, 1, 0], [1, 0, 1, 0], [1, 1, 0, 1], [0, 0, 1, 0]], dtype=bool)
+    >>> sorted(greedy_clique(inc))
+    [0, 1, 2]
+    """
+    m = inc.shape[0]
+    if m == 0:
+        return []
+    weights = inc.astype(np.int32)
+    degree = weights.sum(axis=1)
+    order = np.argsort(-degree, kind="stable")
+    best: list[int] = [int(order[0])]
+    for start in order[:tries].tolist():
+        if degree[start] + 1 <= len(best) or (target is not None and len(best) >= target):
+            break
+        clique = [start]
+        cand = inc[start].copy()
+        scores = weights[:, cand].sum(axis=1)
+        while cand.any():
+            top = int(np.argmax(np.where(cand, scores, -1)))
+            clique.append(top)
+            removed = cand & ~inc[top]
+            cand &= inc[top]
+            scores -= weights[:, removed].sum(axis=1)
+        if len(clique) > len(best):
+            best = clique
+    return best
