@@ -1,10 +1,22 @@
-"""Question-filter reduction (SPEC §7) on random partial Moore machines and ring filters.
+"""Question-filter reduction on random partial Moore machines and ring filters, beside MeMin.
 
-Three reductions side by side in the same run: Hopcroft minimisation with a dead state (the
-classic baseline, which treats impossible observations as meaningful), the greedy heuristic
-(``reduce_filter(..., "heuristic")``) and the exact SAT search (``reduce_filter(..., "exact")``,
+Side by side in the same run: Hopcroft minimisation with a dead state (the classic baseline,
+which treats impossible observations as meaningful), the greedy heuristic
+(``reduce_filter(..., "heuristic")``), the exact SAT search (``reduce_filter(..., "exact")``,
 with a time limit; "proven" says whether it proved its result minimal, else the proven lower
-bound is shown).
+bound is shown) and MeMin (Abel & Reineke, ICCAD 2015: SAT-based exact minimisation of
+incompletely specified Mealy machines, C++ with MiniSat), the state of the art for this problem.
+MeMin is built from ``../shared/peers/MeMin`` (relative to the repository root) in a temporary
+folder at the start of the run (its column is skipped with a note when that fails) and gets each
+filter as KISS2 in the query-input encoding (``mealy_from_filter``: one query input that loops
+on every state and outputs its answer, observations output don't-care), which has the same
+minimum. Its result is read back and checked with ``verify_mealy``. MeMin's times are those of
+its process (parse, solve, write ``result.kiss``; the floor of starting it is measured on a
+one-state machine and shown below the tables), ours those of the ``reduce_filter`` call in a
+warm process. Both are shown as wall time and as CPU time (user + system: the process's own for
+ours, the child's for MeMin); on a shared, loaded machine CPU time is the steadier of the two,
+and the ratio is taken on it. Both take the best of up to 5 runs while the runs take under a
+second in all; both get the same time limit.
 
 Random machines: ``n`` states, every state reachable through a random spanning tree from state 0,
 then each other (state, observation) defined with probability 0.3 over 3 observations, so most
@@ -12,18 +24,34 @@ observations are impossible ("don't care"); two outputs, as for a yes/no questio
 per size. Ring filters: ``m`` rooms in a ring with one undirected beam between neighbours, ``n``
 unlabelled bodies all starting in room r1, question "are all bodies together?" (the paper's
 Fig. 11 is ``m = 3, n = 2``); the filter's states are the reachable sets of occupancy vectors.
+
+Goals (issue 11): never a different minimum where both finish; total time over the instances
+both finish at most MeMin's, no instance more than 2× slower; random n=200 and ring m=9 n=2
+proven minimal in under 60 s.
 """
 
 from __future__ import annotations
 
+import resource
+import shutil
+import subprocess
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from beamfilter.filters.automaton import QuestionFilter
-from beamfilter.filters.reduction import Reduction, hopcroft_minimize, reduce_filter
+from beamfilter.filters.mealy import mealy_from_filter
+from beamfilter.filters.reduction import (
+    Reduction,
+    hopcroft_minimize,
+    reduce_filter,
+    verify_mealy,
+)
+from beamfilter.io.kiss2 import dump_kiss2, parse_kiss2
 
 RANDOM_SIZES = [10, 20, 50, 100, 200, 500, 1000, 2000]
 QUICK_RANDOM_SIZES = [10, 20, 50]
@@ -31,9 +59,16 @@ RINGS = [(3, 2), (4, 2), (5, 2), (6, 2), (8, 2), (9, 2), (4, 3), (5, 3), (6, 3),
 QUICK_RINGS = [(3, 2), (5, 2), (4, 3)]
 TIME_LIMIT = 20.0
 QUICK_TIME_LIMIT = 2.0
+LONG_LIMIT = 60.0  # the two instances the goal wants proven in under 60 s
+LONG_CASES = {"random n=200", "ring m=9 n=2"}
 EXACT_MAX_STATES = 600  # beyond this the exact encoding is not even built (see MAX_CLAUSES)
-
-
+REPEAT_BUDGET = 1.0  # seconds: repeat a measurement while the runs so far take less
+REPEATS = 5
+_ROOT = Path(__file__).resolve().parents[1]
+# ../shared/peers/MeMin beside the checkout; a git worktree one level deeper finds it one up
+MEMIN_SOURCE = next((p for p in (_ROOT.parent / "shared" / "peers" / "MeMin",
+                                 _ROOT.parent.parent / "shared" / "peers" / "MeMin")
+                     if p.is_dir()), _ROOT.parent / "shared" / "peers" / "MeMin")
 def random_filter(n: int, *, seed: int, symbols: int = 3, p: float = 0.3,
                   outputs: int = 2) -> QuestionFilter:
     """A random partial Moore machine with all ``n`` states reachable."""
@@ -87,9 +122,88 @@ def _timed(fn: Callable[[], Any]) -> tuple[Any, float]:
     return out, time.perf_counter() - t0
 
 
-def measure(f: QuestionFilter, time_limit: float) -> dict[str, Any]:
-    hop, t_hop = _timed(lambda: hopcroft_minimize(f))
-    heur, t_heur = _timed(lambda: reduce_filter(f, "heuristic"))
+def _best_of(fn: Callable[[], Any]) -> tuple[Any, float, float]:
+    """Result, least wall time and least CPU time of up to :data:`REPEATS` short runs."""
+    best_wall = best_cpu = float("inf")
+    spent = 0.0
+    out = None
+    for _ in range(REPEATS):
+        c0, t0 = time.process_time(), time.perf_counter()
+        out = fn()
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        best_wall, best_cpu = min(best_wall, wall), min(best_cpu, cpu)
+        spent += wall
+        if spent + wall > REPEAT_BUDGET:
+            break
+    return out, best_wall, best_cpu
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+class MeMin:
+    """MeMin built in a temporary folder from the shared peer source (``binary`` None if not)."""
+
+    def __init__(self) -> None:
+        self.folder = Path(tempfile.mkdtemp(prefix="memin-"))
+        self.binary: Path | None = None
+        self.note = ""
+        self.floor = self.floor_cpu = self.build_time = 0.0
+        try:
+            src = self.folder / "MeMin"
+            shutil.copytree(MEMIN_SOURCE, src)
+            for f in src.rglob("*"):
+                f.chmod(0o755 if f.is_dir() else 0o644)
+            header = src / "minisat" / "core" / "SolverTypes.h"
+            text = header.read_text()
+            # The one-line fix a current g++ needs (see ../shared/peers/README.md): the default
+            # argument of mkLit moves from the friend declaration to the definition.
+            text = text.replace("friend Lit mkLit(Var var, bool sign = false);",
+                                "friend Lit mkLit(Var var, bool sign);")
+            text = text.replace("inline  Lit  mkLit     (Var var, bool sign) {",
+                                "inline  Lit  mkLit     (Var var, bool sign = false) {")
+            header.write_text(text)
+            t0 = time.perf_counter()
+            subprocess.run(["make", "-j2"], cwd=src, check=True, capture_output=True,
+                           timeout=600)
+            self.build_time = time.perf_counter() - t0
+            self.binary = src / "MeMin"
+            one = QuestionFilter(initial=0, alphabet=("a",), transitions={(0, "a"): 0},
+                                 outputs=(0,))
+            self.floor = min(self.run(one, 5.0)[1] for _ in range(5))
+            self.floor_cpu = min(self.run(one, 5.0)[2] for _ in range(5))
+        except (OSError, subprocess.SubprocessError) as exc:
+            self.binary = None
+            self.note = f"MeMin could not be built from {MEMIN_SOURCE} ({exc}); column skipped"
+
+    def run(self, f: QuestionFilter, limit: float) -> tuple[int | None, float, float]:
+        """MeMin's minimum for ``f`` (``None`` on time-out), its wall time and CPU time."""
+        assert self.binary is not None
+        work = Path(tempfile.mkdtemp(dir=self.folder))
+        kiss = work / "machine.kiss2"
+        mealy = mealy_from_filter(f)
+        kiss.write_text(dump_kiss2(mealy))
+        c0, t0 = _children_cpu(), time.perf_counter()
+        try:
+            subprocess.run([str(self.binary), str(kiss)], cwd=work, check=True,
+                           capture_output=True, timeout=limit)
+        except subprocess.TimeoutExpired:
+            return None, time.perf_counter() - t0, _children_cpu() - c0
+        took, cpu = time.perf_counter() - t0, _children_cpu() - c0
+        result = parse_kiss2((work / "result.kiss").read_text(), source="MeMin's result.kiss")
+        verify_mealy(mealy, result)
+        shutil.rmtree(work, ignore_errors=True)
+        return result.n_states, took, cpu
+
+    def close(self) -> None:
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def measure(f: QuestionFilter, time_limit: float, memin: MeMin | None) -> dict[str, Any]:
+    hop, t_hop, _ = _best_of(lambda: hopcroft_minimize(f))
+    heur, t_heur, _ = _best_of(lambda: reduce_filter(f, "heuristic"))
     row: dict[str, Any] = {
         "states": f.n_states,
         "transitions": len(f.transitions),
@@ -98,12 +212,21 @@ def measure(f: QuestionFilter, time_limit: float) -> dict[str, Any]:
         "t_hop": t_hop,
         "heuristic": heur.states_after,
         "t_heur": t_heur,
+        "limit": time_limit,
     }
     if hop.without_dead().n_states <= EXACT_MAX_STATES:
         exact: Reduction
-        exact, t_exact = _timed(lambda: reduce_filter(f, "exact", time_limit=time_limit))
-        row.update(exact=exact.states_after, t_exact=t_exact, proven=exact.minimal,
-                   lower=exact.lower_bound)
+        exact, t_exact, c_exact = _best_of(
+            lambda: reduce_filter(f, "exact", time_limit=time_limit))
+        row.update(exact=exact.states_after, t_exact=t_exact, c_exact=c_exact,
+                   proven=exact.minimal, lower=exact.lower_bound)
+        if memin is not None and memin.binary is not None:
+            runs = [memin.run(f, time_limit)]
+            while (runs[0][0] is not None and len(runs) < REPEATS
+                   and sum(r[1] for r in runs) < REPEAT_BUDGET):
+                runs.append(memin.run(f, time_limit))
+            row.update(memin=runs[0][0], t_memin=min(r[1] for r in runs),
+                       c_memin=min(r[2] for r in runs))
     return row
 
 
@@ -118,46 +241,100 @@ def _fmt_time(t: float) -> str:
 def _row(case: str, r: dict[str, Any]) -> str:
     if "exact" in r:
         proven = "yes" if r["proven"] else f"no (≥ {r['lower']})"
-        exact = f"{r['exact']} | {_fmt_time(r['t_exact'])} | {proven}"
-        ratio = f"{r['exact'] / r['hopcroft']:.2f}"
+        exact = f"{r['exact']} | {_fmt_time(r['t_exact'])} | {_fmt_time(r['c_exact'])} | {proven}"
     else:
-        exact, ratio = "— | — | not run", "—"
+        exact = "— | — | — | not run"
+    if "t_memin" in r:
+        if r["memin"] is None:
+            memin = f"gave up | > {r['limit']:g} s | — | —"
+        else:
+            ratio = f"{r['c_exact'] / r['c_memin']:.2f}" if r["proven"] and r["c_memin"] else "—"
+            memin = (f"{r['memin']} | {_fmt_time(r['t_memin'])} | {_fmt_time(r['c_memin'])} "
+                     f"| {ratio}")
+    else:
+        memin = "— | — | — | —"
     return (f"| {case} | {r['states']:,} | {r['transitions']:,} | {r['hopcroft']:,} "
             f"| {_fmt_time(r['t_hop'])} | {r['heuristic']:,} | {_fmt_time(r['t_heur'])} "
-            f"| {exact} | {ratio} |")
+            f"| {exact} | {memin} |")
+
+
+def _summary(rows: list[tuple[str, dict[str, Any]]], memin: MeMin | None) -> list[str]:
+    if memin is None or memin.binary is None:
+        return [memin.note if memin is not None else "MeMin not run."]
+    both = [(c, r) for c, r in rows
+            if r.get("memin") is not None and r.get("proven") and r.get("c_memin")]
+    differ = [c for c, r in both if r["memin"] != r["exact"]]
+    lines = [f"Over the {len(both)} instances both finish: the same minimum on "
+             f"{len(both) - len(differ)}"
+             + (f", a different one on {', '.join(differ)}" if differ else "") + "."]
+    if both:
+        for key, what in (("c", "CPU"), ("t", "wall")):
+            ours = sum(r[f"{key}_exact"] for _, r in both)
+            theirs = sum(r[f"{key}_memin"] for _, r in both)
+            lines.append(f"Total {what} time: ours {_fmt_time(ours)}, MeMin {_fmt_time(theirs)} "
+                         f"(ratio {ours / theirs:.2f}).")
+        c, r = max(both, key=lambda cr: cr[1]["c_exact"] / cr[1]["c_memin"])
+        lines.append(f"Largest single CPU-time ratio: {r['c_exact'] / r['c_memin']:.2f} ({c}).")
+    for c, r in rows:
+        if c in LONG_CASES and "exact" in r:
+            state = "proven minimal" if r["proven"] else f"not proven (lower bound {r['lower']})"
+            mm = ("gave up" if r.get("memin") is None and "t_memin" in r
+                  else f"{r.get('memin')} states")
+            lines.append(f"{c} with a {r['limit']:g} s limit: ours {r['exact']} states, {state}, "
+                         f"in {_fmt_time(r['t_exact'])}; MeMin {mm}.")
+    lines.append(f"MeMin's floor (a one-state machine, process start included): "
+                 f"{_fmt_time(memin.floor)} wall, {_fmt_time(memin.floor_cpu)} CPU; built in "
+                 f"{memin.build_time:.0f} s.")
+    return [f"- {x}" for x in lines]
 
 
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure every case; returns the rows and a ``"markdown"`` table."""
+    import pysat.solvers  # noqa: F401  # warm: the import is not part of any measurement
+
     limit = QUICK_TIME_LIMIT if quick else TIME_LIMIT
-    random_rows = []
-    for n in QUICK_RANDOM_SIZES if quick else RANDOM_SIZES:
-        row = measure(random_filter(n, seed=n), limit)
-        random_rows.append({"n": n, **row})
-    ring_rows = []
-    for m, n in QUICK_RINGS if quick else RINGS:
-        f, t_build = _timed(lambda m=m, n=n: ring_filter(m, n))
-        ring_rows.append({"rooms": m, "bodies": n, "build": t_build, **measure(f, limit)})
+    memin = MeMin()
+    try:
+        random_rows = []
+        for n in QUICK_RANDOM_SIZES if quick else RANDOM_SIZES:
+            name = f"random n={n}"
+            lim = LONG_LIMIT if name in LONG_CASES and not quick else limit
+            random_rows.append((name, {"n": n, **measure(random_filter(n, seed=n), lim, memin)}))
+        ring_rows = []
+        for m, n in QUICK_RINGS if quick else RINGS:
+            name = f"ring m={m} n={n}"
+            lim = LONG_LIMIT if name in LONG_CASES and not quick else limit
+            f, t_build = _timed(lambda m=m, n=n: ring_filter(m, n))
+            ring_rows.append((name, {"rooms": m, "bodies": n, "build": t_build,
+                                     **measure(f, lim, memin)}))
+        summary = _summary(random_rows + ring_rows, memin)
+    finally:
+        memin.close()
     head = (
         "| case | states | transitions | Hopcroft (dead state incl.) | Hopcroft time "
-        "| heuristic | heuristic time | exact | exact time | proven minimal "
-        "| exact / Hopcroft |"
+        "| heuristic | heuristic time | exact | exact time | exact CPU | proven minimal "
+        "| MeMin | MeMin time | MeMin CPU | CPU ratio exact / MeMin |"
     )
-    rule = "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|"
+    rule = "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"
     lines = [
-        f"Random partial Moore machines (3 observations, 2 outputs); exact time limit {limit:g} s.",
+        f"Random partial Moore machines (3 observations, 2 outputs); exact time limit {limit:g} s "
+        f"({LONG_LIMIT:g} s for random n=200), the same for MeMin.",
         "",
         head,
         rule,
-        *(_row(f"random n={r['n']}", r) for r in random_rows),
+        *(_row(c, r) for c, r in random_rows),
         "",
-        f"Ring filters, n bodies in m rooms, \"together?\"; exact time limit {limit:g} s.",
+        f"Ring filters, n bodies in m rooms, \"together?\"; exact time limit {limit:g} s "
+        f"({LONG_LIMIT:g} s for ring m=9 n=2), the same for MeMin.",
         "",
         head,
         rule,
-        *(_row(f"ring m={r['rooms']} n={r['bodies']}", r) for r in ring_rows),
+        *(_row(c, r) for c, r in ring_rows),
+        "",
+        *summary,
     ]
-    return {"random": random_rows, "rings": ring_rows, "markdown": "\n".join(lines)}
+    return {"random": [r for _, r in random_rows], "rings": [r for _, r in ring_rows],
+            "markdown": "\n".join(lines)}
 
 
 if __name__ == "__main__":

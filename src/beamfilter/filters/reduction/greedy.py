@@ -13,10 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from beamfilter.filters.reduction.compatibility import Spec
+from beamfilter.filters.reduction.compatibility import Spec, greedy_clique
 from beamfilter.filters.reduction.cover import Cover, partition_cover
 
-__all__ = ["greedy_partition", "heuristic"]
+__all__ = ["first_bounds", "greedy_partition", "heuristic"]
 
 
 class _Merger:
@@ -116,8 +116,11 @@ def greedy_partition(spec: Spec, order: Sequence[int]) -> list[int]:
     return [merger.find(s) for s in range(m)]
 
 
-def heuristic(spec: Spec, deadline: float | None) -> Cover:
-    """Best greedy partition over a few state orders (the first one always runs to the end)."""
+def heuristic(spec: Spec, deadline: float | None, lower: int = 1) -> Cover:
+    """Best greedy partition over a few state orders (the first one always runs to the end).
+
+    Stops as soon as one has ``lower`` classes (a proven lower bound), or at the deadline.
+    """
     m = spec.n_states
     degree = spec.inc.sum(axis=1)
     orders: list[Sequence[int]] = [
@@ -127,10 +130,27 @@ def heuristic(spec: Spec, deadline: float | None) -> Cover:
     ]
     best: Cover | None = None
     for order in orders:
-        if best is not None and deadline is not None and time.monotonic() > deadline:
+        if best is not None and (best.n_classes <= lower or (
+                deadline is not None and time.monotonic() > deadline)):
             break
         candidate = partition_cover(spec, greedy_partition(spec, order))
         if best is None or candidate.n_classes < best.n_classes:
             best = candidate
     assert best is not None
     return best
+
+
+def first_bounds(spec: Spec, deadline: float | None) -> tuple[Cover, list[int]]:
+    """The heuristic's cover and a large clique, each search stopping when the other meets it.
+
+    One quick clique first: when it holds every state (or the first greedy order meets it), the
+    answer is known and the remaining orders and clique tries are skipped.
+    """
+    clique = greedy_clique(spec.inc, tries=1)
+    if len(clique) == spec.n_states:  # every pair incompatible: nothing can merge
+        return partition_cover(spec, range(spec.n_states)), clique
+    best = heuristic(spec, deadline, lower=len(clique))
+    if best.n_classes > len(clique):
+        more = greedy_clique(spec.inc, target=best.n_classes)
+        clique = more if len(more) > len(clique) else clique
+    return best, clique

@@ -23,9 +23,9 @@ from numpy.typing import NDArray
 from beamfilter.errors import Kiss2Error
 from beamfilter.filters.automaton import traced_word
 from beamfilter.filters.mealy import MealyMachine, Row, cube_intersection, cube_minus
-from beamfilter.filters.reduction.compatibility import Spec, greedy_clique, propagate
+from beamfilter.filters.reduction.compatibility import Spec, propagate
 from beamfilter.filters.reduction.cover import Cover, shrink
-from beamfilter.filters.reduction.greedy import heuristic
+from beamfilter.filters.reduction.greedy import first_bounds
 from beamfilter.filters.reduction.questions import AUTO_EXACT_MAX_STATES, DEFAULT_TIME_LIMIT
 from beamfilter.filters.reduction.sat import exact_search
 from beamfilter.filters.reduction.verify import ReductionError
@@ -212,8 +212,7 @@ def reduce_mealy(
     inc = propagate(_conflicts(out_sub, len(order), m.n_outputs), delta)
     spec = Spec(delta, inc, 0)
 
-    best = heuristic(spec, deadline)
-    clique = greedy_clique(spec.inc, target=best.n_classes)
+    best, clique = first_bounds(spec, deadline)
     lower = max(len(clique), 1)
     minimal = best.n_classes <= lower
     want_exact = method == "exact" or (method == "auto" and len(order) <= AUTO_EXACT_MAX_STATES)

@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beamfilter.filters.automaton import QuestionFilter, Symbol
-from beamfilter.filters.reduction.compatibility import Spec, greedy_clique, propagate
+from beamfilter.filters.reduction.compatibility import Spec, propagate
 from beamfilter.filters.reduction.cover import Cover, shrink
-from beamfilter.filters.reduction.greedy import heuristic
+from beamfilter.filters.reduction.greedy import first_bounds
 from beamfilter.filters.reduction.sat import exact_search
 from beamfilter.filters.reduction.verify import verify_reduction
 
@@ -248,10 +248,7 @@ def reduce_filter(
     deadline = time.monotonic() + time_limit if time_limit is not None else None
 
     spec, state_block, _ = moore_quotient(f)
-    # The heuristic first: a clique as large as its result proves it minimal, so the clique
-    # search may stop there.
-    best = heuristic(spec, deadline)
-    clique = greedy_clique(spec.inc, target=best.n_classes)
+    best, clique = first_bounds(spec, deadline)
     lower = max(len(clique), 1)
     minimal = best.n_classes <= lower
     used: Literal["exact", "heuristic"] = "heuristic"

@@ -34,6 +34,9 @@ __all__ = ["MAX_CLAUSES", "CoverSolver", "Timeout", "exact_search"]
 MAX_CLAUSES: Final = 6_000_000
 """Encodings estimated larger than this are not built (memory and build time, not solving)."""
 
+LAZY_CLOSURE = False
+"""Add closure clauses only once a model breaks them (fewer clauses, more solver calls)."""
+
 _SOLVER: Final = "glucose4"  # supports interrupt(), which the time limit relies on
 
 
@@ -48,14 +51,14 @@ def _check_time(deadline: float | None) -> None:
 
 
 class CoverSolver:
-    """Incremental SAT search for a closed cover, one class added at a time.
+    """Incremental SAT search for closed covers with ``k`` classes, any ``k <= capacity``.
 
-    It starts with the pinned classes of ``clique`` (so the first :meth:`solve` asks for
-    ``len(clique)`` classes) and :meth:`add_class` adds one more, with only the clauses that
-    mention it: every clause that would have to grow with the number of classes (every state in
-    some class; some successor class for each class and input) carries the *activation literal*
-    of its size and holds only when that size is assumed, so older ones fall away by themselves.
-    Unpinned classes are ordered by their smallest member, which removes their symmetry.
+    The whole encoding for ``capacity`` classes is built at once, as numpy arrays. The clauses
+    that depend on ``k`` (every state in one of the first ``k`` classes; for each class and
+    input, some successor class among the first ``k``) are added when ``k`` is first asked for
+    and carry an *activation literal* of that ``k``, so that they hold only when it is assumed;
+    classes from ``k`` on are switched off by assuming their enable literals false. Unpinned
+    classes are ordered by their smallest member, which removes their symmetry.
 
     Parameters
     ----------
@@ -63,208 +66,226 @@ class CoverSolver:
         The machine.
     clique
         Pairwise incompatible states, pinned to classes ``0, 1, …``.
+    capacity
+        The most classes any call may ask for (at least ``len(clique)``).
     deadline
-        ``time.monotonic()`` value after which building gives up with :class:`Timeout`.
+        ``time.monotonic()`` value after which building and solving give up with
+        :class:`Timeout` (one timer for the solver's whole life interrupts a running call).
     """
 
-    def __init__(
-        self, spec: Spec, clique: Sequence[int], *, deadline: float | None,
-        solver: str = _SOLVER,
-    ) -> None:
+    def __init__(self, spec: Spec, clique: Sequence[int], capacity: int, *,
+                 deadline: float | None) -> None:
         from pysat.solvers import Solver
 
         self.spec = spec
-        self.solver = Solver(name=solver)
+        self.deadline = deadline
+        self.capacity = cap = max(capacity, len(clique))
+        self.pinned = p = len(clique)
+        self.solver = Solver(name=_SOLVER)
         self.n_vars = 0
         self.n_clauses = 0
-        self.pinned = len(clique)
-        self._pairs = np.nonzero(np.triu(spec.inc, 1))
-        self._succ = [(np.nonzero(row >= 0)[0], row) for row in spec.delta]
-        self.allowed: list[NDArray[np.bool_]] = []
-        self.x: list[NDArray[np.int64]] = []
-        self.t: dict[tuple[int, int], list[tuple[int, int]]] = {}
-        self._prefix: NDArray[np.int64] | None = None  # of the last unpinned class
-        self._used: NDArray[np.int64] | None = None  # "in some class so far", per state
-        self.partition_literal = int(self._new(1)[0])
-        self.activation = 0
-        for q in clique:
-            self._add(~spec.inc[:, q], deadline)
-            self._clauses(np.array([[self.x[-1][q]]]))
-        self._activate()
-
-    @property
-    def n_classes(self) -> int:
-        """Classes so far: the size the next :meth:`solve` asks for."""
-        return len(self.x)
+        self._timer: threading.Timer | None = None
+        if deadline is not None:
+            self._timer = threading.Timer(max(0.0, deadline - time.monotonic()),
+                                          self.solver.interrupt)
+            self._timer.daemon = True
+            self._timer.start()
+        m = spec.n_states
+        pinned = np.asarray(clique, dtype=np.intp)
+        allowed = np.ones((m, cap), dtype=bool)
+        allowed[:, :p] = ~spec.inc[:, pinned]
+        x = np.zeros((m, cap), dtype=np.int64)
+        x[allowed] = self._new(int(allowed.sum()))
+        self.x = x
+        blocks: list[NDArray[np.int64]] = [x[pinned, np.arange(p)][:, None]]
+        # incompatible states never in one class
+        ii, jj = np.nonzero(np.triu(spec.inc, 1))
+        pair, cls = np.nonzero(allowed[ii] & allowed[jj])
+        blocks.append(np.stack([-x[ii[pair], cls], -x[jj[pair], cls]], axis=1))
+        # unpinned classes: enabled to hold states, and ordered by their smallest member
+        self.enable = self._new(cap - p)
+        s_idx, c_idx = np.nonzero(allowed[:, p:])
+        blocks.append(np.stack([-x[s_idx, p + c_idx], self.enable[c_idx]], axis=1))
+        if cap - p > 1:
+            prefix = self._new(m * (cap - p)).reshape(m, cap - p)  # some state <= s in class
+            xu = x[:, p:]
+            blocks.append(np.stack([-xu.ravel(), prefix.ravel()], axis=1))
+            blocks.append(np.stack([-prefix[:-1].ravel(), prefix[1:].ravel()], axis=1))
+            blocks.append(np.stack([-prefix[1:].ravel(), prefix[:-1].ravel(),
+                                    xu[1:].ravel()], axis=1))
+            blocks.append(np.stack([-prefix[0], xu[0]], axis=1))
+            blocks.append(np.stack([-xu[:, 1:].ravel(), prefix[:, :-1].ravel()], axis=1))
+        # closure, t[c, y, d] ∧ x[s, c] → x[δ(s, y), d], is added lazily (see solve); the t
+        # variables are made now, only where some member of c can move to d
+        self.t: list[NDArray[np.int64]] = []  # per input, (cap, cap); 0 where no variable
+        self._members: list[tuple[NDArray[np.intp], NDArray[np.intp]]] = []
+        self._closed: list[NDArray[np.bool_]] = []  # per input: (c, d) whose clauses are in
+        for row in spec.delta:
+            src = np.nonzero(row >= 0)[0]
+            a_src = allowed[src].astype(np.int32)
+            a_dst = allowed[row[src]].astype(np.int32)
+            reach = (a_src.T @ a_dst) > 0
+            tv = np.zeros((cap, cap), dtype=np.int64)
+            tv[reach] = self._new(int(reach.sum()))
+            self.t.append(tv)
+            ci, si = np.nonzero(allowed[src].T)  # sorted by class
+            self._members.append((src[si], ci))
+            self._closed.append(np.zeros((cap, cap), dtype=bool))
+        if not LAZY_CLOSURE:
+            for y, tv in enumerate(self.t):
+                blocks.extend(self._closure(y, np.argwhere(tv != 0)))
+        for block in blocks:
+            if len(block):
+                self.solver.append_formula(block.tolist())
+                self.n_clauses += len(block)
+        self._activation: dict[int, int] = {}
+        self._part: int | None = None
+        _check_time(deadline)
 
     def _new(self, count: int) -> NDArray[np.int64]:
         first = self.n_vars + 1
         self.n_vars += count
         return np.arange(first, first + count, dtype=np.int64)
 
-    def _clauses(self, lits: NDArray[np.int64]) -> None:
-        if len(lits):
-            self.solver.append_formula(lits.tolist())
-            self.n_clauses += len(lits)
-
-    def _add(self, allowed: NDArray[np.bool_], deadline: float | None) -> None:
-        spec, k = self.spec, len(self.x)
-        m = spec.n_states
-        x = np.zeros(m, dtype=np.int64)
-        x[allowed] = self._new(int(allowed.sum()))
-        self.allowed.append(allowed)
-        self.x.append(x)
-        ii, jj = self._pairs
-        both = allowed[ii] & allowed[jj]
-        self._clauses(np.stack([-x[ii[both]], -x[jj[both]]], axis=1))
-        # at most one class per state, when the partition literal is assumed (sequential chain)
-        used_before = self._used
-        used = self._new(m)
-        rows = [np.stack([-x[allowed], used[allowed]], axis=1)]
-        if used_before is not None:
-            rows.append(np.stack([-used_before, used], axis=1))
-            rows.append(np.stack([np.full(int(allowed.sum()), -self.partition_literal),
-                                  -used_before[allowed], -x[allowed]], axis=1))
-            self._clauses(rows.pop())
-        for r in rows:
-            self._clauses(r)
-        self._used = used
-        _check_time(deadline)
-        # closure: the new class as the source (to every class so far) and as the target
-        xs = np.stack(self.x, axis=1)  # (states, classes)
-        al = np.stack(self.allowed, axis=1)
-        for y, (src, row) in enumerate(self._succ):
-            here = src[allowed[src]]
-            if len(here):
-                self._closure_block(np.full(len(here), k), here, xs[row[here]], y,
-                                    np.arange(k + 1))
-            if k:
-                s_idx, c_idx = np.nonzero(al[src, :k])
-                sources = src[s_idx]
-                self._closure_block(c_idx, sources, xs[row[sources], k:k + 1], y,
-                                    np.array([k]))
-        # unpinned classes in order of their smallest member
-        if k >= self.pinned:
-            prefix = self._new(m)  # prefix[s]: some state <= s in class k
-            lits = [np.stack([-x[allowed], prefix[allowed]], axis=1),
-                    np.stack([-prefix[:-1], prefix[1:]], axis=1)]
-            back = np.where(allowed[1:], x[1:], 0)
-            lits.append(np.stack([-prefix[1:], prefix[:-1], back], axis=1)[back != 0])
-            no_back = np.nonzero(back == 0)[0]
-            lits.append(np.stack([-prefix[1:][no_back], prefix[:-1][no_back]], axis=1))
-            for lit in lits:
-                self._clauses(lit)
-            self._clauses(np.array([[-prefix[0], x[0]]] if allowed[0] else [[-prefix[0]]]))
-            if self._prefix is not None:
-                self._clauses(np.stack([-x[allowed], self._prefix[allowed]], axis=1))
-            self._prefix = prefix
-        _check_time(deadline)
-
-    def _closure_block(self, c: NDArray[np.intp], s: NDArray[np.intp],
-                       target: NDArray[np.int64], y: int, d: NDArray[np.intp]) -> None:
-        """``-t[c, y, d] ∨ -x[s, c] ∨ x[δ(s, y), d]`` for the pairs ``(c[i], s[i])``.
-
-        ``target[i, j]`` is the literal of ``x[δ(s[i], y), d[j]]`` (0 when not allowed). A
-        ``t`` variable is made only for the ``(c, d)`` some member can actually move to.
-        """
-        if not len(s):
-            return
-        k = self.n_classes
-        # which (c, d) get a t variable: some member of c has its successor allowed in d
-        reach = np.zeros((k, len(d)), dtype=bool)
-        np.logical_or.at(reach, c, target != 0)
-        cc, dd = np.nonzero(reach)
-        if not len(cc):
-            return
-        tv = np.zeros((k, len(d)), dtype=np.int64)
-        tv[cc, dd] = self._new(len(cc))
-        for ci, di, v in zip(cc.tolist(), dd.tolist(), tv[cc, dd].tolist(), strict=True):
-            self.t.setdefault((ci, y), []).append((int(d[di]), v))
-        t_lit = -tv[c]  # (pairs, len(d)); 0 where (c, d) has no t variable
-        x_lit = np.broadcast_to(-self.x_of(c, s)[:, None], t_lit.shape)
-        keep = t_lit != 0
-        ok = keep & (target != 0)
-        self._clauses(np.stack([t_lit[ok], x_lit[ok], target[ok]], axis=1))
-        binary = keep & (target == 0)
-        if binary.any():
-            self._clauses(np.stack([t_lit[binary], x_lit[binary]], axis=1))
-
-    def x_of(self, c: NDArray[np.intp], s: NDArray[np.intp]) -> NDArray[np.int64]:
-        """The literals ``x[s[i], c[i]]``."""
-        return np.stack(self.x, axis=1)[s, c]
-
-    def _activate(self) -> None:
-        """The clauses that hold for exactly the current number of classes."""
-        a = int(self._new(1)[0])
-        self.activation = a
-        spec = self.spec
+    def _activate(self, k: int) -> int:
+        """The literal under which every state is in, and every class moves to, classes < k."""
+        a = self._activation.get(k)
+        if a is not None:
+            return a
+        a = self._activation[k] = int(self._new(1)[0])
         clauses: list[list[int]] = []
-        stacked = np.stack(self.x, axis=1)
-        for s in range(spec.n_states):
-            row = stacked[s]
+        xs = self.x[:, :k]
+        for row in xs:
             clauses.append([-a, *row[row != 0].tolist()])
-        for c, x in enumerate(self.x):
-            for y, (src, _) in enumerate(self._succ):
-                targets = self.t.get((c, y))
-                if targets:
-                    clauses.append([-a, *(tv for _, tv in targets)])
+        for tv, (ms, cs) in zip(self.t, self._members, strict=True):
+            for c in range(k):
+                targets = tv[c, :k]
+                targets = targets[targets != 0]
+                if len(targets):
+                    clauses.append([-a, *targets.tolist()])
                 else:
-                    here = src[self.allowed[c][src]]
-                    clauses.extend([-a, -int(v)] for v in x[here])
+                    clauses.extend([-a, -int(v)] for v in self.x[ms[cs == c], c].tolist())
         self.solver.append_formula(clauses)
         self.n_clauses += len(clauses)
+        return a
 
-    def add_class(self, deadline: float | None) -> None:
-        """One more (unpinned) class."""
-        self._add(np.ones(self.spec.n_states, dtype=bool), deadline)
-        self._activate()
+    def _partition_literal(self) -> int:
+        """A literal that, assumed, keeps every state in one class (made on first use).
+
+        A sequential chain per state, "in some class so far", over all classes; its clauses
+        carry the literal's negation, so without the assumption they are void.
+        """
+        if self._part is not None:
+            return self._part
+        p = self._part = int(self._new(1)[0])
+        x = self.x
+        m, cap = x.shape
+        used = self._new(m * cap).reshape(m, cap)
+        allowed = x != 0
+        blocks = [np.stack([-x[allowed], used[allowed]], axis=1),
+                  np.stack([-used[:, :-1].ravel(), used[:, 1:].ravel()], axis=1)]
+        later = allowed[:, 1:]
+        blocks.append(np.stack([np.full(int(later.sum()), -p), -used[:, :-1][later],
+                                -x[:, 1:][later]], axis=1))
+        for block in blocks:
+            if len(block):
+                self.solver.append_formula(block.tolist())
+                self.n_clauses += len(block)
+        return p
 
     def close(self) -> None:
-        """Free the solver."""
+        """Stop the timer and free the solver."""
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer.join()  # never let it interrupt a solver that is deleted
         self.solver.delete()
 
-    def solve(self, deadline: float | None, *, partition: bool = False) -> Cover | None:
-        """A cover with at most :attr:`n_classes` classes, or ``None`` if there is none.
+    def solve(self, k: int, *, partition: bool = False) -> Cover | None:
+        """A cover with at most ``k`` classes, or ``None`` if there is none.
 
-        ``partition``: also no state in two classes. Raises :class:`Timeout` when the deadline
-        passes first.
+        ``partition``: no state in two classes. Raises :class:`Timeout` when the deadline passes
+        first.
         """
-        assumptions = [self.activation] + ([self.partition_literal] if partition else [])
-        _check_time(deadline)
-        # A timer of the previous call may have fired just after that call returned.
-        self.solver.clear_interrupt()
-        timer = None
-        if deadline is not None:
-            timer = threading.Timer(max(0.0, deadline - time.monotonic()), self.solver.interrupt)
-            timer.daemon = True
-            timer.start()
-        try:
+        assumptions = [self._activate(k)]
+        assumptions += (-self.enable[max(0, k - self.pinned):]).tolist()
+        if partition:
+            assumptions.append(self._partition_literal())
+        while True:
+            # An interrupt that arrived between two calls is cleared, then caught by the clock.
+            self.solver.clear_interrupt()
+            _check_time(self.deadline)
             status = self.solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
-        finally:
-            if timer is not None:
-                timer.cancel()
-                timer.join()  # never let it interrupt a solver that close() has deleted
-        if status is None:
-            raise Timeout
-        if not status:
-            return None
-        model = self.solver.get_model()
-        assert model is not None
-        value = np.zeros(self.n_vars + 1, dtype=bool)
-        pos = np.asarray(model, dtype=np.int64)
-        value[pos[pos > 0]] = True
-        k = self.n_classes
-        inside = np.stack([value[x] & a for x, a in zip(self.x, self.allowed, strict=True)],
-                          axis=1)
+            if status is None:
+                raise Timeout
+            if not status:
+                return None
+            model = self.solver.get_model()
+            assert model is not None
+            value = np.zeros(self.n_vars + 1, dtype=bool)
+            pos = np.asarray(model, dtype=np.int64)
+            value[pos[pos > 0]] = True
+            xs = self.x[:, :k]
+            inside = value[xs] & (xs != 0)
+            succ = np.full((k, self.spec.n_symbols), -1, dtype=np.intp)
+            for y, tv in enumerate(self.t):
+                chosen = value[tv[:k, :k]] & (tv[:k, :k] != 0)
+                has = chosen.any(axis=1)
+                succ[has, y] = np.argmax(chosen[has], axis=1)
+            if not self._close(inside, succ):
+                break
         members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
-        succ = np.full((k, self.spec.n_symbols), -1, dtype=np.intp)
-        for (c, y), targets in self.t.items():
-            for d, tv in targets:
-                if value[tv]:
-                    succ[c, y] = d
-                    break
         initial = int(np.nonzero(inside[self.spec.initial])[0][0])
         return Cover(members, succ, initial)
+
+    def _close(self, inside: NDArray[np.bool_], succ: NDArray[np.intp]) -> bool:
+        """Add the closure clauses of every ``(c, y, d)`` the model breaks; were there any?
+
+        Closure clauses are most of the encoding, and most are never needed: adding those of a
+        class, input and successor class only once a model breaks them keeps the formula small
+        (counterexample-guided, as in lazy clause generation).
+        """
+        k = inside.shape[1]
+        blocks: list[NDArray[np.int64]] = []
+        for y, row in enumerate(self.spec.delta):
+            s_idx, c_idx = np.nonzero(inside[:, :k] & (row >= 0)[:, None])
+            if not len(s_idx):
+                continue
+            d_idx = succ[c_idx, y]
+            broken = (d_idx < 0) | ~inside[row[s_idx], np.maximum(d_idx, 0)]
+            if not broken.any():
+                continue
+            pairs = np.unique(np.stack([c_idx[broken], d_idx[broken]], axis=1), axis=0)
+            pairs = pairs[pairs[:, 1] >= 0]
+            pairs = pairs[~self._closed[y][pairs[:, 0], pairs[:, 1]]]
+            blocks.extend(self._closure(y, pairs))
+        for block in blocks:
+            if len(block):
+                self.solver.append_formula(block.tolist())
+                self.n_clauses += len(block)
+        return bool(blocks)
+
+    def _closure(self, y: int, pairs: NDArray[np.intp]) -> list[NDArray[np.int64]]:
+        """The closure clauses of input ``y`` for the ``(c, d)`` rows of ``pairs``."""
+        if not len(pairs):
+            return []
+        x, row = self.x, self.spec.delta[y]
+        self._closed[y][pairs[:, 0], pairs[:, 1]] = True
+        ms, cs = self._members[y]
+        # every member s of c, against every d of c among the pairs
+        order = np.argsort(pairs[:, 0], kind="stable")
+        pairs = pairs[order]
+        start = np.searchsorted(cs, pairs[:, 0], side="left")
+        stop = np.searchsorted(cs, pairs[:, 0], side="right")
+        counts = stop - start
+        rep = np.repeat(np.arange(len(pairs)), counts)
+        offsets = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+        member = start[rep] + offsets
+        s, c, d = ms[member], pairs[rep, 0], pairs[rep, 1]
+        tv = self.t[y][c, d]
+        target = x[row[s], d]
+        ok = target != 0
+        lits = np.stack([-tv, -x[s, c], target], axis=1)
+        return [lits[ok], lits[~ok][:, :2]]
 
 
 def estimate_clauses(spec: Spec, k: int) -> int:
@@ -283,10 +304,10 @@ def exact_search(
 ) -> tuple[Cover, int, bool]:
     """Improve ``best`` by SAT; returns (best cover, proven lower bound, proven minimal).
 
-    The search goes *up* from the clique, as MeMin's does, but in one incremental solver: each
-    unsatisfiable size raises the proven lower bound, and the first satisfiable one is the
-    minimum. Reaching the size of ``best`` proves ``best`` minimal without another call. A
-    time-out returns ``best`` with the bound proven so far.
+    The search goes *up* from the clique, as MeMin's does, but with incremental solvers that
+    serve several sizes each: each unsatisfiable size raises the proven lower bound, and the
+    first satisfiable one is the minimum. Reaching the size of ``best`` proves ``best`` minimal
+    without another call. A time-out returns ``best`` with the bound proven so far.
     """
     if best.n_classes <= lower:
         return best, lower, True
@@ -294,29 +315,32 @@ def exact_search(
         return best, lower, False
     solver: CoverSolver | None = None
     try:
-        solver = CoverSolver(spec, clique, deadline=deadline)
-        while solver.n_classes < lower:
-            solver.add_class(deadline)
-        while solver.n_classes < best.n_classes:
-            found = solver.solve(deadline)
-            if found is not None:
-                found = _partition_if_any(solver, found, deadline)
-                return shrink(spec, found)[0], solver.n_classes, True
-            lower = solver.n_classes + 1
-            solver.add_class(deadline)
+        k = lower
+        while k < best.n_classes:
+            # Encodings grow with the square of their capacity and the minimum is usually near
+            # the clique, so capacity grows in steps: a new solver when one is used up.
+            step = max(2, k // 16)
+            if solver is not None:
+                solver.close()
+            solver = CoverSolver(spec, clique, min(best.n_classes - 1, k + step),
+                                 deadline=deadline)
+            while k <= solver.capacity:
+                found = solver.solve(k)
+                if found is None:
+                    lower = k = k + 1
+                    continue
+                shrunk = shrink(spec, found)[0]
+                if not shrunk.is_partition:
+                    try:
+                        part = solver.solve(k, partition=True)
+                    except Timeout:
+                        part = None
+                    if part is not None:
+                        shrunk = shrink(spec, part)[0]
+                return shrunk, k, True
         return best, best.n_classes, True
     except Timeout:
         return best, lower, False
     finally:
         if solver is not None:
             solver.close()
-
-
-def _partition_if_any(solver: CoverSolver, found: Cover, deadline: float | None) -> Cover:
-    """A partition of the same size as ``found``, if ``found`` overlaps and one exists in time."""
-    if shrink(solver.spec, found)[0].is_partition:
-        return found
-    try:
-        return solver.solve(deadline, partition=True) or found
-    except Timeout:
-        return found
