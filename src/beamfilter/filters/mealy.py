@@ -11,8 +11,8 @@ Moore machine, becomes one with the same minimum through :func:`mealy_from_filte
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable
-from dataclasses import dataclass
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass, field
 
 from beamfilter.filters.automaton import QuestionFilter, format_output
 
@@ -27,7 +27,7 @@ class Row:
     state: int
     next: int | None
     outputs: str
-    line: int | None = None
+    line: int | None = field(default=None, compare=False)
     """The 1-based line of the file it came from, if any (for error messages)."""
 
 
@@ -120,12 +120,14 @@ def _bits(value: int, width: int) -> str:
     return format(value, f"0{width}b") if width else ""
 
 
-def mealy_from_filter(f: QuestionFilter) -> MealyMachine:
+def mealy_from_filter(f: QuestionFilter,
+                      answers: Sequence[Hashable] | None = None) -> MealyMachine:
     """A question filter as a KISS2 Mealy machine with the same minimum.
 
     Observation ``i`` becomes the input code ``i`` in binary and outputs don't care; one more
     input, the *query* (the next code), loops on every state and outputs the code of the state's
-    answer (answers numbered in order of first appearance). Comments record both codings.
+    answer (its position in ``answers``; default: the answers in order of first appearance).
+    Comments record both codings.
 
     Examples
     --------
@@ -134,24 +136,24 @@ def mealy_from_filter(f: QuestionFilter) -> MealyMachine:
     >>> [(r.inputs, r.state, r.next, r.outputs) for r in mealy_from_filter(f).rows]
     [('00', 0, 1, '-'), ('10', 0, 0, '0'), ('01', 1, 0, '-'), ('10', 1, 1, '1')]
     """
-    answers: dict[Hashable, int] = {}
-    for out in f.outputs:
-        answers.setdefault(out, len(answers))
+    codes: dict[Hashable, int] = {}
+    for out in (*(answers or ()), *f.outputs):
+        codes.setdefault(out, len(codes))
     i_bits = max(1, math.ceil(math.log2(len(f.alphabet) + 1)))
-    o_bits = max(1, math.ceil(math.log2(max(len(answers), 1))))
+    o_bits = max(1, math.ceil(math.log2(max(len(codes), 1))))
     query = _bits(len(f.alphabet), i_bits)
     index = {y: i for i, y in enumerate(f.alphabet)}
     rows = []
     for s in range(f.n_states):
         for y, t in sorted(f.successors(s).items(), key=lambda kv: index[kv[0]]):
             rows.append(Row(_bits(index[y], i_bits), s, t, "-" * o_bits))
-        rows.append(Row(query, s, s, _bits(answers[f.outputs[s]], o_bits)))
+        rows.append(Row(query, s, s, _bits(codes[f.outputs[s]], o_bits)))
     comments = (
         "question filter in the query-input encoding (docs/bodies.md, KISS2)",
         *(f"input {_bits(i, i_bits)} = observation {y}" for i, y in enumerate(f.alphabet)),
         f"input {query} = query",
         *(f"output {_bits(code, o_bits)} = answer {format_output(a)}"
-          for a, code in answers.items()),
+          for a, code in codes.items()),
     )
     return MealyMachine(
         n_inputs=i_bits, n_outputs=o_bits,

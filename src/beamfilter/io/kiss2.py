@@ -123,16 +123,16 @@ def parse_kiss2(text: str, *, source: str | None = None) -> MealyMachine:
     if ".i" not in header or ".o" not in header:
         missing = ".i" if ".i" not in header else ".o"
         raise bad(None, f"no {missing} header")
+    if reset is not None:
+        names.setdefault(reset[0], len(names))  # a reset state without transitions: allowed
     if not names:
-        raise bad(None, "no states: the machine has no transition naming a state")
+        raise bad(None, "no states: the machine has no transition naming a state, and no .r")
     if ".p" in header and header[".p"][0] != len(raw):
         raise bad(header[".p"][1], f".p says {header['.p'][0]} transitions, the file has "
                                    f"{len(raw)}")
     if ".s" in header and header[".s"][0] != len(names):
         raise bad(header[".s"][1], f".s says {header['.s'][0]} states, the file names "
                                    f"{len(names)}")
-    if reset is not None and reset[0] not in names:
-        raise bad(reset[1], f"reset state {reset[0]!r} appears in no transition")
     rows: list[Row] = []
     for inp, cur, nxt, out, number in raw:
         targets = range(len(names)) if cur == _ANY else (names[cur],)
@@ -159,6 +159,9 @@ def load_kiss2(path: str | Path) -> MealyMachine:
 def dump_kiss2(m: MealyMachine) -> str:
     """The KISS2 text of a machine (with its comments as ``#`` lines).
 
+    States that appear in no row and are not the reset state cannot be written; ``.s`` counts
+    the others.
+
     Examples
     --------
     >>> print(dump_kiss2(parse_kiss2(".i 1\\n.o 1\\n0 a b 1\\n- b * 0\\n")), end="")
@@ -171,8 +174,9 @@ def dump_kiss2(m: MealyMachine) -> str:
     - b * 0
     .e
     """
+    named = {m.initial} | {r.state for r in m.rows} | {r.next for r in m.rows} - {None}
     out = [f"# {c}" for c in m.comments]
-    out += [f".i {m.n_inputs}", f".o {m.n_outputs}", f".p {len(m.rows)}", f".s {m.n_states}",
+    out += [f".i {m.n_inputs}", f".o {m.n_outputs}", f".p {len(m.rows)}", f".s {len(named)}",
             f".r {m.states[m.initial]}"]
     for r in m.rows:
         fields = [r.inputs] if m.n_inputs else []
