@@ -103,7 +103,7 @@ def incompatibility_matrix(f: QuestionFilter) -> NDArray[np.bool_]:
     return propagate(out[:, None] != out[None, :], delta_of_filter(f))
 
 
-def greedy_clique(inc: NDArray[np.bool_], tries: int = 16, target: int | None = None) -> list[int]:
+def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = None) -> list[int]:
     """A large set of pairwise incompatible states: a lower bound and the SAT symmetry breaker.
 
     Greedy from up to ``tries`` start vertices (most incompatible first): each step adds the

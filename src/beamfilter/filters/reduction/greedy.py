@@ -116,20 +116,20 @@ def greedy_partition(spec: Spec, order: Sequence[int]) -> list[int]:
     return [merger.find(s) for s in range(m)]
 
 
-def heuristic(spec: Spec, deadline: float | None, lower: int = 1) -> Cover:
-    """Best greedy partition over a few state orders (the first one always runs to the end).
+def heuristic(spec: Spec, deadline: float | None, lower: int = 1, orders: int = 3) -> Cover:
+    """Best greedy partition over up to ``orders`` state orders (the first always runs through).
 
     Stops as soon as one has ``lower`` classes (a proven lower bound), or at the deadline.
     """
     m = spec.n_states
     degree = spec.inc.sum(axis=1)
-    orders: list[Sequence[int]] = [
+    tried: list[Sequence[int]] = [
         range(m),  # breadth-first from the initial state, for machines numbered that way
         [int(s) for s in np.argsort(-degree, kind="stable")],  # most constrained first
         range(m - 1, -1, -1),
     ]
     best: Cover | None = None
-    for order in orders:
+    for order in tried[:orders]:
         if best is not None and (best.n_classes <= lower or (
                 deadline is not None and time.monotonic() > deadline)):
             break
@@ -140,17 +140,22 @@ def heuristic(spec: Spec, deadline: float | None, lower: int = 1) -> Cover:
     return best
 
 
-def first_bounds(spec: Spec, deadline: float | None) -> tuple[Cover, list[int]]:
+def first_bounds(spec: Spec, deadline: float | None,
+                 orders: int = 3) -> tuple[Cover, list[int]]:
     """The heuristic's cover and a large clique, each search stopping when the other meets it.
 
     One quick clique first: when it holds every state (or the first greedy order meets it), the
-    answer is known and the remaining orders and clique tries are skipped.
+    answer is known and the remaining orders and clique tries are skipped. An exact search that
+    follows needs the heuristic only as an upper bound, so it asks for one order.
     """
     clique = greedy_clique(spec.inc, tries=1)
     if len(clique) == spec.n_states:  # every pair incompatible: nothing can merge
         return partition_cover(spec, range(spec.n_states)), clique
-    best = heuristic(spec, deadline, lower=len(clique))
+    best = heuristic(spec, deadline, lower=len(clique), orders=orders)
     if best.n_classes > len(clique):
-        more = greedy_clique(spec.inc, target=best.n_classes)
+        # a larger clique pins more classes and saves unsatisfiable rounds of the SAT search,
+        # which is worth many greedy tries on the larger machines
+        tries = 16 if spec.n_states <= 120 else 64
+        more = greedy_clique(spec.inc, tries=tries, target=best.n_classes)
         clique = more if len(more) > len(clique) else clique
     return best, clique

@@ -25,7 +25,7 @@ from beamfilter.filters.automaton import traced_word
 from beamfilter.filters.mealy import MealyMachine, Row, cube_intersection, cube_minus
 from beamfilter.filters.reduction.compatibility import Spec, propagate
 from beamfilter.filters.reduction.cover import Cover, shrink
-from beamfilter.filters.reduction.greedy import first_bounds
+from beamfilter.filters.reduction.greedy import first_bounds, heuristic
 from beamfilter.filters.reduction.questions import AUTO_EXACT_MAX_STATES, DEFAULT_TIME_LIMIT
 from beamfilter.filters.reduction.sat import exact_search
 from beamfilter.filters.reduction.verify import ReductionError
@@ -212,12 +212,15 @@ def reduce_mealy(
     inc = propagate(_conflicts(out_sub, len(order), m.n_outputs), delta)
     spec = Spec(delta, inc, 0)
 
-    best, clique = first_bounds(spec, deadline)
+    want_exact = method == "exact" or (method == "auto" and len(order) <= AUTO_EXACT_MAX_STATES)
+    best, clique = first_bounds(spec, deadline, orders=1 if want_exact else 3)
     lower = max(len(clique), 1)
     minimal = best.n_classes <= lower
-    want_exact = method == "exact" or (method == "auto" and len(order) <= AUTO_EXACT_MAX_STATES)
     if want_exact and not minimal:
         best, lower, minimal = exact_search(spec, clique, best, lower, deadline)
+        if not minimal:  # out of time: the other greedy orders are cheap and may do better
+            other = heuristic(spec, None, lower=lower)
+            best = other if other.n_classes < best.n_classes else best
     shrunk, related = shrink(spec, best)
     machine = _machine(m, order, atoms, out_sub, shrunk)
     verify_mealy(m, machine)

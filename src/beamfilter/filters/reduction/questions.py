@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from beamfilter.filters.automaton import QuestionFilter, Symbol
 from beamfilter.filters.reduction.compatibility import Spec, propagate
 from beamfilter.filters.reduction.cover import Cover, shrink
-from beamfilter.filters.reduction.greedy import first_bounds
+from beamfilter.filters.reduction.greedy import first_bounds, heuristic
 from beamfilter.filters.reduction.sat import exact_search
 from beamfilter.filters.reduction.verify import verify_reduction
 
@@ -248,16 +248,18 @@ def reduce_filter(
     deadline = time.monotonic() + time_limit if time_limit is not None else None
 
     spec, state_block, _ = moore_quotient(f)
-    best, clique = first_bounds(spec, deadline)
-    lower = max(len(clique), 1)
-    minimal = best.n_classes <= lower
-    used: Literal["exact", "heuristic"] = "heuristic"
-
     want_exact = method == "exact" or (
         method == "auto" and spec.n_states <= AUTO_EXACT_MAX_STATES
     )
+    best, clique = first_bounds(spec, deadline, orders=1 if want_exact else 3)
+    lower = max(len(clique), 1)
+    minimal = best.n_classes <= lower
+    used: Literal["exact", "heuristic"] = "heuristic"
     if want_exact and not minimal:
         best, lower, minimal = exact_search(spec, clique, best, lower, deadline)
+        if not minimal:  # out of time: the other greedy orders are cheap and may do better
+            other = heuristic(spec, None, lower=lower)
+            best = other if other.n_classes < best.n_classes else best
     if method != "heuristic" and minimal:
         used = "exact"
 

@@ -18,10 +18,9 @@ more than solving on the machines of the benchmark.
 
 from __future__ import annotations
 
-import threading
 import time
-from collections.abc import Sequence
-from typing import Final
+from collections.abc import Callable, Sequence
+from typing import Any, Final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,7 +36,28 @@ MAX_CLAUSES: Final = 6_000_000
 LAZY_CLOSURE = False
 """Add closure clauses only once a model breaks them (fewer clauses, more solver calls)."""
 
-_SOLVER: Final = "glucose4"  # supports interrupt(), which the time limit relies on
+_SOLVER: Final = "glucose4"  # supports conflict budgets, which the time limit relies on
+
+_BUDGET: Final = 20_000
+"""Conflicts per solver call between two looks at the clock."""
+
+
+def _fast_adder(solver: Any) -> Callable[[list[int]], object]:
+    """Glucose's own clause adder, without python-sat's per-clause wrapper when it is there.
+
+    Adding clauses one by one through the wrapper costs about as much as building them; the
+    module-level function it calls takes the same arguments. Falls back to ``add_clause``.
+    """
+    handle = getattr(getattr(solver, "solver", None), "glucose", None)
+    try:
+        from pysat import pysolvers
+
+        raw = pysolvers.glucose41_add_cl
+    except (ImportError, AttributeError):
+        return solver.add_clause
+    if handle is None:
+        return solver.add_clause
+    return lambda clause: raw(handle, clause)
 
 
 class Timeout(Exception):
@@ -70,7 +90,7 @@ class CoverSolver:
         The most classes any call may ask for (at least ``len(clique)``).
     deadline
         ``time.monotonic()`` value after which building and solving give up with
-        :class:`Timeout` (one timer for the solver's whole life interrupts a running call).
+        :class:`Timeout`.
     """
 
     def __init__(self, spec: Spec, clique: Sequence[int], capacity: int, *,
@@ -84,12 +104,7 @@ class CoverSolver:
         self.solver = Solver(name=_SOLVER)
         self.n_vars = 0
         self.n_clauses = 0
-        self._timer: threading.Timer | None = None
-        if deadline is not None:
-            self._timer = threading.Timer(max(0.0, deadline - time.monotonic()),
-                                          self.solver.interrupt)
-            self._timer.daemon = True
-            self._timer.start()
+        self._add_clause = _fast_adder(self.solver)
         m = spec.n_states
         pinned = np.asarray(clique, dtype=np.intp)
         allowed = np.ones((m, cap), dtype=bool)
@@ -135,9 +150,7 @@ class CoverSolver:
             for y, tv in enumerate(self.t):
                 blocks.extend(self._closure(y, np.argwhere(tv != 0)))
         for block in blocks:
-            if len(block):
-                self.solver.append_formula(block.tolist())
-                self.n_clauses += len(block)
+            self._add(block.tolist())
         self._activation: dict[int, int] = {}
         self._part: int | None = None
         _check_time(deadline)
@@ -165,8 +178,7 @@ class CoverSolver:
                     clauses.append([-a, *targets.tolist()])
                 else:
                     clauses.extend([-a, -int(v)] for v in self.x[ms[cs == c], c].tolist())
-        self.solver.append_formula(clauses)
-        self.n_clauses += len(clauses)
+        self._add(clauses)
         return a
 
     def _partition_literal(self) -> int:
@@ -188,17 +200,31 @@ class CoverSolver:
         blocks.append(np.stack([np.full(int(later.sum()), -p), -used[:, :-1][later],
                                 -x[:, 1:][later]], axis=1))
         for block in blocks:
-            if len(block):
-                self.solver.append_formula(block.tolist())
-                self.n_clauses += len(block)
+            self._add(block.tolist())
         return p
 
     def close(self) -> None:
-        """Stop the timer and free the solver."""
-        if self._timer is not None:
-            self._timer.cancel()
-            self._timer.join()  # never let it interrupt a solver that is deleted
+        """Free the solver."""
         self.solver.delete()
+
+    def _add(self, clauses: list[list[int]]) -> None:
+        add = self._add_clause
+        for clause in clauses:
+            add(clause)
+        self.n_clauses += len(clauses)
+
+    def _run(self, assumptions: list[int]) -> bool | None:
+        """Solve in slices of :data:`_BUDGET` conflicts, checking the clock between slices.
+
+        Slices rather than a timer thread that interrupts the solver: starting and joining a
+        thread per search costs more than the whole search on small machines.
+        """
+        while True:
+            _check_time(self.deadline)
+            self.solver.conf_budget(_BUDGET)
+            status = self.solver.solve_limited(assumptions=assumptions)
+            if status is not None:
+                return bool(status)
 
     def solve(self, k: int, *, partition: bool = False) -> Cover | None:
         """A cover with at most ``k`` classes, or ``None`` if there is none.
@@ -211,12 +237,7 @@ class CoverSolver:
         if partition:
             assumptions.append(self._partition_literal())
         while True:
-            # An interrupt that arrived between two calls is cleared, then caught by the clock.
-            self.solver.clear_interrupt()
-            _check_time(self.deadline)
-            status = self.solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
-            if status is None:
-                raise Timeout
+            status = self._run(assumptions)
             if not status:
                 return None
             model = self.solver.get_model()
@@ -259,9 +280,7 @@ class CoverSolver:
             pairs = pairs[~self._closed[y][pairs[:, 0], pairs[:, 1]]]
             blocks.extend(self._closure(y, pairs))
         for block in blocks:
-            if len(block):
-                self.solver.append_formula(block.tolist())
-                self.n_clauses += len(block)
+            self._add(block.tolist())
         return bool(blocks)
 
     def _closure(self, y: int, pairs: NDArray[np.intp]) -> list[NDArray[np.int64]]:
