@@ -47,7 +47,8 @@ class ChunkSummary:
     has events in (or lies across), ascending, and ``unions[j][u]`` the union of the states from
     ``u`` in force during ``buckets[j]``; ``lead[u]`` the union of those before the chunk's first
     timed event (it belongs to the bucket of the latest timed event before the chunk);
-    ``first_bucket`` and ``last_bucket`` the buckets of the first and the last timed event, and
+    ``first_bucket`` and ``last_bucket`` the buckets of the first and the last timed event
+    (``first_index`` the index of the first), and
     ``before_first[u]`` the state in force just before the first (for the empty buckets between
     this chunk and the one before).
     ``counts[u][v]``: the number of region sequences from ``u`` to ``v`` (``None`` when not asked).
@@ -60,6 +61,7 @@ class ChunkSummary:
     unions: tuple[tuple[int, ...], ...] = ()
     lead: tuple[int, ...] | None = None
     first_bucket: int = -1
+    first_index: int = -1
     last_bucket: int = -1
     before_first: tuple[int, ...] = ()
     counts: tuple[tuple[int, ...], ...] | None = None
@@ -137,7 +139,7 @@ def summarise(graph: RegionGraph, codes: Sequence[int] | np.ndarray,
     seen: dict[int, set[int]] = {}
     lead: set[int] | None = set() if bk is not None else None
     current = -1  # the bucket of the latest timed event
-    first = -1
+    first = first_index = -1
     before_first = start
     vid = 0
     for i, c in enumerate(codes_list):
@@ -160,7 +162,7 @@ def summarise(graph: RegionGraph, codes: Sequence[int] | np.ndarray,
             if b < 0:
                 b = current
             elif first < 0:
-                first, before_first = b, vectors[vid]
+                first, first_index, before_first = b, i, vectors[vid]
             if b < 0:
                 assert lead is not None
                 lead.add(vid)
@@ -184,7 +186,7 @@ def summarise(graph: RegionGraph, codes: Sequence[int] | np.ndarray,
     lead_union = None if lead is None or not lead else _union(vectors, lead, m)
     matrix = _count_matrix(graph, codes_list) if count else None
     return ChunkSummary(len(codes_list), vectors[vid], tuple(deaths), order, unions,
-                        lead_union, first, current, before_first, matrix)
+                        lead_union, first, first_index, current, before_first, matrix)
 
 
 def _union(vectors: list[tuple[int, ...]], ids: set[int], m: int) -> tuple[int, ...]:
@@ -243,14 +245,18 @@ def compose(summaries: Sequence[ChunkSummary], initial: RegionSet,
     for s in summaries:
         starts = _bits(state)
         if failed is None:
+            end = _image(s.ends, starts)
+            local = None if end else max(d for u in starts if (d := s.deaths[u]) is not None)
+            # whether the run got as far as the chunk's first timed event
+            timed = s.first_index >= 0 and (local is None or s.first_index <= local)
             if s.lead is not None:
-                # untimed events belong to the latest timed one before them, else the first after
                 pending |= _image(s.lead, starts)
-            into = last_bucket if last_bucket >= 0 else s.first_bucket
+            # untimed events belong to the latest timed one before them, else the first after
+            into = last_bucket if last_bucket >= 0 else s.first_bucket if timed else -1
             if pending and into >= 0:
                 occupancy[into] = occupancy.get(into, 0) | pending
                 pending = 0
-            if s.first_bucket >= 0 and last_bucket >= 0:
+            if timed and last_bucket >= 0:
                 gap_state = _image(s.before_first, starts)
                 for gap in range(last_bucket + 1, s.first_bucket):
                     occupancy[gap] = occupancy.get(gap, 0) | gap_state
@@ -258,12 +264,10 @@ def compose(summaries: Sequence[ChunkSummary], initial: RegionSet,
                 mask = _image(union, starts)
                 if mask:  # after the word became impossible nothing is possible
                     occupancy[b] = occupancy.get(b, 0) | mask
-            if s.last_bucket >= 0:
+            if s.last_bucket >= 0 and timed:
                 last_bucket = s.last_bucket
-            end = _image(s.ends, starts)
-            if not end:
-                died = [s.deaths[u] for u in starts]
-                failed = offset + max(d for d in died if d is not None)
+            if local is not None:
+                failed = offset + local
             else:
                 state = end
         if vector is not None and s.counts is not None:

@@ -83,9 +83,11 @@ def local_client(workers: int | None = None, *, memory_limit: str | float = "aut
     machine's memory shared among them), listening on 127.0.0.1 only."""
     distributed = _import_distributed()
     n = workers or os.cpu_count() or 1
+    # in-process workers talk over inproc://, which takes no host
+    where = {"host": "127.0.0.1"} if processes else {}
     cluster = distributed.LocalCluster(
         n_workers=n, threads_per_worker=1, processes=processes, memory_limit=memory_limit,
-        host="127.0.0.1", dashboard_address=dashboard, silence_logs=40)
+        dashboard_address=dashboard, silence_logs=40, **where)
     return distributed.Client(cluster)
 
 
