@@ -11,6 +11,7 @@ from typing import Any
 
 import pyarrow.parquet as pq
 import pytest
+from batch_helpers import PLANS, comparable
 
 from beamfilter.batch.engine import run_batch
 from beamfilter.batch.fleet import make_fleet, random_walk, write_log
@@ -22,7 +23,6 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.io.words import Alphabet
-from batch_helpers import PLANS, comparable
 
 OPTIONS = Options(bucket=600.0, piece_bytes=40_000)
 

@@ -108,7 +108,7 @@ def test_logs_of_a_glob_are_read_in_order_as_one_word(tmp_path: Path) -> None:
     parts = [walk_log(tmp_path, plan, f"day{d}.jsonl", 100, d) for d in (1, 2, 3)]
     joined = tmp_path / "all.jsonl"
     joined.write_text("".join(p.read_text() for p in parts))
-    (tmp_path / "m.csv").write_text("site,environment,log\nx,%s,day*.jsonl\n" % plan)
+    (tmp_path / "m.csv").write_text(f"site,environment,log\nx,{plan},day*.jsonl\n")
     site = read_manifest(tmp_path / "m.csv").sites[0]
     assert [p.name for p in site.logs] == ["day1.jsonl", "day2.jsonl", "day3.jsonl"]
     r = compute_site(site, "k", file_digest(plan), Options())
