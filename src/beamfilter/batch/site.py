@@ -200,8 +200,10 @@ def _site_from_reads(site: Site, base: SiteResult, plan: Plan, reads: list[Piece
                      options: Options) -> SiteResult:
     raw: Word = tuple(o for r in reads for o in r.word)
     times = np.concatenate([r.times for r in reads]) if reads else np.zeros(0)
-    places = [(Path(p).name, int(line)) for p, r in zip(site.logs, reads, strict=True)
-              for line in r.lines.tolist()]
+    # where each observation came from: its file (index into site.logs) and line
+    files = np.concatenate([np.full(len(r.word), i) for i, r in enumerate(reads)]) \
+        if reads else np.zeros(0, dtype=np.int64)
+    lines = np.concatenate([r.lines for r in reads]) if reads else np.zeros(0, dtype=np.int64)
     notes: list[str] = []
     result = replace(base, events=len(raw), rejected=sum(r.rejected for r in reads),
                      rejected_samples=tuple(s for r in reads for s in r.samples)[:5])
@@ -212,7 +214,7 @@ def _site_from_reads(site: Site, base: SiteResult, plan: Plan, reads: list[Piece
         graph = plan.paired_graph
         word = paired.word
         times = times[list(paired.sources)] if paired.sources else np.zeros(0)
-        places = [places[i] for i in paired.sources]
+        files, lines = files[list(paired.sources)], lines[list(paired.sources)]
         notes.append("paired beams act as one directed beam; regions are those of the "
                      "paired environment")
     if site.bodies is not None:
@@ -226,7 +228,8 @@ def _site_from_reads(site: Site, base: SiteResult, plan: Plan, reads: list[Piece
     count = PossibleSequences(graph, codes, initial).count()
     failed = composed.failed_at
     result = _with_answers(result, graph, composed, count,
-                           places[failed] if failed is not None else None)
+                           None if failed is None else
+                           (site.logs[int(files[failed])].name, int(lines[failed])))
     return replace(result, notes=tuple(notes),
                    **_topology(site, graph, codes, composed.consistent, options))
 
