@@ -25,25 +25,37 @@ runner = CliRunner()
 BEAMFILTER = Path(sys.executable).parent / "beamfilter"
 
 
-def test_example_manifest_json_and_files(tmp_path: Path) -> None:
+def test_example_manifest_json_and_files(tmp_path: Path,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
     shutil.copytree(EXAMPLES, tmp_path / "examples")
-    os.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path)
     res = runner.invoke(app, ["batch", "examples/batch/manifest.csv", "-o", "out",
-                              "--workers", "1", "--json"])
-    assert res.exit_code == 1, res.output  # a bad row and a missing log: reported, not fatal
+                              "--workers", "1", "--winding", "--json"])
+    assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
-    assert doc["rows"] == 6 and doc["failed"] == 2
-    assert doc["bad_rows"] == [{"row": 6, "site": "lab-typo", "problem":
-                                "'bodies' must be a whole number of at least 1, got 'two'"}]
+    assert doc["rows"] == 5 and doc["failed"] == 0 and doc["bad_rows"] == []
     sites = {s["site"]: s for s in doc["sites"]}
     assert sites["care-home-south"]["consistent"] is False
     assert sites["care-home-south"]["first_impossible_at"] == "south-2026-06-02.csv:2"
     assert sites["lab"]["answer"] == "{False}"
-    assert "east.jsonl" in sites["shop-east"]["error"]
+    assert json.loads(sites["garage"]["winding"]) == [{"o1": 1, "o2": 1, "o3": 0}]
     for name in ("summary.csv", "summary.parquet", "occupancy.parquet", "overview.html"):
         assert (tmp_path / "out" / name).is_file()
         assert f"wrote out/{name}" in res.stderr
-    assert "skipped manifest row 6" in res.stderr
+
+
+def test_bad_rows_and_missing_logs_are_reported_and_the_rest_runs(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["batch", str(EXAMPLES / "batch" / "messy.csv"), "-o", "out",
+                              "--workers", "1"])
+    assert res.exit_code == 1, res.output
+    assert "skipped manifest row 3: 'bodies' must be a whole number" in res.stderr
+    assert "skipped manifest row 5: no 'site'" in res.stderr
+    assert "site shop-east (row 4) failed:" in res.stderr and "east.jsonl" in res.stderr
+    rows = (tmp_path / "out" / "summary.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[1].startswith("shop-north,400,0,true,")
+    assert "east.jsonl" in rows[3] and "Traceback" not in res.output
 
 
 def test_bad_usage_and_bad_input(tmp_path: Path) -> None:

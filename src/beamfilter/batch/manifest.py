@@ -93,11 +93,14 @@ def read_manifest(path: str | Path) -> Manifest:
 
     Examples
     --------
-    >>> m = read_manifest("examples/batch/manifest.csv")
-    >>> [(s.row, s.site, s.logs[0].name) for s in m.sites][:2]
-    [(2, 'shop-north', 'north-day1.jsonl'), (3, 'shop-north', 'north-day2.jsonl')]
-    >>> [str(b) for b in m.bad]
-    ["manifest row 6: 'bodies' must be a whole number of at least 1, got 'two'"]
+    >>> m = read_manifest("examples/batch/messy.csv")
+    >>> [(s.row, s.site, s.logs[0].name) for s in m.sites]
+    [(2, 'shop-north', 'north-day1.jsonl'), (4, 'shop-east', 'east.jsonl')]
+    >>> for bad in m.bad:
+    ...     print(bad)
+    manifest row 3: 'bodies' must be a whole number of at least 1, got 'two'
+    manifest row 5: no 'site'
+
     """
     p = Path(path)
     if not p.is_file():

@@ -171,11 +171,12 @@ def _status(r: SiteResult) -> str:
     return '<span class="bad">impossible</span>'
 
 
-def _strip(r: SiteResult, width: int = 260, row_height: int = 4) -> str:
-    """Regions (rows) by time buckets (columns): dark where the region was possible."""
+def _strip(r: SiteResult, width: int = 260, row_height: int = 7) -> str:
+    """Regions (rows, labelled) by time buckets (columns): blue where the region was possible."""
     if not r.occupancy or not r.regions:
         return '<span class="muted">—</span>'
     n = len(r.occupancy)
+    left = 26  # room for the region ids
     cell = width / n
     height = row_height * len(r.regions)
     index = {reg: i for i, reg in enumerate(r.regions)}
@@ -184,14 +185,21 @@ def _strip(r: SiteResult, width: int = 260, row_height: int = 4) -> str:
         for reg in ids:
             i = index.get(reg)
             if i is not None:
-                rects.append(f'<rect x="{j * cell:.2f}" y="{i * row_height}" '
-                             f'width="{max(cell, 0.6):.2f}" height="{row_height - 0.5}"/>')
+                rects.append(f'<rect x="{left + j * cell:.2f}" y="{i * row_height}" '
+                             f'width="{max(cell, 0.6):.2f}" height="{row_height - 1}"/>')
+    names = "".join(f'<text x="0" y="{(i + 1) * row_height - 1}">{html.escape(reg)}</text>'
+                    for i, reg in enumerate(r.regions)) if len(r.regions) <= 16 else ""
     first = datetime.fromtimestamp(r.occupancy[0][0], UTC).strftime("%Y-%m-%d %H:%M")
     last = datetime.fromtimestamp(r.occupancy[-1][0], UTC).strftime("%Y-%m-%d %H:%M")
     label = f"{len(r.regions)} regions × {n} buckets, {first} to {last} UTC"
-    return (f'<svg width="{width}" height="{height}" role="img" aria-label="{label}">'
-            f'<title>{label}</title><rect width="{width}" height="{height}" fill="#f1f3f8"/>'
-            f'<g fill="#3b5bdb">{"".join(rects)}</g></svg>')
+    return (f'<svg width="{left + width}" height="{height + 12}" role="img" '
+            f'aria-label="{label}"><title>{label}</title>'
+            f'<g font-size="{row_height}px" fill="#555">{names}</g>'
+            f'<rect x="{left}" width="{width}" height="{height}" fill="#f1f3f8"/>'
+            f'<g fill="#3b5bdb">{"".join(rects)}</g>'
+            f'<text x="{left}" y="{height + 10}" font-size="9px" fill="#777">{first}</text>'
+            f'<text x="{left + width}" y="{height + 10}" font-size="9px" fill="#777" '
+            f'text-anchor="end">{last}</text></svg>')
 
 
 def overview_html(results: Sequence[SiteResult], *, title: str, bucket: float) -> str:
@@ -228,9 +236,9 @@ def overview_html(results: Sequence[SiteResult], *, title: str, bucket: float) -
 <span class="ok"><b>{ok}</b> consistent</span><span class="bad"><b>{impossible}</b>
 impossible</span><span class="err"><b>{failed}</b> failed</span>
 <span><b>{events:,}</b> events</span><span><b>{rejected:,}</b> rejected lines</span></div>
-<table><thead><tr><th>row</th><th>site</th><th>log</th><th>events</th><th>rejected</th>
+<table><thead><tr><th>row</th><th>site</th><th>status</th><th>events</th><th>rejected</th>
 <th>first impossible step</th><th>final possible regions</th><th>region sequences</th>
-<th>possible regions over time ({hours:g} h buckets)</th><th>notes</th></tr></thead>
+<th>possible regions over time ({hours:g} h buckets, UTC)</th><th>notes</th></tr></thead>
 <tbody>
 {chr(10).join(rows)}
 </tbody></table></body></html>

@@ -32,7 +32,7 @@ from beamfilter.batch.reading import (
     read_piece,
 )
 from beamfilter.environment import Environment
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import BeamfilterError, InconsistentWordError
 from beamfilter.filters.paired import beam_pairs, pair_word, paired_environment
 from beamfilter.filters.region_filter import RegionSet, encode_word
 from beamfilter.filters.sequences import PossibleSequences
@@ -230,8 +230,8 @@ def _site_from_reads(site: Site, base: SiteResult, plan: Plan, reads: list[Piece
     result = _with_answers(result, graph, composed, count,
                            None if failed is None else
                            (site.logs[int(files[failed])].name, int(lines[failed])))
-    return replace(result, notes=tuple(notes),
-                   **_topology(site, graph, codes, composed.consistent, options))
+    topology, more = _topology(site, graph, codes, composed.consistent, options)
+    return replace(result, notes=(*notes, *more), **topology)
 
 
 def _with_answers(result: SiteResult, graph: RegionGraph, composed: Composed,
@@ -282,29 +282,40 @@ def _region(d: Any, token: str, what: str) -> int:
 
 
 def _topology(site: Site, graph: RegionGraph, codes: np.ndarray, consistent: bool,
-              options: Options) -> dict[str, Any]:
-    """Homotopy class counts and winding vectors of the site's closed walk, when asked."""
+              options: Options) -> tuple[dict[str, Any], list[str]]:
+    """Homotopy class counts and winding vectors of the site's loop, when asked: the loops at
+    the start point that produce the word (none when the walk does not come back)."""
     if not (options.homotopy or options.winding):
-        return {}
+        return {}, []
     point = _start_point(site)
     if point is None:
-        return {"homotopy_classes": None, "winding": None}
-    out: dict[str, Any] = {}
+        return {}, ["homotopy and winding need a start point x,y"]
     if not consistent:
-        return out
+        return {}, []
     from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
 
-    if options.homotopy:
-        out["homotopy_classes"] = decimal_text(homotopy_classes(graph, codes, point).count())
-    if options.winding:
-        out["winding"] = json.dumps(winding_vectors(graph, codes, point).vectors)
-    return out
+    out: dict[str, Any] = {}
+    try:
+        if options.homotopy:
+            out["homotopy_classes"] = decimal_text(
+                homotopy_classes(graph, codes, point).count())
+        if options.winding:
+            out["winding"] = json.dumps(winding_vectors(graph, codes, point).vectors)
+    except InconsistentWordError:
+        return {"homotopy_classes": "0"} if options.homotopy else {}, [
+            "no loop at the start point produces the log (the walk does not come back)"]
+    except BeamfilterError as exc:
+        return out, [f"homotopy: {exc}"]
+    return out, []
 
 
 def _start_point(site: Site) -> tuple[float, float] | None:
     if site.start is None or "," not in site.start:
         return None
-    x, y = (float(v) for v in site.start.split(","))
+    try:
+        x, y = (float(v) for v in site.start.split(","))
+    except ValueError:
+        return None
     return (x, y)
 
 

@@ -95,6 +95,7 @@ def batch_cmd(
                         TextColumn("{task.fields[events]:,} events"), TimeElapsedColumn(),
                         console=stderr, transient=False)
     task: dict[str, Any] = {}
+    reported: set[int] = set()
 
     def started(total: int, dashboard: str | None) -> None:
         if dashboard:
@@ -108,8 +109,8 @@ def batch_cmd(
         task["events"] += result.events
         progress.update(task["id"], advance=1, events=task["events"])
         if result.error is not None:
-            progress.console.print(f"[red]site {escape(result.site)} (row {result.row}) "
-                                   f"failed:[/] {escape(result.error)}", soft_wrap=True)
+            reported.add(result.row)
+            progress.console.print(_failure(result), soft_wrap=True)
 
     try:
         report = run_batch(manifest, output, scheduler=scheduler, workers=workers,
@@ -117,6 +118,10 @@ def batch_cmd(
                            on_start=started, on_result=finished)
     finally:
         progress.stop()
+    bad_rows = {bad.row for bad in report.bad_rows}
+    for r in report.failed:  # those that failed before a task ran (a missing file)
+        if r.row not in reported | bad_rows:
+            stderr.print(_failure(r), soft_wrap=True)
     for bad in report.bad_rows:
         stderr.print(f"[yellow]skipped[/] {escape(str(bad))}", soft_wrap=True)
     if report.resumed:
@@ -139,6 +144,10 @@ def batch_cmd(
                      f"{report.seconds:.1f} s ({rate:,.0f} events/s)", soft_wrap=True)
     if report.failed:
         raise typer.Exit(1)
+
+
+def _failure(r: Any) -> str:
+    return f"[red]site {escape(r.site)} (row {r.row}) failed:[/] {escape(r.error or '')}"
 
 
 def _memory(text: str) -> str | int:
