@@ -157,3 +157,18 @@ def test_each_plan_is_decomposed_once_per_process(tmp_path: Path) -> None:
     for _ in range(5):
         assert site_of(plan, [log]).error is None
     assert decompositions() == before + 1
+
+
+def test_homotopy_and_winding_equal_the_cli() -> None:
+    plan = EXAMPLES / "perfect.geojson"
+    log = EXAMPLES / "batch" / "logs" / "garage-loop.jsonl"
+    e = load_environment(plan)
+    from beamfilter.io.logs import read_word_log
+
+    word = format_word(read_word_log(log, Alphabet.of(e)))
+    site = Site(2, "g", plan, (log,), start="4,1")
+    r = compute_site(site, "k", file_digest(plan), Options(homotopy=True, winding=True))
+    _, classes = cli("homotopy", str(plan), word, "--basepoint", "4,1", "--count", "--json")
+    _, winding = cli("winding", str(plan), word, "--basepoint", "4,1", "--json")
+    assert r.homotopy_classes == str(classes["count"])
+    assert json.loads(r.winding or "null") == winding["vectors"]
