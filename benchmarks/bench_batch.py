@@ -2,18 +2,20 @@
 `beamfilter filter` + `beamfilter sequences --count` calls and an in-process loop over the
 library; one 10^7-event log in pieces on 2 workers beside one process.
 
-Fixture: 500 sites × 20,000 events (quick: 40 × 2,000), CSV logs ``t,label,dir`` written from
-random walks on ``G`` (:func:`beamfilter.batch.fleet.make_fleet`) over three plans (the paper's
-Fig. 3b with indistinguishable beams, Fig. 1 and Fig. 7), generated once and cached under
-``benchmarks/.cache/`` (git-ignored). Per site the batch reads the log, filters it (final
-regions, first impossible event, occupancy per hour) and counts the region sequences exactly.
+Fixture: 500 sites × 20,000 events (quick: 40 × 2,000; the section below says which size was
+run: ``BEAMFILTER_BENCH_BATCH=50x20000,1000000`` scales it down on a busy machine), CSV logs
+``t,label,dir`` written from random walks on ``G`` (:func:`beamfilter.batch.fleet.make_fleet`)
+over three plans (the paper's Fig. 3b with indistinguishable beams, Fig. 1 and Fig. 7),
+generated once and cached under ``benchmarks/.cache/`` (git-ignored). Per site the batch reads
+the log, filters it (final regions, first impossible event, occupancy per hour) and counts the
+region sequences exactly.
 
 - **batch, N workers**: :func:`beamfilter.batch.run_batch` on an embedded ``LocalCluster`` of N
   processes, started beforehand (its start-up is reported apart); every site computed
   (no ``--resume``).
 - **library loop**: in this process, for each site ``read_events`` → ``events_to_word`` →
   ``RegionFilter.run_codes`` → ``PossibleSequences.count`` (what ``filter`` and ``sequences``
-  do), on the first 100 sites (quick: all), extrapolated to the fleet by its events.
+  do), on the first 100 sites (or all, if fewer), extrapolated to the fleet by its events.
 - **CLI loop**: ``beamfilter filter ENV --log LOG --json`` and ``beamfilter sequences ENV --log
   LOG --count --json`` as subprocesses, on 10 sites (quick: 4), extrapolated by events.
 - **one long log**: 10^7 events (quick: 2·10^5) of Fig. 3b in one CSV file: the batch on 2
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -128,16 +131,29 @@ def _cli(manifest: Path, sample: int) -> dict[str, Any]:
     return {"seconds": time.perf_counter() - t, "events": events}
 
 
+def _scale(quick: bool) -> tuple[int, int, int]:
+    """Sites, events per site, events of the long log: the issue's sizes, or a quick run, or
+    ``BEAMFILTER_BENCH_BATCH=SITESxEVENTS,LONG`` (e.g. ``50x20000,1000000``) on a busy machine."""
+    if quick:
+        return 40, 2_000, 200_000
+    spec = os.environ.get("BEAMFILTER_BENCH_BATCH")
+    if spec:
+        fleet, long = spec.split(",")
+        sites, events = fleet.lower().split("x")
+        return int(sites), int(events), int(long)
+    return 500, 20_000, 10_000_000
+
+
 def run(quick: bool = False) -> dict[str, Any]:
-    sites, per_site = (40, 2_000) if quick else (500, 20_000)
-    long_events = 200_000 if quick else 10_000_000
+    sites, per_site, long_events = _scale(quick)
+    load_before = os.getloadavg()[0]
     manifest = _fleet(sites, per_site)
     opts = Options()
     work = CACHE / "out"
     one = _batch(manifest, 1, work / "w1", opts)
     two = _batch(manifest, 2, work / "w2", opts)
     assert [r.final for r in one["report"].results] == [r.final for r in two["report"].results]
-    lib = _library(manifest, sites if quick else 100)
+    lib = _library(manifest, min(sites, 100))
     cli = _cli(manifest, 4 if quick else 10)
     total = one["events"]
     rate = {name: d["events"] / d["seconds"] for name, d in
@@ -190,5 +206,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         "",
         f"Pieces on 2 workers vs one process: **{whole_s / chunked['seconds']:.2f}×** (same "
         "final regions, first impossible event, count and occupancy).",
+        "",
+        f"Machine load (1-minute average) {load_before:.1f} before, {os.getloadavg()[0]:.1f} "
+        f"after, on {os.cpu_count()} cores: other work shares the cores, so the scaling ratio "
+        "is a floor.",
     ]
     return {"markdown": "\n".join(lines), "rates": rate}

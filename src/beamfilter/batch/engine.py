@@ -87,7 +87,7 @@ def local_client(workers: int | None = None, *, memory_limit: str | float = "aut
     where = {"host": "127.0.0.1"} if processes else {}
     cluster = distributed.LocalCluster(
         n_workers=n, threads_per_worker=1, processes=processes, memory_limit=memory_limit,
-        dashboard_address=dashboard, silence_logs=40, **where)
+        dashboard_address=dashboard, silence_logs=50, **where)  # 50: only CRITICAL
     return distributed.Client(cluster)
 
 
