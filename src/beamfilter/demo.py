@@ -21,7 +21,7 @@ from beamfilter.plotting import plot_environment, save_figure
 from beamfilter.simulate import simulate
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-SECTIONS = ("filtering", "homotopy", "bodies", "live")
+SECTIONS = ("filtering", "homotopy", "bodies", "live", "advise")
 
 
 def foundation(console: Console, outdir: Path) -> None:
