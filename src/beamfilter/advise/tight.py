@@ -244,7 +244,7 @@ def advise_tight(env: Environment, budget: int, *, n_walks: int = 20, steps: int
     d = decompose(env)
     paths = walks(d, n_walks, steps, seed)
     cands = candidates(env, limit=limit, seed=seed)
-    names = fresh_names(env, budget)
+    names = fresh_names(env, max(budget, 1))
     scorer = _Scorer(env, cands, paths, names)
     chosen, curve, notes = _greedy(scorer, budget, progress)
     beams = scorer.beams(chosen)
@@ -273,6 +273,8 @@ def _greedy(scorer: _Scorer, budget: int,
     chosen: list[int] = []
     curve = [_row(0, base)]
     notes: list[str] = []
+    if budget == 0:
+        return chosen, curve, notes
     n = len(scorer.cands)
     total = n + 4 * budget
     done = 0
