@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 from shapely.ops import substring
-from strategies import environments
 
 from beamfilter.advise import GoalImpossibleError, advise
 from beamfilter.environment import Environment, validate
@@ -27,6 +28,7 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.simulate import polyline_crossings, simulate
 from beamfilter.topology import HomotopyBasis, homotopy_classes, is_perfect, true_class
+from strategies import environments
 
 FEW = max(settings.default.max_examples // 3, 5)
 
@@ -43,7 +45,7 @@ def oracle_groups(env: Environment) -> tuple[list[set[str]], set[str]]:
     groups: list[set[str]] = []
     joined: set[str] = set()
     for part in parts:
-        members = {o.id for o in env.obstacles if part.contains(Point(o.shape.representative_point()))}
+        members = {o.id for o in env.obstacles if part.contains(o.shape.representative_point())}
         if part.intersects(env.wall.exterior):
             joined |= members
         elif members:
@@ -203,7 +205,5 @@ def test_tight_never_increases_ambiguity_as_k_grows(env: Environment, seed: int)
     base = env.original if env.original is not None else env
     for k, row in enumerate(advice.curve):
         prefix = [a.beam for a in advice.added[:k]]
-        from dataclasses import replace
-
         plan = replace(base, beams=base.beams + tuple(prefix))
-        assert _share_by_simulator(plan, paths) == __import__("pytest").approx(row["share"])
+        assert _share_by_simulator(plan, paths) == pytest.approx(row["share"])
