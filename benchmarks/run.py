@@ -21,7 +21,8 @@ from importlib import metadata
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-TOPICS = ["decomposition", "filter", "freegroup", "homotopy", "bodies", "reduction", "live"]
+TOPICS = ["decomposition", "filter", "freegroup", "homotopy", "bodies", "reduction", "live",
+          "advise"]
 PEERS = ["shapely", "numpy", "scipy", "automata-lib", "hmmlearn", "sympy", "python-sat",
          "paho-mqtt"]
 

@@ -62,7 +62,11 @@ def test_sufficient_joins_every_obstacle_with_one_beam_per_component(env: Enviro
     after_groups, after_joined = oracle_groups(advice.environment)
     assert after_groups == [] and after_joined == {o.id for o in env.obstacles}
     assert all(r.simply_connected for r in decompose(advice.environment).regions)
-    assert len(advice.added) == len(groups)
+    # one beam per enclosed component; fewer when a new beam crosses a beam of another one
+    # (that crossing joins it too)
+    crosses = any(a.beam.segment.crosses(b.segment) for a in advice.added
+                  for b in validate(env).beams)
+    assert len(advice.added) == len(groups) or (crosses and len(advice.added) < len(groups))
     assert advice.already_met == (not groups)
 
 
@@ -142,7 +146,7 @@ def test_sufficient_is_no_longer_than_brute_force(env: Environment) -> None:
               for i, j in itertools.combinations(range(len(nodes)), 2)}
     brute = min(sum(weight[min(e), max(e)] for e in tree) for tree in _trees(len(nodes)))
     advice = advise(env, "sufficient")
-    assert len(advice.added) == len(groups)
+    assert len(advice.added) <= len(groups)
     # ends moved off a vertex add at most 2% of an edge each
     slack = 1e-6 if not advice.notes else 0.05 * env.diameter * len(advice.added)
     assert advice.total_length <= brute + slack
@@ -160,9 +164,12 @@ def test_perfect_plans_read_the_true_class(env: Environment, seed: int) -> None:
     assert is_perfect(plan)
     beams = [b.segment for b in plan.beams]
     assert all(s.distance(t) > 0 for s, t in itertools.combinations(beams, 2))
-    for b in plan.beams:  # one end on its own obstacle, the other on the wall
-        assert sum(o.shape.exterior.distance(Point(b.p)) < 1e-6 for o in plan.obstacles) == 1
-        assert plan.wall.exterior.distance(Point(b.q)) < 1e-6
+    added = {a.beam.id for a in advice.added}
+    for b in plan.beams:  # one end on an obstacle, the other on the wall
+        ends = [b.p, b.q] if b.id in added else sorted(  # an existing beam may point inwards
+            [b.p, b.q], key=lambda e: plan.wall.exterior.distance(Point(e)))[::-1]
+        assert sum(o.shape.exterior.distance(Point(ends[0])) < 1e-6 for o in plan.obstacles) == 1
+        assert plan.wall.exterior.distance(Point(ends[1])) < 1e-6
     g = region_graph(decompose(plan))
     basis = HomotopyBasis.of(plan)
     sim = simulate(g.decomposition, 10, seed=seed, closed=True)

@@ -89,13 +89,24 @@ class Mounts:
         outer = Polygon(self.target_ring.coords)
         return Polygon(outer.exterior.coords, [s.exterior.coords for s in self.shapes])
 
+    @cached_property
+    def zone(self) -> Polygon:
+        """:attr:`region` grown by the tolerance (ends on a ring must be covered), prepared."""
+        zone = self.region.buffer(self.tol)
+        shapely.prepare(zone)
+        return zone
+
+    @cached_property
+    def _rings(self) -> dict[str, LineString]:
+        return {o.id: s.exterior for o, s in zip(self.env.obstacles, self.shapes, strict=True)}
+
     def ring_of(self, mount: str) -> LineString:
         """The ring of an obstacle id, of ``"wall"``, or the segment of ``"beam:ID"``."""
         if mount == "wall":
             return self.target_ring
         if mount.startswith("beam:"):
             return self.env.beam(mount[5:]).segment
-        return self.env.obstacle(mount).shape.exterior
+        return self._rings[mount]
 
     def mount_at(self, point: Point2) -> str | None:
         """What a point is mounted on: an obstacle id, ``"wall"``, or ``None``."""
@@ -115,7 +126,7 @@ class Mounts:
         clear = _CLEARANCE * self.tol
         if length <= 4 * clear:
             return False
-        if not self.region.buffer(self.tol).covers(seg):
+        if not self.zone.covers(seg):
             return False
         on = {self.mount_at(p), self.mount_at(q)}
         # the end stretches may approach what they are mounted on (a beam leaving an edge at a

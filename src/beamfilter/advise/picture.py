@@ -40,11 +40,11 @@ def plot_advice(before: Environment, advice: Advice, path: str) -> None:
     fig, axes = plt.subplots(1, panels, figsize=(6.2 * panels, 4.6))
     h0, h1 = _enclosing_regions(d0), _enclosing_regions(d1)
     plot_environment(d0, ax=axes[0], highlight=h0,
-                     title=f"before: {len(d0.regions)} regions"
-                           + (f", {', '.join(h0)} not simply connected" if h0 else ""))
-    what = (f"after ({advice.goal}): +{len(advice.added)} beam(s)"
-            + (f", -{len(advice.removed)}" if advice.removed else "")
-            + f", {len(d1.regions)} regions — {advice.achieved}")
+                     title=f"before: {len(d0.regions)} region(s)"
+                           + (f"\n{', '.join(h0)} not simply connected (orange)" if h0 else ""))
+    what = (f"after --goal {advice.goal}: {len(advice.added)} beam(s) added (green)"
+            + (f", {len(advice.removed)} removed" if advice.removed else "")
+            + f"; {len(d1.regions)} region(s)\n{advice.achieved}")
     plot_environment(d1, ax=axes[1], highlight=h1, title=what)
     added = {a.beam.id for a in advice.added}
     for b in d1.environment.beams:
@@ -64,6 +64,10 @@ def plot_advice(before: Environment, advice: Advice, path: str) -> None:
         twin.plot(ks, [row["possible_regions"] for row in advice.curve], "s--", color="#555555",
                   label="mean possible regions")
         twin.set_ylabel("mean possible regions per observation", color="#555555")
+        top = max(row["possible_regions"] for row in advice.curve)
+        twin.set_ylim(0, 1.2 * top)
+        lines = ax.get_lines() + twin.get_lines()
+        ax.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="upper right")
         ax.set_title("ambiguity as beams are added", fontsize=9)
         ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -32,7 +32,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from beamfilter.advise.geometry import Mounts, is_vertex, nudged
+from beamfilter.advise.geometry import Mounts, nudged
 from beamfilter.advise.plan import AddedBeam, Advice, fresh_names, with_beams
 from beamfilter.environment import Beam, Environment, Point2, validate
 from beamfilter.errors import InvalidEnvironmentError
@@ -168,33 +168,42 @@ def candidates(env: Environment, *, wall_points: int = 24,
     wall points; at most ``limit`` of them (a seeded random choice), shortest first."""
     env = validate(env)
     mounts = Mounts(env)
-    points: list[tuple[str, Point2]] = []
+    points: list[tuple[str, Point2, bool]] = []  # (mount, point, is a vertex)
     for o in env.obstacles:
         ring = mounts.ring_of(o.id)
-        points += [(o.id, v) for v in list(ring.coords)[:-1]]
+        points += [(o.id, v, True) for v in list(ring.coords)[:-1]]
     wall = mounts.target_ring
     if env.bounded:
-        points += [("wall", v) for v in list(wall.coords)[:-1]]
+        points += [("wall", v, True) for v in list(wall.coords)[:-1]]
     step = wall.length / max(wall_points, 1)
-    points += [("wall", (pt.x, pt.y)) for pt in
+    points += [("wall", (pt.x, pt.y), False) for pt in
                (wall.interpolate(step * (k + 0.5)) for k in range(wall_points))]
+    pairs: list[tuple[tuple[str, Point2, bool], tuple[str, Point2, bool]]] = []
+    for first, second in itertools.combinations(points, 2):
+        if first[0] == second[0] and first[0] != "wall":
+            continue
+        if first[0] == "wall" and (second[0] == "wall" and not env.bounded):
+            continue
+        if first[0] == "wall" and second[0] != "wall":
+            first, second = second, first
+        pairs.append((first, second))
+    if not pairs:
+        return []
+    # screen all pairs at once (inside the free space), then check the survivors one by one in
+    # a seeded random order until ``limit`` are found: most pairs of a big plan cross obstacles
+    segs = shapely.linestrings(np.array([[a[1], b[1]] for a, b in pairs], dtype=float))
+    inside = np.flatnonzero(shapely.covers(mounts.zone, segs))
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(inside) if limit is not None else inside
     out: list[Candidate] = []
-    for (ma, a), (mb, b) in itertools.combinations(points, 2):
-        if ma == mb and ma != "wall":
-            continue
-        if ma == "wall" and (mb == "wall" and not env.bounded):
-            continue
-        if ma == "wall" and mb != "wall":
-            (ma, a), (mb, b) = (mb, b), (ma, a)
-        a2 = nudged(mounts.ring_of(ma), a, b) if is_vertex(mounts.ring_of(ma), a) else a
-        b2 = nudged(mounts.ring_of(mb), b, a) if is_vertex(mounts.ring_of(mb), b) else b
-        if not mounts.is_free(a2, b2):
-            continue
-        out.append(Candidate(a2, b2, (ma, mb), ray=not env.bounded and mb == "wall"))
-    if limit is not None and len(out) > limit:
-        rng = np.random.default_rng(seed)
-        keep = sorted(rng.choice(len(out), size=limit, replace=False).tolist())
-        out = [out[k] for k in keep]
+    for k in order.tolist():
+        (ma, a, va), (mb, b, vb) = pairs[k]
+        a2 = nudged(mounts.ring_of(ma), a, b) if va else a
+        b2 = nudged(mounts.ring_of(mb), b, a) if vb else b
+        if mounts.is_free(a2, b2):
+            out.append(Candidate(a2, b2, (ma, mb), ray=not env.bounded and mb == "wall"))
+            if limit is not None and len(out) >= limit:
+                break
     out.sort(key=lambda c: c.length)
     return out
 
