@@ -100,8 +100,11 @@ class Mounts:
     def _rings(self) -> dict[str, LineString]:
         return {o.id: s.exterior for o, s in zip(self.env.obstacles, self.shapes, strict=True)}
 
-    def ring_of(self, mount: str) -> LineString:
-        """The ring of an obstacle id, of ``"wall"``, or the segment of ``"beam:ID"``."""
+    def ring_of(self, mount: str | LineString) -> LineString:
+        """The ring of an obstacle id, of ``"wall"``, the segment of ``"beam:ID"``; a line is
+        its own ring (a loop of beams, say)."""
+        if isinstance(mount, LineString):
+            return mount
         if mount == "wall":
             return self.target_ring
         if mount.startswith("beam:"):
@@ -280,7 +283,7 @@ def is_vertex(ring: LineString, point: Point2) -> bool:
     return any(math.dist(v, point) <= tol for v in ring.coords)
 
 
-def free_segment(mounts: Mounts, a: Sequence[str], b: Sequence[str],
+def free_segment(mounts: Mounts, a: Sequence[str | LineString], b: Sequence[str | LineString],
                  samples: int = 8) -> tuple[Point2, Point2] | None:
     """The shortest free segment from a ring of ``a`` to a ring of ``b`` (mount names).
 

@@ -19,6 +19,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
+from shapely.geometry import LineString, Point, Polygon
 
 from beamfilter.advise.geometry import Component, Mounts, components, free_segment, nudged
 from beamfilter.advise.plan import AddedBeam, Advice, GoalImpossibleError, fresh_names, with_beams
@@ -65,12 +66,9 @@ def advise_sufficient(env: Environment, *, progress: Progress | None = None) -> 
     comps = components(env)
     root = comps[0] if comps and comps[0].wall else Component((), (), True)
     todo = enclosed_components(env)
-    if not todo:
-        if holes(before) == 0:
-            return Advice("sufficient", with_beams(env, ()), already_met=True,
-                          achieved="sufficient")
-        raise GoalImpossibleError(None, "some region has a hole that no obstacle or beam chain "
-                                        "explains; please report this plan")
+    if not todo and holes(before) == 0:
+        return Advice("sufficient", with_beams(env, ()), already_met=True,
+                      achieved="sufficient")
     notes: list[str] = []
     floating = [c for c in todo if not c.obstacles]
     for c in floating:
@@ -150,7 +148,7 @@ def advise_sufficient(env: Environment, *, progress: Progress | None = None) -> 
                                (child_mount, parent_mount)))
         if key not in _clean(segs, mounts, nodes, key):
             exact = False
-    extra = _repair(current, mounts, names_after=len(added), added=added, notes=notes)
+    extra = _repair(current, mounts, added=added, notes=notes)
     if extra is not None:
         current, exact = extra, False
     final = decompose(current)
@@ -168,49 +166,66 @@ def _try(current: Environment, beam: Beam) -> tuple[Environment, Decomposition] 
         return None
 
 
-def _repair(current: Environment, mounts: Mounts, *, names_after: int,
-            added: list[AddedBeam], notes: list[str]) -> Environment | None:
+def _repair(current: Environment, mounts: Mounts, *, added: list[AddedBeam],
+            notes: list[str]) -> Environment | None:
     """Beams for holes the decomposition still sees after the forest.
 
     The decomposition counts two holes of a region that touch at a single point (a pinched chain
-    of beams) as two; joining one of them to the wall leaves the other. Each such obstacle gets
-    its own shortest free beam to the wall (or an obstacle outside that region), checked on the
-    decomposition like the others.
+    of beams) as two; joining one of them to the wall leaves the other. Each such hole (an
+    obstacle, or a loop of beams around no obstacle) gets its own shortest free beam to the wall
+    or an obstacle outside that region, checked on the decomposition like the others.
     """
     d = decompose(current)
     if holes(d) == 0:
         return None
     changed = False
-    for _ in range(len(current.obstacles) + 1):
-        bad = [r for r in d.regions if not r.simply_connected and r.encloses]
+    for _ in range(holes(d) + len(current.obstacles) + 1):
+        bad = [r for r in d.regions if not r.simply_connected]
         if not bad:
             break
         region = bad[0]
         inside = set(region.encloses)
-        outside = ["wall", *(o.id for o in current.obstacles if o.id not in inside)]
+        outside: list[str | LineString] = [
+            "wall", *(o.id for o in current.obstacles if o.id not in inside)]
+        targets: list[tuple[str, str | LineString]] = [(oid, oid) for oid in region.encloses]
+        shapes = [o.shape for o in current.obstacles]
+        for ring in region.polygon.interiors:
+            hole = Polygon(ring)
+            if not any(hole.contains(s.representative_point()) for s in shapes):
+                targets.append(("a loop of beams", LineString(ring.coords)))
         progress = False
-        for oid in region.encloses:
-            seg = free_segment(mounts, [oid], outside)
-            if seg is None:
-                continue
+        # each target to each mount outside, shortest first: a beam the decomposition does not
+        # take (it happens where beams cross near each other) gives way to the next
+        options: list[tuple[float, int, str, str | LineString, tuple[Point2, Point2]]] = []
+        for what, target in targets:
+            for out in outside:
+                seg = free_segment(mounts, [target], [out])
+                if seg is not None:
+                    options.append((math.dist(*seg), len(options), what, target, seg))
+        options.sort()
+        for _, _, what, target, seg in options[:12]:
             p, q = seg
-            if mounts.mount_at(p) != oid:
+            ring = mounts.ring_of(target)
+            if ring.distance(Point(p)) > ring.distance(Point(q)):
                 p, q = q, p
             name = fresh_names(current, 1)[0]
-            ray = (not current.bounded) and mounts.mount_at(q) == "wall"
-            for vp, vq in _variants(mounts, p, q):
+            tries = _variants(mounts, p, q)
+            if isinstance(target, LineString):
+                # a corner of a loop of beams is a crossing point: end on a beam, beside it
+                off = nudged(ring, p, q, 0.25)
+                tries = [(off, q), *tries] if mounts.is_free(off, q) else tries
+            for vp, vq in tries:
+                ray = (not current.bounded) and mounts.mount_at(vq) == "wall"
                 beam = Beam(name, vp, vq, label=name, directed=True, ray=ray)
                 tried = _try(current, beam)
                 if tried is not None and holes(tried[1]) < holes(d):
-                    trial, td = tried
-                    target = mounts.mount_at(vq) or "the wall"
-                    added.append(AddedBeam(beam, f"joins {oid} (still enclosed by {region.id} "
-                                                 "in the decomposition) to "
-                                                 f"{'the wall' if target == 'wall' else target}",
-                                           (oid, target)))
-                    notes.append(f"beam {name} is extra: the decomposition still counted {oid} "
+                    on = mounts.mount_at(vq) or "wall"
+                    to = "the wall" if on == "wall" else on
+                    added.append(AddedBeam(beam, f"joins {what} (still enclosed by {region.id} "
+                                                 f"in the decomposition) to {to}", (what, on)))
+                    notes.append(f"beam {name} is extra: the decomposition still counted {what} "
                                  f"as enclosed by {region.id} after the spanning forest")
-                    current, d, progress, changed = trial, td, True, True
+                    current, d, progress, changed = tried[0], tried[1], True, True
                     break
             if progress:
                 break
@@ -238,8 +253,6 @@ def _clean(segs: dict[tuple[int, int], tuple[Point2, Point2]], mounts: Mounts,
 def _oriented(mounts: Mounts, seg: tuple[Point2, Point2],
               child: Component) -> tuple[Point2, Point2]:
     """The segment with ``p`` on the child component."""
-    from shapely.geometry import Point
-
     p, q = seg
     rings = [mounts.ring_of(m) for m in _mount_names(child)]
     if min(r.distance(Point(p)) for r in rings) > min(r.distance(Point(q)) for r in rings):
