@@ -74,7 +74,7 @@ def _exhaustive_sufficient(env: Environment) -> float:
 
 def _sufficient_rows(n_cases: int) -> list[str]:
     rows = []
-    same = 0
+    same = flagged = 0
     t_ours = t_peer = 0.0
     cases = 0
     seed = 0
@@ -85,18 +85,23 @@ def _sufficient_rows(n_cases: int) -> list[str]:
             continue
         cases += 1
         t0 = time.perf_counter()
-        ours = advise_sufficient(env).total_length
+        advice = advise_sufficient(env)
         t1 = time.perf_counter()
         peer = _exhaustive_sufficient(env)
         t2 = time.perf_counter()
         t_ours += t1 - t0
         t_peer += t2 - t1
-        same += abs(ours - peer) <= 1e-9 * max(peer, 1.0) or ours < peer
+        ours = advice.total_length
+        ok = abs(ours - peer) <= 1e-9 * max(peer, 1.0) or ours < peer
+        same += ok
+        # a longer answer must be one the advisor itself reports as not proved optimal
+        flagged += (not ok) and not advice.exact
     rows.append("| sufficient: random plans, ≤ 4 obstacles | cases | same or shorter total "
-                "length | spanning forest (s) | exhaustive (s) | exhaustive / forest |")
-    rows.append("|---|---|---|---|---|---|")
-    rows.append(f"| all | {cases} | {same} of {cases} | {t_ours:.2f} | {t_peer:.2f} | "
-                f"{t_peer / t_ours:.1f}× |")
+                "length | longer, and flagged not exact | spanning forest (s) | exhaustive (s) | "
+                "exhaustive / forest |")
+    rows.append("|---|---|---|---|---|---|---|")
+    rows.append(f"| all | {cases} | {same} of {cases} | {flagged} of {cases - same} | "
+                f"{t_ours:.2f} | {t_peer:.2f} | {t_peer / t_ours:.1f}× |")
     return rows
 
 
@@ -125,20 +130,24 @@ def _lazy_vs_plain(budget: int, limit: int) -> list[str]:
     paths = walks(decompose(env), 10, 20, 0)
     cands = candidates(env, limit=limit)
     names = [f"x{k}" for k in range(budget)]
-    lazy = _Scorer(env, cands, paths, names)
-    t0 = time.perf_counter()
-    chosen, _, _ = _greedy(lazy, budget, None)
-    t1 = time.perf_counter()
-    plain = _Scorer(env, cands, paths, names)
-    picked = greedy_plain(plain, budget)
-    t2 = time.perf_counter()
+    # best of two alternating runs each: the machine is shared, and the first run warms caches
+    t_lazy = t_plain = math.inf
+    for _ in range(2):
+        lazy = _Scorer(env, cands, paths, names)
+        t0 = time.perf_counter()
+        chosen, _, _ = _greedy(lazy, budget, None)
+        t1 = time.perf_counter()
+        plain = _Scorer(env, cands, paths, names)
+        picked = greedy_plain(plain, budget)
+        t2 = time.perf_counter()
+        t_lazy, t_plain = min(t_lazy, t1 - t0), min(t_plain, t2 - t1)
     return [
         f"| tight: lazy vs plain greedy, {len(env.obstacles)} obstacles, {len(cands)} "
         f"candidates, K = {budget} | same beams | plans scored (lazy / plain) | lazy (s) | "
         "plain (s) | plain / lazy |",
         "|---|---|---|---|---|---|",
         f"| selection | {'yes' if chosen == picked else 'no'} | {lazy.evaluations} / "
-        f"{plain.evaluations} | {t1 - t0:.2f} | {t2 - t1:.2f} | {(t2 - t1) / (t1 - t0):.1f}× |",
+        f"{plain.evaluations} | {t_lazy:.2f} | {t_plain:.2f} | {t_plain / t_lazy:.1f}× |",
     ]
 
 

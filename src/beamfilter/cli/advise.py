@@ -64,7 +64,11 @@ def advise(
     plot: Path | None = typer.Option(None, "--plot", help="Before/after picture (.png/.svg)."),
     json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
-    """Propose beams that meet a goal; print each added beam, its length and why."""
+    """Propose beams that meet a goal; print each added beam, its length and why.
+
+    The plan written with -o keeps every input feature and adds the beams with "added": true.
+    Exit 3 when the goal cannot be met. Definitions, optimality and limits: docs/advise.md.
+    """
     from beamfilter.advise import GOALS, GoalImpossibleError
     from beamfilter.advise import advise as run_advice
 
