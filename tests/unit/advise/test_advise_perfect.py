@@ -103,3 +103,15 @@ def test_search_matches_brute_force_over_the_candidates(seed: int) -> None:
     else:
         assert choice is not None and proved
         assert sum(math.dist(*cands[k][c]) for k, c in enumerate(choice)) == pytest.approx(best)
+
+
+def test_counterclockwise_loop_crosses_each_new_beam_positively() -> None:
+    from beamfilter.simulate import polyline_crossings
+
+    advice = advise(load_environment(EXAMPLES / "fig1.geojson"), "perfect")
+    d = decompose(advice.environment)
+    # counterclockwise around o1 = [3, 5] x [2, 6], then around o2 = [9, 11] x [2, 6]
+    for loop in ([(2, 1), (6, 1), (6, 7), (2, 7), (2, 1)],
+                 [(8, 1), (12, 1), (12, 7), (8, 7), (8, 1)]):
+        crossings = polyline_crossings(d, loop)
+        assert len(crossings) == 1 and not crossings[0].observation.negative
