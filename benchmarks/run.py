@@ -22,7 +22,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 TOPICS = ["decomposition", "filter", "freegroup", "homotopy", "bodies", "reduction", "live",
-          "simulate", "batch"]
+          "simulate", "batch", "advise"]
 PEERS = ["shapely", "numpy", "scipy", "automata-lib", "hmmlearn", "sympy", "python-sat",
          "paho-mqtt"]
 
