@@ -44,7 +44,7 @@ class ParseError(BeamfilterError, ValueError):
     """A sensor word, event log or other text input could not be read.
 
     ``index`` is the 0-based position of the bad token (or line, for logs) and ``token`` the text
-    found there.
+    found there. The message is for people and counts positions from 1.
     """
 
     def __init__(self, index: int, token: str, problem: str, *, source: str | None = None) -> None:
@@ -53,7 +53,7 @@ class ParseError(BeamfilterError, ValueError):
         self.problem = problem
         self.source = source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}position {index}: {token!r}: {problem}")
+        super().__init__(f"{where}position {index + 1}: {token!r}: {problem}")
 
 
 class LocationError(BeamfilterError, ValueError):
@@ -69,7 +69,8 @@ class InconsistentWordError(BeamfilterError, ValueError):
     """A sensor word cannot be produced by any path from the initial state.
 
     ``index`` is the first observation (0-based) after which nothing is possible, and
-    ``last_state`` the last non-empty information state, before that observation.
+    ``last_state`` the last non-empty information state, before that observation. The message is
+    for people and counts observations from 1.
     """
 
     def __init__(self, index: int, observation: Any, last_state: Any) -> None:
@@ -77,6 +78,6 @@ class InconsistentWordError(BeamfilterError, ValueError):
         self.observation = observation
         self.last_state = last_state
         super().__init__(
-            f"observation {index} ({observation}) is impossible from every possible state "
+            f"observation {index + 1} ({observation}) is impossible from every possible state "
             f"{last_state}"
         )

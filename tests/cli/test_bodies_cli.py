@@ -65,7 +65,7 @@ def test_bodies_impossible_word_exit_3() -> None:
     assert res.exit_code == 0, res.stderr
     res = run("bodies", FIG11, "a b", "--bodies", "2", "--initial", "r1,r1")
     assert res.exit_code == 3
-    assert "observation 0 (a)" in res.stderr and "{r1*2}" in res.stderr
+    assert "observation 1 (a)" in res.stderr and "{r1*2}" in res.stderr  # counted from 1
     assert "last possible state" in res.stdout
     res = run("bodies", FIG11, "a b", "--bodies", "2", "--initial", "r1,r1", "--json")
     assert res.exit_code == 3
@@ -88,7 +88,7 @@ def test_bodies_bad_input_exit_1(args: list[str], message: str) -> None:
 
 def test_bodies_bad_word_and_usage() -> None:
     res = run("bodies", FIG11, "a z", "--bodies", "2")
-    assert res.exit_code == 1 and "position 1" in res.stderr
+    assert res.exit_code == 1 and "position 2" in res.stderr  # 'z', the second token
     assert run("bodies", FIG11, "a", "--bodies", "0").exit_code == 2
     assert run("bodies", FIG11, "a").exit_code == 2  # --bodies is required
 
@@ -128,7 +128,7 @@ def test_reduce_formats_to_files(tmp_path: Path) -> None:
     base = ["reduce", FIG11, "-n", "2", "--initial", "r1,r1", "-q", "together"]
     out = tmp_path / "f.json"
     res = run(*base, "--format", "json", "-o", str(out))
-    assert res.exit_code == 0 and "wrote" in res.stdout
+    assert res.exit_code == 0 and "wrote" in res.stderr and "wrote" not in res.stdout
     assert json.loads(out.read_text())["states_after"] == 4
     dot = run(*base, "--format", "dot")
     assert dot.exit_code == 0 and dot.stdout.startswith("digraph")

@@ -46,16 +46,21 @@ def test_filter_inconsistent_word_exits_3_with_index() -> None:
     doc = json.loads(res.stdout)
     assert doc["consistent"] is False and doc["failed_at"] == 1 and doc["final"] == []
     assert doc["last_state"]["possible"] == ["r2", "r4"]
-    assert "observation 1" in res.stderr and "impossible" in res.stderr
+    # people count from 1: the second observation (JSON index 1) is "observation 2", and the
+    # table shows it in the row of step 2
+    assert "observation 2 (a)" in res.stderr and "impossible" in res.stderr
     table = run("filter", FIG7, "a a")
-    assert table.exit_code == 3 and "impossible" in table.stdout
+    assert table.exit_code == 3
+    rows = [line.split() for line in table.stdout.splitlines() if "impossible" in line]
+    assert rows and rows[0][1:4] == ["2", "│", "a"], table.stdout
+    assert "observation 2 (a)" in table.stderr
 
 
 def test_filter_and_sequences_name_the_same_impossible_observation() -> None:
     from beamfilter.filters import RegionFilter
 
     last = RegionFilter(region_graph(decompose(load_environment(FIG7)))).run("a a").last_state
-    expected = f"impossible: observation 1 (a) is impossible from every possible region {last}"
+    expected = f"impossible: observation 2 (a) is impossible from every possible region {last}"
     for cmd in (["filter", FIG7, "a a"], ["sequences", FIG7, "a a", "--count"]):
         res = run(*cmd)
         assert res.exit_code == 3
@@ -80,7 +85,7 @@ def test_filter_initial_start_and_errors() -> None:
     bad_region = run("filter", FIG3B, "a", "--initial", "r99")
     assert bad_region.exit_code == 1 and "r99" in bad_region.stderr
     bad_label = run("filter", FIG3B, "a q")
-    assert bad_label.exit_code == 1 and "position 1" in bad_label.stderr and "'q'" in (
+    assert bad_label.exit_code == 1 and "position 2" in bad_label.stderr and "'q'" in (
         bad_label.stderr)
     nothing = run("filter", FIG3B)
     assert nothing.exit_code == 2
@@ -99,7 +104,7 @@ def test_filter_reads_logs_and_stdin(tmp_path: Path) -> None:
     log = tmp_path / "events.jsonl"
     log.write_text('{"label": "a", "dir": 1}\n{"label": "b", "dir": 5}\n')
     res = run("filter", FIG3B, "--log", str(log))
-    assert res.exit_code == 1 and "position 1" in res.stderr
+    assert res.exit_code == 1 and "position 2" in res.stderr  # the second line, counted from 1
     from_stdin = run("filter", FIG3B, "--log", "-", "--format", "jsonl", "--json",
                      input='{"label": "a", "dir": 1}\n')
     assert json.loads(from_stdin.stdout)["steps"][0]["observation"] == "a"
@@ -143,8 +148,9 @@ def test_impossible_paired_words_name_the_raw_index(tmp_path: Path) -> None:
     for cmd in (["filter", str(env), "x y x y"], ["sequences", str(env), "x y x y", "--count"]):
         res = run(*cmd)
         assert res.exit_code == 3, cmd
-        assert f"observation 1 (raw index {raw}) (x) is impossible" in " ".join(
-            res.stderr.split()), cmd
+        said = " ".join(res.stderr.split())
+        assert f"observation 2 (observation {raw + 1} of the raw word) (x) is impossible" in (
+            said), cmd
 
 
 def test_sequences_count_check_list_sample_smooth() -> None:
@@ -159,12 +165,14 @@ def test_sequences_count_check_list_sample_smooth() -> None:
     ok = run("sequences", FIG3B, "a b c b", "--check", "r4,r5,r2,r3,r5")
     assert ok.exit_code == 0 and ok.stdout.strip() == "possible"
     bad = run("sequences", FIG3B, "a b c b", "--check", "r4,r5,r3,r3,r5")
-    assert bad.exit_code == 3 and bad.stdout.startswith("impossible: step 3")
+    # step and observation counted alike, from 1 (the third observation, c, breaks it)
+    assert bad.exit_code == 3
+    assert bad.stdout.startswith("impossible: step 3: observation 3 (c) cannot take r3 to r3")
     jbad = json.loads(run("sequences", FIG3B, "a b c b", "--check", "r4,r5,r3,r3,r5",
                           "--json").stdout)
     assert jbad["possible"] is False and jbad["first_break"] == 3
     start = run("sequences", FIG3B, "a b c b", "--initial", "r4", "--check", "r1,r5,r2,r3,r5")
-    assert start.exit_code == 3 and "step 0" in start.stdout
+    assert start.exit_code == 3 and start.stdout.startswith("impossible: start: r1 is not")
     wrong_len = run("sequences", FIG3B, "a b", "--check", "r1,r2")
     assert wrong_len.exit_code == 2
     listed = run("sequences", FIG3B, "a b c b", "--list", "5").stdout.splitlines()

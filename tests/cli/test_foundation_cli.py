@@ -127,7 +127,7 @@ def test_plot_with_path(tmp_path: Path) -> None:
 
 
 def test_plot_with_a_bad_path_file_is_bad_input(tmp_path: Path) -> None:
-    for text, what in (("[[1, 1], [5", "not JSON"), ("[[1, 1], [3]]", "point 1")):
+    for text, what in (("[[1, 1], [5", "not JSON"), ("[[1, 1], [3]]", "point 2 must be")):
         path = tmp_path / "path.json"
         path.write_text(text)
         res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(tmp_path / "p.png"),

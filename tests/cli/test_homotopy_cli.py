@@ -164,7 +164,7 @@ def test_check_path_refuses_a_path_through_an_obstacle(tmp_path: Path) -> None:
     # a loop under the beams but straight through o2 ([5, 7] x [1.5, 3.2])
     path.write_text(json.dumps([[4, 0.5], [4, 2.5], [8, 2.5], [8, 0.5], [4, 0.5]]))
     res = run("homotopy", PERFECT, "", "--basepoint", "4,0.5", "--check-path", str(path))
-    assert res.exit_code == 1 and "segment 1" in res.stderr and "(4, 2.5)" in res.stderr
+    assert res.exit_code == 1 and "segment 2" in res.stderr and "(4, 2.5)" in res.stderr
     # the same loop around o2 is fine
     path.write_text(json.dumps([[4, 0.5], [4, 1], [8, 1], [8, 0.5], [4, 0.5]]))
     res = run("homotopy", PERFECT, "", "--basepoint", "4,0.5", "--check-path", str(path))

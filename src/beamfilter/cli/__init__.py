@@ -17,8 +17,30 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
-    rich_markup_mode="rich",
+    # help texts are plain text: "[[x, y], ...]" and "[--json]" must print as written, so rich
+    # markup (which would eat them as tags) is off
+    rich_markup_mode=None,
 )
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            number = version("beamfilter")
+        except PackageNotFoundError:  # run from a source tree that was never installed
+            number = "unknown (not installed)"
+        typer.echo(f"beamfilter {number}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    show_version: bool = typer.Option(False, "--version", callback=_print_version,
+                                      is_eager=True, help="Print the version and exit."),
+) -> None:
+    """Combinatorial filters for binary detection beams (docs: README.md and docs/)."""
 
 _GROUPS = [foundation]
 for _extra in ("filtering", "homotopy", "bodies", "live"):

@@ -68,7 +68,7 @@ def answer_json(value: Hashable) -> Any:
 @handles_errors
 def bodies_cmd(
     env: str = ENV,
-    word: str = typer.Argument(..., help="Sensor word ('-' reads standard input)."),
+    word: str = typer.Argument(..., metavar="WORD", help="Sensor word ('-' reads standard input)."),
     bodies: int = BODIES,
     labelled: bool = LABELLED,
     initial: str = typer.Option("any", "--initial", help=INITIAL_HELP),
@@ -97,7 +97,8 @@ def bodies_cmd(
         _print_run(bf, run, q)
     if not run.consistent:
         assert run.failed_at is not None
-        stderr.print(f"[bold red]impossible:[/] observation {run.failed_at} "
+        # counted from 1 like the table's steps; the JSON's failed_at is the 0-based index
+        stderr.print(f"[bold red]impossible:[/] observation {run.failed_at + 1} "
                      f"({run.word[run.failed_at]}) cannot be produced from {run.last_state}",
                      highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_IMPOSSIBLE)
@@ -115,13 +116,15 @@ def _print_run(bf: BodiesFilter, run: BodiesRun, q: Any) -> None:
         table.add_column(q.name)
     labels = ["start", *(str(y) for y in run.word)]
     for i, s in enumerate(run.states):
-        row = [str(i), labels[i] if i else "—", str(len(s)), str(s)]
+        row = [str(i) if i else "start", labels[i] if i else "—", str(len(s)), str(s)]
         if q is not None:
             row.append(format_output(q(s)))
         table.add_row(*row)
     stdout.print(table)
+    stdout.print(state_legend(bf.labelled, answers=q is not None), markup=False)
     final = run.last_state
-    title = "final state" if run.consistent else f"last possible state (after {run.failed_at})"
+    title = ("final state" if run.consistent else "last possible state (at the start)"
+             if not run.failed_at else f"last possible state (after observation {run.failed_at})")
     items = final.assignments() if bf.labelled else None
     stdout.print(f"{title}: {len(final)} {what}")
     if items is not None:
@@ -134,6 +137,28 @@ def _print_run(bf: BodiesFilter, run: BodiesRun, q: Any) -> None:
         stdout.print(f"  … {len(final) - _SHOW} more")
     if q is not None and run.consistent:
         stdout.print(f"{q.name}: {format_output(q(final))}")
+
+
+def state_legend(labelled: bool, *, answers: bool = False) -> str:
+    """What the notations of a state in the tables mean (printed under them; docs/bodies.md)."""
+    if labelled:
+        lines = ["legend: (r1, r2) = body 1 in r1 and body 2 in r2"]
+    else:
+        lines = ["legend: r1*2 = two bodies in r1; r1+r3 = one body in r1 and one in r3"]
+    lines.append("        {…} = the configurations still possible; '… (N in all)' = the first "
+                 "six of N")
+    if answers:
+        lines.append("        {False, True} = the answers these configurations allow")
+    return "\n".join(lines)
+
+
+REDUCTION_LEGEND = (
+    "legend: stands for = an information state merged into this state; (+K) = K more merged "
+    "with it;\n"
+    "        [N] = N information states in all; output = the answers the state allows;\n"
+    "        a column per observation = the next state, · = the observation is impossible there;\n"
+    "        r1*2 = two bodies in r1, r1+r3 = one in r1 and one in r3, (r1, r2) = body 1 in r1 "
+    "and body 2 in r2")
 
 
 def _reduce(loaded: Any, bodies: int, labelled: bool, initial: str, question: str,
@@ -218,7 +243,7 @@ def reduce_cmd(
     if text is not None:
         output.write_text(text)
     _print_summary(r, hop, stdout)
-    stdout.print(f"wrote {output}")
+    stderr.print(f"wrote {output}")
 
 
 def verilog_text(f: QuestionFilter, module: str,
@@ -237,7 +262,7 @@ def _byte_map(text: str | None) -> dict[str, str] | None:
     for k, item in enumerate(t.strip() for t in text.split(",")):
         obs, sep, char = item.rpartition("=")
         if not sep or not obs or len(char) != 1:
-            raise typer.BadParameter(f"item {k} ({item!r}) must be OBS=CHAR with one character",
+            raise typer.BadParameter(f"item {k + 1} ({item!r}) must be OBS=CHAR with one character",
                                      param_hint="--labels")
         out[obs] = char
     return out
@@ -265,6 +290,7 @@ def _print_reduction(original: QuestionFilter, r: Reduction, hop: int, console: 
                       format_output(f.outputs[s]),
                       *(str(succ[y]) if y in succ else "·" for y in f.alphabet))
     console.print(table)
+    console.print(REDUCTION_LEGEND, markup=False, highlight=False)
 
 
 def draw_filter(f: QuestionFilter, path: Path, *, title: str | None = None) -> None:

@@ -28,7 +28,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 EXIT_IMPOSSIBLE = 3
 
 #: The environment argument every command takes first.
-ENV = typer.Argument(..., help="Environment GeoJSON file ('-' for standard input).")
+ENV = typer.Argument(..., metavar="ENV", help="Environment GeoJSON file ('-' for standard input).")
 
 # soft wrap: a line piped to a file or grep must stay one line, whatever the terminal's width
 stderr = Console(stderr=True, soft_wrap=True)

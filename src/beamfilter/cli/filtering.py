@@ -1,5 +1,5 @@
 """Commands of the single-body region filter: ``filter``, ``sequences``, ``landmarks``, and the
-``plot --word W --steps | --sample-path`` pictures (SPEC §6, §11).
+``plot --word W --steps | --sample-path`` pictures (docs/filters.md).
 
 Environments that declare paired beams are filtered over their paired environment (each pair
 replaced by one directed beam, see :mod:`beamfilter.filters.paired`); region ids then refer to that
@@ -44,7 +44,8 @@ from beamfilter.observation import Word
 
 __all__ = ["Prepared", "demo", "draw_sample_path", "draw_steps", "prepare", "register"]
 
-WORD = typer.Argument(None, help="The sensor word, e.g. \"a b' c\" ('-' reads standard input).")
+WORD = typer.Argument(None, metavar="WORD",
+                      help="The sensor word, e.g. \"a b' c\" ('-' reads standard input).")
 LOG = typer.Option(None, "--log", help="Read the word from an event log (JSON Lines, CSV or "
                                        "word text; '-' for standard input).")
 LOG_FORMAT = typer.Option("auto", "--format", help="Log format: auto, jsonl, csv or word.")
@@ -119,12 +120,14 @@ def prepare(loaded: Loaded, raw: Word, *, initial: str | None = None,
         names = ", ".join(f"{'|'.join(p.labels)} → {p.label}" for p in beam_pairs(env))
         notes.append(f"paired beams act as one directed beam ({names}); regions are those of "
                      "the paired environment")
+        # people count observations from 1; the library's indices are 0-based
         for h in paired.half_crossings:
-            notes.append(f"half crossing of {h.label!r} at {h.index} (back at {h.back}) taken "
-                         "as a bounce")
+            back = "" if h.back is None else f" (back at observation {h.back + 1})"
+            notes.append(f"half crossing of {h.label!r} at observation {h.index + 1}{back} "
+                         "taken as a bounce")
         if paired.unfinished is not None:
             notes.append(f"the word ends between paired beams (crossed {paired.unfinished.label!r}"
-                         f" at {paired.unfinished.index}); that half is left out")
+                         f" at observation {paired.unfinished.index + 1}); that half is left out")
     filter_bounce: bool | frozenset[str] = bounce
     if bounce and paired is not None:
         pair_labels = {p.label for p in beam_pairs(env)}
@@ -161,9 +164,11 @@ def _prepare_options(env: str, word: str | None, log: Path | None, fmt: str,
 
 
 def _impossible(prep: Prepared, index: int, last: Any) -> NoReturn:
-    """Name the first impossible observation on stderr and end with exit code 3."""
-    raw = "" if prep.paired is None else f" (raw index {prep.paired.sources[index]})"
-    stderr.print(f"[bold red]impossible:[/] observation {index}{raw} ({prep.word[index]}) is "
+    """Name the first impossible observation (counted from 1, as the table's steps are) on stderr
+    and end with exit code 3; ``index`` is the 0-based index of the JSON's ``failed_at``."""
+    raw = ("" if prep.paired is None
+           else f" (observation {prep.paired.sources[index] + 1} of the raw word)")
+    stderr.print(f"[bold red]impossible:[/] observation {index + 1}{raw} ({prep.word[index]}) is "
                  f"impossible from every possible region {last}", highlight=False, soft_wrap=True)
     raise typer.Exit(EXIT_IMPOSSIBLE)
 
@@ -203,7 +208,7 @@ def _filter_table(run: FilterRun) -> Table:
     table = Table(title="possible regions")
     for col in ("step", "observation", "#", "possible regions"):
         table.add_column(col, justify="right" if col in ("step", "#") else "left")
-    table.add_row("0", "—", str(len(run.states[0])), " ".join(run.states[0].ids))
+    table.add_row("start", "—", str(len(run.states[0])), " ".join(run.states[0].ids))
     for i, state in enumerate(run.states[1:], start=1):
         table.add_row(str(i), str(run.word[i - 1]), str(len(state)), " ".join(state.ids))
     if run.failed_at is not None:
@@ -304,15 +309,19 @@ def _check(prep: Prepared, h: PossibleSequences, check: str, json: bool) -> None
         else:
             stdout.out("possible")
         return
+    # ``brk`` indexes the sequence (0: its start region), so observation number ``brk`` (counted
+    # from 1) is the one that cannot take region brk-1 to region brk
     if brk == 0:
         reason = f"{seq[0]} is not a possible start region"
+        where = "start"
     else:
-        reason = (f"observation {brk - 1} ({prep.word[brk - 1]}) cannot take {seq[brk - 1]} "
+        reason = (f"observation {brk} ({prep.word[brk - 1]}) cannot take {seq[brk - 1]} "
                   f"to {seq[brk]}")
+        where = f"step {brk}"
     if json:
         print_json({"possible": False, "first_break": brk, "reason": reason})
     else:
-        stdout.out(f"impossible: step {brk}: {reason}")
+        stdout.out(f"impossible: {where}: {reason}")
     raise typer.Exit(EXIT_IMPOSSIBLE)
 
 
@@ -329,7 +338,8 @@ def _smooth(h: PossibleSequences, json: bool) -> None:
     for col in ("step", "observation", "filter (so far)", "smoothed (whole word)"):
         table.add_column(col)
     for r in rows:
-        table.add_row(str(r["step"]), r["observation"] or "—", " ".join(r["filtered"]),
+        table.add_row(str(r["step"]) if r["step"] else "start", r["observation"] or "—",
+                      " ".join(r["filtered"]),
                       " ".join(r["smoothed"]))
     stdout.print(table)
 
@@ -340,7 +350,8 @@ def _smooth(h: PossibleSequences, json: bool) -> None:
 
 @handles_errors
 def landmarks(
-    points: str = typer.Argument(..., help="GeoJSON with landmark points (and optionally a "
+    points: str = typer.Argument(..., metavar="POINTS",
+                                 help="GeoJSON with landmark points (and optionally a "
                                            "boundary and obstacles)."),
     mode: str = typer.Option("pairs", "--mode", help="pairs, front-behind, left-right or south."),
     output: Path | None = typer.Option(None, "-o", "--output",
@@ -348,7 +359,7 @@ def landmarks(
     undirected: bool = typer.Option(False, "--undirected",
                                     help="South rays without direction (mode south only)."),
 ) -> None:
-    """Generate virtual beams from landmarks (SPEC §11) and write the environment."""
+    """Generate virtual beams from landmarks (docs/filters.md) and write the environment."""
     from beamfilter.io.geojson import dump_environment
     from beamfilter.landmarks import MODES, landmark_environment
 
@@ -421,7 +432,7 @@ def demo(console: Console, outdir: Path) -> None:
     from beamfilter.simulate import simulate
 
     examples = Path(__file__).resolve().parents[3] / "examples"
-    console.rule("[bold]Region filter (SPEC §6)")
+    console.rule("[bold]Region filter (docs/filters.md)")
     loaded = Loaded(str(examples / "fig3b.geojson"),
                     load_environment(examples / "fig3b.geojson"))
     sim = simulate(loaded.decomposition, 12, seed=4)

@@ -66,8 +66,8 @@ def regions(env: str = ENV, json: bool = typer.Option(False, "--json", help="Pri
 
 
 @handles_errors
-def locate(env: str = ENV, x: float = typer.Argument(..., help="x coordinate"),
-           y: float = typer.Argument(..., help="y coordinate")) -> None:
+def locate(env: str = ENV, x: float = typer.Argument(..., metavar="X", help="x coordinate"),
+           y: float = typer.Argument(..., metavar="Y", help="y coordinate")) -> None:
     """Print the id of the region containing the point (X, Y)."""
     loaded = load(env)
     stdout.print(loaded.decomposition.locate(x, y).id)
@@ -138,7 +138,7 @@ def _read_polyline(path: Path) -> list[tuple[float, float]]:
     for k, pt in enumerate(data):
         if (not isinstance(pt, list) or len(pt) != 2
                 or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in pt)):
-            fail(f"{path}: point {k} must be [x, y], got {pt!r}")
+            fail(f"{path}: point {k + 1} must be [x, y], got {pt!r}")
         out.append((float(pt[0]), float(pt[1])))
     return out
 

@@ -1,4 +1,4 @@
-"""Commands on paths up to homotopy: ``homotopy`` and ``winding`` (SPEC §8–9).
+"""Commands on paths up to homotopy: ``homotopy`` and ``winding`` (docs/homotopy.md).
 
 ``beamfilter homotopy ENV WORD --basepoint X,Y [--end X,Y] [--method M]
 (--count | --check "o1 o2^-1" | --check-path FILE | --list N) [--json]`` answers questions
@@ -33,7 +33,8 @@ from beamfilter.cli.common import (
 from beamfilter.environment import Point2
 from beamfilter.errors import BeamfilterError, InconsistentWordError
 
-WORD = typer.Argument(..., help="Sensor word, e.g. \"a b' c\" ('-' for standard input).")
+WORD = typer.Argument(..., metavar="WORD",
+                      help="Sensor word, e.g. \"a b' c\" ('-' for standard input).")
 METHOD_HELP = "auto, perfect, forest or general (auto: the fastest that applies)."
 
 #: Classes listed in the JSON of --count, --check and --check-path (--list N sets its own).
@@ -71,14 +72,14 @@ def _read_polyline(path: Path) -> list[Point2]:
     for k, p in enumerate(data):
         # [x, y, z] or [x] are mistakes, not points to truncate or pad
         if not isinstance(p, (list, tuple)) or len(p) != 2:
-            raise BeamfilterError(f"{path}: point {k} is {_json.dumps(p)}, not [x, y]")
+            raise BeamfilterError(f"{path}: point {k + 1} is {_json.dumps(p)}, not [x, y]")
         try:
             x, y = float(p[0]), float(p[1])
         except (TypeError, ValueError):
             raise BeamfilterError(
-                f"{path}: point {k} is {_json.dumps(p)}, not two numbers") from None
+                f"{path}: point {k + 1} is {_json.dumps(p)}, not two numbers") from None
         if not (math.isfinite(x) and math.isfinite(y)):
-            raise BeamfilterError(f"{path}: point {k} has a coordinate that is not finite")
+            raise BeamfilterError(f"{path}: point {k + 1} has a coordinate that is not finite")
         pts.append((x, y))
     if not pts:
         raise BeamfilterError(f"{path}: the polyline has no points")
@@ -124,7 +125,7 @@ def homotopy(
                                                 "first listed (or checked) class."),
     json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
-    """The possible homotopy classes of the paths that produced WORD (SPEC §8)."""
+    """The possible homotopy classes of the paths that produced WORD (docs/homotopy.md)."""
     from beamfilter.topology.homotopy import homotopy_classes, homotopy_classes_by_regions
 
     modes = sum([count, check is not None, check_path is not None, list_ is not None])
@@ -229,7 +230,7 @@ def _draw_representative(loaded: Loaded, result: Any, classes: list[Any], output
 
 
 def _draw_rays(ax: Any, loaded: Loaded) -> None:
-    """The imaginary rays of SPEC §8, dashed, with their obstacle ids."""
+    """The imaginary rays of the homotopy basis (docs/homotopy-basis.md), dashed."""
     from beamfilter.topology.basis import HomotopyBasis
 
     basis = HomotopyBasis.of(loaded.graph)
@@ -251,7 +252,7 @@ def winding(
     method: str = typer.Option("auto", help=METHOD_HELP),
     json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
-    """The possible winding vectors of the loops that produced WORD (SPEC §9)."""
+    """The possible winding vectors of the loops that produced WORD (docs/homotopy.md)."""
     from beamfilter.topology.homotopy import winding_vectors
 
     loaded = load(env)
@@ -315,7 +316,7 @@ def demo(console: Console, outdir: Path) -> None:
     from beamfilter.topology.homotopy import homotopy_classes, invariants
 
     examples = Path(__file__).resolve().parents[3] / "examples"
-    console.rule("Paths up to homotopy and winding numbers (SPEC §8–9)")
+    console.rule("Paths up to homotopy and winding numbers (docs/homotopy.md)")
     perfect = load(str(examples / "perfect.geojson"))
     fig19 = "a b a' b'"
     r = homotopy_classes(perfect.graph, fig19, (0.5, 0.5))

@@ -228,8 +228,9 @@ def pair_word(env: Environment, word: str | Iterable[Observation], *,
     >>> pair_word(env, "x x")
     Traceback (most recent call last):
     ...
-    beamfilter.filters.paired.PairingError: position 1: 'x': half crossing of the pair x|y: \
-beam 'x' crossed at 0 and again at 1 without crossing 'y' (use the bounce option to drop it)
+    beamfilter.filters.paired.PairingError: position 2: 'x': half crossing of the pair x|y: \
+beam 'x' crossed at position 1 and again at 2 without crossing 'y' (use the bounce option to \
+drop it)
     """
     env = validate(env)
     raw: Word = parse_word(word, Alphabet.of(env)) if isinstance(word, str) else tuple(word)
@@ -248,12 +249,14 @@ beam 'x' crossed at 0 and again at 1 without crossing 'y' (use the bounce option
             name = "|".join(pair.labels)
             if hit is None or hit[0] != pair:
                 raise PairingError(i, str(o), f"beam {o.label!r} crossed while between the "
-                                   f"paired beams {name} (entered over {label!r} at {at})")
+                                   f"paired beams {name} (entered over {label!r} at position "
+                                   f"{at + 1})")
             if o.label == label:
                 if not bounce:
                     other = pair.labels[1] if label == pair.labels[0] else pair.labels[0]
                     raise PairingError(i, str(o), f"half crossing of the pair {name}: beam "
-                                       f"{label!r} crossed at {at} and again at {i} without "
+                                       f"{label!r} crossed at position {at + 1} and again at "
+                                       f"{i + 1} without "
                                        f"crossing {other!r} (use the bounce option to drop it)")
                 halves.append(HalfCrossing(pair.label, label, at, i))
             else:

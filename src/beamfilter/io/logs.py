@@ -256,7 +256,7 @@ def parse_event(obj: Mapping[str, Any] | str, index: int, *,
     >>> parse_event('{"label": "a", "dir": 2}', 7)
     Traceback (most recent call last):
     ...
-    beamfilter.errors.ParseError: position 7: '2': 'dir' must be 1, -1 or null
+    beamfilter.errors.ParseError: position 8: '2': 'dir' must be 1, -1 or null
     """
     if isinstance(obj, str):
         try:
@@ -471,7 +471,7 @@ def event_observation(event: Event, alphabet: Alphabet, index: int) -> Observati
     >>> event_observation(Event("a"), abc, 2)
     Traceback (most recent call last):
     ...
-    beamfilter.errors.ParseError: position 2: 'a': beam 'a' is directed: the event needs dir 1 or -1
+    beamfilter.errors.ParseError: position 3: 'a': beam 'a' is directed: the event needs dir 1 or -1
     """
     directed = alphabet.directed.get(event.label)
     token = event.label if event.dir != -1 else f"{event.label}'"

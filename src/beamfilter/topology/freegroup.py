@@ -333,7 +333,7 @@ class FreeWord:
         >>> FreeWord.parse("o1 o2^")
         Traceback (most recent call last):
         ...
-        beamfilter.errors.ParseError: position 1: 'o2^': missing exponent after '^'
+        beamfilter.errors.ParseError: position 2: 'o2^': missing exponent after '^'
         """
         if not isinstance(text, str):
             raise TypeError(f"FreeWord.parse expects a str, not {type(text).__name__}")
@@ -369,7 +369,7 @@ class FreeWord:
         >>> FreeWord.from_json(["o1", 2])
         Traceback (most recent call last):
         ...
-        beamfilter.errors.ParseError: position 1: '2': a token must be a string
+        beamfilter.errors.ParseError: position 2: '2': a token must be a string
         """
         if isinstance(tokens, str | bytes) or not isinstance(tokens, Sequence):
             raise TypeError(

@@ -801,7 +801,7 @@ def _check_in_free_space(ctx: PathContext, pts: Sequence[Point2]) -> None:
         a, b = pts[k], pts[k + 1]
         if not inside(a, b):
             raise HomotopySetError(
-                f"segment {k} of the path, from ({a[0]:g}, {a[1]:g}) to ({b[0]:g}, {b[1]:g}), "
+                f"segment {k + 1} of the path, from ({a[0]:g}, {a[1]:g}) to ({b[0]:g}, {b[1]:g}), "
                 "leaves the free space (crosses an obstacle or the boundary)")
 
 

@@ -137,7 +137,7 @@ def test_inconsistent_word_reports_index_and_last_state(fig11: RegionGraph) -> N
     with pytest.raises(InconsistentWordError) as info:
         three.run("a", "r1,r1,r1", strict=True)
     assert info.value.index == 0 and info.value.last_state == three.initial("r1,r1,r1")
-    assert "observation 0 (a)" in str(info.value)
+    assert "observation 1 (a)" in str(info.value)  # the message counts from 1, index from 0
 
 
 def test_inconsistent_after_some_steps() -> None:
@@ -173,8 +173,9 @@ def test_words_in_every_form(fig11: RegionGraph) -> None:
     a = bf.final("bac", "r1,r1")
     assert bf.final(["b", "a", "c"], "r1,r1") == a
     assert bf.final([Observation("b"), Observation("a"), Observation("c")], "r1,r1") == a
-    with pytest.raises(ParseError, match="position 1"):
+    with pytest.raises(ParseError, match="position 2") as bad:  # 'z', the second token
         bf.run("b z", "r1,r1")
+    assert bad.value.index == 1
     with pytest.raises(ParseError):
         bf.run([1, 2], "r1,r1")  # type: ignore[list-item]
 

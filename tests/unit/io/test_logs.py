@@ -204,9 +204,9 @@ _HUGE = "1" + "0" * 400
     ('{"label": "a\\udfff", "dir": 1}', "'label' is not valid Unicode"),
 ])
 def test_absurd_lines_are_parse_errors(line: str, problem: str) -> None:
-    with pytest.raises(ParseError, match="position 3") as info:
+    with pytest.raises(ParseError, match="position 4") as info:  # index 3, counted from 1
         parse_event(line, 3)
-    assert problem in info.value.problem
+    assert problem in info.value.problem and info.value.index == 3
 
 
 def test_text_beyond_ascii_is_kept() -> None:

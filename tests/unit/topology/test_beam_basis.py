@@ -342,7 +342,7 @@ def test_forest_words_are_read_by_the_shared_encoder() -> None:
     f = sufficient_forest(g)
     sim = simulate(g.decomposition, 6, seed=3)
     word = (*sim.word, Observation("zz"))
-    where = f"position {len(sim.word)}: 'zz'"
+    where = f"position {len(sim.word) + 1}: 'zz'"  # the message counts from 1
     with pytest.raises(ParseError, match=where):
         forest_class(g, word, f, basis, basepoint=sim.path[0])
     with pytest.raises(ParseError, match=where):

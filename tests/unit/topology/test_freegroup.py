@@ -408,5 +408,6 @@ def test_parse_caps_exponents() -> None:
     for token in ("o1^100000000", f"o2^-{MAX_EXPONENT + 1}", "o1^" + "9" * 5000):
         with pytest.raises(ParseError, match="too large") as info:
             FreeWord.parse(f"o3 {token}")
-        assert "position 1" in str(info.value) and token[:12] in str(info.value)
+        assert "position 2" in str(info.value) and token[:12] in str(info.value)
+        assert info.value.index == 1
     assert FreeWord.parse("o1^-0000002") == FreeWord.parse("o1^-2")

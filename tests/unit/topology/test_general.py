@@ -266,9 +266,9 @@ def test_path_class_refuses_a_path_through_an_obstacle() -> None:
     r = homotopy_classes(g, "", (4, 0.5), method="general")
     around = [(4, 0.5), (4, 1), (8, 1), (8, 0.5), (4, 0.5)]
     assert r.classes.contains_path(around)
-    with pytest.raises(HomotopySetError, match=r"segment 1 .*\(4, 2\.5\) to \(8, 2\.5\)"):
+    with pytest.raises(HomotopySetError, match=r"segment 2 .*\(4, 2\.5\) to \(8, 2\.5\)"):
         r.classes.path_class([(4, 0.5), (4, 2.5), (8, 2.5), (8, 0.5), (4, 0.5)])
-    with pytest.raises(HomotopySetError, match="segment 0"):
+    with pytest.raises(HomotopySetError, match="segment 1"):
         r.classes.contains_path([(4, 0.5), (13, 0.5), (4, 0.5)])  # out through the wall
 
 
