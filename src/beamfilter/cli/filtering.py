@@ -402,7 +402,9 @@ def draw_steps(loaded: Loaded, word: str, output: Path, start: Point2 | None) ->
     if run.failed_at is not None:
         states.append([])
         labels.append(f"crossing {run.word[run.failed_at]}: impossible")
-    save_figure(plot_steps(prep.graph.decomposition, states, labels, columns=3), str(output))
+    title = f"{Path(loaded.path).name}: possible regions after each crossing of {word.strip()!r}"
+    save_figure(plot_steps(prep.graph.decomposition, states, labels, columns=3, title=title),
+                str(output))
 
 
 def draw_sample_path(loaded: Loaded, word: str, output: Path, start: Point2 | None) -> None:
@@ -415,12 +417,25 @@ def draw_sample_path(loaded: Loaded, word: str, output: Path, start: Point2 | No
     seq, path = h.sample_path(seed=0, start=start)
     shown = " ".join(seq) if len(seq) <= 12 else " ".join(seq[:12]) + " …"
     ax = plot_environment(prep.graph.decomposition, highlight=[seq[0], seq[-1]], path=path,
-                          title=f"a possible path: {shown}")
+                          title=f"{Path(loaded.path).name}: a possible path for "
+                                f"{word.strip()!r}\nthrough {shown} (first and last region "
+                                "filled)")
     save_figure(ax, str(output))
 
 
 # --------------------------------------------------------------------------------------------
 # make demo
+
+
+def _logged_regions(log: Path) -> list[str | None]:
+    """The true region after each event of a simulated robot's log (its "region" field)."""
+    import json
+
+    out: list[str | None] = []
+    for line in log.read_text(encoding="utf-8").splitlines():
+        if line.strip() and not line.lstrip().startswith("#"):
+            out.append(json.loads(line).get("region"))
+    return out
 
 
 def demo(console: Console, outdir: Path) -> None:
@@ -460,7 +475,11 @@ def demo(console: Console, outdir: Path) -> None:
         labels = ["R0: all regions"] + [f"R{i} = {{{', '.join(s)}}}, crossing {word[i - 1]}"
                                         for i, s in enumerate(states[1:], start=1)]
         target = outdir / f"{name}_steps.png"
-        save_figure(plot_steps(d, states, labels, columns=3), str(target))
+        truth = [None, *_logged_regions(examples / log)]
+        title = (f"{name}.geojson: possible regions after each landmark crossing of the "
+                 "robot's log (true region hatched)")
+        save_figure(plot_steps(d, states, labels, columns=3, truth=truth, title=title),
+                    str(target))
         console.print(f"{name}: {len(word)} landmark crossings, final possible regions "
                       f"{' '.join(fr.final.ids) or '—'} → {target}")
 

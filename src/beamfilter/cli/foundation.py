@@ -78,7 +78,8 @@ def plot(
     env: str = ENV,
     output: Path = typer.Option(..., "-o", "--output", help="Picture file (.png or .svg)."),
     highlight: str = typer.Option("", help="Comma-separated region ids to highlight."),
-    path: Path | None = typer.Option(None, help="JSON file with a polyline [[x, y], ...]."),
+    path: Path | None = typer.Option(None, help="JSON file with a polyline [[x, y], ...] to "
+                                                "draw (start: circle, end: square)."),
     show_graph: bool = typer.Option(False, "--graph", help="Draw the region graph G."),
     word: str | None = typer.Option(None, help="A sensor word (for --steps / --sample-path)."),
     steps: bool = typer.Option(False, "--steps", help="Panels of the possible regions per step."),
@@ -113,13 +114,20 @@ def plot(
         draw_class(loaded, klass, parse_point(basepoint, "--basepoint"), output)
     else:
         polyline = _read_polyline(path) if path is not None else None
+        name = Path(env).name if env != "-" else "standard input"
         if show_graph:
-            ax = plot_graph(loaded.graph)
+            ax = plot_graph(loaded.graph, title=f"{name}: the region graph G")
         else:
             wanted = [h for h in highlight.split(",") if h]
             for h in wanted:
                 loaded.decomposition.index_of(h)
-            ax = plot_environment(loaded.decomposition, highlight=wanted, path=polyline)
+            shown = "regions, obstacles and beams"
+            if wanted:
+                shown += f", {', '.join(wanted)} highlighted"
+            if polyline:
+                shown += ", with a path"
+            ax = plot_environment(loaded.decomposition, highlight=wanted, path=polyline,
+                                  title=f"{name}: {shown}")
         save_figure(ax, str(output))
     stderr.print(f"wrote {output}")
 

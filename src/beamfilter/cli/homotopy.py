@@ -160,7 +160,7 @@ def homotopy(
             klass = FreeWord.parse(check or "")
         answer = result.check(klass)
         if plot is not None and answer == "possible":
-            _draw_representative(loaded, result, [klass], plot)
+            _draw_representative(loaded, result, [klass], plot, text)
         if json:
             doc = result.to_json(JSON_LIMIT)
             doc["check"] = {"class": klass.to_json(), "answer": answer}
@@ -173,7 +173,7 @@ def homotopy(
     limit = list_ if list_ is not None else JSON_LIMIT
     if plot is not None and result.count():
         _draw_representative(loaded, result, list(result.classes.enumerate(max(1, limit or 1))),
-                             plot)
+                             plot, text)
     if json:
         print_json(result.to_json(limit))
         return
@@ -215,30 +215,41 @@ def _print_groups(loaded: Loaded, groups: dict[tuple[str, str], Any], list_: int
                      "undetermined obstacles of each group", highlight=False)
 
 
-def _draw_representative(loaded: Loaded, result: Any, classes: list[Any], output: Path) -> None:
-    from beamfilter.plotting import plot_environment, save_figure
+#: Loops drawn in one picture (each its own colour; more would not read).
+PICTURE_LOOPS = 6
 
-    paths = [result.representative_path(w) for w in classes[:6]]
-    ax = plot_environment(loaded.decomposition, path=paths[0],
-                          title=f"class {classes[0]}" if len(paths) == 1 else
-                          f"{len(paths)} classes: " + ", ".join(str(w) for w in classes[:6]))
-    for p in paths[1:]:
-        ax.plot([q[0] for q in p], [q[1] for q in p], lw=1.0, alpha=0.7, zorder=9)
-    _draw_rays(ax, loaded)
-    save_figure(ax, str(output))
+
+def _draw_representative(loaded: Loaded, result: Any, classes: list[Any], output: Path,
+                         word: str | None = None) -> None:
+    """Representative paths of up to six classes, each with its colour, arrows and legend."""
+    shown = classes[:PICTURE_LOOPS]
+    loops = [(str(w), result.representative_path(w)) for w in shown]
+    what = f"class {shown[0]}" if len(shown) == 1 else f"{len(shown)} possible classes"
+    if word is not None:
+        letters = word.split()
+        what += (f" of the word {word!r}" if len(letters) <= 8
+                 else f" of the {len(letters)}-letter word '{' '.join(letters[:6])} …'")
+    _save_loops(loaded, loops, result.basepoint or x0_of(loops), what, output)
     stderr.print(f"wrote {output}")
 
 
-def _draw_rays(ax: Any, loaded: Loaded) -> None:
-    """The imaginary rays of the homotopy basis (docs/homotopy-basis.md), dashed."""
+def x0_of(loops: list[tuple[str, Any]]) -> Point2:
+    """The start of the first loop (where a result without a basepoint starts)."""
+    return (float(loops[0][1][0][0]), float(loops[0][1][0][1]))
+
+
+def _save_loops(loaded: Loaded, loops: list[tuple[str, Any]], basepoint: Point2, what: str,
+                output: Path) -> None:
+    """The loops on the plan with the imaginary rays of the homotopy basis (docs/homotopy-basis.md)
+    dashed and labelled by their obstacles."""
+    from beamfilter.plotting import plot_loops, save_figure
     from beamfilter.topology.basis import HomotopyBasis
 
     basis = HomotopyBasis.of(loaded.graph)
-    top = ax.get_ylim()[1]
-    for g in basis.generators:
-        x, y = basis.anchors[g]
-        ax.plot([x, x], [y, top], ls="--", lw=0.8, color="#777777", zorder=2)
-        ax.annotate(g, (x, y), fontsize=7, color="#444444", ha="left", va="bottom", zorder=8)
+    name = Path(loaded.path).name if loaded.path != "-" else "standard input"
+    ax = plot_loops(loaded.decomposition, loops, anchors=basis.anchors, basepoint=basepoint,
+                    title=f"{name}: {what}, at the basepoint ({basepoint[0]:g}, {basepoint[1]:g})")
+    save_figure(ax, str(output))
 
 
 @handles_errors
@@ -300,15 +311,12 @@ def draw_class(loaded: Loaded, klass: str, basepoint: Point2, output: Path) -> N
     The loop is built from the class alone (no sensor word): see
     :func:`beamfilter.topology.homotopy.class_loop`. The imaginary rays are drawn dashed.
     """
-    from beamfilter.plotting import plot_environment, save_figure
     from beamfilter.topology.freegroup import FreeWord
     from beamfilter.topology.homotopy import class_loop
 
     w = FreeWord.parse(klass)
     loop = class_loop(loaded.graph, w, basepoint)
-    ax = plot_environment(loaded.decomposition, path=loop, title=f"a loop of class {w}")
-    _draw_rays(ax, loaded)
-    save_figure(ax, str(output))
+    _save_loops(loaded, [(str(w), loop)], basepoint, f"a loop of class {w}", output)
 
 
 def demo(console: Console, outdir: Path) -> None:
@@ -333,7 +341,7 @@ def demo(console: Console, outdir: Path) -> None:
                   f"automaton; shortest: {r.classes.shortest()}")
     out = outdir / "homotopy_ambiguous.png"
     classes = list(r.classes.enumerate(4))[1:4]
-    _draw_representative(amb, r, classes, out)
+    _draw_representative(amb, r, classes, out, word)
     ins = load(str(examples / "insufficient.geojson"))
     r = homotopy_classes(ins.graph, "b' b", (1, 4))
     console.print(f"insufficient.geojson, word b' b from (1, 4): sufficient={r.sufficient}, "
