@@ -36,8 +36,9 @@ def foundation(console: Console, outdir: Path) -> None:
     console.print(f"simulated body, sensor word:  [bold]{format_word(sim.word)}[/]")
     console.print(f"true region sequence:         {' '.join(sim.regions)}")
     picture = outdir / "fig1.png"
-    save_figure(plot_environment(d, path=sim.path, highlight=[sim.regions[-1]],
-                                 title="fig1: simulated path, final region highlighted"),
+    save_figure(plot_environment(d, path=sim.path, truth=[sim.regions[-1]],
+                                 title=f"fig1.geojson: a simulated body's path, word "
+                                       f"{format_word(sim.word)}; its final region hatched"),
                 str(picture))
     console.print(f"picture: {picture}")
 

@@ -235,7 +235,9 @@ def reduce_cmd(
         text = verilog_text(r.filter, module, _byte_map(labels))
     else:
         assert output is not None
-        draw_filter(r.filter, output, title=f"{question} — {r.states_after} states")
+        draw_filter(r.filter, output,
+                    title=f"{Path(env).name}: the question {question!r} for {bodies} bodies, "
+                          f"reduced to {r.states_after} states")
         text = None
     if output is None:
         stdout.out(text or "", end="")
@@ -327,6 +329,14 @@ def draw_filter(f: QuestionFilter, path: Path, *, title: str | None = None) -> N
     nx.draw_networkx_edge_labels(g, pos, edge_labels=edge_labels, ax=ax, font_size=7,
                                  connectionstyle="arc3,rad=0.15")
     ax.set_title(title or f"{f.n_states} states (initial highlighted)")
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    ax.legend(handles=[
+        Patch(facecolor="#f4a259", edgecolor="#2d6a4f", label="initial state"),
+        Patch(facecolor="#eef3f8", edgecolor="#2d6a4f", label="state: number, output below"),
+        Line2D([], [], color="#2d6a4f", marker=">", label="transition, labelled by observations"),
+    ], loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, fontsize=8, frameon=False)
     ax.axis("off")
     fig.savefig(str(path), dpi=130, bbox_inches="tight")
     plt.close(fig)
@@ -365,7 +375,8 @@ def demo(console: Console, outdir: Path) -> None:
                   f"{sum(o == frozenset({True}) for o in outputs)} of {len(outputs)} steps, "
                   f"{'matching' if agree else 'NOT matching'} the truth at every step")
     picture = outdir / "fig11_together_filter.png"
-    draw_filter(r.filter, picture, title="Fig. 11(b): are the two bodies together?")
+    draw_filter(r.filter, picture,
+                title="fig11.geojson (Fig. 11(b)): are the two bodies together?")
     console.print(f"picture: {picture}")
     text = verilog_text(r.filter, "fig11_together")
     verilog = outdir / "fig11_together.v"

@@ -35,9 +35,9 @@ def font_size(ax: Any, n_labels: int) -> float:
     pos = ax.get_position()
     width_in = pos.width * fig.get_figwidth()
     height_in = pos.height * fig.get_figheight()
-    by_size = 1.7 * math.sqrt(width_in * height_in)
+    by_size = 2.1 * math.sqrt(width_in * height_in)
     by_crowd = 60.0 / math.sqrt(max(n_labels, 1))
-    return float(min(10.0, max(5.5, min(by_size, by_crowd + 2.0))))
+    return float(min(10.0, max(6.0, min(by_size, by_crowd + 2.0))))
 
 
 class LabelPlacer:
