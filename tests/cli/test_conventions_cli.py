@@ -82,3 +82,37 @@ def test_bodies_and_reduce_tables_have_a_legend() -> None:
     assert red.exit_code == 0 and "(+3) [4]" in red.stdout
     assert "(+K) = K more merged" in red.stdout and "[N] = N information states" in red.stdout
     assert "· = the observation is impossible" in red.stdout
+
+
+def test_human_output_counts_from_1_and_json_from_0() -> None:
+    """fig3b: `e` is a beam inside r1 (a self-loop), `a` leads from r1 up into r2 and cannot be
+    crossed the same way again, so the third observation of "e a a" from r1 is impossible."""
+    import json
+
+    fig3b = str(EXAMPLES / "fig3b.geojson")
+    word = "e a a"
+    filt = run("filter", fig3b, word, "--initial", "r1")
+    assert filt.exit_code == 3
+    assert "observation 3 (a) is impossible" in filt.stderr
+    rows = [line.replace("│", " ").split() for line in filt.stdout.splitlines()]
+    assert ["start", "—", "1", "r1"] in rows and ["3", "a", "0", "impossible"] in rows
+    doc = json.loads(run("filter", fig3b, word, "--initial", "r1", "--json").stdout)
+    assert doc["failed_at"] == 2  # the 0-based index of that observation
+    for cmd in (["homotopy", fig3b, word, "--basepoint", "0.5,0.3", "--count"],
+                ["winding", fig3b, word, "--basepoint", "0.5,0.3"],
+                ["bodies", fig3b, word, "--bodies", "1", "--initial", "r1"],
+                ["sequences", fig3b, word, "--initial", "r1", "--count"]):
+        res = run(*cmd)
+        assert res.exit_code == 3, cmd
+        assert "observation 3 (a)" in " ".join(res.stderr.split()), (cmd, res.stderr)
+    bodies = json.loads(run("bodies", fig3b, word, "--bodies", "1", "--initial", "r1",
+                            "--json").stdout)
+    assert bodies["failed_at"] == 2
+    check = run("sequences", fig3b, word, "--check", "r1,r1,r2,r2")
+    assert check.exit_code == 3
+    assert check.stdout.startswith("impossible: step 3: observation 3 (a) cannot take r2 to r2")
+    first = json.loads(run("sequences", fig3b, word, "--check", "r1,r1,r2,r2", "--json").stdout)
+    assert first["first_break"] == 3  # the 0-based index into the sequence
+    smooth = run("sequences", fig3b, "e a", "--initial", "r1", "--smooth")
+    assert [r[0] for r in (line.replace("│", " ").split() for line in smooth.stdout.splitlines())
+            if r and r[0] in ("start", "1", "2")] == ["start", "1", "2"]
