@@ -50,7 +50,8 @@ LOG = typer.Option(None, "--log", help="Read the word from an event log (JSON Li
                                        "word text; '-' for standard input).")
 LOG_FORMAT = typer.Option("auto", "--format", help="Log format: auto, jsonl, csv or word.")
 INITIAL = typer.Option(None, "--initial", help="Possible start regions, e.g. r1,r2.")
-START = typer.Option(None, "--start", help="Start point X,Y (the body starts in its region).")
+START = typer.Option(None, "--start", metavar="X,Y",
+                     help="Start point X,Y (the body starts in its region).")
 BOUNCE = typer.Option(False, "--bounce", help="Bounce tolerance: an observation may also mean "
                                               "the body backed out of the beam.")
 JSON = typer.Option(False, "--json", help="Print one JSON document.")

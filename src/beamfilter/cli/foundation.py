@@ -85,8 +85,9 @@ def plot(
     steps: bool = typer.Option(False, "--steps", help="Panels of the possible regions per step."),
     sample_path: bool = typer.Option(False, "--sample-path",
                                      help="Draw one concrete path spelling --word."),
-    start: str | None = typer.Option(None, help="Start point X,Y for --word."),
-    basepoint: str | None = typer.Option(None, help="Basepoint X,Y for --class."),
+    start: str | None = typer.Option(None, metavar="X,Y", help="Start point X,Y for --word."),
+    basepoint: str | None = typer.Option(None, metavar="X,Y",
+                                         help="Basepoint X,Y for --class."),
     klass: str | None = typer.Option(None, "--class",
                                      help="Draw a representative loop of this homotopy class."),
 ) -> None:
@@ -169,7 +170,8 @@ def simulate_cmd(
     env: str = ENV,
     steps: int = typer.Option(20, min=0, help="Number of polyline segments."),
     seed: int | None = typer.Option(None, help="Random seed (reproducible paths)."),
-    start: str | None = typer.Option(None, help="Start point X,Y (default: random)."),
+    start: str | None = typer.Option(None, metavar="X,Y",
+                                     help="Start point X,Y (default: random)."),
     closed: bool = typer.Option(False, help="Return to the start (a loop path)."),
     json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:

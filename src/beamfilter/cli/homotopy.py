@@ -109,10 +109,11 @@ def homotopy(
     env: str = ENV,
     word: str = WORD,
     basepoint: str | None = typer.Option(
-        None, help="Start (and end) point X,Y of the loop; without it, classes are grouped "
-                   "by start and end region."),
-    end: str | None = typer.Option(None, help="End point X,Y of an open path (closed by the "
-                                              "straight segment back to the basepoint)."),
+        None, metavar="X,Y", help="Start (and end) point X,Y of the loop; without it, classes "
+                                  "are grouped by start and end region."),
+    end: str | None = typer.Option(None, metavar="X,Y",
+                                   help="End point X,Y of an open path (closed by the "
+                                        "straight segment back to the basepoint)."),
     method: str = typer.Option("auto", help=METHOD_HELP),
     count: bool = typer.Option(False, "--count", help="Print the number of classes."),
     check: str | None = typer.Option(None, help="Is this class possible? (\"o1 o2^-1\", \"1\")"),
@@ -256,8 +257,9 @@ def _save_loops(loaded: Loaded, loops: list[tuple[str, Any]], basepoint: Point2,
 def winding(
     env: str = ENV,
     word: str = WORD,
-    basepoint: str = typer.Option(..., help="Start (and end) point X,Y of the loop."),
-    end: str | None = typer.Option(None, help="End point X,Y of an open path."),
+    basepoint: str = typer.Option(..., metavar="X,Y", help="Start (and end) point X,Y of the "
+                                                         "loop."),
+    end: str | None = typer.Option(None, metavar="X,Y", help="End point X,Y of an open path."),
     order: int = typer.Option(1, min=1, help="Also the Magnus invariants up to this degree "
                                              "(2: order-2 winding numbers c_ij)."),
     method: str = typer.Option("auto", help=METHOD_HELP),
