@@ -82,7 +82,10 @@ def assert_reads(fig: Any, axes: list[Any], d: Any) -> None:
                     f"labels {texts[i].get_text()!r} and {texts[j].get_text()!r} overlap")
         beams = _beam_lines(ax, d)
         arrows = _arrow_shapes(ax)
+        e = ax.get_window_extent(renderer)
+        frame = box(e.x0, e.y0, e.x1, e.y1)
         for t, b in zip(texts, boxes, strict=True):
+            assert frame.contains(b), f"label {t.get_text()!r} lies outside the picture"
             for label, line in beams:
                 assert not b.intersects(line), f"label {t.get_text()!r} lies on beam {label!r}"
             for a in arrows:

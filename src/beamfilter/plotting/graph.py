@@ -22,6 +22,7 @@ from beamfilter.plotting.labels import (
     line_candidates,
     place_labels,
     region_candidates,
+    visible_part,
 )
 from beamfilter.plotting.plan import (
     REGION_TEXT,
@@ -91,9 +92,10 @@ def plot_graph(g: RegionGraph, *, ax: Any = None, title: str | None = None) -> A
         # region ids first: they must stay by their node
         for r in sorted(d.regions, key=lambda r: r.area if r.bounded else float("inf")):
             w, h = placer.size(r.id, fontsize=fs, fontweight="bold")
+            poly = visible_part(r.polygon, placer.view)
             cands = _around(r.sample, w, h) + region_candidates(
-                r.polygon, r.sample, max(min(w, h) / 2, plan.size / 200))
-            placer.place(r.id, cands, within=r.polygon, leader_to=r.sample, fontsize=fs,
+                poly, r.sample, max(min(w, h) / 2, plan.size / 200))
+            placer.place(r.id, cands, within=poly, leader_to=r.sample, fontsize=fs,
                          color=REGION_TEXT, zorder=14, fontweight="bold")
         place_plan_labels(plan, placer, fs, region_labels=False)
         for e, line, iv_mid in zip(g.edges, lines, _midpoints(g), strict=True):

@@ -23,7 +23,7 @@ from shapely.geometry.base import BaseGeometry
 from beamfilter.environment import Point2
 
 __all__ = ["LabelPlacer", "font_size", "line_candidates", "patch_shapes", "place_labels",
-           "region_candidates", "text_boxes_overlap"]
+           "region_candidates", "text_boxes_overlap", "visible_part"]
 
 #: Space kept around a label's text, in pixels.
 PAD_PX = 1.5
@@ -54,6 +54,9 @@ class LabelPlacer:
         inv = ax.transData.inverted()
         (x0, y0), (x1, y1) = inv.transform([(0.0, 0.0), (1.0, 1.0)])
         self.per_px = (abs(x1 - x0), abs(y1 - y0))
+        (vx0, vx1), (vy0, vy1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+        #: The visible part of the axes: a label must lie inside it.
+        self.view = shapely.box(vx0, vy0, vx1, vy1)
         self.hard: list[BaseGeometry] = []
         self.soft: list[BaseGeometry] = []
         self.texts: list[Any] = []
@@ -101,7 +104,7 @@ class LabelPlacer:
         best: tuple[float, Point2, Polygon] | None = None
         for rank, c in enumerate(candidates):
             b = self.box(c, size)
-            cost = 0.0
+            cost = 0.0 if self.view.contains(b) else 1000.0
             if len(hard):
                 cost += 100.0 * float(np.count_nonzero(shapely.intersects(b, hard)))
             outside = within is not None and not within.contains(b)
@@ -117,6 +120,8 @@ class LabelPlacer:
         if best is None:
             raise ValueError(f"no candidate position for label {text!r}")
         cost, c, b = best
+        if cost >= 1000.0:
+            raise ValueError(f"no place inside the picture for label {text!r}")
         if cost >= 100.0:
             self.collisions += 1
         artist = self.ax.text(c[0], c[1], text, ha="center", va="center", **kw)
@@ -145,6 +150,14 @@ def place_labels(ax: Any, fontsize: float, block: Callable[[LabelPlacer], None],
             artist.remove()
         fontsize = max(5.0, fontsize * 0.88)
     raise AssertionError("unreachable")
+
+
+def visible_part(polygon: Polygon, view: Polygon) -> Polygon:
+    """The largest piece of ``polygon`` inside ``view`` (an unbounded plan's regions reach far
+    beyond the picture); ``polygon`` itself when nothing of it shows."""
+    part = polygon.intersection(view)
+    pieces = [g for g in getattr(part, "geoms", [part]) if g.geom_type == "Polygon"]
+    return max(pieces, key=lambda g: g.area) if pieces else polygon
 
 
 def region_candidates(polygon: Polygon, preferred: Point2, step: float,

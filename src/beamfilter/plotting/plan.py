@@ -21,6 +21,7 @@ from beamfilter.plotting.labels import (
     line_candidates,
     place_labels,
     region_candidates,
+    visible_part,
 )
 
 if TYPE_CHECKING:
@@ -64,9 +65,13 @@ def _view(d: Decomposition) -> tuple[float, float, float, float]:
     for r in d.regions:
         xs.append(r.sample[0])
         ys.append(r.sample[1])
+    # the middle of every interval: the edges of G cross there (sample paths), so it must show
+    for iv in d.intervals:
+        xs.append(iv.midpoint[0])
+        ys.append(iv.midpoint[1])
     if not xs:
         return (-1, -1, 1, 1)
-    pad = 0.3 * max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
+    pad = 0.12 * max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
     return (min(xs) - pad, min(ys) - pad, max(xs) + pad, max(ys) + pad)
 
 
@@ -196,15 +201,27 @@ def place_plan_labels(plan: Plan, placer: LabelPlacer, fontsize: float, *,
         for r in sorted(d.regions, key=lambda r: r.area if r.bounded else math.inf):
             w, h = placer.size(r.id, fontsize=fontsize)
             step = max(min(w, h) / 2, plan.size / 200)
-            poly = r.polygon
+            poly = visible_part(r.polygon, placer.view)
             cands = region_candidates(poly, r.sample, step)
             placer.place(r.id, cands, within=poly, leader_to=cands[0], fontsize=fontsize,
                          color=REGION_TEXT, zorder=8)
     for b in d.environment.beams:
-        segs = plan.beam_segments[b.id]
+        segs = _visible(plan.beam_segments[b.id], placer.view) or plan.beam_segments[b.id]
         size = placer.size(b.label, fontsize=fontsize, fontweight="bold")
         cands = line_candidates(segs, size, gap=plan.size / 300)
         placer.place(b.label, cands, fontsize=fontsize, color=BEAM, fontweight="bold", zorder=7)
+
+
+def _visible(segments: Sequence[tuple[Point2, Point2]], view: Any
+             ) -> list[tuple[Point2, Point2]]:
+    """The parts of ``segments`` inside ``view`` (a ray's far end lies outside the picture)."""
+    out: list[tuple[Point2, Point2]] = []
+    for s in segments:
+        part = LineString(s).intersection(view)
+        if part.geom_type == "LineString" and part.length > 0:
+            (x0, y0), (x1, y1) = part.coords[0], part.coords[-1]
+            out.append(((x0, y0), (x1, y1)))
+    return out
 
 
 def draw_path(ax: Any, path: Sequence[Point2], legend: list[Any], *, color: str = PATH,
