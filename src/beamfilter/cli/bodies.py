@@ -153,7 +153,9 @@ def state_legend(labelled: bool, *, answers: bool = False) -> str:
 
 
 REDUCTION_LEGEND = (
-    "legend: stands for = an information state merged into this state; (+K) = K more merged "
+    "legend: state = its number in the JSON, DOT and Verilog outputs (names, not counts: 0 is "
+    "the first);\n"
+    "        stands for = an information state merged into this state; (+K) = K more merged "
     "with it;\n"
     "        [N] = N information states in all; output = the answers the state allows;\n"
     "        a column per observation = the next state, · = the observation is impossible there;\n"
