@@ -66,8 +66,8 @@ def regions(env: str = ENV, json: bool = typer.Option(False, "--json", help="Pri
 
 
 @handles_errors
-def locate(env: str = ENV, x: float = typer.Argument(..., help="x coordinate"),
-           y: float = typer.Argument(..., help="y coordinate")) -> None:
+def locate(env: str = ENV, x: float = typer.Argument(..., metavar="X", help="x coordinate"),
+           y: float = typer.Argument(..., metavar="Y", help="y coordinate")) -> None:
     """Print the id of the region containing the point (X, Y)."""
     loaded = load(env)
     stdout.print(loaded.decomposition.locate(x, y).id)
@@ -78,14 +78,16 @@ def plot(
     env: str = ENV,
     output: Path = typer.Option(..., "-o", "--output", help="Picture file (.png or .svg)."),
     highlight: str = typer.Option("", help="Comma-separated region ids to highlight."),
-    path: Path | None = typer.Option(None, help="JSON file with a polyline [[x, y], ...]."),
+    path: Path | None = typer.Option(None, help="JSON file with a polyline [[x, y], ...] to "
+                                                "draw (start: circle, end: square)."),
     show_graph: bool = typer.Option(False, "--graph", help="Draw the region graph G."),
     word: str | None = typer.Option(None, help="A sensor word (for --steps / --sample-path)."),
     steps: bool = typer.Option(False, "--steps", help="Panels of the possible regions per step."),
     sample_path: bool = typer.Option(False, "--sample-path",
                                      help="Draw one concrete path spelling --word."),
-    start: str | None = typer.Option(None, help="Start point X,Y for --word."),
-    basepoint: str | None = typer.Option(None, help="Basepoint X,Y for --class."),
+    start: str | None = typer.Option(None, metavar="X,Y", help="Start point X,Y for --word."),
+    basepoint: str | None = typer.Option(None, metavar="X,Y",
+                                         help="Basepoint X,Y for --class."),
     klass: str | None = typer.Option(None, "--class",
                                      help="Draw a representative loop of this homotopy class."),
 ) -> None:
@@ -113,13 +115,20 @@ def plot(
         draw_class(loaded, klass, parse_point(basepoint, "--basepoint"), output)
     else:
         polyline = _read_polyline(path) if path is not None else None
+        name = Path(env).name if env != "-" else "standard input"
         if show_graph:
-            ax = plot_graph(loaded.graph)
+            ax = plot_graph(loaded.graph, title=f"{name}: the region graph G")
         else:
             wanted = [h for h in highlight.split(",") if h]
             for h in wanted:
                 loaded.decomposition.index_of(h)
-            ax = plot_environment(loaded.decomposition, highlight=wanted, path=polyline)
+            shown = "regions, obstacles and beams"
+            if wanted:
+                shown += f", {', '.join(wanted)} highlighted"
+            if polyline:
+                shown += ", with a path"
+            ax = plot_environment(loaded.decomposition, highlight=wanted, path=polyline,
+                                  title=f"{name}: {shown}")
         save_figure(ax, str(output))
     stderr.print(f"wrote {output}")
 
@@ -138,7 +147,7 @@ def _read_polyline(path: Path) -> list[tuple[float, float]]:
     for k, pt in enumerate(data):
         if (not isinstance(pt, list) or len(pt) != 2
                 or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in pt)):
-            fail(f"{path}: point {k} must be [x, y], got {pt!r}")
+            fail(f"{path}: point {k + 1} must be [x, y], got {pt!r}")
         out.append((float(pt[0]), float(pt[1])))
     return out
 
@@ -161,7 +170,8 @@ def simulate_cmd(
     env: str = ENV,
     steps: int = typer.Option(20, min=0, help="Number of polyline segments."),
     seed: int | None = typer.Option(None, help="Random seed (reproducible paths)."),
-    start: str | None = typer.Option(None, help="Start point X,Y (default: random)."),
+    start: str | None = typer.Option(None, metavar="X,Y",
+                                     help="Start point X,Y (default: random)."),
     closed: bool = typer.Option(False, help="Return to the start (a loop path)."),
     json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
