@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from beamfilter.cli.common import Loaded, load
+from beamfilter.io.sources import Source
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 MOSQUITTO = shutil.which("mosquitto") or (
@@ -96,3 +97,18 @@ def example(name: str) -> Loaded:
     if name not in _CACHE:
         _CACHE[name] = load(str(EXAMPLES / f"{name}.geojson"))
     return _CACHE[name]
+
+
+class Batches(Source):
+    """Hands out prepared batches, one per poll (a stand-in for a reordering network)."""
+
+    name = "batches"
+
+    def __init__(self, batches: list[list]) -> None:
+        self.batches = list(batches)
+
+    def poll(self, timeout: float) -> list:
+        if not self.batches:
+            self.finished = True
+            return []
+        return self.batches.pop(0)

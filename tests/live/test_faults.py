@@ -115,7 +115,9 @@ def test_kill_9_mid_stream_following_a_file(tmp_path: Path) -> None:
     second = _watch_process(f"file:{log}?follow=1", state, idle=1.5)
     assert second.wait(timeout=60) == 0, second.stderr.read().decode()
     s = _check_final(state, word, regions[-1])
-    assert s["duplicates"] >= killed_at  # the second watcher read the whole file again
+    # the second watcher went on from the offset stored with the last logged batch: it read
+    # no line twice (the offset is committed with the events it covers, kill -9 or not)
+    assert s["duplicates"] == 0
 
 
 @pytest.mark.services

@@ -109,8 +109,10 @@ def test_the_cli_never_prints_the_password(tls_broker: TlsBroker, tmp_path: Path
         "watch", str(Path(__file__).resolve().parents[2] / "examples" / "fig3b.geojson"),
         "--source", tls_broker.url("not-the-password"), "--state", str(tmp_path / "s.sqlite"),
         "--until-idle", "0.5", "--no-view"])
-    assert res.exit_code == 0, res.stderr
+    # a run that never got in is an error (issue 16), and says why without the password
+    assert res.exit_code == 1, res.stderr
     assert "not connected to the broker yet" in res.stderr and "refused" in res.stderr
+    assert "never connected" in res.stderr
     assert "not-the-password" not in res.stderr + res.stdout
 
 

@@ -62,10 +62,12 @@ def test_a_renamed_log_is_finished_and_the_new_one_read_from_its_start(tmp_path:
     watcher.store.close()
     src.close()
 
-    # a restart reads the current log again: every line of it is logged already
+    # a restart goes on in the current log from the offset stored with its last lines: it
+    # reads none of them again
     again = Watcher(loaded.graph, FileSource(log, follow=True), Store(state))
     _drain(again, len(word) + 1, timeout=0.5)
-    assert again.events == len(word) and again.duplicates == len(word) - 60
+    assert again.events == len(word) and again.duplicates == 0
+    assert again.source.resumed_at == log.stat().st_size
     assert again.snapshot()["possible"] == list(expected.ids)
     again.store.close()
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from live_helpers import example
+from live_helpers import Batches, example
 
 from beamfilter.environment import Beam, Environment
 from beamfilter.filters.region_filter import RegionFilter
@@ -200,19 +200,7 @@ def test_format_count() -> None:
     assert format_count(123 * 10**40).startswith("≈1.23e42")
 
 
-class _Batches(Source):
-    """Hands out prepared batches, one per poll (a stand-in for a reordering network)."""
-
-    name = "batches"
-
-    def __init__(self, batches: list[list]) -> None:
-        self.batches = list(batches)
-
-    def poll(self, timeout: float) -> list:
-        if not self.batches:
-            self.finished = True
-            return []
-        return self.batches.pop(0)
+_Batches = Batches
 
 
 @settings(max_examples=25)

@@ -93,8 +93,16 @@ def watch(
     reorder: float | None = typer.Option(None, "--reorder", min=0,
                                          help="Seconds an event may wait for earlier seqs "
                                               "(default 2 for MQTT, else 0)."),
+    append: bool = typer.Option(False, "--append",
+                                help="Add this source's events to a state file that watched "
+                                     "another source."),
 ) -> None:
-    """Watch a live source: filter every event, persist it, show the state as it changes."""
+    """Watch a live source: filter every event, persist it, show the state as it changes.
+
+    With --until-idle S the run ends after S seconds in which nothing arrived, whatever the
+    source is doing (at the end of a file, while a broker is down); the dashboard stays up until
+    then, or until Ctrl-C. See docs/live.md.
+    """
     from beamfilter.io.sources import open_source, source_kind
     from beamfilter.live.server import Dashboard, check_access, parse_bind
     from beamfilter.live.store import Store
@@ -118,10 +126,22 @@ def watch(
         if spec.client_id is None:
             # the same state file resumes the same broker session (messages queued meanwhile)
             options["client_id"] = session_client_id(str(state.resolve()), spec.topic)
-    store = Store(state, synchronous="FULL" if durable else "NORMAL")
     src = open_source(source, alphabet=loaded.alphabet, charmap=charmap,
                       follow=True if follow else None,
                       format=None if log_format == "auto" else log_format, **options)
+    try:
+        store = Store(state, synchronous="FULL" if durable else "NORMAL")
+    except BaseException:
+        src.close()
+        raise
+    try:
+        store.verify()  # a damaged page is found now, not when a batch needs it
+    except BaseException:
+        store.close()
+        src.close()
+        raise
+    if src.status is not None and src.status.startswith("waiting for"):
+        stderr.print(f"{src.name}: {src.status} (following it)")
     if debounce > 0 and not src.timed_arrivals:
         stderr.print(f"warning: {source}: --debounce only looks at the events' own 't' here; "
                      "events without 't' are not debounced (lines of a file arrive together)")
@@ -139,11 +159,13 @@ def watch(
         stderr.print(f"warning: {src.name}: not connected to the broker yet ({why}); "
                      "retrying while it watches")
     try:
-        watcher = Watcher(loaded.graph, src, store, settings=settings,
-                          debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
-                          count=not no_count,
-                          reorder=reorder if reorder is not None else
-                          (2.0 if kind == "mqtt" else 0.0), answers=answers)
+        with _state_errors(state):
+            watcher = Watcher(loaded.graph, src, store, settings=settings,
+                              debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
+                              count=not no_count,
+                              reorder=reorder if reorder is not None else
+                              (2.0 if kind == "mqtt" else 0.0), answers=answers,
+                              append=append)
         if watcher.replayed:
             stderr.print(f"resumed {state}: re-applied {watcher.replayed} logged event(s) "
                          "after the last checkpoint")
@@ -159,23 +181,56 @@ def watch(
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, stop)
         live = view and stdout.is_terminal and not json
+        if dashboard is not None and until_idle is None and not src.finished:
+            stderr.print("the dashboard stays up until Ctrl-C")
         try:
-            run_with_view(watcher, stdout, until_idle=until_idle, live=live)
+            with _state_errors(state):
+                run_with_view(watcher, stdout, until_idle=until_idle, live=live)
+                if dashboard is not None and until_idle is None:
+                    # a finite source is done, but its dashboard is what the user looks at
+                    watcher.stopping.wait()
         except KeyboardInterrupt:
             stderr.print("interrupted; state saved")
-        watcher.checkpoint()
-        # the same document as `beamfilter state --json` (exact counts at any size)
-        result = offline_state(loaded.graph, store)
+        with _state_errors(state):
+            watcher.checkpoint()
+            # the same document as `beamfilter state --json` (exact counts at any size)
+            result = offline_state(loaded.graph, store)
+        never = kind == "mqtt" and getattr(src, "connects", 1) == 0
     finally:
         if dashboard is not None:
             dashboard.stop()
         with contextlib.suppress(Exception):
             src.close()
         store.close()
+    if never:
+        why = getattr(src, "last_error", None) or "no answer"
+        raise BeamfilterError(f"{src.name}: never connected to the broker ({why}); nothing was "
+                              "watched")
     if json:
         print_json(result)
     elif not (view and stdout.is_terminal):
         _print_state(result)
+
+
+@contextlib.contextmanager
+def _state_errors(path: Path | None) -> Any:
+    """SQLite errors met while the state file is used (a damaged page) as one clear line."""
+    import sqlite3
+
+    from beamfilter.live.store import damaged
+
+    try:
+        yield
+    except sqlite3.DatabaseError as exc:
+        raise damaged(path, exc) from exc
+
+
+def _consistent_text(s: dict[str, Any]) -> str:
+    gaps = len(s.get("gaps") or ())
+    tail = f", with {gaps} gap{'s' if gaps != 1 else ''}" if gaps else ""
+    if s["consistent"]:
+        return "yes" + tail
+    return f"no ({s.get('impossible', '?')} impossible event(s){tail})"
 
 
 def _print_state(s: dict[str, Any]) -> None:
@@ -190,37 +245,130 @@ def _print_state(s: dict[str, Any]) -> None:
         table.add_row("duplicates ignored", str(s["duplicates"]))
     table.add_row("possible regions", " ".join(s["possible"]) or "—")
     table.add_row("possible sequences", format_count(s.get("sequences")))
-    table.add_row("consistent", "yes" if s["consistent"] else
-                  f"no ({s.get('impossible', '?')} impossible event(s))")
+    table.add_row("consistent", _consistent_text(s))
+    if s.get("quarantined"):
+        table.add_row("quarantined", f"{s['quarantined']} event(s) (beamfilter state FILE "
+                      "--quarantine)")
     stdout.print(table)
+    for g in (s.get("gaps") or [])[-10:]:
+        stdout.print(f"gap: {g['source']}: seq {g['first']} .. {g['last']} missing",
+                     markup=False, highlight=False)
 
 
 @handles_errors
 def state_cmd(
     file: Path = typer.Argument(..., help="A state file written by beamfilter watch."),
     json: bool = typer.Option(False, "--json", help="Print JSON."),
+    check: bool = typer.Option(False, "--check",
+                               help="Check the file: SQLite's integrity check and the store's "
+                                    "own invariants (exit 1 when a check fails)."),
+    salvage: Path | None = typer.Option(None, "--salvage",
+                                        help="Copy the readable events of a damaged file into "
+                                             "this new state file."),
+    quarantine: bool = typer.Option(False, "--quarantine",
+                                    help="List the events held in quarantine."),
+    clear_quarantine: bool = typer.Option(False, "--clear-quarantine",
+                                          help="Drop the events held in quarantine."),
 ) -> None:
     """Print the persisted state of a watch run (checkpoint plus the events logged after it)."""
-    from beamfilter.geometry.decomposition import decompose
-    from beamfilter.graph.region_graph import region_graph
-    from beamfilter.io.geojson import load_environment
     from beamfilter.live.store import Store
-    from beamfilter.live.watcher import offline_state
 
+    if sum((check, salvage is not None, quarantine, clear_quarantine)) > 1:
+        raise typer.BadParameter("give one of --check, --salvage, --quarantine, "
+                                 "--clear-quarantine")
+    if check:
+        _check(file, json)
+        return
+    if salvage is not None:
+        from beamfilter.live.repair import salvage as run_salvage
+
+        got = run_salvage(file, salvage)
+        stderr.print(f"salvaged {got['events']} event(s), {got['rejected']} rejected input(s), "
+                     f"{got['gaps']} gap(s) and {got['quarantined']} quarantined event(s) into "
+                     f"{salvage}" + (f"; {got['unreadable_event_ids']} event id(s) could not be "
+                                     "read" if got["unreadable_event_ids"] else ""))
+        if json:
+            print_json(got)
+        return
+    if clear_quarantine:
+        with _state_errors(file):
+            store = Store(file)
+            try:
+                n = store.clear_quarantine()
+            finally:
+                store.close()
+        stderr.print(f"dropped {n} quarantined event(s) from {file}")
+        return
     store = Store(file, readonly=True)
     try:
-        # the parsed object: text that does not look like JSON must not be opened as a path
-        env = load_environment(store.environment_data())
-        result = offline_state(region_graph(decompose(env)), store)
+        store.verify()
+        with _state_errors(file):
+            if quarantine:
+                held = store.quarantine()
+            else:
+                result = offline_state_of(store)
     finally:
         store.close()
+    if quarantine:
+        if json:
+            print_json({"quarantine": held})
+            return
+        for q in held:
+            stdout.print(f"{q['source']} seq {q['seq']} ({q['observation']}, {q['position']}): "
+                         f"{q['reason']}", markup=False, highlight=False)
+        if not held:
+            stdout.print("nothing in quarantine")
+        return
     if json:
         print_json(result)
     else:
         _print_state(result)
         if result["rejected_by_reason"]:
             stdout.print("rejected: " + ", ".join(f"{k} {v}" for k, v in
-                                                  result["rejected_by_reason"].items()))
+                                                  result["rejected_by_reason"].items()),
+                         markup=False, highlight=False)
+
+
+def offline_state_of(store: Any) -> dict[str, Any]:
+    """``offline_state`` of a store, with the environment it holds."""
+    from beamfilter.geometry.decomposition import decompose
+    from beamfilter.graph.region_graph import region_graph
+    from beamfilter.io.geojson import load_environment
+    from beamfilter.live.watcher import offline_state
+
+    # the parsed object: text that does not look like JSON must not be opened as a path
+    env = load_environment(store.environment_data())
+    return offline_state(region_graph(decompose(env)), store)
+
+
+def _check(file: Path, json: bool) -> None:
+    from beamfilter.live.repair import check
+
+    def replay(store: Any) -> dict[str, Any]:
+        from beamfilter.geometry.decomposition import decompose
+        from beamfilter.graph.region_graph import region_graph
+        from beamfilter.io.geojson import load_environment
+        from beamfilter.live.watcher import offline_state
+
+        graph = region_graph(decompose(load_environment(store.environment_data())))
+        a = offline_state(graph, store)
+        b = offline_state(graph, store, from_start=True)
+        return {"from_checkpoint": (a["possible"], a["impossible"]),
+                "from_start": (b["possible"], b["impossible"])}
+
+    result = check(file, replay)
+    if json:
+        print_json(result)
+    else:
+        for line in result["checked"]:
+            stdout.print(f"checked: {line}", markup=False, highlight=False)
+        for line in result["problems"]:
+            stdout.print(f"problem: {line}", markup=False, highlight=False)
+        stdout.print(f"{file}: " + ("ok" if result["ok"] else
+                                    f"{len(result['problems'])} problem(s)"),
+                     markup=False, highlight=False)
+    if not result["ok"]:
+        raise typer.Exit(1)
 
 
 @handles_errors
@@ -250,6 +398,12 @@ def emulate(
     from beamfilter.live.emulator import emulate as run_emulator
 
     loaded = load(env)
+    if seed is None:
+        import secrets
+
+        seed = secrets.randbelow(2**31)
+        # said before anything is sent: a run cut short can be played again the same way
+        stderr.print(f"seed {seed} (repeat this run with --seed {seed})")
 
     def announce(path: str) -> None:
         stderr.print(f"pty: connect with --source serial:{path}")
@@ -258,7 +412,7 @@ def emulate(
                        rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
                        start_seq=start_seq, qos=qos, announce=announce, wait=wait)
     if json:
-        print_json({"sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
+        print_json({"seed": seed, "sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
                     "regions": list(res.regions[:res.sent + 1]),
                     "garbage_bytes": res.garbage_bytes, "seconds": res.seconds})
         return

@@ -336,6 +336,14 @@ def _send_jsonl(to: str, word: Word, alphabet: Alphabet, rate: float, source: st
     return sent
 
 
+_IN_FLIGHT = 1000  # messages sent and not yet taken by the broker, at most
+
+
+def _below(done: list[int], limit: int) -> Callable[[], bool]:
+    """Whether more than ``limit`` messages are taken (a predicate for ``wait_for``)."""
+    return lambda: done[0] > limit
+
+
 def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str,
                start_seq: int, qos: int, stop: threading.Event | None, timeout: float) -> int:
     import paho.mqtt.client as mqtt
@@ -380,6 +388,13 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
         for k, o in enumerate(word):
             if not pacer.wait(k):
                 break
+            if sent - done[0] >= _IN_FLIGHT:
+                # paho numbers messages 1..65535: past that many unacknowledged ones the ids
+                # clash and messages are lost; a window keeps them well below
+                with acked:
+                    if not acked.wait_for(_below(done, sent - _IN_FLIGHT), timeout):
+                        raise EmulatorError(f"{spec.name}: the broker took {done[0]} of {sent} "
+                                            f"messages within {timeout:g} s")
             payload = json.dumps(_json_event(o, alphabet, start_seq + k, source))
             client.publish(spec.topic, payload, qos=qos)
             sent += 1

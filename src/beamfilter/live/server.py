@@ -27,6 +27,7 @@ from __future__ import annotations
 import hmac
 import ipaddress
 import json
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -135,6 +136,10 @@ class _Server(ThreadingHTTPServer):
     daemon_threads = True
     allow_reuse_address = True
     dashboard: Dashboard
+
+
+class _Server6(_Server):
+    address_family = socket.AF_INET6  # an IPv6 address such as ::1
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -318,7 +323,8 @@ class Dashboard:
         self.stopping = threading.Event()
         self._plan: str | None = None
         try:
-            self.httpd = _Server((host, port), _Handler)
+            server = _Server6 if ":" in host else _Server
+            self.httpd = server((host, port), _Handler)
         except OSError as exc:
             raise DashboardError(f"cannot serve on {host}:{port}: {exc.strerror or exc}") from exc
         self.httpd.dashboard = self

@@ -17,6 +17,25 @@ Tables (schema version 1):
     One row: the id of the last event the saved filter state includes, and that state (JSON).
 ``counters``
     ``duplicates`` (events received again, ignored) and other running totals.
+``gaps``
+    Every run of ``seq`` numbers a source skipped (``source``, ``first``, ``last``, ``detected``):
+    events the watcher never received — a broker that lost its queue, a device that dropped
+    messages. A file with gaps is "consistent, with N gaps", never just consistent.
+``quarantine``
+    Events whose ``seq`` jumped implausibly far ahead of their source and that nothing
+    confirmed: stored with the reason, never applied, never moving the source on (see
+    docs/live.md, "Late events, gaps and quarantine"); ``beamfilter state FILE --quarantine``
+    lists them, ``--clear-quarantine`` drops them.
+``positions``
+    Where a source may resume reading (a followed file: the byte offset after the last logged
+    line of each incarnation), written in the same transaction as the events it covers.
+
+The ``sources`` meta key lists the sources the file has watched: a run on another source is
+refused unless it asks to append (``--append``), so that two unrelated streams are not mixed by
+accident.
+
+Tables added after the first release (``gaps``, ``quarantine``, ``positions``) are created when
+an older file is opened for writing, and read as empty from an older file opened read-only.
 
 Crash safety. Events are committed *before* they are applied, and a source's acknowledgement
 (MQTT) is sent only after that commit. The checkpoint is written every so often; on a restart the
@@ -39,7 +58,7 @@ import os
 import sqlite3
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +66,8 @@ from beamfilter.errors import BeamfilterError
 from beamfilter.io.logs import SEQ_LIMIT, Event
 from beamfilter.io.sources.base import Received, Rejected
 
-__all__ = ["SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "fingerprint"]
+__all__ = ["RAW_LIMIT", "SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "bounded",
+           "bounded_rejected", "fingerprint"]
 
 SCHEMA_VERSION = 1
 
@@ -84,7 +104,46 @@ CREATE TABLE IF NOT EXISTS checkpoint (
     written REAL NOT NULL
 );
 CREATE TABLE IF NOT EXISTS counters (name TEXT PRIMARY KEY, value INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS gaps (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    source TEXT NOT NULL,
+    first INTEGER NOT NULL,
+    last INTEGER NOT NULL,
+    detected REAL NOT NULL,
+    UNIQUE (source, first)
+);
+CREATE TABLE IF NOT EXISTS quarantine (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    source TEXT NOT NULL,
+    seq INTEGER NOT NULL,
+    observation TEXT NOT NULL,
+    label TEXT NOT NULL,
+    dir INTEGER,
+    t REAL,
+    received REAL NOT NULL,
+    position TEXT NOT NULL,
+    reason TEXT NOT NULL,
+    UNIQUE (source, seq)
+);
+CREATE TABLE IF NOT EXISTS positions (
+    source TEXT NOT NULL,
+    key TEXT NOT NULL,
+    value TEXT NOT NULL,
+    saved REAL NOT NULL,
+    PRIMARY KEY (source, key)
+);
 """
+
+_REQUIRED = {"meta", "events", "rejected", "checkpoint", "counters"}
+#: Tables a file written by an older beamfilter may lack (read as empty).
+_LATER = ("gaps", "quarantine", "positions")
+#: What is kept of a rejected input's text and reason: a prefix (plus the length and a digest
+#: of the whole when it is cut), so that a flood of huge messages cannot grow the file, the
+#: dashboard or the watcher's memory.
+RAW_LIMIT = 200
+REASON_LIMIT = 300
+#: Positions kept per source (a followed file's last incarnations).
+_POSITIONS_KEPT = 8
 
 
 class StateFileError(BeamfilterError, ValueError):
@@ -92,21 +151,70 @@ class StateFileError(BeamfilterError, ValueError):
 
 
 def _lock(path: Path) -> int:
-    """Hold an exclusive lock on ``PATH.lock`` while the file is open for writing: two watchers
-    on one state file would interleave two filters' events. The kernel drops the lock when the
-    process dies, also by ``kill -9``."""
-    lock_path = Path(str(path) + ".lock")
-    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+    """Hold an exclusive lock on the database file itself while it is open for writing: two
+    watchers on one state file would interleave two filters' events. The lock is on the file
+    (its inode), not its name, so a symlink or a hardlink to it is the same file. The kernel
+    drops the lock when the process dies, also by ``kill -9``. (``flock`` locks are apart from
+    the POSIX locks SQLite takes on the same file: neither disturbs the other.)"""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except IsADirectoryError:
+        raise StateFileError(f"{path}: is a directory; --state wants a file in it, such as "
+                             f"{path / 'run.sqlite'}") from None
+    except FileNotFoundError:
+        raise StateFileError(f"{path}: the folder {str(path.parent)!r} does not exist; create "
+                             "it first or choose another --state file") from None
+    except OSError as exc:
+        raise StateFileError(f"{path}: cannot open the state file for writing "
+                             f"({exc.strerror or exc}); choose a writable place") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
-        holder = os.read(fd, 64).decode(errors="replace").strip() or "another process"
+        holder = _lock_holder(fd)
         os.close(fd)
-        raise StateFileError(f"{path}: the state file is in use by {holder}; stop that watcher "
-                             "or use another --state file") from None
-    os.ftruncate(fd, 0)
-    os.write(fd, f"pid {os.getpid()}".encode())
+        raise StateFileError(f"{path}: the state file is in use by {holder} (a lock on the file "
+                             "itself, whatever path names it); stop that watcher or use another "
+                             "--state file") from None
     return fd
+
+
+def _lock_holder(fd: int) -> str:
+    """``pid N`` of the process whose ``flock`` holds the file of ``fd`` (Linux's /proc/locks
+    names it by device and inode), else ``another watcher``."""
+    st = os.fstat(fd)
+    ident = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/locks").read_text().splitlines():
+            parts = line.split()
+            if len(parts) > 5 and parts[1] == "FLOCK" and parts[5] == ident:
+                return f"pid {parts[4]}"
+    return "another watcher"
+
+
+def bounded(text: str, limit: int = RAW_LIMIT) -> str:
+    """``text`` cut to ``limit`` characters, with its length and a digest when it was longer.
+
+    Examples
+    --------
+    >>> bounded("abc")
+    'abc'
+    >>> bounded("x" * 1000, 10)
+    'xxxxxxxxxx… (1000 characters, sha256 ed2a7e7f1b0ce5b7)'
+    """
+    if len(text) <= limit:
+        return text
+    digest = hashlib.sha256(text.encode("utf-8", "replace")).hexdigest()[:16]
+    return f"{text[:limit]}… ({len(text)} characters, sha256 {digest})"
+
+
+def bounded_rejected(r: Rejected) -> Rejected:
+    """``r`` with its source, text and reason bounded (see :func:`bounded`)."""
+    if (len(r.raw) <= RAW_LIMIT and len(r.reason) <= REASON_LIMIT
+            and len(r.source) <= RAW_LIMIT and len(r.position) <= RAW_LIMIT):
+        return r
+    return replace(r, source=bounded(r.source), raw=bounded(r.raw),
+                   reason=bounded(r.reason, REASON_LIMIT), position=bounded(r.position),
+                   replay_key=None if r.replay_key is None else bounded(r.replay_key))
 
 
 def fingerprint(text: str) -> str:
@@ -175,19 +283,26 @@ class Store:
         self.path = None if path is None else Path(path)
         if synchronous.upper() not in ("FULL", "NORMAL"):
             raise StateFileError(f"synchronous must be FULL or NORMAL, got {synchronous!r}")
-        if self.path is None:
-            self.db = sqlite3.connect(":memory:", check_same_thread=False)
-        elif readonly:
-            if not self.path.exists():
-                raise StateFileError(f"state file {str(self.path)!r} does not exist")
-            self.db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True,
-                                      check_same_thread=False)
-        else:
-            self.db = sqlite3.connect(str(self.path), check_same_thread=False)
         self.readonly = readonly
         self._lock_fd: int | None = None
         if self.path is not None and not readonly:
+            # before SQLite opens it: the lock is what makes this the only writer
             self._lock_fd = _lock(self.path)
+        try:
+            if self.path is None:
+                self.db = sqlite3.connect(":memory:", check_same_thread=False)
+            elif readonly:
+                if self.path.is_dir():
+                    raise StateFileError(f"{self.path}: is a directory, not a state file")
+                if not self.path.exists():
+                    raise StateFileError(f"state file {str(self.path)!r} does not exist")
+                self.db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True,
+                                          check_same_thread=False)
+            else:
+                self.db = sqlite3.connect(str(self.path), check_same_thread=False)
+        except BaseException:
+            self._unlock()
+            raise
         self.db.isolation_level = None  # explicit BEGIN/COMMIT: one transaction per batch
         try:
             if not readonly:
@@ -200,11 +315,32 @@ class Store:
             self._check_schema()
         except sqlite3.DatabaseError as exc:
             self.close()
-            raise StateFileError(f"{self.path}: not a beamfilter state file ({exc})") from exc
+            raise damaged(self.path, exc) from exc
+        except BaseException:
+            self.close()
+            raise
+        self._tables = {r[0] for r in self.db.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
         self._next_seq: dict[str, int] = {}
         self.last_rejected: list[Rejected] = []
         #: How many events of the last :meth:`write` were copies of logged ones.
         self.last_duplicates = 0
+
+    def verify(self) -> None:
+        """SQLite's quick check of every page (reads the whole file once).
+
+        Raises
+        ------
+        StateFileError
+            When a page is damaged (with what to do about it).
+        """
+        try:
+            rows = [str(r[0]) for r in self.db.execute("PRAGMA quick_check(5)")]
+        except sqlite3.DatabaseError as exc:
+            raise damaged(self.path, exc) from exc
+        if rows != ["ok"]:
+            raise damaged(self.path, sqlite3.DatabaseError(
+                "database disk image is malformed: " + "; ".join(rows)[:200]))
 
     def _check_ours(self) -> None:
         """Refuse a database that is not empty and not a beamfilter state file (its ``meta``
@@ -224,7 +360,7 @@ class Store:
     def _check_schema(self) -> None:
         tables = {r[0] for r in self.db.execute("SELECT name FROM sqlite_master "
                                                 "WHERE type = 'table'")}
-        if not {"meta", "events", "rejected", "checkpoint", "counters"} <= tables:
+        if not tables >= _REQUIRED:
             raise StateFileError(f"{self.path}: not a beamfilter state file (tables missing)")
         version = self.meta("schema")
         if version is None and not self.readonly:
@@ -242,13 +378,16 @@ class Store:
     def set_meta(self, key: str, value: str) -> None:
         self.db.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", (key, value))
 
-    def bind(self, environment_text: str, settings: dict[str, Any]) -> None:
-        """Tie the file to an environment and filter settings; a later run must use the same.
+    def bind(self, environment_text: str, settings: dict[str, Any], *, source: str | None = None,
+             append: bool = False) -> None:
+        """Tie the file to an environment, filter settings and a source; a later run must use
+        the same environment and settings, and the same source unless ``append``.
 
         Raises
         ------
         StateFileError
-            When the file already belongs to another environment or other settings.
+            When the file already belongs to another environment or other settings, or (without
+            ``append``) has watched another source.
         """
         env_print = fingerprint(environment_text)
         settings_text = json.dumps(settings, sort_keys=True)
@@ -259,6 +398,8 @@ class Store:
             self.set_meta("environment_fingerprint", env_print)
             self.set_meta("settings", settings_text)
             self.set_meta("created", str(time.time()))
+            if source is not None:
+                self.set_meta("sources", json.dumps([source]))
             self.db.execute("COMMIT")
             return
         if old_env != env_print:
@@ -272,6 +413,31 @@ class Store:
                              if old.get(k) != settings.get(k))
             raise StateFileError(f"{self.path}: this state file was made with other filter "
                                  f"settings ({diff}); use a new --state file")
+        if source is None:
+            return
+        sources = self.sources()
+        if source in sources:
+            return
+        if sources and not append:
+            shown = ", ".join(sources[:3]) + (" ..." if len(sources) > 3 else "")
+            raise StateFileError(f"{self.path}: this state file watched {shown}, not {source}; "
+                                 "use a new --state file, or --append to add this source's "
+                                 "events to the same run")
+        self.set_meta("sources", json.dumps([*sources, source]))
+
+    def sources(self) -> list[str]:
+        """The sources the file has watched, in the order they were first watched."""
+        text = self.meta("sources")
+        if text is None:
+            return []
+        try:
+            data = json.loads(text)
+        except ValueError:
+            data = None
+        if not isinstance(data, list) or not all(isinstance(x, str) for x in data):
+            raise StateFileError(f"{self.path}: the stored sources cannot be read; the state "
+                                 "file is damaged")
+        return data
 
     def environment_text(self) -> str:
         text = self.meta("environment")
@@ -330,8 +496,15 @@ class Store:
         return nxt
 
     def write(self, accepted: Sequence[tuple[Received, str]],
-              rejected: Sequence[Rejected]) -> list[int | None]:
+              rejected: Sequence[Rejected], *,
+              quarantined: Sequence[tuple[Received, str, str]] = (),
+              gaps: Sequence[tuple[str, int, int]] = (),
+              position: tuple[str, str, dict[str, Any]] | None = None) -> list[int | None]:
         """Log a batch in one transaction; return each accepted event's id (``None``: duplicate).
+
+        With the batch go the events put in quarantine (``(event, observation, reason)``), the
+        gaps found (``(source, first, last)`` seqs missing) and where the source may resume
+        (``(source, key, value)``, see :meth:`positions`): all or nothing of it is stored.
 
         ``accepted`` pairs each event with the text of its observation. An event without ``seq``
         gets the next free one of its source. Afterwards :attr:`last_rejected` holds the rejected
@@ -377,7 +550,20 @@ class Store:
                     rejected = [*rejected, Rejected(source, item.position, _described(e), clash,
                                                     item.received, token=item.token,
                                                     replay_key=f"seq {seq} reused")]
-            for r in rejected:
+            for item, observation, why in quarantined:
+                e = item.event
+                cur.execute(
+                    "INSERT OR IGNORE INTO quarantine (source, seq, observation, label, dir, t, "
+                    "received, position, reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    (item.store_source, e.seq, observation, e.label, e.dir, e.t, item.received,
+                     item.position, why))
+            now = time.time()
+            for source, first, last in gaps:
+                cur.execute("INSERT OR IGNORE INTO gaps (source, first, last, detected) "
+                            "VALUES (?, ?, ?, ?)", (source, first, last, now))
+            if position is not None:
+                self._save_position(cur, *position, now)
+            for r in map(bounded_rejected, rejected):
                 # a file read again after a restart brings its bad lines again: log them once
                 cur.execute(
                     "INSERT OR IGNORE INTO rejected (source, position, raw, reason, received, "
@@ -420,6 +606,72 @@ class Store:
                     f"({stored}); was the file rewritten in place? Give its events a seq")
         return (f"seq reused: seq {seq} of {source!r} is logged for another event ({stored}); "
                 "a device that restarts its numbering needs a new source name")
+
+    def _save_position(self, cur: sqlite3.Cursor, source: str, key: str, value: dict[str, Any],
+                       now: float) -> None:
+        cur.execute("INSERT OR REPLACE INTO positions (source, key, value, saved) "
+                    "VALUES (?, ?, ?, ?)", (source, key, json.dumps(value), now))
+        cur.execute("DELETE FROM positions WHERE source = ? AND key NOT IN (SELECT key FROM "
+                    "positions WHERE source = ? ORDER BY saved DESC LIMIT ?)",
+                    (source, source, _POSITIONS_KEPT))
+
+    def positions(self, source: str) -> dict[str, dict[str, Any]]:
+        """Where ``source`` may resume: ``key → value`` as the source saved them (a followed
+        file: one entry per incarnation, see :class:`~beamfilter.io.sources.files.FileSource`).
+        """
+        if "positions" not in self._tables:
+            return {}
+        out: dict[str, dict[str, Any]] = {}
+        for key, value in self.db.execute("SELECT key, value FROM positions WHERE source = ?",
+                                          (source,)):
+            with contextlib.suppress(ValueError):
+                data = json.loads(value)
+                if isinstance(data, dict):
+                    out[str(key)] = data
+        return out
+
+    def gaps(self, limit: int | None = None) -> list[dict[str, Any]]:
+        """The recorded gaps, oldest first (the last ``limit`` of them when given)."""
+        if "gaps" not in self._tables:
+            return []
+        rows = self.db.execute("SELECT source, first, last, detected FROM gaps ORDER BY id DESC "
+                               "LIMIT ?", (-1 if limit is None else limit,)).fetchall()
+        return [{"source": r[0], "first": r[1], "last": r[2], "detected": r[3]}
+                for r in reversed(rows)]
+
+    def gap_count(self) -> int:
+        if "gaps" not in self._tables:
+            return 0
+        return int(self.db.execute("SELECT COUNT(*) FROM gaps").fetchone()[0])
+
+    def quarantine(self, limit: int | None = None) -> list[dict[str, Any]]:
+        """The events in quarantine, oldest first (the last ``limit`` when given)."""
+        if "quarantine" not in self._tables:
+            return []
+        rows = self.db.execute("SELECT id, source, seq, observation, label, dir, t, received, "
+                               "position, reason FROM quarantine ORDER BY id DESC LIMIT ?",
+                               (-1 if limit is None else limit,)).fetchall()
+        keys = ("id", "source", "seq", "observation", "label", "dir", "t", "received",
+                "position", "reason")
+        return [dict(zip(keys, r, strict=True)) for r in reversed(rows)]
+
+    def quarantined_count(self) -> int:
+        if "quarantine" not in self._tables:
+            return 0
+        return int(self.db.execute("SELECT COUNT(*) FROM quarantine").fetchone()[0])
+
+    def clear_quarantine(self) -> int:
+        """Drop every quarantined event (an operator's decision); return how many there were.
+        The number is kept in ``counters`` (``quarantine_cleared``)."""
+        n = self.quarantined_count()
+        if n:
+            self.db.execute("BEGIN IMMEDIATE")
+            self.db.execute("DELETE FROM quarantine")
+            self.db.execute("INSERT INTO counters (name, value) VALUES ('quarantine_cleared', ?) "
+                            "ON CONFLICT (name) DO UPDATE SET value = value + excluded.value",
+                            (n,))
+            self.db.execute("COMMIT")
+        return n
 
     def flag(self, flags: Sequence[tuple[int, str]]) -> None:
         """Set ``events.flag`` for ``(id, flag)`` pairs (flags are recomputed on replay)."""
@@ -507,11 +759,39 @@ class Store:
             self.close()
 
     def close(self) -> None:
-        self.db.close()
+        """Close the file. A writable store leaves it as one file: the write-ahead log is
+        folded in and removed (no ``-wal`` and ``-shm`` files next to it), as long as no other
+        process still reads it."""
+        db = getattr(self, "db", None)
+        if db is not None:
+            if not self.readonly and self.path is not None:
+                with contextlib.suppress(sqlite3.Error):
+                    db.execute("PRAGMA journal_mode=DELETE")
+            db.close()
+        self._unlock()
+
+    def _unlock(self) -> None:
         if getattr(self, "_lock_fd", None) is not None:
             assert self._lock_fd is not None
             os.close(self._lock_fd)  # closing the descriptor drops the lock
             self._lock_fd = None
+
+
+def damaged(path: Path | None, exc: sqlite3.Error) -> StateFileError:
+    """The one-line error for an SQLite error on a state file: what it is and what to do."""
+    name = getattr(exc, "sqlite_errorname", "")
+    where = path or "in-memory store"
+    if name == "SQLITE_NOTADB":
+        return StateFileError(f"{where}: not a beamfilter state file ({exc})")
+    if name in ("SQLITE_CORRUPT", "SQLITE_CORRUPT_INDEX") or "malformed" in str(exc):
+        return StateFileError(f"{where}: the state file is damaged ({exc}); see what is wrong "
+                              f"with 'beamfilter state {where} --check' and save the readable "
+                              f"events with 'beamfilter state {where} --salvage NEW.sqlite'")
+    if name.startswith(("SQLITE_CANTOPEN", "SQLITE_READONLY")):
+        return StateFileError(f"{where}: cannot open the state file ({exc}); a file in WAL mode "
+                              "needs a writable folder even to be read: copy it (with its -wal "
+                              "file) somewhere writable")
+    return StateFileError(f"{where}: cannot use the state file ({exc})")
 
 
 def _described(event: Event) -> str:

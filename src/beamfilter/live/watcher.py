@@ -21,7 +21,6 @@ dashboard) read :meth:`Watcher.snapshot`, which is safe to call from other threa
 from __future__ import annotations
 
 import contextlib
-import heapq
 import threading
 import time
 from collections import deque
@@ -38,7 +37,8 @@ from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Sour
 from beamfilter.io.words import Alphabet
 from beamfilter.live.answers import LiveAnswers
 from beamfilter.live.counts import count_digits, format_count
-from beamfilter.live.store import Store
+from beamfilter.live.reorder import Reorderer
+from beamfilter.live.store import RAW_LIMIT, Store, bounded
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
 
@@ -89,7 +89,11 @@ class Watcher:
         :mod:`beamfilter.live.answers`); they appear in :meth:`snapshot` as ``extras``.
     reorder
         Seconds an event may wait for the events before it (by ``seq``, per source) that have not
-        arrived yet; see :class:`Reorderer`. 0 turns reordering off.
+        arrived yet; see :class:`~beamfilter.live.reorder.Reorderer` (also for gaps, late events
+        and the quarantine of implausible jumps). 0 turns reordering off.
+    append
+        Accept a state file that watched another source before (see
+        :meth:`~beamfilter.live.store.Store.bind`).
     """
 
     def __init__(self, graph: RegionGraph, source: Source, store: Store, *,
@@ -97,7 +101,7 @@ class Watcher:
                  checkpoint_every: int = 1000, checkpoint_seconds: float = 1.0,
                  count: bool = True, on_change: Callable[[Watcher], None] | None = None,
                  keep_latencies: bool = False, reorder: float = 0.0,
-                 answers: LiveAnswers | None = None) -> None:
+                 answers: LiveAnswers | None = None, append: bool = False) -> None:
         self.graph = graph
         self.decomposition: Decomposition = graph.decomposition
         self.source = source
@@ -118,7 +122,8 @@ class Watcher:
                                policy=self.settings.policy, count=count)
         self.answers = answers
         env_text = dump_environment(graph.decomposition.environment)
-        store.bind(env_text, self.settings.to_json())
+        store.bind(env_text, self.settings.to_json(), source=source.name, append=append)
+        source.resume(store.positions(source.name))
         self._obs_cache: dict[str, Observation] = {o_text: o for o in graph.alphabet
                                                    for o_text in (str(o),)}
         self._pending_flags: list[tuple[int, str]] = []
@@ -130,6 +135,11 @@ class Watcher:
         self.events = counts["events"]
         self.rejected = counts["rejected"]
         self.duplicates = counts["duplicates"]
+        self.quarantined = store.quarantined_count()
+        self.gaps = store.gap_count()
+        self.latest_gaps: deque[dict[str, Any]] = deque(store.gaps(20), maxlen=20)
+        #: When the last item (event or rejected input) arrived (``time.monotonic()``).
+        self.last_input = time.monotonic()
         self.latest: deque[Any] = deque(
             (e.to_json() for e in store.latest_events(_LATEST)), maxlen=_LATEST)
         self.latest_rejected: deque[dict[str, Any]] = deque(store.latest_rejected(20),
@@ -184,41 +194,56 @@ class Watcher:
         stored, not acknowledged) until those arrive or their wait is over; ``flush`` releases
         everything held.
         """
-        batch = self.reorderer.order(list(items), flush=flush)
-        if not batch:
+        arrived = list(items)
+        batch = self.reorderer.order(arrived, flush=flush)
+        quarantined = self.reorderer.quarantined
+        if not batch and not quarantined:
             return 0
         accepted: list[tuple[Received, str]] = []
         observations: list[Observation] = []
         rejected: list[Rejected] = []
+        to_quarantine: list[tuple[Received, str, str]] = []
+        for suspect, reason in quarantined:
+            try:
+                obs_text = str(event_observation(suspect.event, self.alphabet,
+                                                 suspect.event.index))
+            except ParseError as exc:  # a forged jump with a bad label: just a rejected input
+                rejected.append(self._rejected(suspect, exc.problem))
+                continue
+            to_quarantine.append((suspect, obs_text, reason))
         for item in batch:
             if isinstance(item, Rejected):
                 rejected.append(item)
                 continue
             event = item.event
+            if event.source is not None and len(event.source) > RAW_LIMIT:
+                rejected.append(self._rejected(item, f"source name of {len(event.source)} "
+                                               f"characters (at most {RAW_LIMIT})"))
+                continue
             if self.reorderer.is_late(item) and not self._logged(event):
-                rejected.append(Rejected(
-                    event.source or self.source.name, item.position, _raw(item),
-                    f"late: seq {event.seq} arrived after later events were applied", item.received,
-                    token=item.token, replay_key=item.replay_key))
+                rejected.append(self._rejected(
+                    item, f"late: seq {event.seq} arrived after later events were applied"))
                 continue
             try:
                 obs = event_observation(event, self.alphabet, event.index)
             except ParseError as exc:
-                rejected.append(Rejected(event.source or self.source.name, item.position,
-                                         _raw(item), exc.problem, item.received,
-                                         token=item.token, replay_key=item.replay_key))
+                rejected.append(self._rejected(item, exc.problem))
                 continue
-            why = self.debouncer.check(
+            bounce = self.debouncer.check(
                 event, item.received if self.source.timed_arrivals else None)
-            if why is not None:
-                rejected.append(Rejected(event.source or self.source.name, item.position,
-                                         _raw(item), why, item.received, token=item.token,
-                                         replay_key=item.replay_key))
+            if bounce is not None:
+                rejected.append(self._rejected(item, bounce))
                 continue
             accepted.append((item, str(obs)))
             observations.append(obs)
-        ids = self.store.write(accepted, rejected)
-        self.source.commit(batch)
+        # a source's resume point covers the batch only when nothing of it is held back
+        position = None if self.reorderer.held else self.source.position()
+        ids = self.store.write(accepted, rejected, quarantined=to_quarantine,
+                               gaps=self.reorderer.new_gaps,
+                               position=None if position is None else
+                               (self.source.name, *position))
+        done = [*batch, *(q for q, _ in quarantined)]
+        self.source.commit(done)
         new = 0
         applied_at = time.time()
         with self.lock:
@@ -242,6 +267,11 @@ class Watcher:
                                                         else item.received))
             self.events += new
             self.duplicates += self.store.last_duplicates
+            self.quarantined += len(to_quarantine)
+            for source, first, last in self.reorderer.new_gaps:
+                self.gaps += 1
+                self.latest_gaps.append({"source": source, "first": first, "last": last,
+                                         "detected": applied_at})
             for r in self.store.last_rejected:
                 self.rejected += r.count
                 self.latest_rejected.append({"source": r.source, "position": r.position,
@@ -256,6 +286,11 @@ class Watcher:
         if self.on_change is not None:
             self.on_change(self)
         return new
+
+    def _rejected(self, item: Received, reason: str) -> Rejected:
+        e = item.event
+        return Rejected(bounded(e.source or self.source.name), item.position, _raw(item), reason,
+                        item.received, token=item.token, replay_key=item.replay_key)
 
     def _logged(self, event: Any) -> bool:
         return self.store.db.execute("SELECT 1 FROM events WHERE source = ? AND seq = ?",
@@ -273,23 +308,32 @@ class Watcher:
 
     def run(self, *, until_idle: float | None = None, max_events: int | None = None,
             poll: float = 0.1, on_tick: Callable[[Watcher], None] | None = None) -> None:
-        """Loop until the source finishes, ``until_idle`` seconds pass without input,
-        ``max_events`` new events were applied, or :meth:`stop` is called."""
-        last_input = time.monotonic()
+        """Loop until :meth:`stop` is called, ``max_events`` new events were applied, or:
+
+        - with ``until_idle``: nothing arrived from the source (no event, no rejected input) for
+          that many seconds, whatever the source's state — at the end of a file, while a broker
+          is down, or while a followed file does not exist yet;
+        - without it: the source finished (the end of a file that is not followed, of stdin).
+        """
+        self.last_input = time.monotonic()
         new_total = 0
         try:
             while not self.stopping.is_set():
                 wait = poll
                 if until_idle is not None:
-                    wait = max(0.0, min(poll, until_idle - (time.monotonic() - last_input)))
+                    wait = max(0.0, min(poll, until_idle - (time.monotonic() - self.last_input)))
                 items = self.source.poll(wait)
                 if items:
                     new_total += self.process(items)
-                    last_input = time.monotonic()
+                    self.last_input = time.monotonic()
                 elif self.reorderer.held:
                     new_total += self.process([], flush=self.source.finished)
-                elif self.source.finished or (
-                        until_idle is not None and time.monotonic() - last_input >= until_idle):
+                elif until_idle is not None:
+                    if time.monotonic() - self.last_input >= until_idle:
+                        break
+                    if self.source.finished:  # poll returns at once now: do not spin
+                        self.stopping.wait(wait)
+                elif self.source.finished:
                     break
                 if (self._since_checkpoint and
                         time.monotonic() - self._last_checkpoint >= self.checkpoint_seconds):
@@ -333,7 +377,9 @@ class Watcher:
                 "duplicates": self.duplicates,
                 "replayed": self.replayed,
                 "held": self.reorderer.held,
-                "gaps": self.reorderer.gaps,
+                "gaps": list(self.latest_gaps),
+                "gaps_total": self.gaps,
+                "quarantined": self.quarantined,
                 "possible": list(t.state.ids),
                 # exact text only while it is short: a view refreshes many times a second
                 "sequences": None if seq is None or seq.bit_length() > 3300 else str(seq),
@@ -361,136 +407,6 @@ class Watcher:
             return self.version
 
 
-class Reorderer:
-    """Put each source's events back in ``seq`` order when they arrive out of order.
-
-    MQTT reorders in practice: after a reconnect a publisher sends its new messages and the ones
-    it queued while disconnected in either order, and a broker redelivers unacknowledged
-    messages after newer ones. SPEC §4 wants ``seq`` order. An event whose ``seq`` is beyond the
-    next expected one of its source waits, at most ``window`` seconds from its receipt, for the
-    missing ones; when the wait is over the held events are released in order and the gap is
-    counted (``gaps``). An event with a ``seq`` below the next expected one is released at once
-    and marked: the watcher drops it as a duplicate if it is logged already, else rejects it as
-    *late* (it cannot be applied after its successors). Events without ``seq`` and all events
-    when ``window`` is 0 pass straight through. The next expected ``seq`` of a source is the one
-    after its last logged event (``last_seq``); a source seen for the first time is expected to
-    start at 0: one that starts higher (a device that was counting before the watcher started)
-    waits ``window`` once, and where it starts is not counted as a gap.
-
-    Examples
-    --------
-    >>> r = Reorderer(10.0, lambda source: None)
-    >>> from beamfilter.io.logs import Event
-    >>> rx = lambda seq: Received(Event("a", seq=seq, source="s"), 0.0, f"#{seq}")
-    >>> [i.event.seq for i in r.order([rx(0), rx(2), rx(3)], now=1.0)], r.held
-    ([0], 2)
-    >>> [i.event.seq for i in r.order([rx(1)], now=1.0)], r.held
-    ([1, 2, 3], 0)
-    >>> [i.event.seq for i in r.order([rx(7), rx(6)], now=1.0)], r.gaps
-    ([], 0)
-    >>> [i.event.seq for i in r.order([], now=11.0)], r.gaps   # the wait is over: 4, 5 missing
-    ([6, 7], 1)
-    >>> late = Reorderer(10.0, lambda source: None)   # a source that was at 500 already
-    >>> [i.event.seq for i in late.order([rx(501), rx(500)], now=1.0) + late.order([], now=12.0)]
-    [500, 501]
-    >>> late.gaps
-    0
-    """
-
-    def __init__(self, window: float, last_seq: Callable[[str], int | None]) -> None:
-        self.window = window
-        self.last_seq = last_seq
-        self.expected: dict[str, int] = {}
-        self.pending: dict[str, list[tuple[int, int, Received]]] = {}
-        # per source, the receipt times of the held events as a heap (lazily pruned of released
-        # ones), so the oldest is found in O(log n) instead of a scan of everything held
-        self._arrivals: dict[str, list[tuple[float, int]]] = {}
-        self._released: set[int] = set()
-        self.gaps = 0
-        self._n = 0
-        self._late: set[int] = set()
-        self._fresh: set[str] = set()  # sources never logged, none of whose events went on yet
-
-    @property
-    def held(self) -> int:
-        return sum(len(h) for h in self.pending.values())
-
-    def is_late(self, item: Item) -> bool:
-        """Whether the last :meth:`order` released ``item`` below its source's next ``seq``."""
-        return id(item) in self._late
-
-    def _expected(self, source: str) -> int:
-        if source not in self.expected:
-            last = self.last_seq(source)
-            self.expected[source] = 0 if last is None else last + 1
-            if last is None:
-                self._fresh.add(source)
-        return self.expected[source]
-
-    def order(self, items: list[Item], *, flush: bool = False,
-              now: float | None = None) -> list[Item]:
-        """The items that may go on now, in order (the rest is held back)."""
-        self._late = set()
-        if self.window <= 0 and not self.pending:
-            return items
-        out: list[Item] = []
-        for item in items:
-            if (isinstance(item, Rejected) or item.event.seq is None or item.numbered
-                    or self.window <= 0):
-                out.append(item)
-                continue
-            source = item.event.source or ""
-            seq = item.event.seq
-            expected = self._expected(source)
-            if seq < expected:
-                self._late.add(id(item))
-                out.append(item)
-                continue
-            heapq.heappush(self.pending.setdefault(source, []), (seq, self._n, item))
-            heapq.heappush(self._arrivals.setdefault(source, []), (item.received, self._n))
-            self._n += 1
-            # released at once when it is the next one: events without seq that follow in the
-            # batch keep their place after it
-            self._release(source, out, flush, now)
-        for source in list(self.pending):
-            self._release(source, out, flush, now)
-        return out
-
-    def _release(self, source: str, out: list[Item], flush: bool, now: float | None) -> None:
-        heap = self.pending.get(source)
-        if not heap:
-            return
-        t = time.time() if now is None else now
-        while heap:
-            seq, n, item = heap[0]
-            expected = self.expected[source]
-            if seq < expected:  # a second copy of something held: let the store drop it
-                heapq.heappop(heap)
-                self._released.add(n)
-                out.append(item)
-            elif seq == expected or flush or t - self._oldest(source) >= self.window:
-                if seq > expected and source not in self._fresh:
-                    self.gaps += 1
-                self._fresh.discard(source)
-                heapq.heappop(heap)
-                self._released.add(n)
-                out.append(item)
-                self.expected[source] = seq + 1
-            else:
-                break
-        if not heap:
-            del self.pending[source]
-            for _, n in self._arrivals.pop(source, ()):
-                self._released.discard(n)
-
-    def _oldest(self, source: str) -> float:
-        """The receipt time of the oldest event of ``source`` still held."""
-        arrivals = self._arrivals[source]
-        while arrivals[0][1] in self._released:
-            self._released.discard(heapq.heappop(arrivals)[1])
-        return arrivals[0][0]
-
-
 def _latest_json(entry: Any) -> dict[str, Any]:
     if isinstance(entry, dict):  # read back from the store after a restart
         return entry
@@ -506,19 +422,23 @@ def _raw(item: Received) -> str:
     return f"{e.label}{'' if e.dir is None else (' +1' if e.dir == 1 else ' -1')}"
 
 
-def offline_state(graph: RegionGraph, store: Store) -> dict[str, Any]:
+def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
+                  ) -> dict[str, Any]:
     """The state of a state file: its checkpoint plus the logged events after it, without
-    writing anything (what ``beamfilter state`` prints).
+    writing anything (what ``beamfilter state`` prints); with ``from_start``, a replay of the
+    whole log instead (what ``beamfilter state --check`` compares it with).
 
     Returns ``{"events", "rejected", "duplicates", "possible", "consistent", "impossible",
-    "sequences", "impossible_events", "settings"}``.
+    "sequences", "impossible_events", "rejected_by_reason", "gaps", "quarantined", "sources",
+    "settings"}``; ``gaps`` lists every recorded gap (source, first and last missing seq, when it
+    was found).
     """
     settings = store.settings()
     initial = settings.get("initial")
     tracker = Tracker(graph, None if initial is None else tuple(initial),
                       bounce=bool(settings.get("bounce", False)),
                       policy=str(settings.get("policy", "reset")))
-    cp = store.load_checkpoint()
+    cp = None if from_start else store.load_checkpoint()
     applied = 0
     if cp is not None:
         applied, data = cp
@@ -542,6 +462,9 @@ def offline_state(graph: RegionGraph, store: Store) -> dict[str, Any]:
         "sequences": summary["sequences"],
         "impossible_events": list(tracker.impossible_events),
         "rejected_by_reason": store.rejected_by_reason(),
+        "gaps": store.gaps(),
+        "quarantined": store.quarantined_count(),
+        "sources": store.sources(),
         "settings": settings,
     }
 

@@ -126,6 +126,15 @@ class Source:
     def close(self) -> None:
         """Release the underlying port, connection or file."""
 
+    def position(self) -> tuple[str, dict[str, Any]] | None:
+        """Where reading may resume after the items returned so far: ``(key, value)``, stored
+        by the watcher in the same transaction as those items (``None``: nothing to resume,
+        the source sends again what was not acknowledged, or reads from the start)."""
+        return None
+
+    def resume(self, positions: dict[str, dict[str, Any]]) -> None:
+        """Before the first poll: the positions stored by earlier runs (``key → value``)."""
+
     @property
     def stats(self) -> dict[str, int]:
         """Counters of the source itself (bytes read, messages, reconnects, ...)."""

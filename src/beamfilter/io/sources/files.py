@@ -30,6 +30,13 @@ file: its lines alike to the old ones count as duplicates and the others are rej
 reused`` (see :meth:`~beamfilter.live.store.Store.write`); and a file copied or edited into a new
 inode is a new incarnation. Events with a ``seq`` of their own are keyed by it and need none of
 this.
+
+Resuming. A followed file tells the watcher, with every batch, the byte offset after its last
+complete line in the file's incarnation (:meth:`FileSource.position`); the watcher stores it in
+the same transaction as the batch. After a restart the source reads the file's first line with
+an item, and when it is the same incarnation (and the file is not shorter than the offset) it
+goes on from the offset, with its line and token numbering and the parser's state (format, CSV
+header) as they were: a restart on a long file costs one line, not the whole file again.
 """
 
 from __future__ import annotations
@@ -57,6 +64,8 @@ _SUFFIXES = {".jsonl": "jsonl", ".json": "jsonl", ".ndjson": "jsonl", ".csv": "c
              ".txt": "word", ".word": "word", ".words": "word"}
 _SHOWN = 80
 _FOLLOW_SLEEP = 0.02
+_CHUNK = 1 << 20  # bytes read per poll of a followed file: a long file comes in bounded bites
+_PROBE_LINES = 10_000  # lines looked at, at most, for the first one with an item when resuming
 
 
 def _shown(text: str) -> str:
@@ -252,6 +261,9 @@ class FileSource(Source):
         self._bytes = 0
         self._incarnation = ""  # set by the first line that gives an item
         self.rotations = 0
+        self._resume_points: dict[str, dict[str, object]] = {}
+        #: The offset a restart went on from (0: read from the start).
+        self.resumed_at = 0
 
     def _new_parser(self) -> LineParser:
         return LineParser(self.name, self._format, alphabet=self._alphabet,
@@ -263,7 +275,67 @@ class FileSource(Source):
                 self._fh = self.path.open("rb")
             except FileNotFoundError:
                 return False
+            except OSError as exc:  # a directory, no permission: say so, and keep waiting
+                self._error = f"cannot read {self.path}: {exc.strerror or exc}"
+                return False
+            self._error = None
+            if self._resume_points:
+                self._try_resume()
         return True
+
+    _error: str | None = None
+
+    @property
+    def status(self) -> str | None:
+        if self._error is not None:
+            return self._error
+        if self.follow and self._fh is None and not self.path.exists():
+            return f"waiting for {self.path} to appear"
+        return None
+
+    def resume(self, positions: dict[str, dict[str, object]]) -> None:
+        if self.follow:  # a file read once is read whole (and put in seq order)
+            self._resume_points = dict(positions)
+
+    def position(self) -> tuple[str, dict[str, object]] | None:
+        if self._fh is None or not self._incarnation:
+            return None
+        return self._incarnation, {
+            "offset": self._fh.tell() - len(self._buffer), "lineno": self._lineno,
+            "tokens": self.parser._tokens, "format": self.parser.format,
+            "header": self.parser._header}
+
+    def _try_resume(self) -> None:
+        """Go on from a stored offset if the open file is the incarnation it belongs to."""
+        assert self._fh is not None
+        points, self._resume_points = self._resume_points, {}
+        probe = self._new_parser()
+        for n in range(_PROBE_LINES):
+            raw = self._fh.readline()
+            if not raw.endswith(b"\n"):
+                break  # the end, before any complete line with an item: nothing to skip
+            line = raw.rstrip(b"\n").rstrip(b"\r")
+            try:
+                found = bool(probe.feed(line.decode("utf-8"), n, 0.0))
+            except UnicodeDecodeError:
+                found = True  # a rejected line is an item too
+            if not found:
+                continue
+            point = points.get(self._identify(line))
+            size = os.fstat(self._fh.fileno()).st_size
+            if point is not None and _int(point.get("offset")) <= size:
+                self._fh.seek(_int(point.get("offset")))
+                self.resumed_at = self._fh.tell()
+                self._lineno = _int(point.get("lineno"))
+                self._incarnation = self._identify(line)
+                self.parser.format = str(point.get("format") or self.parser.format)
+                header = point.get("header")
+                self.parser._header = ([str(h) for h in header] if isinstance(header, list)
+                                       else None)
+                self.parser._tokens = _int(point.get("tokens"))
+                return
+            break
+        self._fh.seek(0)
 
     def poll(self, timeout: float) -> list[Item]:
         if self.finished:
@@ -287,7 +359,7 @@ class FileSource(Source):
         if not self._open():
             return []
         assert self._fh is not None
-        chunk = self._fh.read()
+        chunk = self._fh.read(_CHUNK) if self.follow else self._fh.read()
         if not chunk and self.follow:
             return self._rotate() if self._rotated() else []
         if not chunk and not self._buffer:
@@ -362,6 +434,11 @@ class FileSource(Source):
     @property
     def stats(self) -> dict[str, int]:
         return {"bytes": self._bytes, "lines": self._lines, "rotations": self.rotations}
+
+
+def _int(value: object) -> int:
+    """A stored number, or 0 when it is not one (a damaged position reads from the start)."""
+    return value if isinstance(value, int) and value >= 0 else 0
 
 
 def _in_incarnation(item: Item, incarnation: str) -> Item:

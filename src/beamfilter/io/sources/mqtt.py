@@ -18,10 +18,11 @@ a source only reads, acknowledges and keeps its connection alive while it is pol
 watcher does every tenth of a second.
 
 Reconnection. A lost connection is taken up again by :meth:`MqttSource.poll` with exponential
-backoff (from ``reconnect_min`` up to ``reconnect_max`` seconds), also when the broker is not up
-yet when the watcher starts. After a reconnect, acknowledgements of messages received on the old
-connection are dropped (their packet ids belong to the old connection); the broker sends those
-messages again.
+backoff (from ``reconnect_min`` up to ``reconnect_max`` seconds, 1 and 5 by default: a broker
+restart costs at most a few seconds of lag), also when the broker is not up yet when the watcher
+starts; every successful connection starts the backoff from its minimum again. After a
+reconnect, acknowledgements of messages received on the old connection are dropped (their packet
+ids belong to the old connection); the broker sends those messages again.
 
 Bad messages (not UTF-8, not JSON, not an event) are rejected items naming the message number
 and topic; they are acknowledged too, so the broker does not send them again.
@@ -266,7 +267,7 @@ class MqttSource(Source):
 
     def __init__(self, spec: MqttSpec, *, client_id: str | None = None,
                  clean_session: bool | None = None, name: str | None = None,
-                 keepalive: int = 30, reconnect_min: int = 1, reconnect_max: int = 30) -> None:
+                 keepalive: int = 30, reconnect_min: int = 1, reconnect_max: int = 5) -> None:
         import paho.mqtt.client as mqtt
 
         self.spec = spec
