@@ -142,6 +142,11 @@ def test_gaps_are_persisted_and_shown(tmp_path: Path) -> None:
     assert s["gaps"][0]["detected"] > 0
     _, out, _ = _run("state", str(state))
     assert "with 1 gap" in out and "emulator: seq 10 .. 14" in out
+    html = tmp_path / "r.html"
+    code, _, _ = _run("report", FIG3B, "--log", str(state), "-o", str(html))
+    page = html.read_text()
+    assert code == 0 and ", with 1 gap</dd>" in page
+    assert "<td>emulator</td><td>10</td><td>14</td><td>5</td>" in page
 
 
 # hole 4: rejected input is bounded -------------------------------------------------------------

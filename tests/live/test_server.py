@@ -5,6 +5,7 @@ from __future__ import annotations
 import http.client
 import json
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -126,13 +127,22 @@ def _wait_events(feed: Feed, n: int) -> None:
         assert feed.watcher.changed.wait_for(lambda: feed.watcher.events >= n, timeout=10)
 
 
-def _sse_states(resp: http.client.HTTPResponse, count: int) -> list[dict]:
-    out = []
+def _sse_states(resp: http.client.HTTPResponse, count: int,
+                merged: dict | None = None) -> list[dict]:
+    """The next ``count`` states of the stream: a ``state`` event as it is, a ``delta`` merged
+    into the state before it (``merged``: the last state read)."""
+    out: list[dict] = []
+    state = dict(merged or {})
+    kind = b""
     while len(out) < count:
         line = resp.fp.readline()
         assert line, "the stream ended"
-        if line.startswith(b"data: "):
-            out.append(json.loads(line[6:]))
+        if line.startswith(b"event: "):
+            kind = line[7:].strip()
+        elif line.startswith(b"data: "):
+            data = json.loads(line[6:])
+            state = data if kind == b"state" else {**state, **data}
+            out.append(dict(state))
     return out
 
 
@@ -149,7 +159,7 @@ def test_server_sent_events_follow_the_watcher(feed: Feed) -> None:
         _wait_events(feed, 3)
         states = [first]
         while states[-1]["events"] < 3:
-            states += _sse_states(resp, 1)
+            states += _sse_states(resp, 1, states[-1])
         assert states[-1]["possible"] == feed.watcher.snapshot()["possible"]
         assert [e["observation"] for e in states[-1]["latest"]] == ["e", "e", "b"]
         conn.close()
@@ -162,3 +172,80 @@ def test_addresses() -> None:
     with pytest.raises(DashboardError):
         parse_bind("127.0.0.1:70000")
     assert is_loopback("127.8.9.1") and not is_loopback("example.org")
+
+
+class _Counting:
+    """A snapshot source that counts how often it is asked, and changes when told to."""
+
+    def __init__(self, big: int = 0) -> None:
+        self.version = 0
+        self.calls = 0
+        self.big = big
+        self.cond = threading.Condition()
+
+    def change(self) -> None:
+        with self.cond:
+            self.version += 1
+            self.cond.notify_all()
+
+    def snapshot(self) -> dict:
+        with self.cond:
+            self.calls += 1
+            return {"version": self.version, "events": self.version, "regions": ["r1", "r2"],
+                    "pad": "x" * self.big + str(self.version)}
+
+    def wait_change(self, version: int, timeout: float) -> int:
+        with self.cond:
+            self.cond.wait_for(lambda: self.version != version, timeout)
+            return self.version
+
+
+def _stream(dash: Dashboard) -> tuple[http.client.HTTPConnection, http.client.HTTPResponse]:
+    h, port = dash.address
+    conn = http.client.HTTPConnection(h, port, timeout=10)
+    conn.request("GET", "/api/stream")
+    return conn, conn.getresponse()
+
+
+def test_the_stream_sends_deltas_and_one_snapshot_per_change_for_all_clients() -> None:
+    src = _Counting()
+    with Dashboard(src, example("fig3b").decomposition, max_rate=1000) as dash:
+        streams = [_stream(dash) for _ in range(20)]
+        firsts = [_sse_states(resp, 1)[0] for _, resp in streams]
+        assert all(f["version"] == 0 for f in firsts)
+        before = src.calls
+        for _ in range(5):
+            src.change()
+            # every client sees the change before the next one
+            for _, resp in streams:
+                raw = b""
+                while not raw.startswith(b"data: "):
+                    raw = resp.fp.readline()
+                    assert raw, "the stream ended"
+                delta = json.loads(raw[6:])
+                assert "regions" not in delta and delta["version"] == src.version
+        # the snapshot is taken once per change, not once per client
+        assert src.calls - before <= 5 + 2
+        for conn, _ in streams:
+            conn.close()
+
+
+def test_a_stuck_client_is_dropped_and_slows_nothing() -> None:
+    import socket as socket_mod
+
+    src = _Counting(big=200_000)
+    with Dashboard(src, example("fig3b").decomposition, max_rate=1000) as dash:
+        stuck = socket_mod.create_connection(dash.address, timeout=10)
+        stuck.setsockopt(socket_mod.SOL_SOCKET, socket_mod.SO_RCVBUF, 4096)
+        stuck.sendall(b"GET /api/stream HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+        conn, resp = _stream(dash)  # a client that reads
+        state = _sse_states(resp, 1)[0]
+        deadline = time.monotonic() + 20
+        while dash.broadcaster.count > 1 and time.monotonic() < deadline:
+            src.change()
+            state = _sse_states(resp, 1, state)[-1]  # the reading client keeps up
+        assert dash.broadcaster.count == 1, "the stuck client was never dropped"
+        src.change()
+        assert _sse_states(resp, 1, state)[-1]["version"] == src.version
+        conn.close()
+        stuck.close()

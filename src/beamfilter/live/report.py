@@ -48,6 +48,9 @@ class ReportData:
     events: list[dict[str, Any]] = field(default_factory=list)
     rejected: list[dict[str, Any]] = field(default_factory=list)
     name: str = "word"
+    #: A state file's gaps (events never received) and quarantined events.
+    gaps: list[dict[str, Any]] = field(default_factory=list)
+    quarantined: list[dict[str, Any]] = field(default_factory=list)
 
 
 def word_input(text: str, alphabet: Alphabet) -> ReportData:
@@ -106,9 +109,10 @@ def _state_input(path: Path, alphabet: Alphabet) -> ReportData:
                            "source": ev.source, "position": ev.position})
         rejected = [{"position": f"{r['source']} {r['position']}", "raw": r["raw"],
                      "reason": r["reason"]} for r in store.latest_rejected(1000)]
+        gaps, held = store.gaps(), store.quarantine(1000)
     finally:
         store.close()
-    return ReportData(tuple(word), events, rejected, path.name)
+    return ReportData(tuple(word), events, rejected, path.name, gaps, held)
 
 
 def _raw(e: Event) -> str:
@@ -171,6 +175,8 @@ def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str]
         "last_state_before": last_state,
         "policy": policy,
         "rejected": len(data.rejected),
+        "gaps": len(data.gaps),
+        "quarantined": len(data.quarantined),
     }
     if tracker.consistent:
         h = PossibleSequences(graph, data.word, initial, bounce=bounce)
@@ -184,7 +190,8 @@ def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str]
     if extras:
         summary["topology"] = extras
     return {"regions": list(graph.region_ids), "steps": steps, "summary": summary,
-            "events": data.events, "rejected": data.rejected}
+            "events": data.events, "rejected": data.rejected, "gaps": data.gaps,
+            "quarantine": data.quarantined}
 
 
 def _topology(graph: RegionGraph, word: Word, basepoint: tuple[float, float]) -> dict[str, Any]:
@@ -300,17 +307,22 @@ def report_html(graph: RegionGraph, report: dict[str, Any], *, title: str) -> st
     svg = plan_svg(graph.decomposition, element_id="plan", title=title)
     facts = [_fact("events", str(s["events"])),
              _fact("possible at the end", " ".join(s["final"]) or "—")]
+    gaps = s.get("gaps", 0)
+    with_gaps = f", with {gaps} gap{'s' if gaps != 1 else ''}" if gaps else ""
     if s["consistent"]:
-        facts.append(_fact("word", "consistent", "ok"))
+        facts.append(_fact("word", "consistent" + with_gaps, "bad" if gaps else "ok"))
     else:
         first = s["first_impossible"] + 1
         facts.append(_fact("word", f"inconsistent: first impossible event {first} "
-                                   f"(of {s['events']}), {s['impossible']} in all", "bad"))
+                                   f"(of {s['events']}), {s['impossible']} in all{with_gaps}",
+                           "bad"))
         facts.append(_fact("last state before it", " ".join(s["last_state_before"] or [])))
         facts.append(_fact("policy", s["policy"]))
     facts.append(_fact("possible region sequences", format_count(s["sequences"])))
     if s["rejected"]:
         facts.append(_fact("unreadable inputs", str(s["rejected"])))
+    if s.get("quarantined"):
+        facts.append(_fact("quarantined (seq jumps, not applied)", str(s["quarantined"])))
     topo = s.get("topology")
     if topo:
         if "error" in topo:
@@ -336,6 +348,9 @@ def report_html(graph: RegionGraph, report: dict[str, Any], *, title: str) -> st
                     f"<td>{'impossible' if flag else ''}</td></tr>")
     rejected = "".join(f"<tr><td>{escape(r['position'])}</td><td>{escape(r['raw'])}</td>"
                        f"<td>{escape(r['reason'])}</td></tr>" for r in report["rejected"])
+    missing = "".join(f"<tr><td>{escape(g['source'])}</td><td>{g['first']}</td>"
+                      f"<td>{g['last']}</td><td>{g['last'] - g['first'] + 1}</td></tr>"
+                      for g in report.get("gaps", ()))
     payload = json.dumps(report, allow_nan=False).replace("</", "<\\/")
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
@@ -366,6 +381,9 @@ possible given the whole word (smoothing).</p>
 <div class="card"><h2>Events</h2><div id="events-box"><table id="events"><thead><tr><th>#</th>
 <th>observation</th><th>seq</th><th>where</th><th></th></tr></thead><tbody>{"".join(rows)}
 </tbody></table></div></div>
+{"<div class='card'><h2>Gaps: events never received</h2><table id='gaps'><thead><tr>"
+ "<th>source</th><th>first seq</th><th>last seq</th><th>missing</th></tr></thead><tbody>"
+ + missing + "</tbody></table></div>" if missing else ""}
 {"<div class='card'><h2>Unreadable inputs</h2><table id='rejected'><thead><tr><th>where</th>"
  "<th>input</th><th>reason</th></tr></thead><tbody>" + rejected + "</tbody></table></div>"
  if rejected else ""}

@@ -7,10 +7,18 @@ Routes (all ``GET`` or ``HEAD``; every other method is answered ``405``):
 ``/static/NAME``    its script and style sheet (only files shipped in ``live/static``)
 ``/plan.svg``       the floor plan (:func:`beamfilter.live.plan.plan_svg`); ``/plan.css`` its style
 ``/api/state``      the watcher's snapshot as JSON (see :meth:`Watcher.snapshot`)
-``/api/stream``     server-sent events: one ``state`` event with the snapshot on connecting and
-                    after every change (at most ``max_rate`` per second), a comment line every
-                    ``keepalive`` seconds otherwise
+``/api/stream``     server-sent events: one ``state`` event with the whole snapshot on
+                    connecting, then a ``delta`` event after every change (at most ``max_rate``
+                    per second) with only the top-level keys whose value changed (the page merges
+                    them into what it has), a comment line every ``keepalive`` seconds otherwise
 ==================  =========================================================================
+
+Many clients, slow clients. One broadcaster thread takes the watcher's snapshot once per change
+and serialises it once, whatever the number of clients, and hands the text to every client's
+bounded queue (:data:`CLIENT_QUEUE` messages). A client whose queue is full — it does not read
+as fast as the stream changes — is dropped (its connection is closed; a browser reconnects and
+starts again from a whole snapshot): a slow or stuck client never slows the watcher or the other
+clients.
 
 Security. Nothing the page sends can change the environment, the log or the filter: the server
 has no route that writes, and the watcher never reads from it. By default it binds ``127.0.0.1``
@@ -24,12 +32,13 @@ origins at all) and ``Cache-Control: no-store``.
 
 from __future__ import annotations
 
+import contextlib
 import hmac
 import ipaddress
 import json
+import queue
 import socket
 import threading
-import time
 from collections.abc import Callable
 from http import HTTPStatus
 from http.cookies import SimpleCookie
@@ -50,6 +59,8 @@ _CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'
 _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
           ".css": "text/css; charset=utf-8", ".svg": "image/svg+xml"}
 _COOKIE = "beamfilter_token"
+#: Messages waiting for one stream client, at most; a client this far behind is dropped.
+CLIENT_QUEUE = 32
 
 
 class DashboardError(BeamfilterError, ValueError):
@@ -261,27 +272,104 @@ class _Handler(BaseHTTPRequestHandler):
         self.close_connection = True
         if head:
             return
-        version = -1
-        last_keepalive = time.monotonic()
-        min_gap = 1.0 / dash.max_rate
+        client = dash.broadcaster.subscribe(self.connection)
         try:
             self.wfile.write(b"retry: 1000\n\n")
-            while not dash.stopping.is_set():
-                snap = dash.state()
-                if snap.get("version") != version:
-                    version = int(snap.get("version", 0))
-                    data = json.dumps(snap, allow_nan=False)
-                    self.wfile.write(f"event: state\ndata: {data}\n\n".encode())
-                    self.wfile.flush()
-                    time.sleep(min_gap)  # throttle: a fast stream must not flood the browser
-                    continue
-                if time.monotonic() - last_keepalive >= dash.keepalive:
+            while not dash.stopping.is_set() and not client.dropped:
+                try:
+                    kind, data = client.messages.get(timeout=dash.keepalive)
+                except queue.Empty:
                     self.wfile.write(b": keepalive\n\n")
                     self.wfile.flush()
-                    last_keepalive = time.monotonic()
-                dash.source.wait_change(version, timeout=min(1.0, dash.keepalive))
-        except (BrokenPipeError, ConnectionResetError, ConnectionAbortedError, TimeoutError):
+                    continue
+                self.wfile.write(f"event: {kind}\ndata: {data}\n\n".encode())
+                self.wfile.flush()
+        except (BrokenPipeError, ConnectionResetError, ConnectionAbortedError, TimeoutError,
+                OSError):
             return
+        finally:
+            dash.broadcaster.unsubscribe(client)
+
+
+class _Client:
+    """One stream client: its bounded queue of ``(event, data)`` and whether it was dropped."""
+
+    def __init__(self, connection: socket.socket) -> None:
+        self.messages: queue.Queue[tuple[str, str]] = queue.Queue(CLIENT_QUEUE)
+        self.connection = connection
+        self.dropped = False
+
+    def offer(self, kind: str, data: str) -> None:
+        try:
+            self.messages.put_nowait((kind, data))
+        except queue.Full:
+            self.dropped = True
+            # a writer blocked on a full socket only wakes when the socket goes
+            with contextlib.suppress(OSError):
+                self.connection.shutdown(socket.SHUT_RDWR)
+
+
+class _Broadcaster:
+    """Takes each snapshot once and hands it to every client (see the module docstring)."""
+
+    def __init__(self, dash: Dashboard) -> None:
+        self.dash = dash
+        self.clients: set[_Client] = set()
+        self.lock = threading.Lock()
+        self.last: dict[str, Any] | None = None
+        self.last_text = ""
+        self.wake = threading.Event()
+        self.thread = threading.Thread(target=self._run, name="beamfilter-broadcast",
+                                       daemon=True)
+
+    def subscribe(self, connection: socket.socket) -> _Client:
+        client = _Client(connection)
+        with self.lock:
+            if self.last is None:
+                self._take(self.dash.state())
+            client.offer("state", self.last_text)
+            self.clients.add(client)
+        self.wake.set()
+        return client
+
+    def unsubscribe(self, client: _Client) -> None:
+        with self.lock:
+            self.clients.discard(client)
+
+    @property
+    def count(self) -> int:
+        with self.lock:
+            return len(self.clients)
+
+    def _take(self, snap: dict[str, Any]) -> None:
+        self.last = snap
+        self.last_text = json.dumps(snap, allow_nan=False)
+
+    def _run(self) -> None:
+        dash = self.dash
+        min_gap = 1.0 / dash.max_rate
+        while not dash.stopping.is_set():
+            with self.lock:
+                idle = not self.clients
+                version = -1 if self.last is None else int(self.last.get("version", 0))
+            if idle:
+                self.wake.wait(0.5)
+                self.wake.clear()
+                continue
+            dash.source.wait_change(version, timeout=min(1.0, dash.keepalive))
+            snap = dash.state()
+            if int(snap.get("version", 0)) == version:
+                continue
+            with self.lock:
+                old = self.last or {}
+                delta = {k: v for k, v in snap.items() if k not in old or old[k] != v}
+                self._take(snap)
+                text = json.dumps(delta, allow_nan=False)
+                for client in list(self.clients):
+                    client.offer("delta", text)
+                    if client.dropped:
+                        self.clients.discard(client)
+            dash.stopping.wait(min_gap)  # throttle: a fast stream must not flood the browsers
 
 
 class Dashboard:
@@ -328,6 +416,7 @@ class Dashboard:
         except OSError as exc:
             raise DashboardError(f"cannot serve on {host}:{port}: {exc.strerror or exc}") from exc
         self.httpd.dashboard = self
+        self.broadcaster = _Broadcaster(self)
         self._thread: threading.Thread | None = None
 
     @property
@@ -363,11 +452,13 @@ class Dashboard:
                                         kwargs={"poll_interval": 0.2},
                                         name="beamfilter-dashboard", daemon=True)
         self._thread.start()
+        self.broadcaster.thread.start()
         return self
 
     def stop(self) -> None:
         """Stop serving and close every stream."""
         self.stopping.set()
+        self.broadcaster.wake.set()
         self.httpd.shutdown()
         self.httpd.server_close()
         if self._thread is not None:

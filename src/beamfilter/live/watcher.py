@@ -500,7 +500,18 @@ def render(snap: dict[str, Any], *, title: str = "beamfilter watch") -> Any:
     verdict = (Text("consistent", style="green") if snap["consistent"] else
                Text(f"INCONSISTENT: {snap['impossible']} impossible event(s), policy "
                     f"{snap['policy']}", style="bold red"))
+    gaps = snap.get("gaps_total", 0)
+    if gaps:
+        last = snap["gaps"][-1] if snap.get("gaps") else None
+        verdict.append(f", with {gaps} gap{'s' if gaps != 1 else ''}" +
+                       ("" if last is None else
+                        f" (last: {last['source']} seq {last['first']} .. {last['last']})"),
+                       style="yellow")
     head.add_row("word", verdict)
+    if snap.get("quarantined"):
+        head.add_row("quarantined", Text(f"{snap['quarantined']} event(s) with an implausible "
+                                         "seq jump (beamfilter state FILE --quarantine)",
+                                         style="yellow"))
     head.add_row("events", f"{snap['events']} accepted · {snap['rejected']} rejected · "
                  f"{snap['duplicates']} duplicate · {snap['rate']:.0f}/s")
     stats = snap["source_stats"]

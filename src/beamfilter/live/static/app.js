@@ -41,11 +41,17 @@
       s.segment_start + ")" : ""));
     const verdict = $("consistent");
     verdict.className = s.consistent ? "ok" : "bad";
-    text(verdict, s.consistent ? "consistent" : "inconsistent: " + s.impossible +
-      " impossible event(s)");
+    const gaps = s.gaps_total || 0;
+    const withGaps = gaps ? ", with " + gaps + (gaps === 1 ? " gap" : " gaps") : "";
+    text(verdict, (s.consistent ? "consistent" : "inconsistent: " + s.impossible +
+      " impossible event(s)") + withGaps);
     text($("events-count"), String(s.events));
     text($("rejected-count"), String(s.rejected));
     text($("duplicates-count"), String(s.duplicates));
+    const lastGap = (s.gaps || []).slice(-1)[0];
+    text($("gaps-count"), String(gaps) + (lastGap ? " (last: " + lastGap.source + " seq " +
+      lastGap.first + " .. " + lastGap.last + ")" : ""));
+    text($("quarantined-count"), String(s.quarantined || 0));
     text($("rate"), s.rate ? s.rate.toFixed(0) + " events/s" : "—");
     $("impossible-card").hidden = s.consistent;
     text($("policy"), "policy: " + s.policy + (s.policy === "reset" ?
@@ -89,13 +95,22 @@
     document.body.dataset.version = String(s.version);
   }
 
+  // the stream sends the whole state once, then only the keys that changed
+  let current = null;
+
   function follow() {
     const es = new EventSource(withToken("/api/stream"));
     es.addEventListener("state", (msg) => {
       const link = $("link");
       link.className = "status up";
       text(link, "live");
-      render(JSON.parse(msg.data));
+      current = JSON.parse(msg.data);
+      render(current);
+    });
+    es.addEventListener("delta", (msg) => {
+      if (current === null) return;  // a delta before its state: wait for the next state
+      Object.assign(current, JSON.parse(msg.data));
+      render(current);
     });
     es.onerror = () => {
       const link = $("link");
