@@ -50,7 +50,7 @@ class Broker:
     silently forgets every session on a restart.
     """
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, extra: str = "") -> None:
         assert MOSQUITTO is not None
         self.folder = folder
         self.port = free_port()
@@ -64,7 +64,7 @@ class Broker:
             "max_inflight_messages 0\n"
             "persistence true\n"
             f"persistence_location {folder / 'data'}/\n"
-            "autosave_interval 0\n"
+            + (extra or "autosave_interval 0\n") +
             "log_dest none\n")
         self.proc: subprocess.Popen[bytes] | None = None
 
@@ -83,6 +83,13 @@ class Broker:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(timeout=5)
+        self.proc = None
+
+    def kill(self) -> None:
+        """SIGKILL: the broker dies without saving what it holds in memory."""
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
         self.proc = None
 
     def url(self, topic: str) -> str:

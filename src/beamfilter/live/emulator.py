@@ -376,6 +376,7 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
 
     client.on_connect = on_connect
     client.on_publish = on_publish
+    client.reconnect_delay_set(1, 2)  # a broker restart costs a second or two, not minutes
     client.connect_async(spec.host, spec.port, keepalive=30)
     client.loop_start()
     try:
