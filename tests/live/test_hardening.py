@@ -377,3 +377,26 @@ def test_offline_state_of_an_unknown_check(tmp_path: Path) -> None:
     s = offline_state(example("fig3b").graph, store)
     store.close()
     assert s["gaps"] == [] and s["quarantined"] == 0 and s["events"] == 1
+
+
+@pytest.mark.services
+def test_huge_mqtt_messages_are_bounded_everywhere(mosquitto: Broker, tmp_path: Path) -> None:
+    import paho.mqtt.publish as publish
+
+    loaded = example("fig3b")
+    src = MqttSource(parse_mqtt_url(mosquitto.url("beams")))
+    assert src.wait_connected(10)
+    w = Watcher(loaded.graph, src, Store(tmp_path / "s.sqlite"))
+    huge = [json.dumps({"label": "x" * (1 << 20), "seq": k}) for k in range(5)]
+    publish.multiple([("beams", h, 1, False) for h in huge] + [("beams", '{"label": "b"}', 1,
+                                                                 False)],
+                     hostname="127.0.0.1", port=mosquitto.port)
+    deadline = time.monotonic() + 20
+    while w.events + w.rejected < 6 and time.monotonic() < deadline:
+        w.process(src.poll(0.1))
+    src.close()
+    snap = w.snapshot()
+    assert (snap["events"], snap["rejected"]) == (1, 5)
+    assert "bytes" in snap["latest_rejected"][0]["reason"]
+    assert len(json.dumps(snap)) < 60_000
+    w.store.close()

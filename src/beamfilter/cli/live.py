@@ -70,7 +70,7 @@ def watch(
                                             "LABEL=P/N, LABEL=XY (comma-separated)."),
     start: str | None = typer.Option(None, help="Start point X,Y of the body."),
     initial: str | None = typer.Option(None, help="Comma-separated start region ids."),
-    bounce: bool = typer.Option(False, help="Bounce tolerance (SPEC §6)."),
+    bounce: bool = typer.Option(False, help="Bounce tolerance (docs/filters.md)."),
     policy: str = typer.Option("reset", help="Impossible events: reset or skip."),
     log_format: str = typer.Option("auto", "--format",
                                    help="Files and stdin: auto, jsonl, csv or word."),
@@ -517,7 +517,7 @@ def demo(console: Console, outdir: Path) -> None:
 
     outdir.mkdir(parents=True, exist_ok=True)
     name, loaded = _demo_environment()
-    console.rule("[bold]Live run (SPEC §10): emulator → serial loop:// → watcher → SQLite")
+    console.rule("[bold]Live run: emulator → serial loop:// → watcher → SQLite")
     state_path = outdir / "live-demo.sqlite"
     for suffix in ("", "-wal", "-shm"):
         Path(str(state_path) + suffix).unlink(missing_ok=True)

@@ -1,4 +1,4 @@
-"""Live runs (SPEC §10): watching a source with a crash-safe state file, the web dashboard, the
+"""Live runs (docs/live.md): watching a source with a crash-safe state file, the web dashboard, the
 hardware emulator and self-contained HTML reports.
 
 - :mod:`beamfilter.live.store`: the SQLite state file (write-ahead event log + checkpoints).

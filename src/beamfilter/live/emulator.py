@@ -9,7 +9,7 @@ repeated to any length and stays a valid path). Its crossings are sent, at a cho
                            CPLD sends them (:class:`~beamfilter.io.sources.serial.CharMap`)
 ``pty``                    a new pseudo-terminal pair; the slave's path is announced and the
                            watcher opens it as ``serial:/dev/pts/N``
-``mqtt://HOST:PORT/TOPIC`` one JSON message per crossing (SPEC §4), QoS 1, with ``seq`` and
+``mqtt://HOST:PORT/TOPIC`` one JSON message per crossing (docs/filters.md), QoS 1, with ``seq`` and
                            ``t`` (the send time, so a watcher can measure latency);
                            ``mqtts://`` and ``USER:PASSWORD@`` as for the MQTT source
 ``file:PATH``              JSON Lines appended to a file, flushed per event

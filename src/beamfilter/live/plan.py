@@ -3,8 +3,8 @@
 Every region is a ``<path class="region" id="region-r3" data-region="r3">``; the dashboard and the
 report highlight the possible regions by adding the class ``possible`` to those paths. Beams are
 drawn with their labels; a directed beam gets an arrow showing its *positive* crossing direction
-(from the right side of ``p → q`` to its left side, SPEC §3). Unbounded environments are clipped to
-a box around what was drawn, as in :mod:`beamfilter.plotting`.
+(from the right side of ``p → q`` to its left side, docs/environments.md). Unbounded
+environments are clipped to a box around what was drawn, as in :mod:`beamfilter.plotting`.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ nothing is fetched from anywhere (it opens from a USB stick on an offline machin
 
 - the plan, with a step slider (and a play button): after event ``k`` the regions the filter
   allows are filled, and — when the whole word is consistent — the regions still possible given
-  the *whole* word (smoothing, SPEC §6) are outlined;
+  the *whole* word (smoothing, docs/filters.md) are outlined;
 - the list of events, the current one marked, impossible ones flagged;
 - summaries: number of events, the final possible regions, whether the word is consistent (else
   the first impossible event and the last non-empty state), the exact number of possible region
@@ -54,7 +54,7 @@ class ReportData:
 
 
 def word_input(text: str, alphabet: Alphabet) -> ReportData:
-    """A report of a sensor word given as text (SPEC §4)."""
+    """A report of a sensor word given as text (docs/filters.md)."""
     word = parse_word(text, alphabet)
     return ReportData(word, [{"observation": str(o)} for o in word], [], "word")
 

@@ -75,7 +75,7 @@ class Tracker:
     initial
         Region ids the body may start in (default: every region).
     bounce
-        Bounce tolerance (SPEC §6).
+        Bounce tolerance (docs/filters.md).
     policy
         ``"reset"`` or ``"skip"`` (see the module docstring).
     count

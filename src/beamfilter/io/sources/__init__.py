@@ -1,4 +1,4 @@
-"""Live event sources (SPEC §10): serial ports, MQTT topics, files and standard input.
+"""Live event sources (docs/live.md): serial ports, MQTT topics, files and standard input.
 
 :func:`open_source` turns a source specification into a :class:`Source`:
 

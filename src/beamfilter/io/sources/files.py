@@ -1,4 +1,4 @@
-"""Files and standard input as live sources: JSON Lines, CSV or plain word text (SPEC §4).
+"""Files and standard input as live sources: JSON Lines, CSV or plain word text (docs/filters.md).
 
 The format is chosen as in :func:`beamfilter.io.logs.read_events`: by the file suffix, else by the
 first non-blank line (``{`` → JSON Lines, a header with a ``label`` column → CSV, anything else a
@@ -11,7 +11,7 @@ line twice. Such line numbers are kept apart from the explicit seqs of the same 
 logs them under the source ``SOURCE#line``, see :class:`~beamfilter.io.sources.base.Received`):
 a line without ``seq`` and another line with ``"seq": 0`` are two events. A file read without
 ``follow`` is read whole, and processed in ``seq`` order when every event carries its own ``seq``
-(SPEC §4); a followed file is processed in the order lines appear.
+(docs/filters.md); a followed file is processed in the order lines appear.
 Events from standard input without a ``seq`` get one from the store (the next free number for the
 source), since a pipe cannot be told apart from the next one.
 
@@ -451,7 +451,7 @@ def _in_incarnation(item: Item, incarnation: str) -> Item:
 
 
 def _seq_order(items: list[Item]) -> list[Item]:
-    """SPEC §4 for a whole file: seq order when every event carries its own seq."""
+    """A whole file in the order of docs/filters.md: by seq when every event carries its own."""
     events = [i for i in items if isinstance(i, Received)]
     ranked = sorted(events, key=lambda i: i.event.seq if i.event.seq is not None else 0)
     rejected = [i for i in items if isinstance(i, Rejected)]

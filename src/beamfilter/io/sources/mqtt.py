@@ -1,4 +1,5 @@
-"""An MQTT topic as a live source: one JSON message per crossing (SPEC §4), via paho-mqtt 2.x.
+"""An MQTT topic as a live source: one JSON message per crossing (docs/filters.md), via paho-mqtt
+2.x.
 
 Delivery. The source subscribes with QoS 1 and, when it is given a ``client_id`` with
 ``clean_session=False`` (what ``beamfilter watch --state`` does), uses a *persistent session*:
@@ -24,8 +25,9 @@ starts; every successful connection starts the backoff from its minimum again. A
 reconnect, acknowledgements of messages received on the old connection are dropped (their packet
 ids belong to the old connection); the broker sends those messages again.
 
-Bad messages (not UTF-8, not JSON, not an event) are rejected items naming the message number
-and topic; they are acknowledged too, so the broker does not send them again.
+Bad messages (longer than :data:`MAX_PAYLOAD` bytes, not UTF-8, not JSON, not an event) are
+rejected items naming the message number and topic; they are acknowledged too, so the broker
+does not send them again.
 """
 
 from __future__ import annotations
@@ -51,6 +53,9 @@ __all__ = ["MqttSource", "MqttSpec", "parse_mqtt_url", "session_client_id"]
 
 _SHOWN = 80
 _BATCH = 5000  # messages per poll at most: a backlog is taken in bounded bites
+#: A message longer than this is rejected unread: an event is a few dozen bytes, and a flood of
+#: megabyte messages must cost neither parsing time nor memory.
+MAX_PAYLOAD = 64 * 1024
 
 
 #: Where a password comes from when the URL names a user but no password (a password in a URL
@@ -409,6 +414,10 @@ class MqttSource(Source):
 
     def _read(self, payload: bytes, n: int, at: float, where: str,
               token: tuple[int, int, int]) -> Item:
+        if len(payload) > MAX_PAYLOAD:
+            return Rejected(self.name, where, payload[:40].hex(" "),
+                            f"message of {len(payload)} bytes (at most {MAX_PAYLOAD})", at,
+                            token=token)
         try:
             text = payload.decode("utf-8")
         except UnicodeDecodeError as exc:
