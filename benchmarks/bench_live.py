@@ -20,6 +20,18 @@ Rows, all in the same run:
   (see :mod:`beamfilter.io.sources.mqtt`), so it can come close to this while doing everything.
 - peer **SQLite only**: the same events written through the watcher's store in the same batch
   sizes, with no broker and no filter: the cost of persistence alone.
+
+Hardening (issue 16), in the same run:
+
+- **dashboard clients**: the paced stream (2,000 events/s) with 0, 50 and 200 clients on the
+  dashboard's event stream (``/api/stream``), opened from another process that reads them all;
+  the row with 0 clients is the peer. Latency as above.
+- **memory**: the watcher's resident memory (``/proc/self/statm``, a fresh process) after 10^5
+  and after 10^6 events of a followed JSON Lines file: flat when the ratio is near 1.
+- **restart on a followed file of 10^6 lines**: a fresh process opens the state file (SQLite's
+  quick check included, as ``watch`` does), builds the watcher and reads the file until nothing
+  new comes; the peer is the same restart without the stored offset (what it was before: the
+  whole file read again, every line a duplicate).
 """
 
 from __future__ import annotations
@@ -192,15 +204,52 @@ def _start_publisher(port: int, messages: list[str], rate: float) -> tuple[Any, 
 # the rows
 
 
-def _watcher_row(port: int, folder: Path, n: int, rate: float) -> dict[str, Any]:
+def _stream_clients(port: int, k: int, ready: Any, stop: Any) -> None:
+    """Open ``k`` dashboard event streams and read them all until ``stop`` (another process)."""
+    import selectors
+
+    sel = selectors.DefaultSelector()
+    for _ in range(k):
+        sock = socket.create_connection(("127.0.0.1", port))
+        sock.sendall(b"GET /api/stream HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+        sock.setblocking(False)
+        sel.register(sock, selectors.EVENT_READ)
+    ready.set()
+    while not stop.is_set():
+        for key, _ in sel.select(0.2):
+            try:
+                if not key.fileobj.recv(1 << 16):  # type: ignore[union-attr]
+                    sel.unregister(key.fileobj)
+            except BlockingIOError:
+                pass
+
+
+def _watcher_row(port: int, folder: Path, n: int, rate: float,
+                 clients: int | None = None) -> dict[str, Any]:
+    from beamfilter.live.server import Dashboard
+
     loaded = load(str(EXAMPLES / "fig3b.geojson"))
-    state = folder / f"watch-{rate:g}.sqlite"
+    name = f"{rate:g}" if clients is None else f"{rate:g}-{clients}"
+    state = folder / f"watch-{name}.sqlite"
     src = MqttSource(parse_mqtt_url(f"mqtt://127.0.0.1:{port}/{TOPIC}"),
-                     client_id=f"bench-watch-{rate:g}", clean_session=False)
+                     client_id=f"bench-watch-{name}", clean_session=False)
     if not src.wait_connected(10):
         raise RuntimeError("the watcher did not connect")
     watcher = Watcher(loaded.graph, src, Store(state), keep_latencies=True,
                       checkpoint_every=10_000, reorder=2.0)
+    dash = viewers = None
+    if clients is not None:
+        dash = Dashboard(watcher, loaded.decomposition).start()
+        ctx = mp.get_context("spawn")
+        ready, stop = ctx.Event(), ctx.Event()
+        viewers = ctx.Process(target=_stream_clients, args=(dash.address[1], clients, ready,
+                                                             stop), daemon=True)
+        viewers.start()
+        if not ready.wait(60):
+            raise RuntimeError("the dashboard clients did not connect")
+        deadline = time.monotonic() + 30
+        while dash.broadcaster.count < clients and time.monotonic() < deadline:
+            time.sleep(0.05)
     proc, go = _start_publisher(port, _messages(n), rate)
     first: float | None = None
     batches = 0
@@ -215,6 +264,12 @@ def _watcher_row(port: int, folder: Path, n: int, rate: float) -> dict[str, Any]
         watcher.process(items)
     end = time.monotonic()
     proc.join(timeout=30)
+    served = 0
+    if dash is not None and viewers is not None:
+        served = dash.broadcaster.count
+        stop.set()
+        viewers.join(timeout=30)
+        dash.stop()
     src.close()
     watcher.checkpoint()
     watcher.store.close()
@@ -227,6 +282,7 @@ def _watcher_row(port: int, folder: Path, n: int, rate: float) -> dict[str, Any]
         "median_ms": 1000 * statistics.median(lat),
         "p95_ms": 1000 * lat[int(0.95 * (len(lat) - 1))],
         "batch": watcher.events / max(batches, 1),
+        "clients": served,
     }
 
 
@@ -277,6 +333,80 @@ def _sqlite_row(folder: Path, n: int, batch: int) -> dict[str, Any]:
     return {"events": n, "seconds": elapsed, "rate": n / elapsed}
 
 
+def _rss_mb() -> float:
+    pages = int(Path("/proc/self/statm").read_text().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _follow_child(log: str, state: str, checkpoints: list[int], out: Any) -> None:
+    """A fresh process: follow ``log`` into ``state``; resident memory at each checkpoint."""
+    from beamfilter.io.sources import open_source
+
+    loaded = load(str(EXAMPLES / "fig3b.geojson"))
+    watcher = Watcher(loaded.graph, open_source(f"file:{log}?follow=1"),
+                      Store(state, synchronous="NORMAL"), checkpoint_every=10_000)
+    seen = []
+    for target in checkpoints:
+        watcher.run(max_events=target - watcher.events, poll=0.0)
+        seen.append((watcher.events, _rss_mb()))
+    watcher.checkpoint()
+    watcher.store.close()
+    out.put(seen)
+
+
+def _restart_child(log: str, state: str, out: Any) -> None:
+    """A fresh process: what ``watch`` does on a restart, until nothing new comes."""
+    from beamfilter.io.sources import open_source
+
+    start = time.perf_counter()
+    loaded = load(str(EXAMPLES / "fig3b.geojson"))
+    loaded_at = time.perf_counter()
+    store = Store(state, synchronous="NORMAL")
+    store.verify()
+    watcher = Watcher(loaded.graph, open_source(f"file:{log}?follow=1"), store)
+    watcher.run(until_idle=0.0, poll=0.0)
+    while watcher.process(watcher.source.poll(0.0)):
+        pass
+    end = time.perf_counter()
+    dup = watcher.duplicates
+    store.close()
+    out.put({"seconds": end - loaded_at, "with_load": end - start, "duplicates": dup,
+             "rss_mb": _rss_mb()})
+
+
+def _in_child(target: Any, *args: Any) -> Any:
+    ctx = mp.get_context("spawn")
+    out = ctx.Queue()
+    proc = ctx.Process(target=target, args=(*args, out))
+    proc.start()
+    got = out.get(timeout=1800)
+    proc.join(timeout=60)
+    return got
+
+
+def _file_rows(folder: Path, n: int) -> dict[str, Any]:
+    loaded = load(str(EXAMPLES / "fig3b.geojson"))
+    word, _ = emulation_path(loaded.decomposition, seed=2, events=n)
+    directed = loaded.alphabet.directed
+    log = folder / "big.jsonl"
+    with log.open("w") as fh:
+        for k, o in enumerate(word):
+            d = (-1 if o.negative else 1) if directed[o.label] else None
+            fh.write(json.dumps({"label": o.label, "dir": d, "seq": k, "source": "bench"})
+                     + "\n")
+    state = folder / "big.sqlite"
+    memory = _in_child(_follow_child, str(log), str(state), [n // 10, n])
+    peer_state = folder / "big-no-offset.sqlite"
+    shutil.copy(state, peer_state)
+    restart = _in_child(_restart_child, str(log), str(state))
+    import sqlite3
+
+    with sqlite3.connect(peer_state) as db:
+        db.execute("DELETE FROM positions")  # the restart of before: no offset to go on from
+    reread = _in_child(_restart_child, str(log), str(peer_state))
+    return {"memory": memory, "restart": restart, "reread": reread, "lines": n}
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure the rows above; ``quick`` sends a few seconds' worth of events."""
     paced_n = 8_000 if quick else 60_000
@@ -288,6 +418,10 @@ def run(quick: bool = False) -> dict[str, Any]:
         flat = _watcher_row(broker.port, folder, burst_n, 0)
         bare = _bare_subscriber_row(broker.port, burst_n)
         sqlite = _sqlite_row(folder, burst_n, max(1, round(flat["batch"])))
+        dash_n = 4_000 if quick else 20_000
+        dashboards = [(k, _watcher_row(broker.port, folder, dash_n, 2_000, clients=k))
+                      for k in (0, 50, 200)]
+        files = _file_rows(folder, 100_000 if quick else 1_000_000)
     finally:
         broker.stop()
         shutil.rmtree(folder, ignore_errors=True)
@@ -313,8 +447,31 @@ def run(quick: bool = False) -> dict[str, Any]:
                  f"{flat['rate'] / sqlite['rate']:.2f}×. Mean batch {flat['batch']:.0f} events "
                  "per commit (flat out). Flat-out latency is the backlog waiting in the broker "
                  "and the socket.")
+    base = dashboards[0][1]["median_ms"]
+    lines += ["", "Dashboard clients (paced at 2,000 events/s; the row with 0 clients is the "
+              "peer):",
+              "", "| stream clients | clients still served at the end | events | median latency "
+              "ms | p95 latency ms | median vs 0 clients |", "| ---: | ---: | ---: | ---: | ---: "
+              "| ---: |"]
+    for k, r in dashboards:
+        lines.append(f"| {k} | {r['clients']} | {r['events']:,} | {r['median_ms']:.1f} | "
+                     f"{r['p95_ms']:.1f} | {r['median_ms'] / base:.2f}× |")
+    (n1, m1), (n2, m2) = files["memory"]
+    re_, rr = files["restart"], files["reread"]
+    lines += ["", f"Watcher memory, following a file: {m1:.0f} MB after {n1:,} events, {m2:.0f} MB "
+              f"after {n2:,} ({m2 / m1:.2f}×).", "",
+              f"Restart on a followed file of {files['lines']:,} lines (a fresh process; times "
+              "from the environment loaded to the file read up to its end):", "",
+              "| restart | seconds | lines read again (duplicates) | memory MB |",
+              "| --- | ---: | ---: | ---: |",
+              f"| from the stored offset | {re_['seconds']:.2f} | {re_['duplicates']:,} | "
+              f"{re_['rss_mb']:.0f} |",
+              f"| peer: without the offset (the whole file again) | {rr['seconds']:.2f} | "
+              f"{rr['duplicates']:,} | {rr['rss_mb']:.0f} |", "",
+              f"The stored offset makes the restart {rr['seconds'] / re_['seconds']:.0f}× faster; "
+              "most of what is left is SQLite's quick check of the state file."]
     return {"markdown": "\n".join(lines), "paced": paced, "flat": flat, "bare": bare,
-            "sqlite": sqlite, "goal_met": ok}
+            "sqlite": sqlite, "goal_met": ok, "dashboards": dashboards, "files": files}
 
 
 if __name__ == "__main__":

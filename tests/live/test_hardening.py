@@ -212,7 +212,8 @@ def test_a_zeroed_page_is_a_clear_error_and_can_be_salvaged(tmp_path: Path) -> N
     state = _damaged(tmp_path)
     log = tmp_path / "log.jsonl"
     for args in (("state", str(state)),
-                 ("watch", FIG3B, "--source", f"file:{log}", "--state", str(state))):
+                 ("watch", FIG3B, "--source", f"file:{log}", "--state", str(state)),
+                 ("report", FIG3B, "--log", str(state), "-o", str(tmp_path / "r.html"))):
         code, _, err = _run(*args)
         assert code == 1 and "damaged" in err, err
     code, out, _ = _run("state", str(state), "--check", "--json")
