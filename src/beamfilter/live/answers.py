@@ -23,6 +23,7 @@ from __future__ import annotations
 import threading
 import time
 from array import array
+from collections.abc import Mapping
 from typing import Any
 
 from beamfilter.errors import BeamfilterError
@@ -115,7 +116,7 @@ class LiveAnswers:
         with self._lock:
             self._segment = start
 
-    def answers(self, snapshot: dict[str, Any] | None = None) -> dict[str, str]:
+    def answers(self, snapshot: Mapping[str, Any] | None = None) -> dict[str, str]:
         """The current extras as text (may start a background recomputation)."""
         out: dict[str, str] = {}
         with self._lock:
@@ -128,7 +129,7 @@ class LiveAnswers:
                 self._maybe_recompute(snapshot)
         return out
 
-    def _maybe_recompute(self, snapshot: dict[str, Any] | None) -> None:
+    def _maybe_recompute(self, snapshot: Mapping[str, Any] | None) -> None:
         n = len(self._codes)
         stale = self._computed_for != n
         busy = self._worker is not None and self._worker.is_alive()

@@ -97,22 +97,31 @@ def log_input(path: str | Path, alphabet: Alphabet) -> ReportData:
 
 
 def _state_input(path: Path, alphabet: Alphabet) -> ReportData:
-    from beamfilter.live.store import Store
+    import sqlite3
+
+    from beamfilter.live.store import Store, damaged
 
     store = Store(path, readonly=True)
     try:
-        word: list[Observation] = []
-        events: list[dict[str, Any]] = []
-        for ev in store.events_after(0):
-            word.append(alphabet.observation(ev.observation, len(word)))
-            events.append({"observation": ev.observation, "seq": ev.seq, "t": ev.t,
-                           "source": ev.source, "position": ev.position})
-        rejected = [{"position": f"{r['source']} {r['position']}", "raw": r["raw"],
-                     "reason": r["reason"]} for r in store.latest_rejected(1000)]
-        gaps, held = store.gaps(), store.quarantine(1000)
+        store.verify()
+        return _read_state(store, path, alphabet)
+    except sqlite3.DatabaseError as exc:
+        raise damaged(path, exc) from exc
     finally:
         store.close()
-    return ReportData(tuple(word), events, rejected, path.name, gaps, held)
+
+
+def _read_state(store: Any, path: Path, alphabet: Alphabet) -> ReportData:
+    word: list[Observation] = []
+    events: list[dict[str, Any]] = []
+    for ev in store.events_after(0):
+        word.append(alphabet.observation(ev.observation, len(word)))
+        events.append({"observation": ev.observation, "seq": ev.seq, "t": ev.t,
+                       "source": ev.source, "position": ev.position})
+    rejected = [{"position": f"{r['source']} {r['position']}", "raw": r["raw"],
+                 "reason": r["reason"]} for r in store.latest_rejected(1000)]
+    return ReportData(tuple(word), events, rejected, path.name, store.gaps(),
+                      store.quarantine(1000))
 
 
 def _raw(e: Event) -> str:

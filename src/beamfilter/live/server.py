@@ -39,7 +39,7 @@ import json
 import queue
 import socket
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from http import HTTPStatus
 from http.cookies import SimpleCookie
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -70,7 +70,7 @@ class DashboardError(BeamfilterError, ValueError):
 class SnapshotSource(Protocol):
     """What the dashboard reads: a :class:`~beamfilter.live.watcher.Watcher` fits."""
 
-    def snapshot(self) -> dict[str, Any]: ...
+    def snapshot(self) -> Mapping[str, Any]: ...
 
     def wait_change(self, version: int, timeout: float) -> int: ...
 
@@ -437,7 +437,7 @@ class Dashboard:
         return self._plan
 
     def state(self) -> dict[str, Any]:
-        snap = self.source.snapshot()
+        snap = dict(self.source.snapshot())
         snap["title"] = self.title
         if self.extras is not None:
             try:

@@ -46,28 +46,40 @@ seq)`` turns a second copy of an event into a no-op).
 
 Durability. ``synchronous=FULL`` (the default) makes each commit survive a power loss too;
 ``synchronous="NORMAL"`` is faster and still survives any crash of the process.
+
+The module is longer than most (about 700 lines) on purpose: one class holds every statement on
+the file, so that what belongs to one batch is written in one transaction; the lock, the bounds
+and the error wording are in :mod:`beamfilter.live.safety`, checks and salvage in
+:mod:`beamfilter.live.repair`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
-import hashlib
 import json
 import os
 import sqlite3
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from beamfilter.errors import BeamfilterError
 from beamfilter.io.logs import SEQ_LIMIT, Event
 from beamfilter.io.sources.base import Received, Rejected
+from beamfilter.live.safety import (
+    RAW_LIMIT,
+    StateFileError,
+    bounded,
+    bounded_rejected,
+    damaged,
+    fingerprint,
+    lock,
+)
+from beamfilter.live.snapshot import Gap
 
 __all__ = ["RAW_LIMIT", "SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "bounded",
-           "bounded_rejected", "fingerprint"]
+           "bounded_rejected", "damaged", "fingerprint"]
 
 SCHEMA_VERSION = 1
 
@@ -137,95 +149,8 @@ CREATE TABLE IF NOT EXISTS positions (
 _REQUIRED = {"meta", "events", "rejected", "checkpoint", "counters"}
 #: Tables a file written by an older beamfilter may lack (read as empty).
 _LATER = ("gaps", "quarantine", "positions")
-#: What is kept of a rejected input's text and reason: a prefix (plus the length and a digest
-#: of the whole when it is cut), so that a flood of huge messages cannot grow the file, the
-#: dashboard or the watcher's memory.
-RAW_LIMIT = 200
-REASON_LIMIT = 300
 #: Positions kept per source (a followed file's last incarnations).
 _POSITIONS_KEPT = 8
-
-
-class StateFileError(BeamfilterError, ValueError):
-    """A state file that cannot be used: not a beamfilter state file, or made for another setup."""
-
-
-def _lock(path: Path) -> int:
-    """Hold an exclusive lock on the database file itself while it is open for writing: two
-    watchers on one state file would interleave two filters' events. The lock is on the file
-    (its inode), not its name, so a symlink or a hardlink to it is the same file. The kernel
-    drops the lock when the process dies, also by ``kill -9``. (``flock`` locks are apart from
-    the POSIX locks SQLite takes on the same file: neither disturbs the other.)"""
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    except IsADirectoryError:
-        raise StateFileError(f"{path}: is a directory; --state wants a file in it, such as "
-                             f"{path / 'run.sqlite'}") from None
-    except FileNotFoundError:
-        raise StateFileError(f"{path}: the folder {str(path.parent)!r} does not exist; create "
-                             "it first or choose another --state file") from None
-    except OSError as exc:
-        raise StateFileError(f"{path}: cannot open the state file for writing "
-                             f"({exc.strerror or exc}); choose a writable place") from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        holder = _lock_holder(fd)
-        os.close(fd)
-        raise StateFileError(f"{path}: the state file is in use by {holder} (a lock on the file "
-                             "itself, whatever path names it); stop that watcher or use another "
-                             "--state file") from None
-    return fd
-
-
-def _lock_holder(fd: int) -> str:
-    """``pid N`` of the process whose ``flock`` holds the file of ``fd`` (Linux's /proc/locks
-    names it by device and inode), else ``another watcher``."""
-    st = os.fstat(fd)
-    ident = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/locks").read_text().splitlines():
-            parts = line.split()
-            if len(parts) > 5 and parts[1] == "FLOCK" and parts[5] == ident:
-                return f"pid {parts[4]}"
-    return "another watcher"
-
-
-def bounded(text: str, limit: int = RAW_LIMIT) -> str:
-    """``text`` cut to ``limit`` characters, with its length and a digest when it was longer.
-
-    Examples
-    --------
-    >>> bounded("abc")
-    'abc'
-    >>> bounded("x" * 1000, 10)
-    'xxxxxxxxxx… (1000 characters, sha256 ed2a7e7f1b0ce5b7)'
-    """
-    if len(text) <= limit:
-        return text
-    digest = hashlib.sha256(text.encode("utf-8", "replace")).hexdigest()[:16]
-    return f"{text[:limit]}… ({len(text)} characters, sha256 {digest})"
-
-
-def bounded_rejected(r: Rejected) -> Rejected:
-    """``r`` with its source, text and reason bounded (see :func:`bounded`)."""
-    if (len(r.raw) <= RAW_LIMIT and len(r.reason) <= REASON_LIMIT
-            and len(r.source) <= RAW_LIMIT and len(r.position) <= RAW_LIMIT):
-        return r
-    return replace(r, source=bounded(r.source), raw=bounded(r.raw),
-                   reason=bounded(r.reason, REASON_LIMIT), position=bounded(r.position),
-                   replay_key=None if r.replay_key is None else bounded(r.replay_key))
-
-
-def fingerprint(text: str) -> str:
-    """A short stable digest of a text (the environment's GeoJSON, settings).
-
-    Examples
-    --------
-    >>> fingerprint("abc")
-    'ba7816bf8f01cfea'
-    """
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
 @dataclass(frozen=True, slots=True)
@@ -287,7 +212,7 @@ class Store:
         self._lock_fd: int | None = None
         if self.path is not None and not readonly:
             # before SQLite opens it: the lock is what makes this the only writer
-            self._lock_fd = _lock(self.path)
+            self._lock_fd = lock(self.path)
         try:
             if self.path is None:
                 self.db = sqlite3.connect(":memory:", check_same_thread=False)
@@ -630,13 +555,13 @@ class Store:
                     out[str(key)] = data
         return out
 
-    def gaps(self, limit: int | None = None) -> list[dict[str, Any]]:
+    def gaps(self, limit: int | None = None) -> list[Gap]:
         """The recorded gaps, oldest first (the last ``limit`` of them when given)."""
         if "gaps" not in self._tables:
             return []
         rows = self.db.execute("SELECT source, first, last, detected FROM gaps ORDER BY id DESC "
                                "LIMIT ?", (-1 if limit is None else limit,)).fetchall()
-        return [{"source": r[0], "first": r[1], "last": r[2], "detected": r[3]}
+        return [Gap(source=str(r[0]), first=int(r[1]), last=int(r[2]), detected=float(r[3]))
                 for r in reversed(rows)]
 
     def gap_count(self) -> int:
@@ -775,23 +700,6 @@ class Store:
             assert self._lock_fd is not None
             os.close(self._lock_fd)  # closing the descriptor drops the lock
             self._lock_fd = None
-
-
-def damaged(path: Path | None, exc: sqlite3.Error) -> StateFileError:
-    """The one-line error for an SQLite error on a state file: what it is and what to do."""
-    name = getattr(exc, "sqlite_errorname", "")
-    where = path or "in-memory store"
-    if name == "SQLITE_NOTADB":
-        return StateFileError(f"{where}: not a beamfilter state file ({exc})")
-    if name in ("SQLITE_CORRUPT", "SQLITE_CORRUPT_INDEX") or "malformed" in str(exc):
-        return StateFileError(f"{where}: the state file is damaged ({exc}); see what is wrong "
-                              f"with 'beamfilter state {where} --check' and save the readable "
-                              f"events with 'beamfilter state {where} --salvage NEW.sqlite'")
-    if name.startswith(("SQLITE_CANTOPEN", "SQLITE_READONLY")):
-        return StateFileError(f"{where}: cannot open the state file ({exc}); a file in WAL mode "
-                              "needs a writable folder even to be read: copy it (with its -wal "
-                              "file) somewhere writable")
-    return StateFileError(f"{where}: cannot use the state file ({exc})")
 
 
 def _described(event: Event) -> str:

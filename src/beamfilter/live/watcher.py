@@ -38,6 +38,7 @@ from beamfilter.io.words import Alphabet
 from beamfilter.live.answers import LiveAnswers
 from beamfilter.live.counts import count_digits, format_count
 from beamfilter.live.reorder import Reorderer
+from beamfilter.live.snapshot import Gap, Snapshot
 from beamfilter.live.store import RAW_LIMIT, Store, bounded
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
@@ -137,7 +138,7 @@ class Watcher:
         self.duplicates = counts["duplicates"]
         self.quarantined = store.quarantined_count()
         self.gaps = store.gap_count()
-        self.latest_gaps: deque[dict[str, Any]] = deque(store.gaps(20), maxlen=20)
+        self.latest_gaps: deque[Gap] = deque(store.gaps(20), maxlen=20)
         #: When the last item (event or rejected input) arrived (``time.monotonic()``).
         self.last_input = time.monotonic()
         self.latest: deque[Any] = deque(
@@ -356,8 +357,9 @@ class Watcher:
 
     # views ------------------------------------------------------------------------------------
 
-    def snapshot(self) -> dict[str, Any]:
-        """Everything a view shows, as JSON-ready data (thread-safe)."""
+    def snapshot(self) -> Snapshot:
+        """Everything a view shows, as JSON-ready data (thread-safe); the keys are those of
+        :class:`~beamfilter.live.snapshot.Snapshot`."""
         with self.lock:
             t = self.tracker
             rate = 0.0
@@ -366,7 +368,7 @@ class Watcher:
                 if t1 > t0:
                     rate = (n1 - n0) / (t1 - t0)
             seq = t.sequences
-            snap = {
+            snap: Snapshot = {
                 "version": self.version,
                 "source": self.source.name,
                 "source_stats": dict(self.source.stats),
@@ -473,7 +475,7 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
 # The terminal view
 
 
-def render(snap: dict[str, Any], *, title: str = "beamfilter watch") -> Any:
+def render(snap: Snapshot, *, title: str = "beamfilter watch") -> Any:
     """A rich renderable of a :meth:`Watcher.snapshot`: state, counters, latest events."""
     from rich.console import Group
     from rich.panel import Panel
