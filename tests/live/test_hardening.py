@@ -401,3 +401,74 @@ def test_huge_mqtt_messages_are_bounded_everywhere(mosquitto: Broker, tmp_path: 
     assert "bytes" in snap["latest_rejected"][0]["reason"]
     assert len(json.dumps(snap)) < 60_000
     w.store.close()
+
+
+@pytest.mark.services
+def test_until_idle_fires_while_the_broker_is_down(mosquitto: Broker) -> None:
+    import threading
+
+    loaded = example("fig3b")
+    src = MqttSource(parse_mqtt_url(mosquitto.url("beams")))
+    assert src.wait_connected(10)
+    w = Watcher(loaded.graph, src, Store(None), reorder=2.0)
+    mosquitto.stop()
+    runner_thread = threading.Thread(target=w.run, kwargs={"until_idle": 1.0}, daemon=True)
+    runner_thread.start()
+    runner_thread.join(timeout=15)
+    alive = runner_thread.is_alive()
+    w.stop()
+    src.close()
+    assert not alive, "--until-idle never fired while the broker was down"
+
+
+def test_the_dashboard_stays_up_until_idle_after_a_finite_file(tmp_path: Path) -> None:
+    import http.client
+    import subprocess
+    import sys
+
+    from live_helpers import free_port
+
+    log = tmp_path / "log.jsonl"
+    word, _ = emulation_path(example("fig3b").decomposition, seed=27, events=50)
+    emulate(example("fig3b").decomposition, f"file:{log}", word=word, rate=0)
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from beamfilter.cli import main; main()", "watch", FIG3B,
+         "--source", f"file:{log}", "--serve", f"127.0.0.1:{port}", "--until-idle", "3",
+         "--no-view"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        seen = None
+        deadline = time.monotonic() + 30
+        while seen is None and time.monotonic() < deadline and proc.poll() is None:
+            try:
+                conn = http.client.HTTPConnection("127.0.0.1", port, timeout=2)
+                conn.request("GET", "/api/state")
+                state = json.loads(conn.getresponse().read())
+                conn.close()
+                if state["events"] == 50 and state["finished"]:
+                    seen = state
+            except (OSError, ValueError):
+                time.sleep(0.05)
+        # the whole file is in, and the dashboard still answers; then idle ends the run
+        assert seen is not None, proc.stderr.read().decode() if proc.poll() is not None else ""
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
+def test_check_finds_a_checkpoint_that_disagrees_with_the_log(tmp_path: Path) -> None:
+    log, state = tmp_path / "log.jsonl", tmp_path / "s.sqlite"
+    log.write_text('{"label": "b"}\n{"label": "b"}\n')
+    assert _run("watch", FIG3B, "--source", f"file:{log}", "--state", str(state))[0] == 0
+    db = sqlite3.connect(state)
+    data = json.loads(db.execute("SELECT state FROM checkpoint").fetchone()[0])
+    data["impossible"] = 249  # what two writers on one file left behind
+    db.execute("UPDATE checkpoint SET state = ?", (json.dumps(data),))
+    db.commit()
+    db.close()
+    code, out, _ = _run("state", str(state), "--check", "--json")
+    got = json.loads(out)
+    assert code == 1 and not got["ok"]
+    assert any("249 impossible" in p for p in got["problems"])
