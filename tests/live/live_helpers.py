@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from beamfilter.cli.common import Loaded, load
+from beamfilter.io.sources import Source
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 MOSQUITTO = shutil.which("mosquitto") or (
@@ -49,7 +50,7 @@ class Broker:
     silently forgets every session on a restart.
     """
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, extra: str = "") -> None:
         assert MOSQUITTO is not None
         self.folder = folder
         self.port = free_port()
@@ -63,7 +64,7 @@ class Broker:
             "max_inflight_messages 0\n"
             "persistence true\n"
             f"persistence_location {folder / 'data'}/\n"
-            "autosave_interval 0\n"
+            + (extra or "autosave_interval 0\n") +
             "log_dest none\n")
         self.proc: subprocess.Popen[bytes] | None = None
 
@@ -84,6 +85,13 @@ class Broker:
                 self.proc.wait(timeout=5)
         self.proc = None
 
+    def kill(self) -> None:
+        """SIGKILL: the broker dies without saving what it holds in memory."""
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+        self.proc = None
+
     def url(self, topic: str) -> str:
         return f"mqtt://127.0.0.1:{self.port}/{topic}"
 
@@ -96,3 +104,18 @@ def example(name: str) -> Loaded:
     if name not in _CACHE:
         _CACHE[name] = load(str(EXAMPLES / f"{name}.geojson"))
     return _CACHE[name]
+
+
+class Batches(Source):
+    """Hands out prepared batches, one per poll (a stand-in for a reordering network)."""
+
+    name = "batches"
+
+    def __init__(self, batches: list[list]) -> None:
+        self.batches = list(batches)
+
+    def poll(self, timeout: float) -> list:
+        if not self.batches:
+            self.finished = True
+            return []
+        return self.batches.pop(0)

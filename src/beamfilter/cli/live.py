@@ -11,7 +11,6 @@ from typing import Any
 
 import typer
 from rich.console import Console
-from rich.table import Table
 
 from beamfilter.cli.common import (
     Loaded,
@@ -23,6 +22,7 @@ from beamfilter.cli.common import (
     stderr,
     stdout,
 )
+from beamfilter.cli.live_state import print_state, state_cmd, state_errors
 from beamfilter.errors import BeamfilterError
 
 ENV = typer.Argument(..., help="Environment GeoJSON file.")
@@ -30,7 +30,7 @@ ENV = typer.Argument(..., help="Environment GeoJSON file.")
 
 def register(app: typer.Typer) -> None:
     app.command()(watch)
-    app.command("state")(state_cmd)
+    app.command("state")(state_cmd)  # in cli/live_state.py
     app.command()(emulate)
     app.command()(report)
 
@@ -70,7 +70,7 @@ def watch(
                                             "LABEL=P/N, LABEL=XY (comma-separated)."),
     start: str | None = typer.Option(None, help="Start point X,Y of the body."),
     initial: str | None = typer.Option(None, help="Comma-separated start region ids."),
-    bounce: bool = typer.Option(False, help="Bounce tolerance (SPEC §6)."),
+    bounce: bool = typer.Option(False, help="Bounce tolerance (docs/filters.md)."),
     policy: str = typer.Option("reset", help="Impossible events: reset or skip."),
     log_format: str = typer.Option("auto", "--format",
                                    help="Files and stdin: auto, jsonl, csv or word."),
@@ -93,8 +93,16 @@ def watch(
     reorder: float | None = typer.Option(None, "--reorder", min=0,
                                          help="Seconds an event may wait for earlier seqs "
                                               "(default 2 for MQTT, else 0)."),
+    append: bool = typer.Option(False, "--append",
+                                help="Add this source's events to a state file that watched "
+                                     "another source."),
 ) -> None:
-    """Watch a live source: filter every event, persist it, show the state as it changes."""
+    """Watch a live source: filter every event, persist it, show the state as it changes.
+
+    With --until-idle S the run ends after S seconds in which nothing arrived, whatever the
+    source is doing (at the end of a file, while a broker is down); the dashboard stays up until
+    then, or until Ctrl-C. See docs/live.md.
+    """
     from beamfilter.io.sources import open_source, source_kind
     from beamfilter.live.server import Dashboard, check_access, parse_bind
     from beamfilter.live.store import Store
@@ -118,10 +126,22 @@ def watch(
         if spec.client_id is None:
             # the same state file resumes the same broker session (messages queued meanwhile)
             options["client_id"] = session_client_id(str(state.resolve()), spec.topic)
-    store = Store(state, synchronous="FULL" if durable else "NORMAL")
     src = open_source(source, alphabet=loaded.alphabet, charmap=charmap,
                       follow=True if follow else None,
                       format=None if log_format == "auto" else log_format, **options)
+    try:
+        store = Store(state, synchronous="FULL" if durable else "NORMAL")
+    except BaseException:
+        src.close()
+        raise
+    try:
+        store.verify()  # a damaged page is found now, not when a batch needs it
+    except BaseException:
+        store.close()
+        src.close()
+        raise
+    if src.status is not None and src.status.startswith("waiting for"):
+        stderr.print(f"{src.name}: {src.status} (following it)")
     if debounce > 0 and not src.timed_arrivals:
         stderr.print(f"warning: {source}: --debounce only looks at the events' own 't' here; "
                      "events without 't' are not debounced (lines of a file arrive together)")
@@ -139,11 +159,13 @@ def watch(
         stderr.print(f"warning: {src.name}: not connected to the broker yet ({why}); "
                      "retrying while it watches")
     try:
-        watcher = Watcher(loaded.graph, src, store, settings=settings,
-                          debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
-                          count=not no_count,
-                          reorder=reorder if reorder is not None else
-                          (2.0 if kind == "mqtt" else 0.0), answers=answers)
+        with state_errors(state):
+            watcher = Watcher(loaded.graph, src, store, settings=settings,
+                              debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
+                              count=not no_count,
+                              reorder=reorder if reorder is not None else
+                              (2.0 if kind == "mqtt" else 0.0), answers=answers,
+                              append=append)
         if watcher.replayed:
             stderr.print(f"resumed {state}: re-applied {watcher.replayed} logged event(s) "
                          "after the last checkpoint")
@@ -159,68 +181,35 @@ def watch(
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, stop)
         live = view and stdout.is_terminal and not json
+        if dashboard is not None and until_idle is None and not src.finished:
+            stderr.print("the dashboard stays up until Ctrl-C")
         try:
-            run_with_view(watcher, stdout, until_idle=until_idle, live=live)
+            with state_errors(state):
+                run_with_view(watcher, stdout, until_idle=until_idle, live=live)
+                if dashboard is not None and until_idle is None:
+                    # a finite source is done, but its dashboard is what the user looks at
+                    watcher.stopping.wait()
         except KeyboardInterrupt:
             stderr.print("interrupted; state saved")
-        watcher.checkpoint()
-        # the same document as `beamfilter state --json` (exact counts at any size)
-        result = offline_state(loaded.graph, store)
+        with state_errors(state):
+            watcher.checkpoint()
+            # the same document as `beamfilter state --json` (exact counts at any size)
+            result = offline_state(loaded.graph, store)
+        never = kind == "mqtt" and getattr(src, "connects", 1) == 0
     finally:
         if dashboard is not None:
             dashboard.stop()
         with contextlib.suppress(Exception):
             src.close()
         store.close()
+    if never:
+        why = getattr(src, "last_error", None) or "no answer"
+        raise BeamfilterError(f"{src.name}: never connected to the broker ({why}); nothing was "
+                              "watched")
     if json:
         print_json(result)
     elif not (view and stdout.is_terminal):
-        _print_state(result)
-
-
-def _print_state(s: dict[str, Any]) -> None:
-    from beamfilter.live.counts import format_count
-
-    table = Table(show_header=False, box=None)
-    table.add_column(style="bold")
-    table.add_column()
-    table.add_row("events", str(s["events"]))
-    table.add_row("rejected inputs", str(s["rejected"]))
-    if "duplicates" in s:
-        table.add_row("duplicates ignored", str(s["duplicates"]))
-    table.add_row("possible regions", " ".join(s["possible"]) or "—")
-    table.add_row("possible sequences", format_count(s.get("sequences")))
-    table.add_row("consistent", "yes" if s["consistent"] else
-                  f"no ({s.get('impossible', '?')} impossible event(s))")
-    stdout.print(table)
-
-
-@handles_errors
-def state_cmd(
-    file: Path = typer.Argument(..., help="A state file written by beamfilter watch."),
-    json: bool = typer.Option(False, "--json", help="Print JSON."),
-) -> None:
-    """Print the persisted state of a watch run (checkpoint plus the events logged after it)."""
-    from beamfilter.geometry.decomposition import decompose
-    from beamfilter.graph.region_graph import region_graph
-    from beamfilter.io.geojson import load_environment
-    from beamfilter.live.store import Store
-    from beamfilter.live.watcher import offline_state
-
-    store = Store(file, readonly=True)
-    try:
-        # the parsed object: text that does not look like JSON must not be opened as a path
-        env = load_environment(store.environment_data())
-        result = offline_state(region_graph(decompose(env)), store)
-    finally:
-        store.close()
-    if json:
-        print_json(result)
-    else:
-        _print_state(result)
-        if result["rejected_by_reason"]:
-            stdout.print("rejected: " + ", ".join(f"{k} {v}" for k, v in
-                                                  result["rejected_by_reason"].items()))
+        print_state(result)
 
 
 @handles_errors
@@ -250,6 +239,12 @@ def emulate(
     from beamfilter.live.emulator import emulate as run_emulator
 
     loaded = load(env)
+    if seed is None:
+        import secrets
+
+        seed = secrets.randbelow(2**31)
+        # said before anything is sent: a run cut short can be played again the same way
+        stderr.print(f"seed {seed} (repeat this run with --seed {seed})")
 
     def announce(path: str) -> None:
         stderr.print(f"pty: connect with --source serial:{path}")
@@ -258,7 +253,7 @@ def emulate(
                        rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
                        start_seq=start_seq, qos=qos, announce=announce, wait=wait)
     if json:
-        print_json({"sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
+        print_json({"seed": seed, "sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
                     "regions": list(res.regions[:res.sent + 1]),
                     "garbage_bytes": res.garbage_bytes, "seconds": res.seconds})
         return
@@ -363,7 +358,7 @@ def demo(console: Console, outdir: Path) -> None:
 
     outdir.mkdir(parents=True, exist_ok=True)
     name, loaded = _demo_environment()
-    console.rule("[bold]Live run (SPEC §10): emulator → serial loop:// → watcher → SQLite")
+    console.rule("[bold]Live run: emulator → serial loop:// → watcher → SQLite")
     state_path = outdir / "live-demo.sqlite"
     for suffix in ("", "-wal", "-shm"):
         Path(str(state_path) + suffix).unlink(missing_ok=True)

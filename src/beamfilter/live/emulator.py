@@ -9,7 +9,7 @@ repeated to any length and stays a valid path). Its crossings are sent, at a cho
                            CPLD sends them (:class:`~beamfilter.io.sources.serial.CharMap`)
 ``pty``                    a new pseudo-terminal pair; the slave's path is announced and the
                            watcher opens it as ``serial:/dev/pts/N``
-``mqtt://HOST:PORT/TOPIC`` one JSON message per crossing (SPEC §4), QoS 1, with ``seq`` and
+``mqtt://HOST:PORT/TOPIC`` one JSON message per crossing (docs/filters.md), QoS 1, with ``seq`` and
                            ``t`` (the send time, so a watcher can measure latency);
                            ``mqtts://`` and ``USER:PASSWORD@`` as for the MQTT source
 ``file:PATH``              JSON Lines appended to a file, flushed per event
@@ -336,6 +336,14 @@ def _send_jsonl(to: str, word: Word, alphabet: Alphabet, rate: float, source: st
     return sent
 
 
+_IN_FLIGHT = 1000  # messages sent and not yet taken by the broker, at most
+
+
+def _below(done: list[int], limit: int) -> Callable[[], bool]:
+    """Whether more than ``limit`` messages are taken (a predicate for ``wait_for``)."""
+    return lambda: done[0] > limit
+
+
 def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str,
                start_seq: int, qos: int, stop: threading.Event | None, timeout: float) -> int:
     import paho.mqtt.client as mqtt
@@ -368,6 +376,7 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
 
     client.on_connect = on_connect
     client.on_publish = on_publish
+    client.reconnect_delay_set(1, 2)  # a broker restart costs a second or two, not minutes
     client.connect_async(spec.host, spec.port, keepalive=30)
     client.loop_start()
     try:
@@ -380,6 +389,13 @@ def _send_mqtt(to: str, word: Word, alphabet: Alphabet, rate: float, source: str
         for k, o in enumerate(word):
             if not pacer.wait(k):
                 break
+            if sent - done[0] >= _IN_FLIGHT:
+                # paho numbers messages 1..65535: past that many unacknowledged ones the ids
+                # clash and messages are lost; a window keeps them well below
+                with acked:
+                    if not acked.wait_for(_below(done, sent - _IN_FLIGHT), timeout):
+                        raise EmulatorError(f"{spec.name}: the broker took {done[0]} of {sent} "
+                                            f"messages within {timeout:g} s")
             payload = json.dumps(_json_event(o, alphabet, start_seq + k, source))
             client.publish(spec.topic, payload, qos=qos)
             sent += 1

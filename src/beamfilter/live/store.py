@@ -17,6 +17,25 @@ Tables (schema version 1):
     One row: the id of the last event the saved filter state includes, and that state (JSON).
 ``counters``
     ``duplicates`` (events received again, ignored) and other running totals.
+``gaps``
+    Every run of ``seq`` numbers a source skipped (``source``, ``first``, ``last``, ``detected``):
+    events the watcher never received — a broker that lost its queue, a device that dropped
+    messages. A file with gaps is "consistent, with N gaps", never just consistent.
+``quarantine``
+    Events whose ``seq`` jumped implausibly far ahead of their source and that nothing
+    confirmed: stored with the reason, never applied, never moving the source on (see
+    docs/live.md, "Late events, gaps and quarantine"); ``beamfilter state FILE --quarantine``
+    lists them, ``--clear-quarantine`` drops them.
+``positions``
+    Where a source may resume reading (a followed file: the byte offset after the last logged
+    line of each incarnation), written in the same transaction as the events it covers.
+
+The ``sources`` meta key lists the sources the file has watched: a run on another source is
+refused unless it asks to append (``--append``), so that two unrelated streams are not mixed by
+accident.
+
+Tables added after the first release (``gaps``, ``quarantine``, ``positions``) are created when
+an older file is opened for writing, and read as empty from an older file opened read-only.
 
 Crash safety. Events are committed *before* they are applied, and a source's acknowledgement
 (MQTT) is sent only after that commit. The checkpoint is written every so often; on a restart the
@@ -27,13 +46,16 @@ seq)`` turns a second copy of an event into a no-op).
 
 Durability. ``synchronous=FULL`` (the default) makes each commit survive a power loss too;
 ``synchronous="NORMAL"`` is faster and still survives any crash of the process.
+
+The module is longer than most (about 700 lines) on purpose: one class holds every statement on
+the file, so that what belongs to one batch is written in one transaction; the lock, the bounds
+and the error wording are in :mod:`beamfilter.live.safety`, checks and salvage in
+:mod:`beamfilter.live.repair`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
-import hashlib
 import json
 import os
 import sqlite3
@@ -43,11 +65,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from beamfilter.errors import BeamfilterError
 from beamfilter.io.logs import SEQ_LIMIT, Event
 from beamfilter.io.sources.base import Received, Rejected
+from beamfilter.live.safety import (
+    RAW_LIMIT,
+    StateFileError,
+    bounded,
+    bounded_rejected,
+    damaged,
+    fingerprint,
+    lock,
+)
+from beamfilter.live.snapshot import Gap
 
-__all__ = ["SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "fingerprint"]
+__all__ = ["RAW_LIMIT", "SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "bounded",
+           "bounded_rejected", "damaged", "fingerprint"]
 
 SCHEMA_VERSION = 1
 
@@ -84,40 +116,41 @@ CREATE TABLE IF NOT EXISTS checkpoint (
     written REAL NOT NULL
 );
 CREATE TABLE IF NOT EXISTS counters (name TEXT PRIMARY KEY, value INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS gaps (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    source TEXT NOT NULL,
+    first INTEGER NOT NULL,
+    last INTEGER NOT NULL,
+    detected REAL NOT NULL,
+    UNIQUE (source, first)
+);
+CREATE TABLE IF NOT EXISTS quarantine (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    source TEXT NOT NULL,
+    seq INTEGER NOT NULL,
+    observation TEXT NOT NULL,
+    label TEXT NOT NULL,
+    dir INTEGER,
+    t REAL,
+    received REAL NOT NULL,
+    position TEXT NOT NULL,
+    reason TEXT NOT NULL,
+    UNIQUE (source, seq)
+);
+CREATE TABLE IF NOT EXISTS positions (
+    source TEXT NOT NULL,
+    key TEXT NOT NULL,
+    value TEXT NOT NULL,
+    saved REAL NOT NULL,
+    PRIMARY KEY (source, key)
+);
 """
 
-
-class StateFileError(BeamfilterError, ValueError):
-    """A state file that cannot be used: not a beamfilter state file, or made for another setup."""
-
-
-def _lock(path: Path) -> int:
-    """Hold an exclusive lock on ``PATH.lock`` while the file is open for writing: two watchers
-    on one state file would interleave two filters' events. The kernel drops the lock when the
-    process dies, also by ``kill -9``."""
-    lock_path = Path(str(path) + ".lock")
-    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        holder = os.read(fd, 64).decode(errors="replace").strip() or "another process"
-        os.close(fd)
-        raise StateFileError(f"{path}: the state file is in use by {holder}; stop that watcher "
-                             "or use another --state file") from None
-    os.ftruncate(fd, 0)
-    os.write(fd, f"pid {os.getpid()}".encode())
-    return fd
-
-
-def fingerprint(text: str) -> str:
-    """A short stable digest of a text (the environment's GeoJSON, settings).
-
-    Examples
-    --------
-    >>> fingerprint("abc")
-    'ba7816bf8f01cfea'
-    """
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+_REQUIRED = {"meta", "events", "rejected", "checkpoint", "counters"}
+#: Tables a file written by an older beamfilter may lack (read as empty).
+_LATER = ("gaps", "quarantine", "positions")
+#: Positions kept per source (a followed file's last incarnations).
+_POSITIONS_KEPT = 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,19 +208,26 @@ class Store:
         self.path = None if path is None else Path(path)
         if synchronous.upper() not in ("FULL", "NORMAL"):
             raise StateFileError(f"synchronous must be FULL or NORMAL, got {synchronous!r}")
-        if self.path is None:
-            self.db = sqlite3.connect(":memory:", check_same_thread=False)
-        elif readonly:
-            if not self.path.exists():
-                raise StateFileError(f"state file {str(self.path)!r} does not exist")
-            self.db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True,
-                                      check_same_thread=False)
-        else:
-            self.db = sqlite3.connect(str(self.path), check_same_thread=False)
         self.readonly = readonly
         self._lock_fd: int | None = None
         if self.path is not None and not readonly:
-            self._lock_fd = _lock(self.path)
+            # before SQLite opens it: the lock is what makes this the only writer
+            self._lock_fd = lock(self.path)
+        try:
+            if self.path is None:
+                self.db = sqlite3.connect(":memory:", check_same_thread=False)
+            elif readonly:
+                if self.path.is_dir():
+                    raise StateFileError(f"{self.path}: is a directory, not a state file")
+                if not self.path.exists():
+                    raise StateFileError(f"state file {str(self.path)!r} does not exist")
+                self.db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True,
+                                          check_same_thread=False)
+            else:
+                self.db = sqlite3.connect(str(self.path), check_same_thread=False)
+        except BaseException:
+            self._unlock()
+            raise
         self.db.isolation_level = None  # explicit BEGIN/COMMIT: one transaction per batch
         try:
             if not readonly:
@@ -200,11 +240,32 @@ class Store:
             self._check_schema()
         except sqlite3.DatabaseError as exc:
             self.close()
-            raise StateFileError(f"{self.path}: not a beamfilter state file ({exc})") from exc
+            raise damaged(self.path, exc) from exc
+        except BaseException:
+            self.close()
+            raise
+        self._tables = {r[0] for r in self.db.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
         self._next_seq: dict[str, int] = {}
         self.last_rejected: list[Rejected] = []
         #: How many events of the last :meth:`write` were copies of logged ones.
         self.last_duplicates = 0
+
+    def verify(self) -> None:
+        """SQLite's quick check of every page (reads the whole file once).
+
+        Raises
+        ------
+        StateFileError
+            When a page is damaged (with what to do about it).
+        """
+        try:
+            rows = [str(r[0]) for r in self.db.execute("PRAGMA quick_check(5)")]
+        except sqlite3.DatabaseError as exc:
+            raise damaged(self.path, exc) from exc
+        if rows != ["ok"]:
+            raise damaged(self.path, sqlite3.DatabaseError(
+                "database disk image is malformed: " + "; ".join(rows)[:200]))
 
     def _check_ours(self) -> None:
         """Refuse a database that is not empty and not a beamfilter state file (its ``meta``
@@ -224,7 +285,7 @@ class Store:
     def _check_schema(self) -> None:
         tables = {r[0] for r in self.db.execute("SELECT name FROM sqlite_master "
                                                 "WHERE type = 'table'")}
-        if not {"meta", "events", "rejected", "checkpoint", "counters"} <= tables:
+        if not tables >= _REQUIRED:
             raise StateFileError(f"{self.path}: not a beamfilter state file (tables missing)")
         version = self.meta("schema")
         if version is None and not self.readonly:
@@ -242,13 +303,16 @@ class Store:
     def set_meta(self, key: str, value: str) -> None:
         self.db.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", (key, value))
 
-    def bind(self, environment_text: str, settings: dict[str, Any]) -> None:
-        """Tie the file to an environment and filter settings; a later run must use the same.
+    def bind(self, environment_text: str, settings: dict[str, Any], *, source: str | None = None,
+             append: bool = False) -> None:
+        """Tie the file to an environment, filter settings and a source; a later run must use
+        the same environment and settings, and the same source unless ``append``.
 
         Raises
         ------
         StateFileError
-            When the file already belongs to another environment or other settings.
+            When the file already belongs to another environment or other settings, or (without
+            ``append``) has watched another source.
         """
         env_print = fingerprint(environment_text)
         settings_text = json.dumps(settings, sort_keys=True)
@@ -259,6 +323,8 @@ class Store:
             self.set_meta("environment_fingerprint", env_print)
             self.set_meta("settings", settings_text)
             self.set_meta("created", str(time.time()))
+            if source is not None:
+                self.set_meta("sources", json.dumps([source]))
             self.db.execute("COMMIT")
             return
         if old_env != env_print:
@@ -272,6 +338,31 @@ class Store:
                              if old.get(k) != settings.get(k))
             raise StateFileError(f"{self.path}: this state file was made with other filter "
                                  f"settings ({diff}); use a new --state file")
+        if source is None:
+            return
+        sources = self.sources()
+        if source in sources:
+            return
+        if sources and not append:
+            shown = ", ".join(sources[:3]) + (" ..." if len(sources) > 3 else "")
+            raise StateFileError(f"{self.path}: this state file watched {shown}, not {source}; "
+                                 "use a new --state file, or --append to add this source's "
+                                 "events to the same run")
+        self.set_meta("sources", json.dumps([*sources, source]))
+
+    def sources(self) -> list[str]:
+        """The sources the file has watched, in the order they were first watched."""
+        text = self.meta("sources")
+        if text is None:
+            return []
+        try:
+            data = json.loads(text)
+        except ValueError:
+            data = None
+        if not isinstance(data, list) or not all(isinstance(x, str) for x in data):
+            raise StateFileError(f"{self.path}: the stored sources cannot be read; the state "
+                                 "file is damaged")
+        return data
 
     def environment_text(self) -> str:
         text = self.meta("environment")
@@ -330,8 +421,15 @@ class Store:
         return nxt
 
     def write(self, accepted: Sequence[tuple[Received, str]],
-              rejected: Sequence[Rejected]) -> list[int | None]:
+              rejected: Sequence[Rejected], *,
+              quarantined: Sequence[tuple[Received, str, str]] = (),
+              gaps: Sequence[tuple[str, int, int]] = (),
+              position: tuple[str, str, dict[str, Any]] | None = None) -> list[int | None]:
         """Log a batch in one transaction; return each accepted event's id (``None``: duplicate).
+
+        With the batch go the events put in quarantine (``(event, observation, reason)``), the
+        gaps found (``(source, first, last)`` seqs missing) and where the source may resume
+        (``(source, key, value)``, see :meth:`positions`): all or nothing of it is stored.
 
         ``accepted`` pairs each event with the text of its observation. An event without ``seq``
         gets the next free one of its source. Afterwards :attr:`last_rejected` holds the rejected
@@ -377,7 +475,20 @@ class Store:
                     rejected = [*rejected, Rejected(source, item.position, _described(e), clash,
                                                     item.received, token=item.token,
                                                     replay_key=f"seq {seq} reused")]
-            for r in rejected:
+            for item, observation, why in quarantined:
+                e = item.event
+                cur.execute(
+                    "INSERT OR IGNORE INTO quarantine (source, seq, observation, label, dir, t, "
+                    "received, position, reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    (item.store_source, e.seq, observation, e.label, e.dir, e.t, item.received,
+                     item.position, why))
+            now = time.time()
+            for source, first, last in gaps:
+                cur.execute("INSERT OR IGNORE INTO gaps (source, first, last, detected) "
+                            "VALUES (?, ?, ?, ?)", (source, first, last, now))
+            if position is not None:
+                self._save_position(cur, *position, now)
+            for r in map(bounded_rejected, rejected):
                 # a file read again after a restart brings its bad lines again: log them once
                 cur.execute(
                     "INSERT OR IGNORE INTO rejected (source, position, raw, reason, received, "
@@ -420,6 +531,72 @@ class Store:
                     f"({stored}); was the file rewritten in place? Give its events a seq")
         return (f"seq reused: seq {seq} of {source!r} is logged for another event ({stored}); "
                 "a device that restarts its numbering needs a new source name")
+
+    def _save_position(self, cur: sqlite3.Cursor, source: str, key: str, value: dict[str, Any],
+                       now: float) -> None:
+        cur.execute("INSERT OR REPLACE INTO positions (source, key, value, saved) "
+                    "VALUES (?, ?, ?, ?)", (source, key, json.dumps(value), now))
+        cur.execute("DELETE FROM positions WHERE source = ? AND key NOT IN (SELECT key FROM "
+                    "positions WHERE source = ? ORDER BY saved DESC LIMIT ?)",
+                    (source, source, _POSITIONS_KEPT))
+
+    def positions(self, source: str) -> dict[str, dict[str, Any]]:
+        """Where ``source`` may resume: ``key → value`` as the source saved them (a followed
+        file: one entry per incarnation, see :class:`~beamfilter.io.sources.files.FileSource`).
+        """
+        if "positions" not in self._tables:
+            return {}
+        out: dict[str, dict[str, Any]] = {}
+        for key, value in self.db.execute("SELECT key, value FROM positions WHERE source = ?",
+                                          (source,)):
+            with contextlib.suppress(ValueError):
+                data = json.loads(value)
+                if isinstance(data, dict):
+                    out[str(key)] = data
+        return out
+
+    def gaps(self, limit: int | None = None) -> list[Gap]:
+        """The recorded gaps, oldest first (the last ``limit`` of them when given)."""
+        if "gaps" not in self._tables:
+            return []
+        rows = self.db.execute("SELECT source, first, last, detected FROM gaps ORDER BY id DESC "
+                               "LIMIT ?", (-1 if limit is None else limit,)).fetchall()
+        return [Gap(source=str(r[0]), first=int(r[1]), last=int(r[2]), detected=float(r[3]))
+                for r in reversed(rows)]
+
+    def gap_count(self) -> int:
+        if "gaps" not in self._tables:
+            return 0
+        return int(self.db.execute("SELECT COUNT(*) FROM gaps").fetchone()[0])
+
+    def quarantine(self, limit: int | None = None) -> list[dict[str, Any]]:
+        """The events in quarantine, oldest first (the last ``limit`` when given)."""
+        if "quarantine" not in self._tables:
+            return []
+        rows = self.db.execute("SELECT id, source, seq, observation, label, dir, t, received, "
+                               "position, reason FROM quarantine ORDER BY id DESC LIMIT ?",
+                               (-1 if limit is None else limit,)).fetchall()
+        keys = ("id", "source", "seq", "observation", "label", "dir", "t", "received",
+                "position", "reason")
+        return [dict(zip(keys, r, strict=True)) for r in reversed(rows)]
+
+    def quarantined_count(self) -> int:
+        if "quarantine" not in self._tables:
+            return 0
+        return int(self.db.execute("SELECT COUNT(*) FROM quarantine").fetchone()[0])
+
+    def clear_quarantine(self) -> int:
+        """Drop every quarantined event (an operator's decision); return how many there were.
+        The number is kept in ``counters`` (``quarantine_cleared``)."""
+        n = self.quarantined_count()
+        if n:
+            self.db.execute("BEGIN IMMEDIATE")
+            self.db.execute("DELETE FROM quarantine")
+            self.db.execute("INSERT INTO counters (name, value) VALUES ('quarantine_cleared', ?) "
+                            "ON CONFLICT (name) DO UPDATE SET value = value + excluded.value",
+                            (n,))
+            self.db.execute("COMMIT")
+        return n
 
     def flag(self, flags: Sequence[tuple[int, str]]) -> None:
         """Set ``events.flag`` for ``(id, flag)`` pairs (flags are recomputed on replay)."""
@@ -507,7 +684,18 @@ class Store:
             self.close()
 
     def close(self) -> None:
-        self.db.close()
+        """Close the file. A writable store leaves it as one file: the write-ahead log is
+        folded in and removed (no ``-wal`` and ``-shm`` files next to it), as long as no other
+        process still reads it."""
+        db = getattr(self, "db", None)
+        if db is not None:
+            if not self.readonly and self.path is not None:
+                with contextlib.suppress(sqlite3.Error):
+                    db.execute("PRAGMA journal_mode=DELETE")
+            db.close()
+        self._unlock()
+
+    def _unlock(self) -> None:
         if getattr(self, "_lock_fd", None) is not None:
             assert self._lock_fd is not None
             os.close(self._lock_fd)  # closing the descriptor drops the lock

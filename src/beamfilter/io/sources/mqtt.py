@@ -1,4 +1,5 @@
-"""An MQTT topic as a live source: one JSON message per crossing (SPEC §4), via paho-mqtt 2.x.
+"""An MQTT topic as a live source: one JSON message per crossing (docs/filters.md), via paho-mqtt
+2.x.
 
 Delivery. The source subscribes with QoS 1 and, when it is given a ``client_id`` with
 ``clean_session=False`` (what ``beamfilter watch --state`` does), uses a *persistent session*:
@@ -18,13 +19,15 @@ a source only reads, acknowledges and keeps its connection alive while it is pol
 watcher does every tenth of a second.
 
 Reconnection. A lost connection is taken up again by :meth:`MqttSource.poll` with exponential
-backoff (from ``reconnect_min`` up to ``reconnect_max`` seconds), also when the broker is not up
-yet when the watcher starts. After a reconnect, acknowledgements of messages received on the old
-connection are dropped (their packet ids belong to the old connection); the broker sends those
-messages again.
+backoff (from ``reconnect_min`` up to ``reconnect_max`` seconds, 1 and 5 by default: a broker
+restart costs at most a few seconds of lag), also when the broker is not up yet when the watcher
+starts; every successful connection starts the backoff from its minimum again. After a
+reconnect, acknowledgements of messages received on the old connection are dropped (their packet
+ids belong to the old connection); the broker sends those messages again.
 
-Bad messages (not UTF-8, not JSON, not an event) are rejected items naming the message number
-and topic; they are acknowledged too, so the broker does not send them again.
+Bad messages (longer than :data:`MAX_PAYLOAD` bytes, not UTF-8, not JSON, not an event) are
+rejected items naming the message number and topic; they are acknowledged too, so the broker
+does not send them again.
 """
 
 from __future__ import annotations
@@ -50,6 +53,9 @@ __all__ = ["MqttSource", "MqttSpec", "parse_mqtt_url", "session_client_id"]
 
 _SHOWN = 80
 _BATCH = 5000  # messages per poll at most: a backlog is taken in bounded bites
+#: A message longer than this is rejected unread: an event is a few dozen bytes, and a flood of
+#: megabyte messages must cost neither parsing time nor memory.
+MAX_PAYLOAD = 64 * 1024
 
 
 #: Where a password comes from when the URL names a user but no password (a password in a URL
@@ -266,7 +272,7 @@ class MqttSource(Source):
 
     def __init__(self, spec: MqttSpec, *, client_id: str | None = None,
                  clean_session: bool | None = None, name: str | None = None,
-                 keepalive: int = 30, reconnect_min: int = 1, reconnect_max: int = 30) -> None:
+                 keepalive: int = 30, reconnect_min: int = 1, reconnect_max: int = 5) -> None:
         import paho.mqtt.client as mqtt
 
         self.spec = spec
@@ -408,6 +414,10 @@ class MqttSource(Source):
 
     def _read(self, payload: bytes, n: int, at: float, where: str,
               token: tuple[int, int, int]) -> Item:
+        if len(payload) > MAX_PAYLOAD:
+            return Rejected(self.name, where, payload[:40].hex(" "),
+                            f"message of {len(payload)} bytes (at most {MAX_PAYLOAD})", at,
+                            token=token)
         try:
             text = payload.decode("utf-8")
         except UnicodeDecodeError as exc:
