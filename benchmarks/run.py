@@ -21,10 +21,10 @@ from importlib import metadata
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-TOPICS = ["decomposition", "filter", "freegroup", "homotopy", "bodies", "reduction", "live",
-          "advise"]
+TOPICS = ["decomposition", "filter", "freegroup", "homotopy", "bodies", "reduction", "live"]
 PEERS = ["shapely", "numpy", "scipy", "automata-lib", "hmmlearn", "sympy", "python-sat",
          "paho-mqtt"]
+TOPICS += ["advise"]  # the placement advisor (issue 12), on its own line to merge cleanly
 
 
 def machine() -> str:
