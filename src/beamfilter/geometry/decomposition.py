@@ -414,17 +414,20 @@ def _roomier_samples(shapes: np.ndarray, edges: np.ndarray, inner: dict[int, lis
         if part.geom_type != "Polygon":  # a clipped or slit region in pieces: its largest
             part = max(shapely.get_parts(part), key=lambda g: g.area)
         shape[k] = part
+    todo = np.arange(len(crowded))
     for attempt in range(2):
-        tolerance = want / 8 if attempt == 0 else np.maximum(clear[crowded], want * 1e-6) / 8
-        circles = shapely.maximum_inscribed_circle(shape, tolerance)
+        # a second, finer try only where the first found no disc of radius ``want``
+        which = crowded[todo]
+        tolerance = want / 8 if attempt == 0 else np.maximum(clear[which], want * 1e-6) / 8
+        circles = shapely.maximum_inscribed_circle(shape[todo], tolerance)
         centres = shapely.get_coordinates(shapely.get_point(circles, 0))
-        points = shapely.points(centres)
-        room = _clearances(edges[crowded], points, {k: inner.get(r, []) for k, r in
-                                                     enumerate(crowded.tolist())})
-        better = room > clear[crowded]
-        samples[crowded[better]] = centres[better]
-        clear[crowded[better]] = room[better]
-        if (clear[crowded] >= want).all():
+        room = _clearances(edges[which], shapely.points(centres),
+                           {k: inner.get(r, []) for k, r in enumerate(which.tolist())})
+        better = room > clear[which]
+        samples[which[better]] = centres[better]
+        clear[which[better]] = room[better]
+        todo = todo[clear[which] < want]
+        if not len(todo):
             break
 
 
@@ -567,12 +570,11 @@ def _intervals(env: Environment, noding: Noding, regions: Sequence[Region],
     n = len(bi)
     first = np.r_[True, bi[1:] != bi[:-1]]
     rank = np.arange(n) - np.maximum.accumulate(np.where(first, np.arange(n), 0))
-    out = []
-    for k, (b_index, r, lft, kk) in enumerate(zip(bi.tolist(), right.tolist(), left.tolist(),
-                                                   rank.tolist(), strict=True)):
-        b = beams[b_index]
-        out.append(Interval(
-            id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
-            start=(float(a0[k, 0]), float(a0[k, 1])), end=(float(a1[k, 0]), float(a1[k, 1])),
-            right=r, left=lft))
-    return tuple(out)
+    starts = [(x, y) for x, y in a0.tolist()]
+    ends = [(x, y) for x, y in a1.tolist()]
+    return tuple(
+        Interval(id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
+                 start=start, end=end, right=r, left=lft)
+        for b, start, end, r, lft, kk in zip(
+            [beams[i] for i in bi.tolist()], starts, ends, right.tolist(), left.tolist(),
+            rank.tolist(), strict=True))
