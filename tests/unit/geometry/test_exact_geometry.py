@@ -270,3 +270,18 @@ def test_a_hole_touching_the_outer_ring_at_a_node_is_not_enclosed() -> None:
     env = random_environment(180262, "general", bounded=True)
     r1 = decompose(env).regions[0]
     assert r1.encloses == ("o1", "o2")
+
+
+def test_two_beams_from_one_point_of_an_obstacle_edge_leave_nothing_enclosed() -> None:
+    # found by the independent arrangement: the wedge between the beams and the obstacle touch
+    # at the beams' common end, so the rest of the room is simply connected
+    room = ((0.0, 0.0), (10.0, 0.0), (10.0, 6.0), (6.0, 6.0), (6.0, 10.0), (0.0, 10.0))
+    sq = Obstacle("sq", ((1.5, 1.5), (3.0, 1.5), (3.0, 3.0), (1.5, 3.0)))
+    env = Environment(boundary=room, obstacles=(sq,), beams=(
+        Beam("s1", (1.575, 1.5), (10.0, 1.3529), label="a"),
+        Beam("s2", (1.575, 1.5), (10.0, 1.2058), label="b")))
+    d = decompose(env)
+    assert len(d.regions) == 2 and d.sufficient
+    assert all(r.hole_count == 0 for r in d.regions)
+    wedge = 0.5 * abs((10.0 - 1.575) * (1.2058 - 1.5) - (1.3529 - 1.5) * (10.0 - 1.575))
+    assert min(r.area for r in d.regions) == pytest.approx(wedge)
