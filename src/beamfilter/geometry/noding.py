@@ -9,26 +9,28 @@ polygonizes, so a plan that validates decomposes, and the other way round.
 Exactness comes from two rules, not from any trimming or angle-dependent distance:
 
 1. **Contacts are shared coordinates.** Validation puts each beam end that touches something
-   (within the resolution) *on* it by construction: onto a vertex when one is that close, else at
-   its projection on the edge or beam, and that very point is then inserted as a vertex of the
-   ring or beam it lies on. GEOS nodes shared coordinates exactly, whatever the angle between the
-   beam and the edge, so a beam from an obstacle corner, a triangle apex, a reflex corner or to a
-   wall corner is always a node of the arrangement (bug 1 of issue 9), and a beam meeting a wall
-   at 0.5° is as good as one meeting it at 90° (bug 2).
+   (within the snapping tolerance) *on* it by construction: onto a vertex when one is that
+   close, else at its projection on the edge or beam, and that very point is then inserted as a
+   vertex of the ring or beam it lies on. GEOS nodes shared coordinates exactly, whatever the
+   angle between the beam and the edge, so a beam from an obstacle corner, a triangle apex, a
+   reflex corner or to a wall corner is always a node of the arrangement (bug 1 of issue 9), and
+   a beam meeting a wall at 0.5° is as good as one meeting it at 90° (bug 2).
 2. **Everything else is at least the resolution apart.** The only coordinates GEOS computes are
    crossings of beams, correct to a few units in the last place (its intersection arithmetic is
    double-double). After noding, every vertex of the result (input vertices and crossing points)
    must be at least the resolution ``eps`` (``RESOLUTION`` times the plan's diameter) from every
    piece it is not an end of, and every piece at least ``eps`` long. Rounding moves points by
-   about 1e-16 of the plan's size, ten orders of magnitude below ``eps``, so no rounding can
-   change which pieces meet where: the noded topology *is* the exact topology of the plan. Pairs
-   that fail are refused, naming both features; they are never merged or swapped (bug 3), and
-   no sliver smaller than ``eps`` can appear.
+   about 1e-16 of the plan's size, seven orders of magnitude below ``eps`` (1e-9), so no
+   rounding can change which pieces meet where: the noded topology *is* the exact topology of
+   the plan. Pairs that fail are refused, naming both features; they are never merged or
+   swapped (bug 3), and no sliver smaller than ``eps`` can appear.
 
-Snap rounding on a fixed grid (GEOS OverlayNG with ``grid_size``) was the alternative; it moves
-every crossing onto the grid and silently merges features closer than a grid cell, which would
-need the same separation check on top, and it is several times slower than floating noding on
-large plans.
+Snap rounding on a fixed grid (GEOS OverlayNG with ``grid_size``) was the alternative. It moves
+every vertex and crossing onto the grid — beam ends would no longer be the coordinates the user
+gave — and silently merges features closer than a grid cell, which is exactly what must be
+refused; it would need the same separation check on top. Exact rational arithmetic for every
+crossing would be exact without the check, but far too slow in Python for plans of thousands
+of beams; the two rules above give the same topology for every plan they accept.
 """
 
 from __future__ import annotations
