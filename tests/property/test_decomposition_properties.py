@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from beamfilter.environment import Environment
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
-from beamfilter.simulate import simulate
+from beamfilter.simulate import polyline_crossings, simulate
 from strategies import environments
 from truth.compare import truth_regions
 
@@ -72,3 +72,14 @@ def test_graph_has_two_edges_per_interval_with_matching_observations(env: Enviro
 def test_simulation_is_reproducible(env: Environment, seed: int) -> None:
     d = decompose(env)
     assert simulate(d, 6, seed=seed) == simulate(d, 6, seed=seed)
+
+
+@given(environments(), st.integers(0, 10_000))
+def test_the_bulk_walk_reads_the_same_crossings_as_the_exact_reader(env: Environment,
+                                                                   seed: int) -> None:
+    d = decompose(env)
+    sim = simulate(d, 40, seed=seed)
+    # the one-segment-at-a-time reader refuses paths that leave X or touch a beam node
+    exact = polyline_crossings(d, sim.path)
+    assert [(c.interval, c.forward, c.observation) for c in exact] == [
+        (c.interval, c.forward, c.observation) for c in sim.crossings]
