@@ -8,12 +8,12 @@ same "partial solution": a large clique of pairwise incompatible states is pinne
 ``0, 1, …``, which removes symmetric solutions and, since a state incompatible with the pinned
 member of a class can never join it, many variables before the solver starts.
 
-What differs: one incremental solver serves every ``k`` (classes beyond the pinned ones carry an
-enable literal, and a call for ``k`` assumes the classes ``k ..`` disabled), so what the solver
-learns for one ``k`` carries over to the next; the classes beyond the pinned ones are used in
-order (``e[c] → e[c - 1]``), which removes their symmetry; and the clauses are built as numpy
-arrays, a whole class or transition at a time, because building them one by one in Python costs
-more than solving on the machines of the benchmark.
+What differs: an incremental solver serves a range of ``k`` (the clauses that depend on ``k``
+carry an activation literal, and the classes from ``k`` on are switched off by assumption), so
+what it learns for one ``k`` carries over to the next; the classes beyond the pinned ones are
+ordered by their smallest member, which removes their symmetry; and the clauses are built as
+numpy arrays, a whole input at a time, because building them one by one in Python costs more
+than solving on most machines of the benchmark.
 """
 
 from __future__ import annotations
@@ -33,12 +33,9 @@ __all__ = ["MAX_CLAUSES", "CoverSolver", "Timeout", "exact_search"]
 MAX_CLAUSES: Final = 6_000_000
 """Encodings estimated larger than this are not built (memory and build time, not solving)."""
 
-LAZY_CLOSURE = False
-"""Add closure clauses only once a model breaks them (fewer clauses, more solver calls)."""
-
 _SOLVER: Final = "glucose4"  # supports conflict budgets, which the time limit relies on
 
-_BUDGET: Final = 20_000
+_BUDGET: Final = 5_000
 """Conflicts per solver call between two looks at the clock."""
 
 
@@ -50,7 +47,7 @@ def _fast_adder(solver: Any) -> Callable[[list[int]], object]:
     """
     handle = getattr(getattr(solver, "solver", None), "glucose", None)
     try:
-        from pysat import pysolvers
+        import pysolvers  # type: ignore[import-not-found]  # python-sat's C extension
 
         raw = pysolvers.glucose41_add_cl
     except (ImportError, AttributeError):
@@ -130,11 +127,10 @@ class CoverSolver:
                                     xu[1:].ravel()], axis=1))
             blocks.append(np.stack([-prefix[0], xu[0]], axis=1))
             blocks.append(np.stack([-xu[:, 1:].ravel(), prefix[:, :-1].ravel()], axis=1))
-        # closure, t[c, y, d] ∧ x[s, c] → x[δ(s, y), d], is added lazily (see solve); the t
-        # variables are made now, only where some member of c can move to d
+        # closure, t[c, y, d] ∧ x[s, c] → x[δ(s, y), d], with t only where some member of c
+        # can move to d
         self.t: list[NDArray[np.int64]] = []  # per input, (cap, cap); 0 where no variable
         self._members: list[tuple[NDArray[np.intp], NDArray[np.intp]]] = []
-        self._closed: list[NDArray[np.bool_]] = []  # per input: (c, d) whose clauses are in
         for row in spec.delta:
             src = np.nonzero(row >= 0)[0]
             a_src = allowed[src].astype(np.int32)
@@ -145,10 +141,8 @@ class CoverSolver:
             self.t.append(tv)
             ci, si = np.nonzero(allowed[src].T)  # sorted by class
             self._members.append((src[si], ci))
-            self._closed.append(np.zeros((cap, cap), dtype=bool))
-        if not LAZY_CLOSURE:
-            for y, tv in enumerate(self.t):
-                blocks.extend(self._closure(y, np.argwhere(tv != 0)))
+        for y, tv in enumerate(self.t):
+            blocks.extend(self._closure(y, np.argwhere(tv != 0)))
         for block in blocks:
             self._add(block.tolist())
         self._activation: dict[int, int] = {}
@@ -236,59 +230,29 @@ class CoverSolver:
         assumptions += (-self.enable[max(0, k - self.pinned):]).tolist()
         if partition:
             assumptions.append(self._partition_literal())
-        while True:
-            status = self._run(assumptions)
-            if not status:
-                return None
-            model = self.solver.get_model()
-            assert model is not None
-            value = np.zeros(self.n_vars + 1, dtype=bool)
-            pos = np.asarray(model, dtype=np.int64)
-            value[pos[pos > 0]] = True
-            xs = self.x[:, :k]
-            inside = value[xs] & (xs != 0)
-            succ = np.full((k, self.spec.n_symbols), -1, dtype=np.intp)
-            for y, tv in enumerate(self.t):
-                chosen = value[tv[:k, :k]] & (tv[:k, :k] != 0)
-                has = chosen.any(axis=1)
-                succ[has, y] = np.argmax(chosen[has], axis=1)
-            if not self._close(inside, succ):
-                break
+        if not self._run(assumptions):
+            return None
+        model = self.solver.get_model()
+        assert model is not None
+        value = np.zeros(self.n_vars + 1, dtype=bool)
+        pos = np.asarray(model, dtype=np.int64)
+        value[pos[pos > 0]] = True
+        xs = self.x[:, :k]
+        inside = value[xs] & (xs != 0)
+        succ = np.full((k, self.spec.n_symbols), -1, dtype=np.intp)
+        for y, tv in enumerate(self.t):
+            chosen = value[tv[:k, :k]] & (tv[:k, :k] != 0)
+            has = chosen.any(axis=1)
+            succ[has, y] = np.argmax(chosen[has], axis=1)
         members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
         initial = int(np.nonzero(inside[self.spec.initial])[0][0])
         return Cover(members, succ, initial)
-
-    def _close(self, inside: NDArray[np.bool_], succ: NDArray[np.intp]) -> bool:
-        """Add the closure clauses of every ``(c, y, d)`` the model breaks; were there any?
-
-        Closure clauses are most of the encoding, and most are never needed: adding those of a
-        class, input and successor class only once a model breaks them keeps the formula small
-        (counterexample-guided, as in lazy clause generation).
-        """
-        k = inside.shape[1]
-        blocks: list[NDArray[np.int64]] = []
-        for y, row in enumerate(self.spec.delta):
-            s_idx, c_idx = np.nonzero(inside[:, :k] & (row >= 0)[:, None])
-            if not len(s_idx):
-                continue
-            d_idx = succ[c_idx, y]
-            broken = (d_idx < 0) | ~inside[row[s_idx], np.maximum(d_idx, 0)]
-            if not broken.any():
-                continue
-            pairs = np.unique(np.stack([c_idx[broken], d_idx[broken]], axis=1), axis=0)
-            pairs = pairs[pairs[:, 1] >= 0]
-            pairs = pairs[~self._closed[y][pairs[:, 0], pairs[:, 1]]]
-            blocks.extend(self._closure(y, pairs))
-        for block in blocks:
-            self._add(block.tolist())
-        return bool(blocks)
 
     def _closure(self, y: int, pairs: NDArray[np.intp]) -> list[NDArray[np.int64]]:
         """The closure clauses of input ``y`` for the ``(c, d)`` rows of ``pairs``."""
         if not len(pairs):
             return []
         x, row = self.x, self.spec.delta[y]
-        self._closed[y][pairs[:, 0], pairs[:, 1]] = True
         ms, cs = self._members[y]
         # every member s of c, against every d of c among the pairs
         order = np.argsort(pairs[:, 0], kind="stable")
@@ -314,6 +278,10 @@ def estimate_clauses(spec: Spec, k: int) -> int:
     return pairs * k + transitions * k * k + spec.n_states + k * spec.n_symbols
 
 
+UPWARD_SHARE: Final = 0.75
+"""Of a limited time, the share the upward search gets before the downward improvement."""
+
+
 def exact_search(
     spec: Spec,
     clique: Sequence[int],
@@ -326,12 +294,19 @@ def exact_search(
     The search goes *up* from the clique, as MeMin's does, but with incremental solvers that
     serve several sizes each: each unsatisfiable size raises the proven lower bound, and the
     first satisfiable one is the minimum. Reaching the size of ``best`` proves ``best`` minimal
-    without another call. A time-out returns ``best`` with the bound proven so far.
+    without another call. With a time limit, the upward search gets :data:`UPWARD_SHARE` of it;
+    if that runs out, the rest goes *down* from ``best`` (satisfiable calls well above the
+    minimum are quick), so that a time-out still returns a better machine than the heuristic's,
+    with the lower bound proven on the way up.
     """
     if best.n_classes <= lower:
         return best, lower, True
     if estimate_clauses(spec, best.n_classes) > MAX_CLAUSES:
         return best, lower, False
+    upward_deadline = None
+    if deadline is not None:
+        now = time.monotonic()
+        upward_deadline = now + UPWARD_SHARE * max(0.0, deadline - now)
     solver: CoverSolver | None = None
     try:
         k = lower
@@ -342,24 +317,52 @@ def exact_search(
             if solver is not None:
                 solver.close()
             solver = CoverSolver(spec, clique, min(best.n_classes - 1, k + step),
-                                 deadline=deadline)
+                                 deadline=upward_deadline)
             while k <= solver.capacity:
                 found = solver.solve(k)
                 if found is None:
                     lower = k = k + 1
                     continue
-                shrunk = shrink(spec, found)[0]
-                if not shrunk.is_partition:
-                    try:
-                        part = solver.solve(k, partition=True)
-                    except Timeout:
-                        part = None
-                    if part is not None:
-                        shrunk = shrink(spec, part)[0]
-                return shrunk, k, True
+                return _prefer_partition(solver, spec, found, k), k, True
         return best, best.n_classes, True
     except Timeout:
-        return best, lower, False
+        pass
+    finally:
+        if solver is not None:
+            solver.close()
+    best, proven = _downward(spec, clique, best, lower, deadline)
+    return best, best.n_classes if proven else lower, proven
+
+
+def _prefer_partition(solver: CoverSolver, spec: Spec, found: Cover, k: int) -> Cover:
+    """``found`` shrunk, or a partition of the same size when it overlaps and one is found."""
+    shrunk = shrink(spec, found)[0]
+    if shrunk.is_partition:
+        return shrunk
+    try:
+        part = solver.solve(k, partition=True)
+    except Timeout:
+        part = None
+    return shrink(spec, part)[0] if part is not None else shrunk
+
+
+def _downward(spec: Spec, clique: Sequence[int], best: Cover, lower: int,
+              deadline: float | None) -> tuple[Cover, bool]:
+    """Smaller covers than ``best`` until the deadline; and whether the last is proven minimal.
+
+    An unsatisfiable call one below the best size proves it minimal, as does reaching ``lower``.
+    """
+    solver: CoverSolver | None = None
+    try:
+        solver = CoverSolver(spec, clique, best.n_classes - 1, deadline=deadline)
+        while best.n_classes > lower:
+            found = solver.solve(best.n_classes - 1)
+            if found is None:
+                return best, True
+            best = shrink(spec, found)[0]
+        return best, True
+    except Timeout:
+        return best, False
     finally:
         if solver is not None:
             solver.close()
