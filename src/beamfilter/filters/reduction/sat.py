@@ -203,8 +203,10 @@ class CoverSolver:
 
     def _add(self, clauses: list[list[int]]) -> None:
         add = self._add_clause
-        for clause in clauses:
+        for i, clause in enumerate(clauses):
             add(clause)
+            if i % 65536 == 65535:
+                _check_time(self.deadline)  # a big encoding takes seconds to add
         self.n_clauses += len(clauses)
 
     def _run(self, assumptions: list[int]) -> bool | None:
