@@ -145,8 +145,7 @@ def first_bounds(spec: Spec, deadline: float | None,
     """The heuristic's cover and a large clique, each search stopping when the other meets it.
 
     One quick clique first: when it holds every state (or the first greedy order meets it), the
-    answer is known and the remaining orders and clique tries are skipped. An exact search that
-    follows needs the heuristic only as an upper bound, so it asks for one order.
+    answer is known and the remaining orders and clique tries are skipped.
     """
     clique = greedy_clique(spec.inc, tries=1)
     if len(clique) == spec.n_states:  # every pair incompatible: nothing can merge
