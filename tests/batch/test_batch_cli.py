@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from batch_helpers import EXAMPLES, PLANS
+from batch_helpers import EXAMPLES, PLANS, dask_client  # noqa: F401  (fixture 'client')
 from typer.testing import CliRunner
 
 from beamfilter.batch.engine import run_batch

@@ -11,7 +11,7 @@ from typing import Any
 
 import pyarrow.parquet as pq
 import pytest
-from batch_helpers import PLANS, comparable
+from batch_helpers import PLANS, comparable, dask_client  # noqa: F401  (fixture 'client')
 
 from beamfilter.batch.engine import run_batch
 from beamfilter.batch.fleet import make_fleet, random_walk, write_log
