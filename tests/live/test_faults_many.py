@@ -84,35 +84,42 @@ def test_five_broker_restarts_and_one_broker_kill(tmp_path: Path) -> None:
     if MOSQUITTO is None:
         pytest.skip("mosquitto is not installed")
     loaded = example("fig3b")
-    # the recipe of docs/live.md: persistence, saved every second
-    broker = Broker(tmp_path, extra="autosave_interval 1\n").start()
+    # persistence on, saved at every clean shutdown (and each minute): the SIGKILL then loses
+    # for certain what was queued for the watcher since the last restart
+    broker = Broker(tmp_path, extra="autosave_interval 60\n").start()
     try:
         url = broker.url("beams")
         src = MqttSource(parse_mqtt_url(url), client_id="faults", clean_session=False)
         assert src.wait_connected(10)
         state = tmp_path / "s.sqlite"
         watcher = Watcher(loaded.graph, src, Store(state), reorder=2.0)
-        n = 5000
+        n, before, lost = 3200, 2800, 100
         word, _ = emulation_path(loaded.decomposition, seed=33, events=n)
         sender = threading.Thread(target=emulate, args=(loaded.decomposition, url),
-                                  kwargs={"word": word, "rate": 500, "timeout": 120})
+                                  kwargs={"word": word[:before], "rate": 500, "timeout": 120})
         sender.start()
-        faults = [(600, "term"), (1300, "term"), (2000, "term"), (2700, "term"),
-                  (3400, "term"), (4100, "kill")]
         deadline = time.monotonic() + 90
-        for at, how in faults:
+        for at in (300, 750, 1200, 1650, 2100):  # five restarts by SIGTERM mid-stream
             while watcher.events < at and time.monotonic() < deadline:
                 watcher.process(src.poll(0.05))
-            assert watcher.events >= at, f"stuck at {watcher.events} before the {how} at {at}"
-            if how == "term":
-                broker.stop()
-            else:
-                broker.kill()
+            assert watcher.events >= at, f"stuck at {watcher.events} before the restart at {at}"
+            broker.stop()
             for _ in range(5):  # the watcher keeps polling while the broker is down
                 watcher.process(src.poll(0.05))
             broker.start()
         sender.join(timeout=120)
         assert not sender.is_alive()
+        while watcher.events < before and time.monotonic() < deadline:
+            watcher.process(src.poll(0.05))
+        # the watcher is away for a moment; the broker takes (and acknowledges) 100 more events
+        # into its session's queue and dies by SIGKILL before it saves them
+        src.close()
+        emulate(loaded.decomposition, url, word=word[before:before + lost],
+                start_seq=before, rate=0)
+        broker.kill()
+        broker.start()
+        emulate(loaded.decomposition, url, word=word[before + lost:], start_seq=before + lost,
+                rate=0)
         quiet = time.monotonic()
         while time.monotonic() - quiet < 4 and time.monotonic() < deadline + 30:
             if watcher.process(src.poll(0.1)):
@@ -130,6 +137,9 @@ def test_five_broker_restarts_and_one_broker_kill(tmp_path: Path) -> None:
     replayed = offline_state(loaded.graph, store, from_start=True)
     store.close()
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)  # in order, none twice
+    # the SIGKILL lost the queue (and the broker forgot the acknowledgements since its last
+    # save: those events came again, as duplicates); that loss is a recorded gap
+    assert [(g["first"], g["last"]) for g in gaps] == [(before, before + lost - 1)]
     missing = [k for g in gaps for k in range(g["first"], g["last"] + 1)]
     # every seq is either logged or inside a recorded gap, never both
     assert sorted(seqs + missing) == list(range(n)), (len(seqs), gaps)

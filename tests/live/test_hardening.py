@@ -353,14 +353,41 @@ def test_emulate_prints_its_seed_and_takes_it(tmp_path: Path) -> None:
     assert strip[0] == strip[1] and strip[0]
 
 
-@pytest.mark.slow
 @pytest.mark.services
-def test_emulate_flat_out_sends_more_than_65535_messages(mosquitto: Broker) -> None:
+def test_emulate_flat_out_keeps_a_window_of_messages_in_flight(
+        mosquitto: Broker, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--rate 0`` used to stop after 65,535 messages: paho numbers the messages in flight
+    1..65535, and flat out nothing waited for the broker's acknowledgements. With the window
+    (shrunk here from 1000 to 50, so that a short stream shows it) no more than that many are
+    ever outstanding, and every message arrives once."""
+    import paho.mqtt.client as mqtt
+
+    from beamfilter.live import emulator
+
+    monkeypatch.setattr(emulator, "_IN_FLIGHT", 50)
+    most = [0]
+    publish = mqtt.Client.publish
+
+    def counting(self: mqtt.Client, *args: object, **kwargs: object) -> object:
+        most[0] = max(most[0], len(self._out_messages))  # paho's messages not yet acknowledged
+        return publish(self, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(mqtt.Client, "publish", counting)
     loaded = example("fig3b")
-    n = 70_000
+    url = mosquitto.url("flood")
+    sub = MqttSource(parse_mqtt_url(url))
+    assert sub.wait_connected(10)
+    n = 3000
     word, _ = emulation_path(loaded.decomposition, seed=26, events=n)
-    res = emulate(loaded.decomposition, mosquitto.url("flood"), word=word, rate=0, timeout=120)
-    assert res.sent == n
+    res = emulate(loaded.decomposition, url, word=word, rate=0, timeout=60)
+    seqs: list[int] = []
+    deadline = time.monotonic() + 30
+    while len(seqs) < n and time.monotonic() < deadline:
+        seqs += [i.event.seq for i in sub.poll(0.1) if isinstance(i, Received)]
+        sub.commit([])
+    sub.close()
+    assert res.sent == n and sorted(seqs) == list(range(n))
+    assert 0 < most[0] <= 50
 
 
 def test_offline_state_of_an_unknown_check(tmp_path: Path) -> None:
