@@ -139,7 +139,7 @@ def test_gaps_are_persisted_and_shown(tmp_path: Path) -> None:
     _, out, _ = _run("state", str(state), "--json")
     s = json.loads(out)
     assert [(g["source"], g["first"], g["last"]) for g in s["gaps"]] == [("emulator", 10, 14)]
-    assert s["gaps"][0]["detected"] > 0
+    assert s["gaps"][0]["detected"] > 0 and s["verdict"].endswith(", with 1 gap")
     _, out, _ = _run("state", str(state))
     assert "with 1 gap" in out and "emulator: seq 10 .. 14" in out
     html = tmp_path / "r.html"

@@ -43,7 +43,8 @@ from beamfilter.live.store import RAW_LIMIT, Store, bounded
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
 
-__all__ = ["Reorderer", "Watcher", "WatcherSettings", "offline_state", "render", "run_with_view"]
+__all__ = ["Reorderer", "Watcher", "WatcherSettings", "offline_state", "render", "run_with_view",
+           "verdict"]
 
 _LATEST = 50
 
@@ -424,6 +425,21 @@ def _raw(item: Received) -> str:
     return f"{e.label}{'' if e.dir is None else (' +1' if e.dir == 1 else ' -1')}"
 
 
+def verdict(consistent: bool, impossible: int, gaps: int) -> str:
+    """The run in a few words: never plainly "consistent" when events are missing.
+
+    Examples
+    --------
+    >>> verdict(True, 0, 0), verdict(True, 0, 2)
+    ('consistent', 'consistent, with 2 gaps')
+    >>> verdict(False, 1, 1)
+    'inconsistent (1 impossible event), with 1 gap'
+    """
+    text = ("consistent" if consistent else
+            f"inconsistent ({impossible} impossible event{'s' if impossible != 1 else ''})")
+    return text + (f", with {gaps} gap{'s' if gaps != 1 else ''}" if gaps else "")
+
+
 def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
                   ) -> dict[str, Any]:
     """The state of a state file: its checkpoint plus the logged events after it, without
@@ -431,8 +447,8 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
     whole log instead (what ``beamfilter state --check`` compares it with).
 
     Returns ``{"events", "rejected", "duplicates", "possible", "consistent", "impossible",
-    "sequences", "impossible_events", "rejected_by_reason", "gaps", "quarantined", "sources",
-    "settings"}``; ``gaps`` lists every recorded gap (source, first and last missing seq, when it
+    "sequences", "impossible_events", "rejected_by_reason", "gaps", "verdict", "quarantined",
+    "sources", "settings"}``; ``gaps`` lists every recorded gap (source, first and last missing seq, when it
     was found).
     """
     settings = store.settings()
@@ -454,6 +470,7 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
         tracker.apply(obs, ev.id)
     counts = store.counts()
     summary = tracker.summary()
+    gaps = store.gaps()
     return {
         "events": counts["events"],
         "rejected": counts["rejected"],
@@ -464,7 +481,8 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
         "sequences": summary["sequences"],
         "impossible_events": list(tracker.impossible_events),
         "rejected_by_reason": store.rejected_by_reason(),
-        "gaps": store.gaps(),
+        "gaps": gaps,
+        "verdict": verdict(summary["consistent"], summary["impossible"], len(gaps)),
         "quarantined": store.quarantined_count(),
         "sources": store.sources(),
         "settings": settings,
