@@ -448,8 +448,8 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
 
     Returns ``{"events", "rejected", "duplicates", "possible", "consistent", "impossible",
     "sequences", "impossible_events", "rejected_by_reason", "gaps", "verdict", "quarantined",
-    "sources", "settings"}``; ``gaps`` lists every recorded gap (source, first and last missing seq, when it
-    was found).
+    "sources", "settings"}``; ``gaps`` lists every recorded gap (source, first and last missing
+    seq, when it was found).
     """
     settings = store.settings()
     initial = settings.get("initial")
