@@ -6,6 +6,7 @@ import contextlib
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -375,7 +376,12 @@ def demo(console: Console, outdir: Path) -> None:
     sender = threading.Thread(target=hardware, name="demo-emulator")
     watcher = Watcher(loaded.graph, source, store, checkpoint_every=100)
     sender.start()
-    watcher.run(until_idle=0.5)
+    # idle is no input for a while: on a busy machine the emulator may take longer than that to
+    # start writing, so keep watching while it runs, and once more after it is done
+    deadline = time.monotonic() + 60
+    while sender.is_alive() and time.monotonic() < deadline:
+        watcher.run(until_idle=0.5)
+    watcher.run(until_idle=0.3)
     sender.join(timeout=30)
     store.close()
     res = result["res"]
