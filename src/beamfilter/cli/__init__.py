@@ -21,7 +21,7 @@ app = typer.Typer(
 )
 
 _GROUPS = [foundation]
-for _extra in ("filtering", "homotopy", "bodies", "live"):
+for _extra in ("filtering", "homotopy", "bodies", "live", "smart_home"):
     try:
         _GROUPS.append(__import__(f"beamfilter.cli.{_extra}", fromlist=["register"]))
     except ModuleNotFoundError as exc:  # a command group not built yet

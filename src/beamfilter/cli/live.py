@@ -13,6 +13,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from beamfilter.cli import smart_home
 from beamfilter.cli.common import (
     Loaded,
     handles_errors,
@@ -93,6 +94,12 @@ def watch(
     reorder: float | None = typer.Option(None, "--reorder", min=0,
                                          help="Seconds an event may wait for earlier seqs "
                                               "(default 2 for MQTT, else 0)."),
+    devices: Path | None = typer.Option(None, "--devices",
+                                        help="Smart-home device mapping (JSON); see "
+                                             "docs/smart-home.md."),
+    publish: str | None = typer.Option(None, "--publish",
+                                       help="Publish the answers, with Home Assistant "
+                                            "discovery, to mqtt://HOST:PORT/beamfilter/SITE."),
 ) -> None:
     """Watch a live source: filter every event, persist it, show the state as it changes."""
     from beamfilter.io.sources import open_source, source_kind
@@ -108,8 +115,13 @@ def watch(
         # before the state file is touched or the source opened (an MQTT session, a serial port)
         check_access(dash_bind[0], token)
     loaded = load(env)
-    settings = WatcherSettings(_initial(loaded, start, initial), bounce, policy)
     kind = source_kind(source)
+    # smart-home devices (docs/smart-home.md): over the paired environment when there are pairs
+    home = smart_home.prepare(env, loaded, devices, debounce_ms=debounce) if kind == "mqtt" \
+        else None
+    if home is not None:
+        loaded = home.loaded
+    settings = WatcherSettings(_initial(loaded, start, initial), bounce, policy)
     options: dict[str, Any] = {}
     if kind == "mqtt" and state is not None:
         from beamfilter.io.sources.mqtt import parse_mqtt_url, session_client_id
@@ -119,9 +131,10 @@ def watch(
             # the same state file resumes the same broker session (messages queued meanwhile)
             options["client_id"] = session_client_id(str(state.resolve()), spec.topic)
     store = Store(state, synchronous="FULL" if durable else "NORMAL")
-    src = open_source(source, alphabet=loaded.alphabet, charmap=charmap,
-                      follow=True if follow else None,
-                      format=None if log_format == "auto" else log_format, **options)
+    src = smart_home.open_device_source(home, source, **options) if home is not None else \
+        open_source(source, alphabet=loaded.alphabet, charmap=charmap,
+                    follow=True if follow else None,
+                    format=None if log_format == "auto" else log_format, **options)
     if debounce > 0 and not src.timed_arrivals:
         stderr.print(f"warning: {source}: --debounce only looks at the events' own 't' here; "
                      "events without 't' are not debounced (lines of a file arrive together)")
@@ -138,12 +151,19 @@ def watch(
         # src.name: the URL without its password
         stderr.print(f"warning: {src.name}: not connected to the broker yet ({why}); "
                      "retrying while it watches")
+    publisher = None
     try:
+        # devices are debounced by their hold time (the mapping's, or --debounce) instead
         watcher = Watcher(loaded.graph, src, store, settings=settings,
-                          debounce=debounce / 1000.0, checkpoint_every=checkpoint_every,
+                          debounce=0.0 if home is not None else debounce / 1000.0,
+                          checkpoint_every=checkpoint_every,
                           count=not no_count,
                           reorder=reorder if reorder is not None else
                           (2.0 if kind == "mqtt" else 0.0), answers=answers)
+        publisher = smart_home.start_publisher(publish, store, loaded)
+        if publisher is not None:
+            watcher.on_change = smart_home.chain(watcher.on_change, publisher.on_change)
+            publisher.update(watcher.snapshot())
         if watcher.replayed:
             stderr.print(f"resumed {state}: re-applied {watcher.replayed} logged event(s) "
                          "after the last checkpoint")
@@ -169,6 +189,8 @@ def watch(
     finally:
         if dashboard is not None:
             dashboard.stop()
+        if publisher is not None:
+            publisher.close()
         with contextlib.suppress(Exception):
             src.close()
         store.close()
@@ -244,19 +266,33 @@ def emulate(
     wait: float = typer.Option(0.0, min=0, help="pty: wait up to this many seconds for a "
                                                 "reader to open the port before sending."),
     json: bool = typer.Option(False, "--json", help="Print what was sent as JSON."),
+    dialect: str | None = typer.Option(None, "--dialect",
+                                       help="Publish as smart-home devices: zigbee2mqtt or "
+                                            "esphome (needs a device mapping)."),
+    devices: Path | None = typer.Option(None, "--devices",
+                                        help="--dialect: the device mapping (JSON)."),
 ) -> None:
     """Play a simulated body as the paper's hardware would: serial characters, MQTT, JSON."""
     from beamfilter.io.words import format_word
     from beamfilter.live.emulator import emulate as run_emulator
 
     loaded = load(env)
+    if dialect is not None:
+        from beamfilter.live.dialects import DIALECTS
+
+        if dialect not in DIALECTS:
+            raise typer.BadParameter(f"must be one of {', '.join(DIALECTS)}",
+                                     param_hint="--dialect")
 
     def announce(path: str) -> None:
         stderr.print(f"pty: connect with --source serial:{path}")
 
-    res = run_emulator(loaded.decomposition, to, steps=steps, seed=seed, events=events,
-                       rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
-                       start_seq=start_seq, qos=qos, announce=announce, wait=wait)
+    res = smart_home.emulate_devices(env, loaded, to, dialect, devices, steps=steps, seed=seed,
+                                     events=events, rate=rate, flap=garbage) \
+        if dialect is not None else \
+        run_emulator(loaded.decomposition, to, steps=steps, seed=seed, events=events,
+                     rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
+                     start_seq=start_seq, qos=qos, announce=announce, wait=wait)
     if json:
         print_json({"sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
                     "regions": list(res.regions[:res.sent + 1]),

@@ -318,7 +318,7 @@ class MqttSource(Source):
         self._generation += 1
         self.connects += 1
         self._delay = self._backoff[0]
-        client.subscribe(self.spec.topic, qos=self.spec.qos)
+        client.subscribe(self._subscriptions())
 
     def _on_subscribe(self, client: Any, userdata: Any, mid: Any, reason_codes: Any,
                       properties: Any = None) -> None:
@@ -389,6 +389,16 @@ class MqttSource(Source):
                 return []
             self._pump(left)
         raw, self._inbox = self._inbox[:_BATCH], self._inbox[_BATCH:]
+        return self._items(raw)
+
+    # hooks for subclasses (the device source of beamfilter.io.sources.device_mqtt) ------------
+
+    def _subscriptions(self) -> list[tuple[str, int]]:
+        """The topic filters to subscribe to, with their QoS."""
+        return [(self.spec.topic, self.spec.qos)]
+
+    def _items(self, raw: list[tuple[int, bytes, int, int, str, float]]) -> list[Item]:
+        """The items of the messages of one poll (one item per message here)."""
         return [self._item(r) for r in raw]
 
     def _item(self, raw: tuple[int, bytes, int, int, str, float]) -> Item:

@@ -1,0 +1,206 @@
+"""Smart-home glue for the live commands, and the ``devices`` and ``unpublish`` commands.
+
+``watch --devices FILE`` (or a plan whose beams carry ``device`` properties) reads Zigbee2MQTT,
+ESPHome or Tasmota devices instead of beamfilter's own events; ``watch --publish URL`` publishes
+the answers with Home Assistant discovery; ``emulate --dialect`` plays a body as those devices.
+The hooks in :mod:`beamfilter.cli.live` call the functions here. See ``docs/smart-home.md``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.table import Table
+
+from beamfilter.cli.common import Loaded, handles_errors, load, print_json, stderr, stdout
+from beamfilter.errors import BeamfilterError
+from beamfilter.io.sources.base import Source
+from beamfilter.io.sources.devices import DeviceMap, load_device_map
+
+ENV = typer.Argument(..., help="Environment GeoJSON file.")
+#: The state file's ``meta`` key remembering where a watcher published (to clear it later).
+PUBLISHED_KEY = "smart_home_published"
+
+
+def register(app: typer.Typer) -> None:
+    app.command()(devices)
+    app.command()(unpublish)
+
+
+@dataclass(frozen=True)
+class Home:
+    """A watch or emulation over devices: the mapping and the environment it filters over
+    (the paired environment when the plan declares pairs)."""
+
+    devices: DeviceMap
+    loaded: Loaded
+
+
+def _plan_data(path: str) -> dict[str, Any] | None:
+    if path == "-":
+        return None
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None  # load() reported it already
+    return data if isinstance(data, dict) else None
+
+
+def prepare(env: str, loaded: Loaded, devices: Path | None, *, debounce_ms: float = 0.0,
+            site: str | None = None) -> Home | None:
+    """The device mapping of a run, or ``None`` when nothing maps a device."""
+    hold = debounce_ms / 1000.0 if debounce_ms > 0 else None
+    mapping = load_device_map(loaded.environment, plan=_plan_data(env), path=devices, hold=hold,
+                              site=site)
+    if mapping is None:
+        if devices is not None:
+            raise BeamfilterError(f"{devices}: maps no device")
+        return None
+    from beamfilter.filters.paired import beam_pairs, paired_environment
+
+    if beam_pairs(loaded.environment):
+        loaded = Loaded(loaded.path, paired_environment(loaded.environment))
+    return Home(mapping, loaded)
+
+
+def open_device_source(home: Home, source: str, **options: Any) -> Source:
+    """The device source for ``--source mqtt://...`` (its topic is the subscription filter)."""
+    from beamfilter.io.sources import source_kind
+    from beamfilter.io.sources.device_mqtt import DeviceMqttSource
+    from beamfilter.io.sources.mqtt import parse_mqtt_url
+
+    if source_kind(source) != "mqtt":
+        raise BeamfilterError(f"devices are read from MQTT: --source must be mqtt://HOST:PORT/"
+                              f"FILTER (such as zigbee2mqtt/#), got {source!r}")
+    return DeviceMqttSource(parse_mqtt_url(source), home.devices, **options)
+
+
+def start_publisher(publish: str | None, store: Any, loaded: Loaded) -> Any:
+    """Start publishing to ``publish``; without it, clear what this state file published last
+    time (``--publish`` removed). Returns the :class:`~beamfilter.live.publish.Publisher` or
+    ``None``."""
+    from beamfilter import __version__
+    from beamfilter.live.publish import Publisher, clear_site, parse_publish_url
+
+    before = store.meta(PUBLISHED_KEY) or None
+    if publish is None:
+        if before:
+            topics = clear_site(parse_publish_url(before))
+            store.set_meta(PUBLISHED_KEY, "")
+            stderr.print(f"--publish is gone: cleared {len(topics)} retained topic(s) of "
+                         f"{parse_publish_url(before).spec.name}")
+        return None
+    target = parse_publish_url(publish)
+    if before and before != publish:
+        clear_site(parse_publish_url(before))
+    publisher = Publisher(target, [r.id for r in loaded.decomposition.regions],
+                          version=__version__).start()
+    if not publisher.connected.is_set():
+        stderr.print(f"warning: {target.spec.name}: not connected yet "
+                     f"({publisher.last_error or 'no answer'}); publishing when it is")
+    store.set_meta(PUBLISHED_KEY, publish)
+    return publisher
+
+
+def chain(first: Any, second: Any) -> Any:
+    """One ``on_change`` callback calling both (either may be ``None``)."""
+    if first is None or second is None:
+        return first or second
+
+    def both(watcher: Any) -> None:
+        first(watcher)
+        second(watcher)
+
+    return both
+
+
+def emulate_devices(env: str, loaded: Loaded, to: str, dialect: str, devices: Path | None, *,
+                    steps: int, seed: int | None, events: int | None, rate: float,
+                    flap: float) -> Any:
+    """``emulate --dialect``: a simulated body's crossings as device messages."""
+    from beamfilter.live.dialects import device_messages, send_device_messages
+    from beamfilter.live.emulator import EmulationResult, emulation_path
+
+    home = prepare(env, loaded, devices)
+    if home is None:
+        raise BeamfilterError(f"{env}: --dialect needs devices: give --devices FILE or "
+                              "'device' properties on the plan's beams")
+    if not to.startswith(("mqtt://", "mqtts://")):
+        raise typer.BadParameter("--dialect publishes to a broker: --to mqtt://HOST:PORT",
+                                 param_hint="--to")
+    import time
+
+    started = time.monotonic()
+    word, regions = emulation_path(home.loaded.decomposition, steps=steps, seed=seed,
+                                   events=events)
+    sent = send_device_messages(to, device_messages(home.devices, word, dialect, rate=rate,
+                                                    seed=seed, flap=flap))
+    stderr.print(f"{dialect}: {sent} message(s) for {len(word)} crossing(s)")
+    return EmulationResult(word, regions, len(word), 0, time.monotonic() - started)
+
+
+@handles_errors
+def devices(
+    env: str = ENV,
+    devices_file: Path | None = typer.Option(None, "--devices", help="Device mapping file."),
+    publish: str | None = typer.Option(None, "--publish",
+                                       help="Also show the Home Assistant discovery "
+                                            "configurations for mqtt://HOST/beamfilter/SITE."),
+    json_out: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Show the device mapping of a plan: devices, beams, topics, pairs (and discovery)."""
+    from beamfilter.live.publish import discovery_configs, parse_publish_url
+
+    loaded = load(env)
+    home = prepare(env, loaded, devices_file)
+    if home is None:
+        raise BeamfilterError(f"{env}: no beam has a device; give --devices FILE")
+    data: dict[str, Any] = home.devices.to_json()
+    data["subscribe"] = home.devices.topics()
+    data["regions"] = [r.id for r in home.loaded.decomposition.regions]
+    if publish is not None:
+        from beamfilter import __version__
+
+        target = parse_publish_url(publish)
+        data["discovery"] = discovery_configs(target, data["regions"], version=__version__)
+        data["state_topic"] = target.state_topic
+        data["availability_topic"] = target.availability_topic
+    if json_out:
+        print_json(data)
+        return
+    table = Table(title="devices")
+    for col in ("device", "beam", "label", "state topic", "field", "broken", "availability"):
+        table.add_column(col, overflow="fold")
+    for d in home.devices.devices:
+        table.add_row(d.name, d.beam, d.label, d.topic, d.field or "(payload)",
+                      json.dumps(d.broken), d.availability or "—")
+    stdout.print(table)
+    for label, (first, second) in home.devices.pairs.items():
+        stdout.print(f"pair {label}: {first} then {second} is {label}, {second} then {first} "
+                     f"is {label}' (within {home.devices.pair_gap:g} s)")
+    stdout.print(f"hold time {1000 * home.devices.hold:g} ms; regions "
+                 f"{' '.join(data['regions'])}")
+    if publish is not None:
+        stdout.print(f"state: {data['state_topic']}  availability: "
+                     f"{data['availability_topic']}")
+        for topic in data["discovery"]:
+            stdout.print(f"discovery: {topic}")
+
+
+@handles_errors
+def unpublish(
+    url: str = typer.Argument(..., help="The --publish URL: mqtt://HOST:PORT/beamfilter/SITE."),
+    timeout: float = typer.Option(10.0, min=0.1, help="Seconds to wait for the broker."),
+) -> None:
+    """Remove a site from Home Assistant: clear its retained discovery configurations, state
+    and availability."""
+    from beamfilter.live.publish import clear_site, parse_publish_url
+
+    target = parse_publish_url(url)
+    topics = clear_site(target, timeout=timeout)
+    for t in topics:
+        stdout.print(f"cleared {t}")
