@@ -87,18 +87,22 @@ def start_publisher(publish: str | None, store: Any, loaded: Loaded) -> Any:
     from beamfilter.live.publish import Publisher, clear_site, parse_publish_url
 
     before = store.meta(PUBLISHED_KEY) or None
-    if publish is None:
-        if before:
-            topics = clear_site(parse_publish_url(before))
-            store.set_meta(PUBLISHED_KEY, "")
-            stderr.print(f"--publish is gone: cleared {len(topics)} retained topic(s) of "
-                         f"{parse_publish_url(before).spec.name}")
-        return None
-    target = parse_publish_url(publish)
+    target = parse_publish_url(publish) if publish is not None else None
     if before and before != publish:
-        clear_site(parse_publish_url(before))
+        old = parse_publish_url(before)
+        try:
+            topics = clear_site(old, timeout=3.0)
+        except BeamfilterError as exc:  # the next run tries again: the state file keeps it
+            stderr.print(f"warning: could not clear what this state file published to "
+                         f"{old.spec.name}: {exc}")
+        else:
+            store.set_meta(PUBLISHED_KEY, "")
+            stderr.print(f"--publish {'changed' if publish else 'is gone'}: cleared "
+                         f"{len(topics)} retained topic(s) of {old.spec.name}")
+    if target is None:
+        return None
     publisher = Publisher(target, [r.id for r in loaded.decomposition.regions],
-                          version=__version__).start()
+                          version=__version__, timeout=3.0).start()
     if not publisher.connected.is_set():
         stderr.print(f"warning: {target.spec.name}: not connected yet "
                      f"({publisher.last_error or 'no answer'}); publishing when it is")

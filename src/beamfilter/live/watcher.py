@@ -352,6 +352,9 @@ class Watcher:
             }
         if self.answers is not None and self.answers.enabled:
             snap["extras"] = self.answers.answers(snap)
+        devices = getattr(self.source, "device_snapshot", None)  # smart-home device sources
+        if devices is not None:
+            snap["devices"] = devices()
         return snap
 
     def wait_change(self, version: int, timeout: float) -> int:

@@ -261,3 +261,12 @@ def test_another_beam_between_the_halves_leaves_the_half_unpaired() -> None:
     out = p.edge("kitchen", "kitchen", 0.5)
     assert isinstance(out[0], Unpaired) and "another beam" in out[0].reason
     assert out[1] == Crossing("kitchen", None, 0.5, ("kitchen",))
+
+
+def test_sensors_of_one_esphome_node_share_its_status_topic(tmp_path: Path) -> None:
+    env = load_environment(HOME)
+    m = load_device_map(env, path=_home_map(tmp_path, {
+        n: {"beam": b, "esphome": "house", "sensor": n}
+        for n, b in (("o", "door_outer"), ("i", "door_inner"), ("k", "kitchen"))}))
+    assert m is not None
+    assert m.by_availability == {"house/status": list(m.devices)}

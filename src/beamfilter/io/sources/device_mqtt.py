@@ -18,7 +18,9 @@ What each message becomes:
   dashboard (:meth:`DeviceMqttSource.device_snapshot`);
 - anything else is a rejected input with its reason: a topic no device is mapped to
   (``unknown device``), a payload that is not JSON, lacks the field or has the wrong type, an
-  unpaired half of a pair. Nothing stops the watcher.
+  unpaired half of a pair. Nothing stops the watcher. Topics that a wide filter brings but that
+  are nobody's beam (Home Assistant's discovery, beamfilter's answers, a bridge's own topics,
+  unmapped devices' availability; :data:`IGNORED`) are only counted.
 
 Messages that yield no item are acknowledged at once: they hold nothing the store must keep.
 """
@@ -38,6 +40,12 @@ from beamfilter.io.sources.mqtt import MqttSource, MqttSpec
 __all__ = ["DeviceMqttSource", "topic_matches"]
 
 _SHOWN = 80
+#: Topics a wide filter (``#``) brings that are nobody's beam and not bad input: Home
+#: Assistant's discovery, beamfilter's own answers, the bridges' own topics and the
+#: availability of devices that are not mapped. They are counted (``ignored``), not rejected.
+IGNORED = ("homeassistant/#", "beamfilter/#", "+/bridge/#", "+/availability", "+/+/availability",
+           "+/status", "tele/+/LWT", "tele/+/STATE", "tele/+/INFO1", "tele/+/INFO2",
+           "tele/+/INFO3", "stat/+/RESULT", "stat/+/STATUS", "+/debug")
 
 
 class _Retained(bytes):
@@ -86,6 +94,7 @@ class DeviceMqttSource(MqttSource):
         self._crossing_at: dict[str, float] = {}
         self.unknown = 0
         self.malformed = 0
+        self.ignored = 0
         super().__init__(spec, **options)
 
     def _subscriptions(self) -> list[tuple[str, int]]:
@@ -133,8 +142,10 @@ class DeviceMqttSource(MqttSource):
             watchers = self._by_availability.get(topic)
             if watchers is not None:
                 return self._availability(watchers, payload, where, at, token)
-            if topic.startswith("zigbee2mqtt/bridge/") or topic.endswith("/availability"):
-                return []  # the bridge's own chatter, another device's availability
+            if any(topic_matches(p, topic) for p in IGNORED):
+                with self._lock:
+                    self.ignored += 1
+                return []
             with self._lock:
                 self.unknown += 1
             return [Rejected(self.name, where, _shown(payload), "unknown device: no device is "
@@ -211,7 +222,8 @@ class DeviceMqttSource(MqttSource):
             base.update({"crossings": sum(s.crossings for s in states),
                          "unchanged": sum(s.unchanged for s in states),
                          "flaps": sum(s.flaps for s in states), "unknown": self.unknown,
-                         "malformed": self.malformed, "unpaired": self.pairer.unpaired})
+                         "malformed": self.malformed, "ignored": self.ignored,
+                         "unpaired": self.pairer.unpaired})
         return base
 
 

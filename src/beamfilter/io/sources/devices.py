@@ -261,15 +261,18 @@ class DeviceMap:
     pairs: Mapping[str, tuple[str, str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        seen: dict[str, str] = {}
+        # a state topic is one device's; an availability topic may be shared (the sensors of
+        # one ESPHome node share NODE/status) but is nobody's state topic
+        state: dict[str, str] = {}
         for d in self.devices:
-            for topic in (d.topic, d.availability):
-                if topic is None:
-                    continue
-                other = seen.get(topic)
-                if other is not None and not (other == d.name and topic == d.availability):
-                    raise DeviceMapError(d.name, f"topic {topic!r} is also used by {other!r}")
-                seen[topic] = d.name
+            if d.topic in state:
+                raise DeviceMapError(d.name, f"topic {d.topic!r} is also used by "
+                                             f"{state[d.topic]!r}")
+            state[d.topic] = d.name
+        for d in self.devices:
+            if d.availability in state:
+                raise DeviceMapError(d.name, f"availability topic {d.availability!r} is the "
+                                             f"state topic of {state[d.availability]!r}")
 
     @property
     def by_topic(self) -> dict[str, Device]:

@@ -86,7 +86,47 @@
       dd.textContent = typeof extras[k] === "string" ? extras[k] : JSON.stringify(extras[k]);
       dl.append(dt, dd);
     }
+    renderDevices(s.devices);
     document.body.dataset.version = String(s.version);
+  }
+
+  // smart-home devices (watch --devices): availability, state and counts per device
+  function renderDevices(devices) {
+    let card = $("devices-card");
+    if (!devices) { if (card) card.hidden = true; return; }
+    if (!card) {
+      card = document.createElement("div");
+      card.className = "card";
+      card.id = "devices-card";
+      const h = document.createElement("h2");
+      h.textContent = "Devices";
+      const table = document.createElement("table");
+      table.id = "devices";
+      const head = table.createTHead().insertRow();
+      for (const col of ["device", "beam", "availability", "state", "crossings",
+        "repeats", "flaps"]) {
+        const th = document.createElement("th");
+        th.textContent = col;
+        head.appendChild(th);
+      }
+      table.createTBody();
+      card.append(h, table);
+      $("lists").prepend(card);
+    }
+    card.hidden = false;
+    const body = $("devices").tBodies[0];
+    body.replaceChildren();
+    const now = Date.now() / 1000;
+    for (const d of devices) {
+      const row = document.createElement("tr");
+      row.dataset.device = d.name;
+      if (d.availability === "offline") row.className = "flagged";
+      cell(row, d.name); cell(row, d.beam); cell(row, d.availability);
+      cell(row, d.state === null ? "—" : d.state + (d.since ? " for " +
+        Math.max(0, now - d.since).toFixed(0) + " s" : ""));
+      cell(row, d.crossings); cell(row, d.unchanged); cell(row, d.flaps);
+      body.appendChild(row);
+    }
   }
 
   function follow() {
