@@ -117,8 +117,7 @@ def watch(
     loaded = load(env)
     kind = source_kind(source)
     # smart-home devices (docs/smart-home.md): over the paired environment when there are pairs
-    home = smart_home.prepare(env, loaded, devices, debounce_ms=debounce) if kind == "mqtt" \
-        else None
+    home = smart_home.prepare(env, loaded, devices, debounce_ms=debounce, kind=kind)
     if home is not None:
         loaded = home.loaded
     settings = WatcherSettings(_initial(loaded, start, initial), bounce, policy)

@@ -24,6 +24,7 @@ from beamfilter.io.sources.devices import DeviceMap, load_device_map
 ENV = typer.Argument(..., help="Environment GeoJSON file.")
 #: The state file's ``meta`` key remembering where a watcher published (to clear it later).
 PUBLISHED_KEY = "smart_home_published"
+DEVICE_COLOUR = "#7b3294"
 
 
 def register(app: typer.Typer) -> None:
@@ -51,8 +52,14 @@ def _plan_data(path: str) -> dict[str, Any] | None:
 
 
 def prepare(env: str, loaded: Loaded, devices: Path | None, *, debounce_ms: float = 0.0,
-            site: str | None = None) -> Home | None:
-    """The device mapping of a run, or ``None`` when nothing maps a device."""
+            site: str | None = None, kind: str = "mqtt") -> Home | None:
+    """The device mapping of a run, or ``None`` when nothing maps a device (or the source is
+    not MQTT, whose logs are beamfilter's own events)."""
+    if kind != "mqtt":
+        if devices is not None:
+            raise typer.BadParameter("devices are read from MQTT: give --source mqtt://...",
+                                     param_hint="--devices")
+        return None
     hold = debounce_ms / 1000.0 if debounce_ms > 0 else None
     mapping = load_device_map(loaded.environment, plan=_plan_data(env), path=devices, hold=hold,
                               site=site)
@@ -155,6 +162,9 @@ def devices(
                                        help="Also show the Home Assistant discovery "
                                             "configurations for mqtt://HOST/beamfilter/SITE."),
     json_out: bool = typer.Option(False, "--json", help="Print JSON."),
+    plot: Path | None = typer.Option(None, "--plot",
+                                     help="Draw the plan the watcher filters over, with the "
+                                          "devices on their beams (.png or .svg)."),
 ) -> None:
     """Show the device mapping of a plan: devices, beams, topics, pairs (and discovery)."""
     from beamfilter.live.publish import discovery_configs, parse_publish_url
@@ -163,6 +173,9 @@ def devices(
     home = prepare(env, loaded, devices_file)
     if home is None:
         raise BeamfilterError(f"{env}: no beam has a device; give --devices FILE")
+    if plot is not None:
+        _plot_devices(loaded, home, str(plot))
+        stderr.print(f"wrote {plot}")
     data: dict[str, Any] = home.devices.to_json()
     data["subscribe"] = home.devices.topics()
     data["regions"] = [r.id for r in home.loaded.decomposition.regions]
@@ -208,3 +221,34 @@ def unpublish(
     topics = clear_site(target, timeout=timeout)
     for t in topics:
         stdout.print(f"cleared {t}")
+
+
+def _plot_devices(raw: Loaded, home: Home, path: str) -> None:
+    """The plan the watcher filters over (pairs as one directed beam) with each device's name
+    beside the beam it watches (a pair's two members drawn thin, where they really are)."""
+    from beamfilter.plotting import plot_environment, save_figure
+
+    ax = plot_environment(home.loaded.decomposition,
+                          title="regions the watcher reports, and the devices on the beams")
+    beams = {b.id: b for b in raw.environment.beams}
+    xmin, xmax = ax.get_xlim()
+    ymin, ymax = ax.get_ylim()
+    size = max(xmax - xmin, ymax - ymin)
+    paired = {name for pair in home.devices.pairs.values() for name in pair}
+    seconds = {pair[1] for pair in home.devices.pairs.values()}
+    for d in home.devices.devices:
+        b = beams[d.beam]
+        if d.name in paired:
+            ax.plot([b.p[0], b.q[0]], [b.p[1], b.q[1]], color=DEVICE_COLOUR, lw=0.8, ls="--",
+                    zorder=6)
+        ux, uy = b.direction
+        # a quarter along the beam (its label sits in the middle), on its left side; the
+        # second member of a pair on its right, so that the two names do not overlap
+        x = b.p[0] + 0.25 * (b.q[0] - b.p[0])
+        y = b.p[1] + 0.25 * (b.q[1] - b.p[1])
+        off = (-0.07 if d.name in seconds else 0.07) * size
+        ax.annotate(f"{d.name}\n({d.dialect})", (x - uy * off, y + ux * off), fontsize=7,
+                    ha="center", va="center", color=DEVICE_COLOUR, zorder=9,
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": DEVICE_COLOUR,
+                          "lw": 0.5})
+    save_figure(ax, path)

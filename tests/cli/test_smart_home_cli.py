@@ -1,0 +1,61 @@
+"""The ``devices`` command and the smart-home options of ``watch`` and ``emulate`` (no broker)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from beamfilter.cli import app
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+HOME = str(EXAMPLES / "home.geojson")
+MAPPING = str(EXAMPLES / "home-devices.json")
+runner = CliRunner()
+
+
+def test_devices_json_shows_mapping_subscriptions_and_discovery() -> None:
+    res = runner.invoke(app, ["devices", HOME, "--devices", MAPPING, "--publish",
+                              "mqtt://127.0.0.1:1883/beamfilter/home", "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert data["regions"] == ["r1", "r2", "r3"]  # the paired plan: the strip is gone
+    assert data["pairs"] == {"door": ["door_outer", "door_inner"]}
+    assert data["subscribe"] == sorted([
+        "zigbee2mqtt/door_outer", "zigbee2mqtt/door_outer/availability",
+        "zigbee2mqtt/door_inner", "zigbee2mqtt/door_inner/availability",
+        "kitchen/binary_sensor/beam/state", "kitchen/status"])
+    assert len(data["discovery"]) == 5
+    assert data["state_topic"] == "beamfilter/home/state"
+
+
+def test_devices_plot(tmp_path: Path) -> None:
+    out = tmp_path / "devices.png"
+    res = runner.invoke(app, ["devices", HOME, "--devices", MAPPING, "--plot", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bad_mapping_is_exit_1_naming_the_device(tmp_path: Path) -> None:
+    bad = tmp_path / "m.json"
+    bad.write_text(json.dumps({"devices": {"x": {"beam": "nope", "esphome": "n"}}}))
+    res = runner.invoke(app, ["devices", HOME, "--devices", str(bad)])
+    assert res.exit_code == 1
+    assert "device 'x'" in res.output and "Traceback" not in res.output
+    res = runner.invoke(app, ["devices", HOME])
+    assert res.exit_code == 1 and "no beam has a device" in res.output
+
+
+def test_devices_need_an_mqtt_source(tmp_path: Path) -> None:
+    log = tmp_path / "log.jsonl"
+    log.write_text("")
+    res = runner.invoke(app, ["watch", HOME, "--source", f"file:{log}", "--devices", MAPPING,
+                              "--no-view"])
+    assert res.exit_code == 2 and "mqtt" in res.output and "--devices" in res.output
+
+
+def test_unknown_dialect_is_a_usage_error() -> None:
+    res = runner.invoke(app, ["emulate", HOME, "--to", "mqtt://127.0.0.1:1/x", "--dialect",
+                              "zwave", "--devices", MAPPING])
+    assert res.exit_code == 2 and "zigbee2mqtt" in res.output
