@@ -439,3 +439,47 @@ def test_emulated_dialects_reach_the_watcher(mosquitto: Broker, tmp_path: Path,
     assert result["events"] == 6
     assert result["possible"] == offline(word)
     assert emulated["regions"][-1] in result["possible"]
+
+
+def test_kill_9_and_restart_loses_no_crossing(mosquitto: Broker, tmp_path: Path) -> None:
+    """Crossings sent while the watcher is dead wait in its persistent session; after the
+    restart they are applied once, and the broker's retained states are only baselines."""
+    state = tmp_path / "s.sqlite"
+    pub = Publisher(mosquitto)
+    pub.send("kitchen/binary_sensor/beam/state", "OFF", retain=True)
+    rec = Recorder(mosquitto, f"beamfilter/{SITE}/#")
+    url = f"mqtt://127.0.0.1:{mosquitto.port}/beamfilter/{SITE}"
+    proc = watch(mosquitto, tmp_path, "--state", str(state), "--publish", url)
+    try:
+        rec.wait_for(lambda r: state_of(r) is not None)
+        pub.z2m("door_outer", False)
+        time.sleep(0.1)
+        pub.z2m("door_inner", False)
+        pub.z2m("door_outer", True)
+        pub.z2m("door_inner", True)
+        rec.wait_for(lambda r: (state_of(r) or {}).get("events") == 1)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        # while it is dead: living room → hall → living room (Zigbee2MQTT's last_seen times
+        # the queued messages, which arrive together after the restart)
+        for first, second in (("door_inner", "door_outer"), ("door_outer", "door_inner")):
+            pub.z2m(first, False)
+            time.sleep(0.1)
+            pub.z2m(second, False)
+            pub.z2m(first, True)
+            pub.z2m(second, True)
+            time.sleep(0.4)
+        proc.communicate(timeout=10)
+        proc = watch(mosquitto, tmp_path, "--state", str(state), "--publish", url)
+        rec.wait_for(lambda r: (state_of(r) or {}).get("events", 0) >= 3)
+        time.sleep(1.0)
+        result, _ = stop(proc)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        pub.close()
+        rec.close()
+    word = "door door' door"
+    assert _events(state) == word.split()
+    assert result["possible"] == offline(word) == ["r2"]
+    assert not any("flap" in r for r in _reasons(state))
