@@ -258,7 +258,8 @@ def emulate(
                                                  "possible)."),
     charmap: str | None = typer.Option(None, "--map", help="Serial character map."),
     garbage: float = typer.Option(0.0, min=0, max=1,
-                                  help="Serial: chance of a noise byte after each crossing."),
+                                  help="Serial: chance of a noise byte after each crossing; "
+                                       "--dialect: chance of a flap."),
     source_name: str = typer.Option("emulator", help="JSON targets: the events' source."),
     start_seq: int = typer.Option(0, min=0, help="JSON targets: the first seq."),
     qos: int = typer.Option(1, min=0, max=1, help="MQTT QoS."),

@@ -178,7 +178,7 @@ class Publisher:
         self.published = 0
         self.cleared: list[str] = []
         self.last_error: str | None = None
-        self._last_version: int | None = None
+        self._last_version: tuple[Any, ...] | None = None
         self._state: str | None = None
         self._lock = threading.Lock()
         self.connected = threading.Event()
@@ -223,7 +223,7 @@ class Publisher:
         version = snap.get("events"), snap.get("impossible"), tuple(snap["possible"])
         if version == self._last_version:
             return False
-        self._last_version = version  # type: ignore[assignment]
+        self._last_version = version
         payload = json.dumps(state_payload(self.target.site, snap))
         with self._lock:
             self._state = payload

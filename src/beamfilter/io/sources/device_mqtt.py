@@ -131,6 +131,8 @@ class DeviceMqttSource(MqttSource):
                 out.extend(made)
             else:
                 silent.append(token)
+        # messages that made no item hold nothing to store: acknowledge them now (commit only
+        # looks at the tokens), or they would fill the broker's window of unacknowledged ones
         self.commit([Rejected("", "", "", "", 0.0, token=t) for t in silent])
         return out
 
