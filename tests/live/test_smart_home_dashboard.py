@@ -51,6 +51,10 @@ def test_devices_table_shows_availability_state_and_counts(chromium: Any, mosqui
             expect(page.locator("#devices tbody tr")).to_have_count(3, timeout=TIMEOUT_MS)
             send("zigbee2mqtt/door_outer/availability", '{"state": "online"}')
             send("zigbee2mqtt/door_inner/availability", '{"state": "offline"}')
+            # shown at once, though no event came (availability alone changes the page)
+            inner = page.locator('#devices tr[data-device="door_inner"]')
+            expect(inner.locator("td").nth(2)).to_have_text("offline", timeout=TIMEOUT_MS)
+            assert page.text_content("#events-count") == "0"
             send("zigbee2mqtt/door_outer", json.dumps({"contact": False, "battery": 97}))
             time.sleep(0.1)
             send("zigbee2mqtt/door_inner", json.dumps({"contact": False, "battery": 97}))
@@ -62,8 +66,6 @@ def test_devices_table_shows_availability_state_and_counts(chromium: Any, mosqui
             expect(outer.nth(2)).to_have_text("online", timeout=TIMEOUT_MS)
             expect(outer.nth(4)).to_have_text("1", timeout=TIMEOUT_MS)  # crossings
             expect(outer.nth(5)).to_have_text("1", timeout=TIMEOUT_MS)  # the repeated report
-            inner = page.locator('#devices tr[data-device="door_inner"]')
-            expect(inner.locator("td").nth(2)).to_have_text("offline", timeout=TIMEOUT_MS)
             assert inner.get_attribute("class") == "flagged"
             assert page.locator('#devices tr[data-device="kitchen_beam"] td').nth(2) \
                 .text_content() == "unknown"

@@ -283,6 +283,9 @@ class Watcher:
                 if until_idle is not None:
                     wait = max(0.0, min(poll, until_idle - (time.monotonic() - last_input)))
                 items = self.source.poll(wait)
+                news = getattr(self.source, "take_news", None)  # device sources: availability
+                if news is not None and news() and not items:
+                    self.touch()
                 if items:
                     new_total += self.process(items)
                     last_input = time.monotonic()
@@ -305,6 +308,12 @@ class Watcher:
             if self._since_checkpoint or self._pending_flags:
                 with contextlib.suppress(Exception):
                     self.checkpoint()
+
+    def touch(self) -> None:
+        """Tell the views that something they show changed besides the events."""
+        with self.lock:
+            self.version += 1
+            self.changed.notify_all()
 
     def stop(self) -> None:
         """Ask :meth:`run` to return after the current batch (thread-safe)."""

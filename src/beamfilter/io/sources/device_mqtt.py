@@ -95,6 +95,7 @@ class DeviceMqttSource(MqttSource):
         self.unknown = 0
         self.malformed = 0
         self.ignored = 0
+        self._news = False
         super().__init__(spec, **options)
 
     def _subscriptions(self) -> list[tuple[str, int]]:
@@ -131,6 +132,7 @@ class DeviceMqttSource(MqttSource):
                 out.extend(made)
             else:
                 silent.append(token)
+                self._news = True  # a device's state, counts or availability moved
         # messages that made no item hold nothing to store: acknowledge them now (commit only
         # looks at the tokens), or they would fill the broker's window of unacknowledged ones
         self.commit([Rejected("", "", "", "", 0.0, token=t) for t in silent])
@@ -195,6 +197,12 @@ class DeviceMqttSource(MqttSource):
             for d in watchers:
                 self.availability[d.name] = state
         return []
+
+    def take_news(self) -> bool:
+        """Whether messages that made no item changed what :meth:`device_snapshot` shows
+        since the last call (the watcher then refreshes its views)."""
+        news, self._news = self._news, False
+        return news
 
     def device_snapshot(self) -> list[dict[str, Any]]:
         """Per device, for the dashboard: availability, state, counts (thread-safe)."""
