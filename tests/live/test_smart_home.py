@@ -252,6 +252,9 @@ def test_zigbee_pair_and_esphome_beam_give_the_intended_word(mosquitto: Broker,
     assert len(reasons) == len(expected), reasons
     for reason, needle in zip(reasons, expected, strict=True):
         assert needle in reason, (reason, needle)
+    assert result["rejected_by_reason"] == {
+        "flap": 2, "not JSON": 1, "wrong type": 1, "missing field": 1, "unknown device": 1,
+        "unexpected value": 1, "unpaired half of pair 'door'": 1}
     # availability and counts per device, as the dashboard shows them
     devices = {d["name"]: d for d in dashboard["devices"]}
     assert {n: d["availability"] for n, d in devices.items()} == {

@@ -159,8 +159,8 @@ class DeviceMqttSource(MqttSource):
         except ReadingError as exc:
             with self._lock:
                 self.malformed += 1
-            return [Rejected(self.name, where, _shown(payload), f"{device.name}: {exc}", at,
-                             token=token)]
+            return [Rejected(self.name, where, _shown(payload), f"{exc} (device {device.name})",
+                             at, token=token)]
         t = reading.t if reading.t is not None else at
         with self._lock:
             verdict = self.edges.report(device.name, reading.broken, t,
@@ -191,7 +191,8 @@ class DeviceMqttSource(MqttSource):
         state = watchers[0].availability_of(bytes(payload))
         if state is None:
             return [Rejected(self.name, where, _shown(payload),
-                             f"{watchers[0].name}: availability is neither online nor offline",
+                             "unexpected availability: neither online nor offline (device "
+                             f"{watchers[0].name})",
                              at, token=token)]
         with self._lock:
             for d in watchers:

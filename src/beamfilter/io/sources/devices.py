@@ -115,7 +115,7 @@ class Device:
     ...     d.read(b'{"contact": "no"}')
     ... except ReadingError as exc:
     ...     print(exc)
-    field 'contact' is a string ('no'), expected a boolean
+    wrong type: field 'contact' is a string ('no'), expected a boolean
     """
 
     name: str
@@ -135,7 +135,7 @@ class Device:
         try:
             text = payload.decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise ReadingError(f"not UTF-8 (byte {exc.start})") from None
+            raise ReadingError(f"not UTF-8: byte {exc.start}") from None
         if self.field is None:
             return Reading(self._compare(text.strip(), "payload"))
         try:
@@ -148,20 +148,21 @@ class Device:
         value: Any = data
         for part in self.field.split("."):
             if not isinstance(value, dict) or part not in value:
-                raise ReadingError(f"no field {self.field!r} in {_shown(text)!r}")
+                raise ReadingError(f"missing field: no field {self.field!r} in "
+                                   f"{_shown(text)!r}")
             value = value[part]
         return Reading(self._compare(value, f"field {self.field!r}"), payload_time(data))
 
     def _compare(self, value: Any, what: str) -> bool:
         expected = _kind(self.broken)
         if _kind(value) != expected:
-            raise ReadingError(f"{what} is {_article(_kind(value))} ({_shown_value(value)}), "
-                               f"expected {_article(expected)}")
+            raise ReadingError(f"wrong type: {what} is {_article(_kind(value))} "
+                               f"({_shown_value(value)}), expected {_article(expected)}")
         if _same(value, self.broken):
             return True
         if self.clear is None or _same(value, self.clear):
             return False
-        raise ReadingError(f"{what} is {_shown_value(value)}: neither broken "
+        raise ReadingError(f"unexpected value: {what} is {_shown_value(value)}, neither broken "
                            f"({_shown_value(self.broken)}) nor clear ({_shown_value(self.clear)})")
 
     def availability_of(self, payload: bytes) -> str | None:
