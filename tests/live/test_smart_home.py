@@ -266,9 +266,8 @@ def test_zigbee_pair_and_esphome_beam_give_the_intended_word(mosquitto: Broker,
     states = [json.loads(p) for t, p, _ in rec.messages if t == f"beamfilter/{SITE}/state"]
     assert [s["possible"] for s in states if s["events"] > 0][-1] == offline(word)
     seen = {s["events"]: s["possible"] for s in states}
-    for k in range(1, 5):
-        if k in seen:  # a batch may hold two events; each state published is the filter's
-            assert seen[k] == offline(" ".join(word.split()[:k]))
+    for k in range(1, 5):  # one state after each event, also when a batch holds several
+        assert seen[k] == offline(" ".join(word.split()[:k]))
     kept = retained(mosquitto, f"beamfilter/{SITE}/#")
     assert json.loads(kept[f"beamfilter/{SITE}/state"])["possible"] == offline(word)
     assert kept[f"beamfilter/{SITE}/availability"] == b"offline"  # a clean stop says so

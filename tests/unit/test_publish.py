@@ -3,18 +3,27 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from beamfilter.cli.common import load
 from beamfilter.errors import BeamfilterError
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.io.logs import Event
+from beamfilter.io.sources.base import Item, Received, Source
 from beamfilter.io.sources.devices import Device
-from beamfilter.live.publish import discovery_configs, parse_publish_url, state_payload
+from beamfilter.io.words import parse_word
+from beamfilter.live.publish import Publisher, discovery_configs, parse_publish_url, state_payload
+from beamfilter.live.store import Store
+from beamfilter.live.watcher import Watcher
 
 jinja2 = pytest.importorskip("jinja2")
 
 REGIONS = [f"r{k}" for k in range(1, 8)]
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def _render(template: str, state: dict[str, object]) -> str:
@@ -63,3 +72,45 @@ def test_tasmota_sensor_field() -> None:
     assert d.read(b'{"Time": "2026-03-01T18:00:00", "Switch1": "ON"}').broken
     assert not d.read(b'{"Time": "2026-03-01T18:00:01", "Switch1": "OFF"}').broken
     assert d.availability_of(b"Offline") == "offline"
+
+
+class _Batch(Source):
+    """A source that yields one batch of events, then finishes."""
+
+    name = "batch"
+
+    def __init__(self, labels: list[tuple[str, int | None]]) -> None:
+        self.items: list[Item] = [Received(Event(label, d, source="batch"), 0.0, f"#{k}")
+                                  for k, (label, d) in enumerate(labels)]
+
+    def poll(self, timeout: float) -> list[Item]:
+        items, self.items = self.items, []
+        self.finished = True
+        return items
+
+
+class _Client:
+    def __init__(self) -> None:
+        self.sent: list[tuple[str, str]] = []
+
+    def publish(self, topic: str, payload: str, **kwargs: object) -> None:
+        self.sent.append((topic, payload))
+
+
+def test_one_state_per_event_also_within_a_batch() -> None:
+    loaded = load(str(EXAMPLES / "fig3b.geojson"))
+    word = "a' b a a' b a c d d' c"
+    obs = parse_word(word, loaded.alphabet)
+    directed = loaded.alphabet.directed
+    labels = [(o.label, (-1 if o.negative else 1) if directed[o.label] else None) for o in obs]
+    pub = Publisher(parse_publish_url("mqtt://127.0.0.1:1/beamfilter/lab"), ["r1"])
+    client = _Client()
+    pub.client = client
+    watcher = Watcher(loaded.graph, _Batch(labels), Store(None), on_change=pub.on_change)
+    watcher.run()
+    states = [json.loads(p) for t, p in client.sent if t == "beamfilter/lab/state"]
+    run = RegionFilter(loaded.graph).run(obs)
+    assert [s["events"] for s in states] == list(range(1, len(obs) + 1))
+    assert [s["possible"] for s in states] == [list(state.ids) for state in run.states[1:]]
+    assert [s["last_event"]["observation"] for s in states] == [str(o) for o in obs]
+    assert states[-1]["sequences"] is not None and states[0]["sequences"] is None

@@ -6,8 +6,8 @@
 ================================================  ===========================================
 topic (all retained, QoS 1)                       payload
 ================================================  ===========================================
-``BASE/state``                                    the answers after every applied batch of
-                                                  events: ``{"site", "possible", "count",
+``BASE/state``                                    the answers after every applied event:
+                                                  ``{"site", "possible", "count",
                                                   "regions", "sequences", "consistent",
                                                   "impossible", "events", "rejected",
                                                   "last_event", "t"}``
@@ -154,6 +154,33 @@ def state_payload(site: str, snap: dict[str, Any]) -> dict[str, Any]:
             "t": time.time()}
 
 
+def steps_of(snap: dict[str, Any], after: int) -> list[dict[str, Any]]:
+    """The snapshots after each event of ``snap["latest"]`` with an id above ``after``, except
+    the last (which is ``snap`` itself): the regions possible after each (from the event list),
+    the number of events and impossible events up to it; ``sequences`` is only known at the
+    end (``None``).
+
+    Examples
+    --------
+    >>> snap = {"events": 5, "impossible": 0, "consistent": True, "possible": ["r2"],
+    ...         "latest": [{"id": 4, "possible": ["r1"], "flag": None},
+    ...                    {"id": 5, "possible": ["r2"], "flag": None}]}
+    >>> [(s["events"], s["possible"]) for s in steps_of(snap, 3)]
+    [(4, ['r1'])]
+    """
+    latest = [e for e in snap.get("latest") or []
+              if isinstance(e.get("id"), int) and e["id"] > after and e.get("possible")
+              is not None]
+    out = []
+    for k, e in enumerate(latest[:-1]):
+        later = latest[k + 1:]
+        impossible = snap["impossible"] - sum(1 for x in later if x.get("flag"))
+        out.append({**snap, "events": snap["events"] - len(later), "possible": e["possible"],
+                    "impossible": impossible, "consistent": impossible == 0,
+                    "sequences": None, "latest": latest[:k + 1]})
+    return out
+
+
 def _client(target: PublishTarget, client_id: str = "") -> Any:
     import paho.mqtt.client as mqtt
 
@@ -179,6 +206,7 @@ class Publisher:
         self.cleared: list[str] = []
         self.last_error: str | None = None
         self._last_version: tuple[Any, ...] | None = None
+        self._last_id = 0
         self._state: str | None = None
         self._lock = threading.Lock()
         self.connected = threading.Event()
@@ -220,6 +248,9 @@ class Publisher:
 
     def update(self, snap: dict[str, Any]) -> bool:
         """Publish the state of ``snap`` when it changed; return whether it did."""
+        latest = snap.get("latest") or []
+        if latest and isinstance(latest[-1].get("id"), int):
+            self._last_id = max(self._last_id, latest[-1]["id"])
         version = snap.get("events"), snap.get("impossible"), tuple(snap["possible"])
         if version == self._last_version:
             return False
@@ -232,8 +263,13 @@ class Publisher:
         return True
 
     def on_change(self, watcher: Any) -> None:
-        """A ``Watcher(on_change=...)`` callback."""
-        self.update(watcher.snapshot())
+        """A ``Watcher(on_change=...)`` callback: one state per event applied since the last
+        call (a batch of events is applied at once; its events come from the snapshot's list of
+        latest events, the last 50), the last one with everything the snapshot says."""
+        snap = watcher.snapshot()
+        for step in steps_of(snap, self._last_id):
+            self.update(step)
+        self.update(snap)
 
     def close(self) -> None:
         """``offline`` (retained), wait for the broker to take what is queued, disconnect."""
