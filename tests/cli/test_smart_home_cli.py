@@ -59,3 +59,21 @@ def test_unknown_dialect_is_a_usage_error() -> None:
     res = runner.invoke(app, ["emulate", HOME, "--to", "mqtt://127.0.0.1:1/x", "--dialect",
                               "zwave", "--devices", MAPPING])
     assert res.exit_code == 2 and "zigbee2mqtt" in res.output
+
+
+def test_terminal_view_lists_devices() -> None:
+    from rich.console import Console
+
+    from beamfilter.live.watcher import render
+
+    snap = {"possible": ["r2"], "regions": ["r1", "r2"], "source": "mqtt://x/#",
+            "finished": False, "source_status": "connected", "sequences_text": "1",
+            "segment_start": 0, "consistent": True, "impossible": 0, "policy": "reset",
+            "events": 1, "rejected": 0, "duplicates": 0, "rate": 0.0, "source_stats": {},
+            "latest": [], "latest_rejected": [],
+            "devices": [{"name": "door_inner", "availability": "offline", "state": "broken",
+                         "crossings": 3, "unchanged": 2, "flaps": 1}]}
+    console = Console(width=120, record=True)
+    console.print(render(snap))
+    text = console.export_text()
+    assert "device door_inner" in text and "offline · broken · 3 crossing(s)" in text

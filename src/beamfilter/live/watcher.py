@@ -604,6 +604,10 @@ def render(snap: dict[str, Any], *, title: str = "beamfilter watch") -> Any:
                        " ".join(e.get("possible") or ()) or "(before restart)", style=style)
     for key, value in snap.get("extras", {}).items():
         head.add_row(key, str(value))
+    for d in snap.get("devices", ()):  # smart-home device sources
+        head.add_row(f"device {d['name']}", f"{d['availability']} · {d['state'] or '—'} · "
+                     f"{d['crossings']} crossing(s), {d['unchanged']} repeat(s), "
+                     f"{d['flaps']} flap(s)")
     parts: list[Any] = [head, events]
     if snap["latest_rejected"]:
         rej = Table(title="latest rejected input", expand=True, title_justify="left")
