@@ -77,3 +77,9 @@ def test_terminal_view_lists_devices() -> None:
     console.print(render(snap))
     text = console.export_text()
     assert "device door_inner" in text and "offline · broken · 3 crossing(s)" in text
+
+
+def test_dialects_need_a_rate() -> None:
+    res = runner.invoke(app, ["emulate", HOME, "--to", "mqtt://127.0.0.1:1", "--dialect",
+                              "esphome", "--devices", MAPPING, "--rate", "0"])
+    assert res.exit_code == 2 and "rate" in res.output

@@ -300,7 +300,9 @@ def test_discovery_configs_follow_home_assistants_documented_keys(mosquitto: Bro
         f"homeassistant/sensor/{node}/consistency/config"}
     assert set(configs) == expected
     state = json.loads(kept[f"beamfilter/{SITE}/state"])
-    assert state["possible"] == offline("door") == ["r2"]
+    # outer then inner is hall → living room: the region of a point in the living room
+    living = decompose(paired_environment(load(str(HOME)).environment)).locate(7.5, 4.0).id
+    assert state["possible"] == offline("door") == [living]
     unique = set()
     for topic, raw in configs.items():
         cfg = json.loads(raw)

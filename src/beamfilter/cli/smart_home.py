@@ -140,6 +140,9 @@ def emulate_devices(env: str, loaded: Loaded, to: str, dialect: str, devices: Pa
     if home is None:
         raise BeamfilterError(f"{env}: --dialect needs devices: give --devices FILE or "
                               "'device' properties on the plan's beams")
+    if rate <= 0:
+        raise typer.BadParameter("devices need time between their states: give a rate > 0 "
+                                 "(at most 2 with the default hold time)", param_hint="--rate")
     if not to.startswith(("mqtt://", "mqtts://")):
         raise typer.BadParameter("--dialect publishes to a broker: --to mqtt://HOST:PORT",
                                  param_hint="--to")
