@@ -83,3 +83,12 @@ def test_dialects_need_a_rate() -> None:
     res = runner.invoke(app, ["emulate", HOME, "--to", "mqtt://127.0.0.1:1", "--dialect",
                               "esphome", "--devices", MAPPING, "--rate", "0"])
     assert res.exit_code == 2 and "rate" in res.output
+
+
+def test_the_mapping_shown_in_the_docs_is_the_shipped_one() -> None:
+    import re
+
+    page = (EXAMPLES.parent / "docs" / "smart-home.md").read_text(encoding="utf-8")
+    shown = re.search(r"## 2\. The mapping file.*?```json\n(.*?)```", page, re.S)
+    assert shown is not None
+    assert json.loads(shown.group(1)) == json.loads(Path(MAPPING).read_text(encoding="utf-8"))
