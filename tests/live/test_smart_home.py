@@ -214,7 +214,7 @@ def test_zigbee_pair_and_esphome_beam_give_the_intended_word(mosquitto: Broker,
         pub.send("kitchen/binary_sensor/beam/state", "ON")
         time.sleep(0.1)
         pub.send("kitchen/binary_sensor/beam/state", "OFF")
-        time.sleep(0.6)
+        time.sleep(1.0)  # ESPHome is timed by arrival: well beyond the hold time
         pub.send("kitchen/binary_sensor/beam/state", "ON")
         pub.send("kitchen/binary_sensor/beam/state", "OFF")
         pub.send("kitchen/binary_sensor/beam/state", "ON")  # flap
@@ -430,7 +430,7 @@ def test_emulated_dialects_reach_the_watcher(mosquitto: Broker, tmp_path: Path,
         sent = subprocess.run(
             [*CLI, "emulate", str(HOME), "--to",
              f"mqtt://127.0.0.1:{mosquitto.port}", "--dialect", dialect, "--devices",
-             str(mapping), "--events", "6", "--rate", "2", "--seed", "3", "--garbage", "0.5",
+             str(mapping), "--events", "6", "--rate", "1.5", "--seed", "3", "--garbage", "0.5",
              "--json"], capture_output=True, text=True, timeout=60)
         assert sent.returncode == 0, sent.stderr
         emulated = json.loads(sent.stdout)
