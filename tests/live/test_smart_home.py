@@ -33,8 +33,6 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.words import Alphabet, parse_word
 
-jinja2 = pytest.importorskip("jinja2")
-
 HOME = EXAMPLES / "home.geojson"
 CLI = [sys.executable, "-c", "from beamfilter.cli import main; main()"]
 SITE = "home"
@@ -275,6 +273,7 @@ def test_zigbee_pair_and_esphome_beam_give_the_intended_word(mosquitto: Broker,
 
 def test_discovery_configs_follow_home_assistants_documented_keys(mosquitto: Broker,
                                                                   tmp_path: Path) -> None:
+    jinja2 = pytest.importorskip("jinja2", reason="renders the templates as Home Assistant")
     url = f"mqtt://127.0.0.1:{mosquitto.port}/beamfilter/{SITE}"
     proc = watch(mosquitto, tmp_path, "--publish", url)
     try:

@@ -20,14 +20,13 @@ from beamfilter.live.publish import Publisher, discovery_configs, parse_publish_
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher
 
-jinja2 = pytest.importorskip("jinja2")
-
 REGIONS = [f"r{k}" for k in range(1, 8)]
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def _render(template: str, state: dict[str, object]) -> str:
     """A value template rendered as Home Assistant renders it (Jinja, ``value_json``)."""
+    jinja2 = pytest.importorskip("jinja2", reason="renders the templates as Home Assistant")
     return str(jinja2.Environment().from_string(template).render(
         value_json=state, value=json.dumps(state))).strip()
 
