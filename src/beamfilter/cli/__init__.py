@@ -43,7 +43,7 @@ def _root(
     """Combinatorial filters for binary detection beams (docs: README.md and docs/)."""
 
 _GROUPS = [foundation]
-for _extra in ("filtering", "homotopy", "bodies", "live", "batch", "advise"):
+for _extra in ("filtering", "homotopy", "bodies", "live", "batch", "advise", "smart_home"):
     try:
         _GROUPS.append(__import__(f"beamfilter.cli.{_extra}", fromlist=["register"]))
     except ModuleNotFoundError as exc:  # a command group not built yet

@@ -325,6 +325,9 @@ class Watcher:
                 if until_idle is not None:
                     wait = max(0.0, min(poll, until_idle - (time.monotonic() - self.last_input)))
                 items = self.source.poll(wait)
+                news = getattr(self.source, "take_news", None)  # device sources: availability
+                if news is not None and news() and not items:
+                    self.touch()
                 if items:
                     new_total += self.process(items)
                     self.last_input = time.monotonic()
@@ -351,6 +354,12 @@ class Watcher:
             if self._since_checkpoint or self._pending_flags:
                 with contextlib.suppress(Exception):
                     self.checkpoint()
+
+    def touch(self) -> None:
+        """Tell the views that something they show changed besides the events."""
+        with self.lock:
+            self.version += 1
+            self.changed.notify_all()
 
     def stop(self) -> None:
         """Ask :meth:`run` to return after the current batch (thread-safe)."""
@@ -401,6 +410,9 @@ class Watcher:
             }
         if self.answers is not None and self.answers.enabled:
             snap["extras"] = self.answers.answers(snap)
+        devices = getattr(self.source, "device_snapshot", None)  # smart-home device sources
+        if devices is not None:
+            snap["devices"] = devices()
         return snap
 
     def wait_change(self, version: int, timeout: float) -> int:
@@ -546,6 +558,10 @@ def render(snap: Snapshot, *, title: str = "beamfilter watch") -> Any:
                        " ".join(e.get("possible") or ()) or "(before restart)", style=style)
     for key, value in snap.get("extras", {}).items():
         head.add_row(key, str(value))
+    for d in snap.get("devices", ()):  # smart-home device sources
+        head.add_row(f"device {d['name']}", f"{d['availability']} · {d['state'] or '—'} · "
+                     f"{d['crossings']} crossing(s), {d['unchanged']} repeat(s), "
+                     f"{d['flaps']} flap(s)")
     parts: list[Any] = [head, events]
     if snap["latest_rejected"]:
         rej = Table(title="latest rejected input", expand=True, title_justify="left")
