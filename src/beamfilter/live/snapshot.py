@@ -54,4 +54,6 @@ class Snapshot(TypedDict):
     started: float
     regions: list[str]
     extras: NotRequired[dict[str, Any]]
+    #: smart-home device sources (docs/smart-home.md): one entry per mapped device
+    devices: NotRequired[list[dict[str, Any]]]
     title: NotRequired[str]
