@@ -282,6 +282,22 @@ def _summary(rows: list[tuple[str, dict[str, Any]]], memin: MeMin | None) -> lis
                   else f"{r.get('memin')} states")
             lines.append(f"{c} with a {r['limit']:g} s limit: ours {r['exact']} states, {state}, "
                          f"in {_fmt_time(r['t_exact'])}; MeMin {mm}.")
+    if both:
+        ours = sum(r["c_exact"] for _, r in both)
+        theirs = sum(r["c_memin"] for _, r in both)
+        worst_ratio = max(r["c_exact"] / r["c_memin"] for _, r in both)
+        long_rows = [r for c, r in rows if c in LONG_CASES]
+        long_ok = bool(long_rows) and all(r.get("proven") and r["t_exact"] < LONG_LIMIT
+                                          for r in long_rows)
+
+        def met(ok: bool) -> str:
+            return "met" if ok else "not met"
+
+        lines.append(f"Goals: the same minimum wherever both finish — {met(not differ)}; total "
+                     f"time at most MeMin's — {met(ours <= theirs)}; no instance more than 2× "
+                     f"slower — {met(worst_ratio <= 2)}; random n=200 and ring m=9 n=2 proven "
+                     f"minimal in under 60 s — "
+                     f"{met(long_ok) if long_rows else 'not measured (quick run)'}.")
     lines.append(f"MeMin's floor (a one-state machine, process start included): "
                  f"{_fmt_time(memin.floor)} wall, {_fmt_time(memin.floor_cpu)} CPU; built in "
                  f"{memin.build_time:.0f} s.")
