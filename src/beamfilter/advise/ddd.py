@@ -38,15 +38,12 @@ def crossing_beams(env: Environment) -> list[tuple[str, str]]:
         return []
     tree = shapely.STRtree(segs)
     left, right = tree.query(segs, predicate="dwithin", distance=4 * env.tolerance)
-    pairs = {b.id for b in env.beams if b.pair}
     out = []
     for i, j in sorted({(min(a, b), max(a, b)) for a, b in zip(left.tolist(), right.tolist(),
                                                               strict=True) if a != b}):
         bi, bj = env.beams[i], env.beams[j]
         if bi.pair == bj.id or bj.pair == bi.id:
             continue
-        if bi.id in pairs and bj.id in pairs and bi.pair and bj.pair:
-            pass
         out.append((bi.id, bj.id))
     return out
 
