@@ -139,7 +139,8 @@ class Decomposition:
         """
         env = self.environment
         pt = Point(x, y)
-        tol = env.tolerance
+        # "on" means within the resolution: regions may be narrower than the snapping tolerance
+        tol = env.resolution
         if not (math.isfinite(x) and math.isfinite(y)):
             raise LocationError((x, y), "is not a finite point")
         if not env.wall.covers(pt) or env.wall.exterior.distance(pt) <= tol:
@@ -193,18 +194,23 @@ class Decomposition:
         for given, b in zip(original, env.beams, strict=True):
             if not given.ray:
                 continue
-            (ux, uy), (ex, ey) = b.direction, (x - b.p[0], y - b.p[1])
-            if ex * ux + ey * uy >= 0 and abs(ex * uy - ey * ux) <= env.tolerance:
+            # the ray as drawn (its end on the virtual wall was rounded onto it); "on" it far out
+            # means within the resolution times the distance in diameters, as its direction is
+            # only known to the last digits
+            (ux, uy), (ex, ey) = given.direction, (x - b.p[0], y - b.p[1])
+            along = ex * ux + ey * uy
+            if along >= 0 and abs(ex * uy - ey * ux) <= env.resolution * max(
+                    1.0, along / env.diameter):
                 raise LocationError((x, y), f"is on beam {b.id!r}")
-            hit = _crossing(b.p, b.direction, (sx, sy), (x, y))
+            hit = _crossing(b.p, given.direction, (sx, sy), (x, y))
             if hit is None:
                 continue
             s, t = hit
             if s >= 1.0:
                 raise LocationError((x, y), f"is on beam {b.id!r}")
             ivs = ivs_of[b.id]
-            along = [math.dist(b.p, iv.start) for iv in ivs]
-            k = max(i for i, a in enumerate(along) if a <= t or i == 0)
+            starts = [math.dist(b.p, iv.start) for iv in ivs]
+            k = max(i for i, a in enumerate(starts) if a <= t or i == 0)
             crossings.append((s, ivs[k]))
         for _, iv in sorted(crossings, key=lambda c: c[0]):
             if region == iv.right:

@@ -29,8 +29,9 @@ Snap rounding on a fixed grid (GEOS OverlayNG with ``grid_size``) was the altern
 every vertex and crossing onto the grid — beam ends would no longer be the coordinates the user
 gave — and silently merges features closer than a grid cell, which is exactly what must be
 refused; it would need the same separation check on top. Exact rational arithmetic for every
-crossing would be exact without the check, but far too slow in Python for plans of thousands
-of beams; the two rules above give the same topology for every plan they accept.
+crossing would be exact without the check, but needs a Python loop over every crossing of a
+plan of thousands of beams; the two rules above give the same topology for every plan they
+accept, in GEOS's vectorised code.
 """
 
 from __future__ import annotations
