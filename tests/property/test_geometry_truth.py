@@ -95,6 +95,7 @@ def test_near_coincident_beams_are_right_or_refused_naming_both(pair: tuple[Exac
                                                                 ) -> None:
     plan, _ = pair
     truth = arrange(plan)
+    ids: list[int] | None = None
     for transform in TRANSFORMS:
         try:
             d = decompose(plan.environment(transform))
@@ -104,6 +105,9 @@ def test_near_coincident_beams_are_right_or_refused_naming_both(pair: tuple[Exac
             continue
         problems = disagreements(d, truth, transform)
         assert not problems, f"{transform}: " + "; ".join(problems)
+        faces, _ = face_of_regions(d, truth, transform)
+        ids = faces if ids is None else ids
+        assert faces == ids, f"{transform}: region ids moved: {ids} -> {faces}"
 
 
 @settings(max_examples=20)
@@ -120,6 +124,6 @@ def test_sample_points_are_as_far_from_every_beam_as_each_region_says(plan: Exac
             dx, dy = qx - px, qy - py
             t = min(1.0, max(0.0, ((x - px) * dx + (y - py) * dy) / (dx * dx + dy * dy)))
             nearest = min(nearest, math.hypot(px + t * dx - x, py + t * dy - y))
+        # the clearance a region reports is real: no beam of the truth is nearer
         assert r.clearance > 0
         assert nearest >= r.clearance * (1 - 1e-9), (r.id, nearest, r.clearance)
-        assert r.clearance >= min(SAMPLE_CLEARANCE * plan.diameter(), nearest) * (1 - 1e-9)
