@@ -261,7 +261,7 @@ def test_far_point_lies_between_the_rays_that_bound_it() -> None:
         d.locate(0.0, 1e7)
 
 
-# --- holes joined at a node ------------------------------------------------------------------------
+# --- holes joined at a node ---------------------------------------------------------------
 
 def test_a_hole_touching_the_outer_ring_at_a_node_is_not_enclosed() -> None:
     # found by the independent arrangement of tests/truth: o3 is joined by the inner piece b2.2
