@@ -336,7 +336,7 @@ def _classify(arr: Arrangement, cycles: list[list[int]], segs: list[tuple[P, P, 
     """Which cycles bound regions of X, the holes of each, and the obstacles they enclose."""
     n = len(cycles)
     arr._cycle_obstacle = [""] * n
-    owners = [{segs[edges[h // 2][2]][3] for h in cyc} for cyc in cycles]
+    owners = [{segs[edges[h // 2][2]][3] for h in cyc} for cyc in cycles]  # on each cycle
     seg_kinds = [{segs[edges[h // 2][2]][2] for h in cyc} for cyc in cycles]
     obstacle_ids = {oid for oid, _ in arr.plan.obstacles}
     for k in range(n):
@@ -375,7 +375,12 @@ def _classify(arr: Arrangement, cycles: list[list[int]], segs: list[tuple[P, P, 
             if outer >= 0 and face_of_cycle[outer] >= 0:
                 if arr._cycles[k][1] < 0:
                     holes[face_of_cycle[outer]] = holes.get(face_of_cycle[outer], 0) + 1
-                found = owners[k] & obstacle_ids
+                # a loop in the face around this hole goes around every obstacle within it:
+                # those on the hole's boundary and those nested deeper inside
+                ring = arr._cycles[k][0]
+                found = {oid for oid, poly in arr.plan.obstacles
+                         if any(on_segment(poly[0], ring[i], ring[(i + 1) % len(ring)])
+                                for i in range(len(ring))) or inside_ring(poly[0], ring)}
                 if found:
                     encloses.setdefault(face_of_cycle[outer], set()).update(found)
                     if "box" in seg_kinds[k] or "wall" in seg_kinds[k]:
