@@ -8,6 +8,9 @@ bookkeeping and ``G`` cost on top of the geometry kernel.
 The "before" columns run the same plans through the code of commit :data:`BEFORE` (the last one
 before issue 9), unpacked with ``git archive`` into a temporary directory and run in a
 subprocess of the same benchmark run; they are left out when git or that commit is missing.
+Where the counts differ, the code before was wrong: it pushed snapped beam ends a fixed length
+past what they touch, and at 20,000 beams one such stub (of beam b17390) crossed beam b7693
+0.004 away, adding a node, an interval and a sliver region that are not in the plan.
 """
 
 from __future__ import annotations
@@ -148,6 +151,15 @@ def run(quick: bool = False) -> dict[str, Any]:
             f"| {r['beams']:,} | {r['obstacles']:,} | {r['regions']:,} | {r['intervals']:,} "
             f"| {r['edges']:,} | {r['validate']:.3f} | {r['decompose']:.3f} | {r['graph']:.3f} "
             f"| {r['ours']:.3f} | {r['peer']:.3f} | {r['ratio']:.2f}× " + tail)
+    lines.append("")
+    for k, r in enumerate(rows):
+        b = before[k] if before else None
+        if b and (b["regions"], b["intervals"]) != (r["regions"], r["intervals"]):
+            lines.append(f"At {r['beams']:,} beams the code before counts {b['regions']:,} "
+                         f"regions and {b['intervals']:,} intervals (see above).")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    lines.append(f"Load average (1, 5, 15 min) at the end of the run: {load} on "
+                 f"{os.cpu_count()} cores (the other engineers' work).")
     lines.append("")
     lines.append(
         "Ratio: beamfilter's total over bare polygonize in the same process. \"Before\": the "
