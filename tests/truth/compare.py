@@ -19,8 +19,7 @@ from beamfilter.geometry.decomposition import Decomposition
 from truth.arrangement import Arrangement, Location, arrange
 from truth.plan import IDENTITY, Transform, plan_from_environment
 
-__all__ = ["TruthRegions", "disagreements", "face_of_regions", "min_sample_clearance",
-           "truth_regions"]
+__all__ = ["TruthRegions", "disagreements", "face_of_regions", "truth_regions"]
 
 
 def face_of_regions(d: Decomposition, truth: Arrangement,
@@ -102,21 +101,6 @@ def _f(pt: tuple) -> tuple[float, float]:
 
 def _dist(a: tuple, b: tuple) -> float:
     return math.hypot(float(a[0] - b[0]), float(a[1] - b[1]))
-
-
-def min_sample_clearance(d: Decomposition, truth: Arrangement,
-                         transform: Transform = IDENTITY) -> float:
-    """The smallest distance from a region's sample point to a beam of the truth, in the truth's
-    units divided by its diameter."""
-    best = math.inf
-    for r in d.regions:
-        x, y = (float(c) for c in transform.back(*r.sample))
-        for b in truth.plan.beams:
-            (px, py), (qx, qy) = _f(b.p), _f(b.q)
-            dx, dy = qx - px, qy - py
-            t = min(1.0, max(0.0, ((x - px) * dx + (y - py) * dy) / (dx * dx + dy * dy)))
-            best = min(best, math.hypot(px + t * dx - x, py + t * dy - y))
-    return best / truth.plan.diameter()
 
 
 class TruthRegions:
