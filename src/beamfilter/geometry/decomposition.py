@@ -31,6 +31,7 @@ from beamfilter.environment import (
 )
 from beamfilter.errors import LocationError
 from beamfilter.geometry.noding import Noding
+from beamfilter.geometry.sample_points import clearances, roomier_samples
 
 __all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Region", "decompose"]
 
@@ -367,11 +368,11 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
         quick = quick.copy()
         quick[~bounded] = shapely.point_on_surface(shapes[~bounded])
     edges = shapely.boundary(polys)
-    clear = _clearances(edges, quick, inner)
+    clear = clearances(edges, quick, inner)
     samples = shapely.get_coordinates(quick)
     crowded = np.flatnonzero(clear < want)
     if len(crowded):
-        _roomier_samples(shapes, edges, inner, want, crowded, samples, clear)
+        roomier_samples(shapes, edges, inner, want, crowded, samples, clear)
     obstacle_points = (shapely.STRtree(shapely.point_on_surface(np.array(obstacles, dtype=object)))
                        if obstacles else None)
     out = []
@@ -383,58 +384,6 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
                           bounded=r.bounded, encloses=encloses, hole_count=hole_count,
                           clearance=room))
     return tuple(out)
-
-
-def _clearances(edges: np.ndarray, points: np.ndarray,
-                inner: dict[int, list[Interval]]) -> np.ndarray:
-    """Distance from each region's point to the region's boundary and the beams inside it."""
-    clear = np.asarray(shapely.distance(points, edges), dtype=float)
-    rows = [(r, iv) for r, ivs in inner.items() for iv in ivs]
-    if rows:
-        owner = np.array([r for r, _ in rows])
-        segs = shapely.linestrings(np.array([[iv.start, iv.end] for _, iv in rows], dtype=float))
-        np.minimum.at(clear, owner, shapely.distance(points[owner], segs))
-    return clear
-
-
-def _roomier_samples(shapes: np.ndarray, edges: np.ndarray, inner: dict[int, list[Interval]],
-                     want: float, crowded: np.ndarray, samples: np.ndarray,
-                     clear: np.ndarray) -> None:
-    """Move crowded sample points (in place) to the centre of (nearly) the largest disc in their
-    region: then at least ``min(want, r / 2)`` from its boundary and the beams inside it, for
-    ``r`` the radius of the largest disc.
-
-    GEOS's interior point is the middle of the widest horizontal chord, which can lie close to a
-    beam crossing the region or ending inside it; GEOS's maximum inscribed circle is vectorised,
-    so all crowded regions are done in one call.
-    """
-    shape = shapes[crowded].copy()
-    for k, r in enumerate(crowded.tolist()):
-        part = shape[k]
-        cuts = inner.get(r, [])
-        if cuts:
-            # the beams inside the region are slits: keep away from them as from its boundary
-            lines = shapely.linestrings(np.array([[iv.start, iv.end] for iv in cuts],
-                                                 dtype=float))
-            part = part.difference(shapely.union_all(shapely.buffer(lines, want * 1e-3)))
-        if part.geom_type != "Polygon":  # a clipped or slit region in pieces: its largest
-            part = max(shapely.get_parts(part), key=lambda g: g.area)
-        shape[k] = part
-    todo = np.arange(len(crowded))
-    for attempt in range(2):
-        # a second, finer try only where the first found no disc of radius ``want``
-        which = crowded[todo]
-        tolerance = want / 8 if attempt == 0 else np.maximum(clear[which], want * 1e-6) / 8
-        circles = shapely.maximum_inscribed_circle(shape[todo], tolerance)
-        centres = shapely.get_coordinates(shapely.get_point(circles, 0))
-        room = _clearances(edges[which], shapely.points(centres),
-                           {k: inner.get(r, []) for k, r in enumerate(which.tolist())})
-        better = room > clear[which]
-        samples[which[better]] = centres[better]
-        clear[which[better]] = room[better]
-        todo = todo[clear[which] < want]
-        if not len(todo):
-            break
 
 
 def _content_box(env: Environment) -> Polygon:
