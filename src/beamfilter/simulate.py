@@ -366,7 +366,7 @@ def simulate(d: Decomposition, steps: int = 20, *, seed: int | None = None,
     path, hits = walk(playfield, np.array(start, dtype=float), steps - int(closed and steps > 0),
                       mean, rng)
     if closed and steps > 0:
-        tail, tail_hits = path_home(playfield, path[-1], path[0], rng, mean)
+        tail, tail_hits = path_home(playfield, path[-1], path[0], rng, mean, trail=path)
         offset = len(path) - 1
         path = np.concatenate([path, tail])
         hits = join_hits(hits, tail_hits, offset)

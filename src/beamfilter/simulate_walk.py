@@ -330,11 +330,17 @@ def _block(playfield: Playfield, here: np.ndarray,
 
 
 def path_home(playfield: Playfield, here: np.ndarray, home: np.ndarray,
-               rng: np.random.Generator, mean: float) -> tuple[np.ndarray, BeamHits]:
-    """Segments back to ``home``: direct if possible, else through random waypoints."""
+               rng: np.random.Generator, mean: float,
+               trail: np.ndarray | None = None) -> tuple[np.ndarray, BeamHits]:
+    """Segments back to ``home``: direct if possible, else through random waypoints.
+
+    When random waypoints do not find the way (narrow doorways of a house), the walk's own
+    ``trail`` (its points, ending at ``here``) is retraced to its latest point that sees
+    ``home`` directly: a retraced segment was already taken, so that way home always exists.
+    """
     tail: list[np.ndarray] = []
     found: list[BeamHits] = []
-    for _ in range(500):
+    for _ in range(200 if trail is not None else 500):
         ok, hits = playfield.check(here[None, :], home[None, :])
         if ok[0]:
             found.append(BeamHits(hits.segment + len(tail), hits.t, hits.beam, hits.point,
@@ -357,4 +363,26 @@ def path_home(playfield: Playfield, here: np.ndarray, home: np.ndarray,
                                   hits.forward))
             tail.append(cand)
             here = cand
+    if trail is not None and len(trail) > 1:
+        return _retrace_home(playfield, trail, home)
     raise BeamfilterError("could not close the path back to its start")
+
+
+def _retrace_home(playfield: Playfield, trail: np.ndarray,
+                  home: np.ndarray) -> tuple[np.ndarray, BeamHits]:
+    """Back along ``trail`` to its latest point that sees ``home``, then straight home."""
+    n = len(trail)
+    sees, _ = playfield.check(trail, np.repeat(home[None, :], n, axis=0))
+    sees[0] = False  # trail[0] is home itself
+    seeing = np.flatnonzero(sees)
+    stop = int(seeing[-1]) if len(seeing) else 0
+    back = trail[stop:n - 1][::-1]          # the points retraced, newest first
+    starts = np.vstack([trail[n - 1:n], back])  # each segment's start
+    ends = np.vstack([back, home[None, :]]) if stop > 0 else back
+    starts = starts[:len(ends)]
+    ok, hits = playfield.check(starts, ends)
+    if not ok.all():
+        raise BeamfilterError("could not close the path back to its start")
+    order = np.lexsort((hits.t, hits.segment))
+    return ends, BeamHits(hits.segment[order], hits.t[order], hits.beam[order],
+                          hits.point[order], hits.forward[order])
