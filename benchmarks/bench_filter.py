@@ -133,7 +133,7 @@ def walk(g: RegionGraph, k: int, seed: int = 0) -> np.ndarray:
 
 
 def set_filter(g: RegionGraph, codes: list[int]) -> frozenset[int]:
-    """The filter as a plain Python set simulation (SPEC §6 read literally)."""
+    """The filter as a plain Python set simulation (docs/filters.md read literally)."""
     succ: dict[tuple[int, int], set[int]] = {}
     for e in g.edges:
         succ.setdefault((e.source, g.code[e.observation]), set()).add(e.target)

@@ -3,7 +3,7 @@
 Everything goes through a real Mosquitto broker on 127.0.0.1. The load generator is a small
 MQTT 3.1.1 QoS 1 publisher on a raw socket in its own process (paho's publisher tops out below
 the rates measured here), sending the crossings of a simulated body in the fig3b floor plan as
-JSON messages (SPEC §4) with ``seq`` and the send time ``t``.
+JSON messages (docs/filters.md) with ``seq`` and the send time ``t``.
 
 Rows, all in the same run:
 

@@ -42,7 +42,7 @@ def environments(kind: EnvironmentKind = "general", bounded: bool | None = None,
 
 
 def ddd_environments(bounded: bool | None = None) -> st.SearchStrategy[Environment]:
-    """Disjoint, distinguishable, directed beams (SPEC §2: the paper's DDD case)."""
+    """Disjoint, distinguishable, directed beams (docs/environments.md: the paper's DDD case)."""
     return environments("ddd", bounded)
 
 

@@ -1,4 +1,5 @@
-"""The model of SPEC §2–3: workspace, obstacles, beams and landmarks, and their validation.
+"""The model of docs/environments.md: workspace, obstacles, beams and landmarks, and their
+validation.
 
 An :class:`Environment` is an immutable value. :func:`validate` checks it against every rule of the
 model and returns the *resolved* environment: rays cut where they first meet a wall or an obstacle,
@@ -61,7 +62,7 @@ class Obstacle:
 
     @property
     def anchor_point(self) -> Point2:
-        """The basepoint of this obstacle's imaginary beam (SPEC §8).
+        """The basepoint of this obstacle's imaginary beam (docs/homotopy-basis.md).
 
         The explicit ``anchor`` when given, else the topmost vertex (largest ``y``, ties by
         smallest ``x``).
@@ -80,7 +81,7 @@ class Beam:
     """A sensor beam: the open segment ``p → q`` (or the ray from ``p`` through ``q``).
 
     For a directed beam a crossing from the right side of ``p → q`` to its left side is positive.
-    ``pair`` names the other half of a paired-beam declaration (SPEC §6), if any.
+    ``pair`` names the other half of a paired-beam declaration (docs/filters.md), if any.
     """
 
     id: str
@@ -104,7 +105,7 @@ class Beam:
 
 @dataclass(frozen=True, slots=True)
 class Landmark:
-    """A point landmark, used by the virtual-beam generators (SPEC §11)."""
+    """A point landmark, used by the virtual-beam generators (docs/filters.md)."""
 
     id: str
     point: Point2
@@ -112,7 +113,7 @@ class Landmark:
 
 @dataclass(frozen=True)
 class Environment:
-    """A workspace with obstacles, beams and landmarks (SPEC §2–3).
+    """A workspace with obstacles, beams and landmarks (docs/environments.md).
 
     ``boundary`` is the outer wall's ring (no closing vertex), or ``None`` for the unbounded plane.
 
@@ -239,8 +240,8 @@ def _all_points(env: Environment) -> Iterable[Point2]:
 
 
 def validate(env: Environment) -> Environment:
-    """Check ``env`` against SPEC §2–3 and return it resolved (rays cut, ends put on what they
-    touch, the linework noded).
+    """Check ``env`` against docs/environments.md and return it resolved (rays cut, ends put on what
+    they touch, the linework noded).
 
     A beam end within the snapping tolerance of a vertex (a corner of the wall or an obstacle,
     another beam's end) is moved onto it; else, within it of an edge or another beam, it is put
@@ -250,8 +251,8 @@ def validate(env: Environment) -> Environment:
     Raises
     ------
     InvalidEnvironmentError
-        Naming the feature and the problem, for every case listed in SPEC §3; for two features
-        too close, naming both.
+        Naming the feature and the problem, for every case listed in docs/environments.md; for two
+        features too close, naming both.
 
     Examples
     --------
@@ -504,7 +505,7 @@ def beam_segments(beams: tuple[Beam, ...]) -> np.ndarray:
 
 
 def _check_pairs(beams: tuple[Beam, ...]) -> tuple[Beam, ...]:
-    """Check paired-beam declarations (SPEC §6) and make each pair symmetric."""
+    """Check paired-beam declarations (docs/filters.md) and make each pair symmetric."""
     by_id = {b.id: b for b in beams}
     users: dict[str, list[str]] = {}
     for b in beams:

@@ -24,7 +24,7 @@ class BeamfilterError(Exception):
 
 
 class InvalidEnvironmentError(BeamfilterError, ValueError):
-    """An environment file or object breaks the model (SPEC §2–3).
+    """An environment file or object breaks the model (docs/environments.md).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Virtual beams from landmarks (SPEC §11, paper Sec. 3 and Figs. 6, 9, 10).
+"""Virtual beams from landmarks (docs/filters.md, paper Sec. 3 and Figs. 6, 9, 10).
 
 A robot with an omnidirectional camera among point landmarks notices *visual events* that act as
 beam crossings. Two families of generators turn the landmarks of an environment into beams:
@@ -13,17 +13,17 @@ a robot on it sees ``j`` exactly in front of ``i``. Three labelling options (``m
   labelled ``ji`` (front landmark first); all rays are distinguishable, undirected.
 - ``"left-right"``: it also tells which way they passed each other: labels as in
   ``"front-behind"`` and every ray directed (paper Fig. 9). The ray from ``j`` away from ``i`` runs
-  ``p = j → q`` (away from ``i``); its positive crossing (right side to left side, SPEC §3) is the
-  one during which, seen from the robot, the front landmark ``j`` moves from the right of ``i``
-  to its left.
+  ``p = j → q`` (away from ``i``); its positive crossing (right side to left side,
+  docs/environments.md) is the one during which, seen from the robot, the front landmark ``j`` moves
+  from the right of ``i`` to its left.
 
 Labels join the two landmark ids directly when every landmark id is one character (so words can
 use the compact form), and with ``-`` otherwise.
 
 **South rays** (``mode="south"``): the robot notices when a landmark is due south of it, i.e. when
 it crosses the vertical ray going up (north) from the landmark. The ray of landmark ``l`` is
-labelled ``l``; directed by default with the convention of SPEC §8 (a westward crossing, in the
-``-x`` direction, is positive), or undirected.
+labelled ``l``; directed by default with the convention of docs/homotopy-basis.md (a westward
+crossing, in the ``-x`` direction, is positive), or undirected.
 
 Rays are cut where they first meet an obstacle or the wall (the landmark is hidden beyond).
 Collinear landmark triples (pair rays) or two landmarks with the same ``x`` (south rays) would

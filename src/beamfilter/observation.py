@@ -1,4 +1,4 @@
-"""Observations: what one beam crossing reports (SPEC §4).
+"""Observations: what one beam crossing reports (docs/filters.md).
 
 An :class:`Observation` is a beam label and, for directed beams, whether the crossing went the
 negative way (the paper's overbar, written ``a'``). A sensor word is a tuple of observations.

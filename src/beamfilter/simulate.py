@@ -1,4 +1,5 @@
-"""Ground truth for tests and demos (SPEC §12): a body moving along a random polyline in ``X``.
+"""Ground truth for tests and demos (docs/simulate.md): a body moving along a random polyline in
+``X``.
 
 The simulator knows nothing of ``G`` or the filters: the sensor word comes from intersecting the
 polyline with the environment's beams, and the true region after each crossing from a

@@ -1,4 +1,4 @@
-"""Ground truth for several bodies (SPEC §7, §12): bodies moved one at a time.
+"""Ground truth for several bodies (docs/bodies.md, docs/simulate.md): bodies moved one at a time.
 
 Each body follows its own random polyline, simulated with :func:`beamfilter.simulate.simulate`
 (so its crossings and regions come from geometry, not from ``G``). The beams cannot tell bodies

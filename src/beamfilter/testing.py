@@ -148,7 +148,8 @@ def _obstacles(rng: np.random.Generator, n: int) -> list[Obstacle]:
             continue
         if any(poly.distance(o.shape) < _GAP for o in out):
             continue
-        # distinct anchor x coordinates keep the homotopy basis well defined (SPEC §8)
+        # distinct anchor x coordinates keep the homotopy basis well defined
+        # (docs/homotopy-basis.md)
         top = min(ring, key=lambda v: (-v[1], v[0]))
         if any(abs(top[0] - o.anchor_point[0]) < 0.05 for o in out):
             continue
@@ -160,7 +161,7 @@ def _upward_start(rng: np.random.Generator, o: Obstacle) -> tuple[Point2, float]
     """A point on the obstacle's upper side away from its anchor, and a tilt for a ray upward.
 
     Starting the joining ray at the anchor itself would lay the beam on the imaginary ray of
-    SPEC §8, a special case that would hide mistakes in the homotopy code.
+    docs/homotopy-basis.md, a special case that would hide mistakes in the homotopy code.
     """
     xmin, _, xmax, ymax = o.shape.bounds
     ax = o.anchor_point[0]

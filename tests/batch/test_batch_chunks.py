@@ -1,5 +1,6 @@
 """Chunked filtering of one long word equals the unchunked one, and both equal a plain set
-simulation of SPEC §6 (an oracle that shares no code with the filter or the chunk kernel)."""
+simulation of docs/filters.md (an oracle that shares no code with the filter or the chunk
+kernel)."""
 
 from __future__ import annotations
 

@@ -129,7 +129,7 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
                      reconnect_min=1, reconnect_max=2)
     assert src.wait_connected(10)
     # after a reconnect the publisher may send new messages before the ones it queued: the
-    # watcher puts them back in seq order (SPEC §4)
+    # watcher puts them back in seq order (docs/filters.md)
     watcher = Watcher(loaded.graph, src, Store(tmp_path / "s.sqlite"), reorder=5.0)
     word, regions = emulation_path(loaded.decomposition, seed=12, events=1500)
     sender = threading.Thread(target=emulate, args=(loaded.decomposition, url),

@@ -1,8 +1,8 @@
 """The paper's Fig. 19: a commutator loop whose winding numbers vanish but whose class does not.
 
-SPEC §9: the loop σ1 σ2 σ1⁻¹ σ2⁻¹ has winding numbers (0, 0) and order-2 winding number
-c_12 = 1. Checked with beams one per obstacle (the figure's own setting, where every method
-applies) and with the undirected beams of Fig. 1, where only the general method does.
+docs/homotopy.md: the loop σ1 σ2 σ1⁻¹ σ2⁻¹ has winding numbers (0, 0) and order-2 winding number
+c_12 = 1. Checked with beams one per obstacle (the figure's own setting, where every method applies)
+and with the undirected beams of Fig. 1, where only the general method does.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Property tests of the decomposition and the region graph on random environments (SPEC §5, §12).
+"""Property tests of the decomposition and the region graph on random environments
+(docs/environments.md, docs/simulate.md).
 """
 
 from __future__ import annotations

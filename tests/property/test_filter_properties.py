@@ -1,5 +1,5 @@
-"""The filter against the simulator (SPEC §12): soundness everywhere, tightness for DDD beams,
-exact failure indices for corrupted words, bounce tolerance for inserted bounces."""
+"""The filter against the simulator (docs/simulate.md): soundness everywhere, tightness for DDD
+beams, exact failure indices for corrupted words, bounce tolerance for inserted bounces."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def setup(env: Environment, seed: int, steps: int = 14) -> tuple[RegionGraph, Si
 
 
 def reference_failure(g: RegionGraph, word: list[Observation]) -> int | None:
-    """The first index at which the plain set simulation of SPEC §6 becomes empty."""
+    """The first index at which the plain set simulation of docs/filters.md becomes empty."""
     state = set(range(g.n_regions))
     for i, y in enumerate(word):
         state = {e.target for e in g.edges if e.source in state and e.observation == y}

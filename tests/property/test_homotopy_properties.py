@@ -1,4 +1,5 @@
-"""Homotopy classes and winding numbers against the simulator's ground truth (SPEC §8–9, §12).
+"""Homotopy classes and winding numbers against the simulator's ground truth (docs/homotopy-basis.md
+docs/homotopy.md and docs/simulate.md).
 
 Soundness everywhere: the true class of a simulated loop is possible, its image with the
 undetermined generators deleted is in the exact determined set, and its winding vector (by angle
@@ -45,7 +46,7 @@ def _setup(env: Environment) -> tuple[Decomposition, RegionGraph, HomotopyBasis]
     d = decompose(env)
     try:
         basis = HomotopyBasis.of(env)
-    except BeamfilterError:  # two anchors with the same x: refused by design (SPEC §8)
+    except BeamfilterError:  # two anchors with the same x: refused (docs/homotopy-basis.md)
         assume(False)
         raise
     return d, region_graph(d), basis
@@ -82,7 +83,7 @@ def _check_sound(env: Environment, seed: int, steps: int) -> None:
     x0 = sim.path[0]
     truth = crossing_word(basis, sim.path)
     angles = winding_by_angles(basis, sim.path)
-    # the exponent sums of the true class are the angle sums (SPEC §9)
+    # the exponent sums of the true class are the angle sums (docs/homotopy.md)
     assert abelianize(truth, basis.generators) == angles
     r = homotopy_classes(g, sim.word, x0, method="general")
     keep = r.determined_generators

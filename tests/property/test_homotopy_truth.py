@@ -1,10 +1,11 @@
-"""The simulator's homotopy ground truth (SPEC §12) and the sample-path embedding of G.
+"""The simulator's homotopy ground truth (docs/simulate.md) and the sample-path embedding of G.
 
 The true class of a simulated loop is the crossing word of its polyline with the rays; the true
 winding numbers are angle sums around the anchors, computed without the rays. The two must agree
 (exponent sums), and on every sufficient environment, whatever its beams, the true class must equal
-the class of the loop rebuilt from the *true walk* through the sample paths of SPEC §8's general
-method: that checks the sample paths and the basis together against an independent truth.
+the class of the loop rebuilt from the *true walk* through the sample paths of
+docs/homotopy-basis.md's general method: that checks the sample paths and the basis together against
+an independent truth.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Environment files: every bad-input case of SPEC §3 names its feature; valid files round-trip."""
+"""Environment files: every bad-input case of docs/environments.md names its feature; valid files
+round-trip."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Virtual beams from landmarks (SPEC §11): generators, conventions, and the robot's own view."""
+"""Virtual beams from landmarks (docs/filters.md): generators, conventions, and the robot's own
+view."""
 
 from __future__ import annotations
 

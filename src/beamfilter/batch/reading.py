@@ -9,8 +9,8 @@ sources' :class:`~beamfilter.io.sources.files.LineParser`, which never stops at 
 
 A long JSON Lines or CSV file can be read in pieces, byte ranges that begin and end at line
 boundaries (:func:`plan_pieces`), each by another worker. Events that all carry a ``seq`` are
-filtered in ``seq`` order (SPEC §4): a piece reports its ``seq`` range and whether it was in order,
-so the join can check that the pieces in file order are the file in ``seq`` order
+filtered in ``seq`` order (docs/filters.md): a piece reports its ``seq`` range and whether it was in
+order, so the join can check that the pieces in file order are the file in ``seq`` order
 (:func:`pieces_in_order`), and otherwise read the file whole.
 """
 
@@ -246,11 +246,12 @@ def _tolerant(piece: Piece, data: bytes, alphabet: Alphabet) -> tuple[list[Event
 
 
 def pieces_in_order(reads: Sequence[SeqInfo]) -> bool:
-    """Whether the pieces of one file, in file order, are the file in the order SPEC §4 reads it.
+    """Whether the pieces of one file, in file order, are the file in the order docs/filters.md
+    reads it.
 
     If every event has a ``seq`` the file is read in ``seq`` order (a stable sort): each piece was
-    sorted, and every piece's ``seq`` range must start where the last one ended. Otherwise the
-    file is read in file order, and no piece may have been reordered by its own sort.
+    sorted, and every piece's ``seq`` range must start where the last one ended. Otherwise the file
+    is read in file order, and no piece may have been reordered by its own sort.
     """
     nonempty = [r for r in reads if r.events]
     if nonempty and all(r.all_seq for r in nonempty):

@@ -1,4 +1,5 @@
-"""Filters over the region graph (SPEC §6–7): where the bodies may be, and what that tells.
+"""Filters over the region graph (docs/filters.md and docs/bodies.md): where the bodies may be, and
+what that tells.
 
 The names below are the layer's user-facing API, re-exported from its modules:
 :mod:`~beamfilter.filters.region_filter` (one body: the possible regions after each

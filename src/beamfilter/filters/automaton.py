@@ -1,4 +1,4 @@
-"""Question filters as abstract deterministic Moore machines (SPEC §7).
+"""Question filters as abstract deterministic Moore machines (docs/bodies.md).
 
 A *question filter* is the deterministic automaton whose states are the reachable information
 states of a combinatorial filter and whose output in each state is the set of answers that state
@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 Symbol = str
-"""An observation as the filter sees it: its text form (SPEC §4), e.g. ``"a"`` or ``"a'"``."""
+"""An observation as the filter sees it: its text form (docs/filters.md), e.g. ``"a"``, ``"a'"``."""
 
 T = TypeVar("T", bound=Hashable)
 
@@ -348,8 +348,8 @@ class QuestionFilter:
     def parse_word(self, word: str | Iterable[Symbol | Observation]) -> tuple[Symbol, ...]:
         """Normalise a word to a tuple of symbols of this filter's alphabet.
 
-        A string is split at whitespace and commas (SPEC §4); a token that is not a symbol but
-        spells symbols back to back (``"ab'c"``) is read in that compact form.
+        A string is split at whitespace and commas (docs/filters.md); a token that is not a symbol
+        but spells symbols back to back (``"ab'c"``) is read in that compact form.
 
         Raises
         ------
@@ -371,7 +371,8 @@ class QuestionFilter:
             if token in known:
                 out.append(token)
                 continue
-            # the compact form is only unambiguous when every label is one character (SPEC §4)
+            # the compact form is only unambiguous when every label is one character
+            # (docs/filters.md)
             compact = re.findall(r".'?", token)
             if self._compact_ok and all(c in known for c in compact):
                 out.extend(compact)
@@ -547,10 +548,10 @@ class QuestionFilter:
     ) -> tuple[Symbol, ...] | None:
         """A shortest word on which ``other`` fails to match this filter, or ``None``.
 
-        With ``strict=True`` both must accept the same words and give the same outputs on them.
-        With ``strict=False`` only the words this filter accepts matter: ``other`` must accept each
-        of them with the same outputs (what a filter reduction must do, SPEC §7); elsewhere it may
-        do anything. Outputs are compared with ``==``.
+        With ``strict=True`` both must accept the same words and give the same outputs on them. With
+        ``strict=False`` only the words this filter accepts matter: ``other`` must accept each of
+        them with the same outputs (what a filter reduction must do, docs/bodies.md); elsewhere it
+        may do anything. Outputs are compared with ``==``.
 
         The search runs breadth-first over pairs of states, so it is exhaustive for words of every
         length and the word returned is a shortest one. The empty word ``()`` means the initial

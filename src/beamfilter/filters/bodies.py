@@ -1,4 +1,4 @@
-"""Filters for several bodies (SPEC §7): sets of assignments or of occupancy vectors.
+"""Filters for several bodies (docs/bodies.md): sets of assignments or of occupancy vectors.
 
 ``n`` bodies move in the environment; the beams cannot tell them apart and exactly one body
 crosses at a time. The information state after a word is the set of configurations the bodies can
@@ -240,7 +240,7 @@ InitialSpec: TypeAlias = (
 
 
 class BodiesFilter:
-    """The filter of ``n_bodies`` bodies in the region graph ``graph`` (SPEC §7).
+    """The filter of ``n_bodies`` bodies in the region graph ``graph`` (docs/bodies.md).
 
     Parameters
     ----------
@@ -428,7 +428,8 @@ class BodiesFilter:
         return self.graph.alphabet[self.product.observation_code(observation)]
 
     def parse_word(self, word: str | Iterable[Observation | str]) -> Word:
-        """A word as observations: text (SPEC §4) or an iterable of observations or tokens."""
+        """A word as observations: text (docs/filters.md) or an iterable of observations or
+        tokens."""
         if isinstance(word, str):
             return parse_word(word, self._alphabet)
         out = []
@@ -457,7 +458,7 @@ class BodiesFilter:
         Parameters
         ----------
         word
-            Text (SPEC §4), observations or tokens.
+            Text (docs/filters.md), observations or tokens.
         initial
             The initial state spec.
         strict

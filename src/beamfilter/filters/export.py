@@ -9,10 +9,10 @@ any :class:`~beamfilter.filters.automaton.QuestionFilter`:
 - outputs ``state`` (the state number, binary), ``answer`` (the code of the state's output,
   binary, see :func:`verilog_output_table`) and ``error``.
 
-``error`` goes high on an enabled cycle whose byte is not an observation label, or is an
-observation impossible in the current state; the state then holds (the byte is ignored, as the
-live mode of SPEC §10 ignores garbage). It stays high until ``rst``, so a monitor reading it later
-still learns that something was lost.
+``error`` goes high on an enabled cycle whose byte is not an observation label, or is an observation
+impossible in the current state; the state then holds (the byte is ignored, as the live mode of
+docs/live.md ignores garbage). It stays high until ``rst``, so a monitor reading it later still
+learns that something was lost.
 
 Reduce the filter first (:func:`~beamfilter.filters.reduction.reduce_filter`): every state given
 is implemented, reachable or not.
@@ -81,7 +81,7 @@ def default_labels(f: QuestionFilter) -> dict[Symbol, int]:
     """The byte of each observation when none is given: its own character, upper case if negative.
 
     An undirected or positive observation ``a`` is sent as ``"a"``; a negative directed one
-    ``a'`` as ``"A"`` (the upper/lower case convention of SPEC §10).
+    ``a'`` as ``"A"`` (the upper/lower case convention of docs/live.md).
 
     Raises
     ------

@@ -1,4 +1,4 @@
-"""Paired beams (SPEC §6, paper Fig. 4): two close parallel undirected beams acting as one
+"""Paired beams (docs/filters.md, paper Fig. 4): two close parallel undirected beams acting as one
 directed beam.
 
 A pair is declared in the environment file with the beam property ``"pair": "<other beam id>"``

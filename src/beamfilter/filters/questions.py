@@ -1,4 +1,4 @@
-"""Questions about several bodies, and the filter that answers one (SPEC §7).
+"""Questions about several bodies, and the filter that answers one (docs/bodies.md).
 
 A *question* maps an information state of a :class:`~beamfilter.filters.bodies.BodiesFilter` to
 an answer. The built-ins ask something of every configuration and answer with the *set* of

@@ -1,4 +1,4 @@
-"""The single-body region filter (SPEC §6, paper Sec. 4.1).
+"""The single-body region filter (docs/filters.md, paper Sec. 4.1).
 
 The information state is the set of regions the body may be in, held as a :class:`RegionSet`
 (an immutable bitmask over region indices). One observation maps a state ``R`` to
@@ -514,9 +514,9 @@ class RegionFilter:
     initial
         Region ids or indices the body may start in; all regions when ``None``.
     bounce
-        Bounce tolerance (SPEC §6): an observation may also mean "entered the beam and backed
-        out", staying in a region that borders a beam reporting it. ``True`` for every label, or
-        the labels it applies to (a crossing of paired beams, for example, is never a bounce).
+        Bounce tolerance (docs/filters.md): an observation may also mean "entered the beam and
+        backed out", staying in a region that borders a beam reporting it. ``True`` for every label,
+        or the labels it applies to (a crossing of paired beams, for example, is never a bounce).
 
     Examples
     --------
@@ -598,7 +598,7 @@ class RegionFilter:
         Parameters
         ----------
         word
-            Text (SPEC §4), observations, tokens or integer codes.
+            Text (docs/filters.md), observations, tokens or integer codes.
         strict
             Raise :class:`~beamfilter.errors.InconsistentWordError` for an inconsistent word
             instead of returning a run with ``consistent=False``.

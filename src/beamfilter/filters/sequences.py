@@ -1,4 +1,4 @@
-"""Possible region sequences: the paper's layered graph ``H`` (SPEC §6).
+"""Possible region sequences: the paper's layered graph ``H`` (docs/filters.md).
 
 For a word ``y_1 … y_k`` the layer ``H_i`` is the set of regions the body may be in after ``i``
 observations *given the whole word*: a forward pass (the region filter) followed by a backward
@@ -74,7 +74,7 @@ class PossibleSequences:
     graph
         The region graph ``G``.
     word
-        The sensor word: text (SPEC §4), observations, tokens or integer codes.
+        The sensor word: text (docs/filters.md), observations, tokens or integer codes.
     initial
         Region ids or indices the body may start in; all regions when ``None``.
     bounce

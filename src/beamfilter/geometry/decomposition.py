@@ -1,4 +1,4 @@
-"""Cutting the free space into regions and beams into intervals (SPEC §5).
+"""Cutting the free space into regions and beams into intervals (docs/environments.md).
 
 The wall, the obstacles' rings and the beams were noded once, at validation
 (:mod:`beamfilter.geometry.noding`, which explains why that noding's topology is exact); here the
@@ -231,7 +231,8 @@ class Decomposition:
 
     @property
     def sufficient(self) -> bool:
-        """True when no region encloses an obstacle, so words determine homotopy (SPEC §8)."""
+        """True when no region encloses an obstacle, so words determine homotopy
+        (docs/homotopy-basis.md)."""
         return all(not r.encloses for r in self.regions)
 
 

@@ -1,11 +1,13 @@
-"""Sample paths: an embedding of the region graph ``G`` in the free space (paper Sec. 5.3, SPEC §8).
+"""Sample paths: an embedding of the region graph ``G`` in the free space (paper Sec. 5.3,
+docs/homotopy-basis.md).
 
 For every edge ``e`` of ``G``, :func:`edge_paths` gives a polyline from the sample point of region
 ``e.source`` to the sample point of ``e.target`` that stays inside those two regions and crosses
 exactly one beam, exactly once: ``e``'s own interval, at its midpoint, in ``e``'s direction. The
-crossing words of these paths with the imaginary rays of SPEC §8 are what the general method maps
-walks of ``G`` to. :func:`region_path` joins two points of one region without crossing any beam,
-and :func:`walk_path` concatenates both kinds into the picture of a walk (the paper's Fig. 22b).
+crossing words of these paths with the imaginary rays of docs/homotopy-basis.md are what the general
+method maps walks of ``G`` to. :func:`region_path` joins two points of one region without crossing
+any beam, and :func:`walk_path` concatenates both kinds into the picture of a walk (the paper's Fig.
+22b).
 
 How a path inside a region is found:
 
@@ -173,7 +175,7 @@ def region_path(d: Decomposition, region_index: int, a: Point2, b: Point2) -> tu
 
 def sample_connector(d: Decomposition, region_index: int, point: Point2, *,
                      leaving: bool = False) -> tuple[Point2, ...]:
-    """The connector between a point and its region's sample point (SPEC §8).
+    """The connector between a point and its region's sample point (docs/homotopy-basis.md).
 
     Every path of a walk meets the regions' sample points, so the class of a path from ``x_0``
     to ``x_1`` is read along ``x_0 -> sample -> ... -> sample -> x_1``. In a region that is not

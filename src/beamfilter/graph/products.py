@@ -1,4 +1,4 @@
-"""Products of the region graph for several bodies (SPEC §7), as integer kernels.
+"""Products of the region graph for several bodies (docs/bodies.md), as integer kernels.
 
 With ``n`` bodies in the ``m`` regions of ``G`` a *configuration* says where the bodies are:
 

@@ -1,4 +1,4 @@
-"""The region graph ``G`` (SPEC §5): a labelled directed multigraph over the regions.
+"""The region graph ``G`` (docs/environments.md): a labelled directed multigraph over the regions.
 
 For every interval between regions ``u`` (right of its beam) and ``v`` (left): a directed beam
 ``a`` gives ``u → v`` observing ``a`` and ``v → u`` observing ``a'``; an undirected one gives both

@@ -1,10 +1,11 @@
-"""Environment files: GeoJSON ``FeatureCollection`` in plane coordinates (SPEC §3).
+"""Environment files: GeoJSON ``FeatureCollection`` in plane coordinates (docs/environments.md).
 
 ``load_environment`` reads and validates; ``dump_environment`` writes the original (unresolved)
 features back, so ``load ∘ dump`` is the identity on environments.
 
-Besides the properties of SPEC §3, a beam may carry ``pair``: the ``id`` of a parallel undirected
-beam that, together with this one, acts as one directed beam (SPEC §6, paper Fig. 4).
+Besides the properties of docs/environments.md, a beam may carry ``pair``: the ``id`` of a parallel
+undirected beam that, together with this one, acts as one directed beam (docs/filters.md, paper Fig.
+4).
 
 Files written by GIS tools are read as they come (docs/environments.md, "GeoJSON dialects"): a
 UTF-8 byte order mark, 3-D positions (the height is ignored), ``null`` properties (as if absent,

@@ -1,4 +1,4 @@
-"""Event logs of real deployments (SPEC §4): JSON Lines, CSV and plain word text.
+"""Event logs of real deployments (docs/filters.md): JSON Lines, CSV and plain word text.
 
 One event is one beam crossing::
 
@@ -375,8 +375,8 @@ def read_events(source: str | PathLike[str] | TextIO, format: str = "auto", *,
     source
         A path (``"-"`` means standard input) or an open text stream.
     format
-        ``"jsonl"``, ``"csv"``, ``"word"`` (a sensor word as text, SPEC §4) or ``"auto"``: by the
-        suffix (``.jsonl``/``.json``/``.ndjson``, ``.csv``, ``.txt``/``.word``), else by the
+        ``"jsonl"``, ``"csv"``, ``"word"`` (a sensor word as text, docs/filters.md) or ``"auto"``:
+        by the suffix (``.jsonl``/``.json``/``.ndjson``, ``.csv``, ``.txt``/``.word``), else by the
         content (a first line starting with ``{`` is JSON Lines, a first line with a ``label``
         column is CSV, anything else a word).
     alphabet

@@ -1,4 +1,4 @@
-"""Sensor words as text (SPEC §4).
+"""Sensor words as text (docs/filters.md).
 
 A word is observations separated by whitespace or commas (``a b' c``); a directed beam's negative
 crossing is its label followed by ``'``. When every label of the environment is one character the

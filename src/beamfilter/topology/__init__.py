@@ -1,8 +1,9 @@
-"""Topology of loop paths: homotopy classes, winding numbers and the Magnus expansion (SPEC §8–9).
+"""Topology of loop paths: homotopy classes, winding numbers and the Magnus expansion
+(docs/homotopy-basis.md and docs/homotopy.md).
 
 The names below are the layer's user-facing API, re-exported from its modules:
 :mod:`~beamfilter.topology.freegroup` (reduced words), :mod:`~beamfilter.topology.basis` (the
-SPEC §8 basis and the ground truth read off the imaginary rays),
+docs/homotopy-basis.md basis and the ground truth read off the imaginary rays),
 :mod:`~beamfilter.topology.homotopy` (the front door: classes and winding numbers of a sensor
 word, by the paper's three methods), :mod:`~beamfilter.topology.homotopy_set` (the set of classes
 as an automaton), :mod:`~beamfilter.topology.beam_basis` (perfect and sufficient DDD collections,

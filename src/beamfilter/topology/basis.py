@@ -1,4 +1,5 @@
-"""The standard basis of the fundamental group (SPEC §8) and the ground truth it gives (SPEC §12).
+"""The standard basis of the fundamental group (docs/homotopy-basis.md) and the ground truth it
+gives (docs/simulate.md).
 
 Every obstacle ``o`` has an anchor ``p_o`` (its ``anchor`` property, else its topmost vertex, ties
 by smallest ``x``) and an *imaginary beam*, the upward vertical ray from ``p_o``. The class of a
@@ -71,7 +72,8 @@ _BLOCK = 1 << 15
 
 @dataclass(frozen=True, eq=False)
 class HomotopyBasis:
-    """The basis of SPEC §8: one generator per obstacle, read off an upward ray from its anchor.
+    """The basis of docs/homotopy-basis.md: one generator per obstacle, read off an upward ray from
+    its anchor.
 
     Parameters
     ----------
@@ -273,7 +275,7 @@ RayCrossing(point=(0.0, 1.0), generator='o1', exponent=1, segment=1))
 
 
 def crossing_word(basis: HomotopyBasis, polyline: Sequence[Point2]) -> FreeWord:
-    """The reduced word of a polyline's crossings with the imaginary rays (SPEC §8).
+    """The reduced word of a polyline's crossings with the imaginary rays (docs/homotopy-basis.md).
 
     For a loop in ``X`` this is its homotopy class; for an open polyline it is the word the
     general method of Sec. 5.3 attaches to a sample path. The polyline is not closed
@@ -309,10 +311,10 @@ def crossing_word(basis: HomotopyBasis, polyline: Sequence[Point2]) -> FreeWord:
 def true_class(basis: HomotopyBasis, path: Sequence[Point2]) -> FreeWord:
     """The homotopy class of a path as a loop: closed by the straight segment back to its start.
 
-    This is SPEC §8's rule for open paths from ``x_0`` to ``x_1``; for a closed path (last point
-    equal to the first) it is :func:`crossing_word`. The closing segment is read like any other
-    part of the path; if it passes through an obstacle, the result depends on which side of that
-    obstacle's anchor it passes, as for any loop that is not in ``X``.
+    This is docs/homotopy-basis.md's rule for open paths from ``x_0`` to ``x_1``; for a closed path
+    (last point equal to the first) it is :func:`crossing_word`. The closing segment is read like
+    any other part of the path; if it passes through an obstacle, the result depends on which side
+    of that obstacle's anchor it passes, as for any loop that is not in ``X``.
 
     Examples
     --------

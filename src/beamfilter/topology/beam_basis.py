@@ -1,4 +1,5 @@
-"""The paper's first two methods (Props. 5.1–5.3, Sec. 6.1–6.2), in the basis of SPEC §8.
+"""The paper's first two methods (Props. 5.1–5.3, Sec. 6.1–6.2), in the basis of
+docs/homotopy-basis.md.
 
 Both apply to *sufficient DDD* collections: every beam directed, every label on exactly one beam,
 no beam crossing or ending on another (so each beam is a single interval and each observation
@@ -13,16 +14,16 @@ trivial); the rest is the paper's minimally sufficient collection, the :class:`F
 beams form trees, each attached to the wall by one outer beam. Each forest beam ``b`` has a loop:
 from the root's sample point along the tree's sample paths to the region on ``b``'s right, across
 ``b`` (positively), and back along the tree from the region on its left. That loop crosses no other
-forest beam, and its class in the SPEC §8 basis, computed from geometry with the rays, is the
-image of the generator ``b``. A sensor word maps to the product of the images of its forest
-letters, the other letters deleted.
+forest beam, and its class in the docs/homotopy-basis.md basis, computed from geometry with the
+rays, is the image of the generator ``b``. A sensor word maps to the product of the images of its
+forest letters, the other letters deleted.
 
 The basepoint. For a loop from ``x_0`` the answer is exactly the class of the body's path
 (:func:`beamfilter.topology.basis.true_class` of it), not a conjugate: the image product is
-conjugated by the class of the fixed path from ``x_0`` to the root's sample point (inside
-``x_0``'s region to its sample point, then back along the tree). Without a basepoint, ``x_0`` is
-the root region's sample point. For an open path from ``x_0`` to ``x_1`` (``end``), the answer is
-the class of the path closed by the straight segment from ``x_1`` back to ``x_0`` (SPEC §8).
+conjugated by the class of the fixed path from ``x_0`` to the root's sample point (inside ``x_0``'s
+region to its sample point, then back along the tree). Without a basepoint, ``x_0`` is the root
+region's sample point. For an open path from ``x_0`` to ``x_1`` (``end``), the answer is the class
+of the path closed by the straight segment from ``x_1`` back to ``x_0`` (docs/homotopy-basis.md).
 
 Winding numbers (Sec. 6.1–6.2) need no group arithmetic: one integer counter per beam (the
 number of positive minus negative crossings), then each forest beam's count is added to the
@@ -421,10 +422,12 @@ def _tables(graph: RegionGraph, basis: HomotopyBasis, forest: Forest) -> _Tables
 
 def beam_loop_words(graph: RegionGraph, basis: HomotopyBasis,
                     forest: Forest | None = None) -> dict[str, FreeWord]:
-    """The standard-basis word (SPEC §8) of each forest beam's loop: the letter conversion.
+    """The standard-basis word (docs/homotopy-basis.md) of each forest beam's loop: the letter
+    conversion.
 
     ``substitute(beam_word, beam_loop_words(...))`` maps a word in the beam basis (forest labels
-    as generators) to the basis of SPEC §8; labels outside the forest go to the identity.
+    as generators) to the basis of docs/homotopy-basis.md; labels outside the forest go to the
+    identity.
 
     Examples
     --------
@@ -449,7 +452,8 @@ def beam_loop_words(graph: RegionGraph, basis: HomotopyBasis,
 def forest_class(graph: RegionGraph, word: Sequence[Observation], forest: Forest,
                  basis: HomotopyBasis, basepoint: Point2 | None = None,
                  end: Point2 | None = None) -> FreeWord:
-    """The homotopy class of the path that produced ``word`` (Prop. 5.3), in the SPEC §8 basis.
+    """The homotopy class of the path that produced ``word`` (Prop. 5.3), in the
+    docs/homotopy-basis.md basis.
 
     Letters outside the forest are deleted, each forest letter is replaced by its loop's word
     (inverted for a negative crossing), and the product is conjugated to the basepoint, so the
@@ -464,7 +468,7 @@ def forest_class(graph: RegionGraph, word: Sequence[Observation], forest: Forest
     forest
         From :func:`sufficient_forest`.
     basis
-        The SPEC §8 basis to answer in.
+        The docs/homotopy-basis.md basis to answer in.
     basepoint
         Where the path starts (and ends, for a loop); default the root region's sample point.
     end
@@ -533,7 +537,8 @@ def forest_class(graph: RegionGraph, word: Sequence[Observation], forest: Forest
 
 def perfect_class(graph: RegionGraph, word: Sequence[Observation], basis: HomotopyBasis,
                   basepoint: Point2 | None = None, end: Point2 | None = None) -> FreeWord:
-    """The class of a loop for a perfect collection (Prop. 5.1): rename letters, in SPEC §8 basis.
+    """The class of a loop for a perfect collection (Prop. 5.1): rename letters, in
+    docs/homotopy-basis.md basis.
 
     Each beam letter is replaced by the word of its loop around its obstacle (a conjugate of the
     obstacle's generator, inverted if the beam is oriented clockwise); ``basepoint`` and ``end``

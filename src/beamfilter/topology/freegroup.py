@@ -1,12 +1,12 @@
-"""Free groups on named generators: reduced words as immutable values (SPEC §8).
+"""Free groups on named generators: reduced words as immutable values (docs/homotopy-basis.md).
 
 A :class:`FreeWord` is an element of the free group on the obstacle ids. It is freely reduced by
 construction, so two words are equal exactly when they are the same group element, and ``==``,
 ``hash`` and ``len`` are structural on the reduced form.
 
-Words are written as in SPEC §8: as text, tokens joined by spaces (``"o1 o2^-1"``, the identity
-``"1"``), or as JSON, a list of tokens (``["o1", "o2^-1"]``). A generator name is any non-empty
-string without whitespace or ``^`` other than ``"1"`` (which would read as the identity).
+Words are written as in docs/homotopy-basis.md: as text, tokens joined by spaces (``"o1 o2^-1"``,
+the identity ``"1"``), or as JSON, a list of tokens (``["o1", "o2^-1"]``). A generator name is any
+non-empty string without whitespace or ``^`` other than ``"1"`` (which would read as the identity).
 
 Internally a letter is a signed integer code (``+c`` for a generator, ``-c`` for its inverse) from
 a process-wide table of generator names, so free reduction is one stack pass over integer
@@ -303,7 +303,7 @@ class FreeWord:
 
     @classmethod
     def parse(cls, text: str) -> FreeWord:
-        """Read a word in the text form of SPEC §8.
+        """Read a word in the text form of docs/homotopy-basis.md.
 
         Tokens are separated by whitespace. A token is a generator ``o1``, an inverse ``o1^-1``,
         a power ``o1^3`` or ``o1^-2`` (also ``o1^1`` and ``o1^0``), or the identity ``1``. The
@@ -341,7 +341,9 @@ class FreeWord:
 
     @classmethod
     def from_json(cls, tokens: Sequence[str]) -> FreeWord:
-        """Read a word in the JSON form of SPEC §8: a list of tokens such as ``["o1", "o2^-1"]``.
+        """Read a word in the JSON form of docs/homotopy-basis.md: a list of tokens.
+
+        Tokens such as ``["o1", "o2^-1"]``.
 
         Each entry is one token of the text form (see :meth:`parse`); ``[]`` is the identity.
 
@@ -428,7 +430,7 @@ class FreeWord:
         return not self._codes
 
     def to_json(self) -> list[str]:
-        """The JSON form of SPEC §8: one token per letter, ``"o1"`` or ``"o1^-1"``.
+        """The JSON form of docs/homotopy-basis.md: one token per letter, ``"o1"`` or ``"o1^-1"``.
 
         Examples
         --------
@@ -617,7 +619,8 @@ def _check_word(word: object, caller: str) -> None:
 def abelianize(word: FreeWord, generators: Sequence[str] | None = None) -> dict[str, int]:
     """The exponent sum of each generator: the image of ``word`` in the free abelian group.
 
-    For a loop's word in the basis of SPEC §8 these are its winding numbers around the obstacles.
+    For a loop's word in the basis of docs/homotopy-basis.md these are its winding numbers around
+    the obstacles.
 
     Parameters
     ----------

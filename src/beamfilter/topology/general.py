@@ -1,9 +1,11 @@
-"""The general method of the paper's Sec. 5.3: homotopy classes through sample paths (SPEC §8).
+"""The general method of the paper's Sec. 5.3: homotopy classes through sample paths
+(docs/homotopy-basis.md).
 
 Every region has a sample point and every edge of ``G`` a sample path that crosses only its own
 interval (:mod:`beamfilter.geometry.sample_paths`); the crossing word of each sample path with the
-imaginary rays of SPEC §8 is the free-group word of the edge. A walk of ``H`` (a walk of ``G`` from
-the basepoint's region that spells the sensor word and ends in the end region) is mapped to
+imaginary rays of docs/homotopy-basis.md is the free-group word of the edge. A walk of ``H`` (a walk
+of ``G`` from the basepoint's region that spells the sensor word and ends in the end region) is
+mapped to
 
     connector(x_0 → first sample point) · w_{e_1} ⋯ w_{e_k} · connector(last sample → x_1) · closing
 
@@ -27,11 +29,11 @@ a region is a product of conjugates of those generators, so deleting them kills 
 Closing an open path
 --------------------
 With an end point ``x_1 != x_0`` the classes are those of the loops closed by the straight segment
-``x_1 → x_0`` (SPEC §8). If that segment leaves the free space, the loop is closed instead by the
-sample-path polyline of a shortest walk of ``G`` from the end region to the start region (fewest
-crossings; ties broken by edge order), entered and left through region paths; the same fixed
-closing path is used for every walk and for :meth:`HomotopySet.contains_path`, so classes stay
-comparable.
+``x_1 → x_0`` (docs/homotopy-basis.md). If that segment leaves the free space, the loop is closed
+instead by the sample-path polyline of a shortest walk of ``G`` from the end region to the start
+region (fewest crossings; ties broken by edge order), entered and left through region paths; the
+same fixed closing path is used for every walk and for :meth:`HomotopySet.contains_path`, so classes
+stay comparable.
 
 Examples
 --------

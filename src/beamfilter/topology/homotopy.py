@@ -1,9 +1,10 @@
-"""Homotopy classes and winding numbers of the paths that produced a sensor word (SPEC §8–9).
+"""Homotopy classes and winding numbers of the paths that produced a sensor word
+(docs/homotopy-basis.md and docs/homotopy.md).
 
 The front door of the topology layer. :func:`homotopy_classes` returns a :class:`HomotopyResult`:
 the set of possible classes of loops at a basepoint (or of open paths closed back to it), in the
-basis of SPEC §8, together with what the environment lets the word determine. Three methods, all
-giving the same answer in the same basis wherever they apply:
+basis of docs/homotopy-basis.md, together with what the environment lets the word determine. Three
+methods, all giving the same answer in the same basis wherever they apply:
 
 ``"perfect"``
     Prop. 5.1 — a perfect collection (one directed beam per obstacle, joining it to the outer
@@ -173,7 +174,7 @@ class HomotopyResult:
     method
         ``"perfect"``, ``"forest"`` or ``"general"``.
     basis
-        The SPEC §8 basis the words are written in.
+        The docs/homotopy-basis.md basis the words are written in.
     sufficient
         Whether no region of the environment encloses an obstacle.
     enclosing
@@ -368,7 +369,7 @@ def homotopy_classes(graph: RegionGraph, word: Any, basepoint: Sequence[float], 
     graph
         The region graph ``G``.
     word
-        The sensor word: text (SPEC §4), observations, tokens or codes.
+        The sensor word: text (docs/filters.md), observations, tokens or codes.
     basepoint
         ``x_0``: the loop's start and end point (the open path's start point).
     end
@@ -378,7 +379,7 @@ def homotopy_classes(graph: RegionGraph, word: Any, basepoint: Sequence[float], 
     method
         ``"auto"``, ``"perfect"``, ``"forest"`` or ``"general"`` (see the module docstring).
     basis
-        The basis (default: the environment's, SPEC §8).
+        The basis (default: the environment's, docs/homotopy-basis.md).
 
     Returns
     -------
@@ -537,7 +538,7 @@ def _beam_basis_winding(graph: RegionGraph, word: Any, x0: Point2, x1: Point2 | 
 def invariants(graph: RegionGraph, word: Any, basepoint: Sequence[float], *,
                end: Sequence[float] | None = None, method: str = "auto", order: int = 2,
                basis: HomotopyBasis | None = None) -> list[dict[str, Any]]:
-    """The distinct possible winding and order-``order`` Magnus invariants (SPEC §9).
+    """The distinct possible winding and order-``order`` Magnus invariants (docs/homotopy.md).
 
     Each entry is ``{"winding": {g: n}, "order2": {"gi gj": c_ij}}`` (``order2`` for
     ``order >= 2``, keys for ``i < j`` in basis order; with ``order >= 3`` also ``"magnus"``:

@@ -1,4 +1,5 @@
-"""Sets of homotopy classes as minimal automata over the generators (SPEC §8, paper Sec. 5.3).
+"""Sets of homotopy classes as minimal automata over the generators (docs/homotopy-basis.md, paper
+Sec. 5.3).
 
 The general method maps every walk of the layered graph ``H`` (the walks of ``G`` that spell the
 sensor word) to the free-group word of its sample path. There can be exponentially many walks and

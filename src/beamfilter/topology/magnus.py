@@ -1,4 +1,4 @@
-"""The Magnus expansion of free-group words, and the winding invariants it gives (SPEC §9).
+"""The Magnus expansion of free-group words, and the winding invariants it gives (docs/homotopy.md).
 
 The Magnus map sends generator ``σ_i`` to ``1 + X_i`` and ``σ_i^-1`` to
 ``1 - X_i + X_i^2 - …`` in the ring of power series in non-commuting variables ``X_i`` with
@@ -227,8 +227,8 @@ def magnus_coefficients(
 def winding_numbers(word: FreeWord, generators: Sequence[str]) -> dict[str, int]:
     """The winding numbers: the exponent sum of each generator (degree-1 Magnus coefficients).
 
-    For a loop's word in the basis of SPEC §8, the value of obstacle ``o`` is the number of
-    counterclockwise turns of the loop around ``o``.
+    For a loop's word in the basis of docs/homotopy-basis.md, the value of obstacle ``o`` is the
+    number of counterclockwise turns of the loop around ``o``.
 
     Parameters
     ----------
@@ -267,7 +267,7 @@ def order2_invariants(word: FreeWord, generators: Sequence[str]) -> dict[tuple[s
 
     ``μ(ji)`` is the Magnus coefficient of ``X_j X_i``. Collecting ``word`` modulo the third term
     ``γ3`` of the lower central series as ``σ_1^a1 … σ_n^an · Π_{i<j} [σ_i, σ_j]^c_ij``, with
-    ``[σ_i, σ_j] = σ_i σ_j σ_i^-1 σ_j^-1``, gives exactly these exponents (SPEC §9).
+    ``[σ_i, σ_j] = σ_i σ_j σ_i^-1 σ_j^-1``, gives exactly these exponents (docs/homotopy.md).
 
     Parameters
     ----------

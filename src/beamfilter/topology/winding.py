@@ -1,4 +1,5 @@
-"""Winding numbers and Magnus invariants of all walks of ``H`` at once (SPEC §9, paper Sec. 6).
+"""Winding numbers and Magnus invariants of all walks of ``H`` at once (docs/homotopy.md, paper Sec.
+6).
 
 The abelianisation (exponent sums) and the Magnus expansion are homomorphisms of the free group,
 so they can be applied to the words of the walks *before* reduction, edge by edge: the image of a
@@ -368,10 +369,10 @@ def _invariants_of_vector(space: MagnusSpace, vector: Sequence[int], order: int,
 def word_invariants(word: FreeWord, generators: Sequence[str], order: int = 2) -> dict[str, Any]:
     """Winding numbers and higher invariants of one word, in the CLI's JSON shape.
 
-    ``{"winding": {g: n}}``; with ``order >= 2`` also ``"order2": {"gi gj": c_ij}`` for
-    ``i < j`` in ``generators`` order (``c_ij = -μ(ji)``, SPEC §9); with ``order >= 3`` also
-    ``"magnus"``, every nonzero coefficient up to degree ``order`` keyed by its monomial
-    (``"o1 o2 o2"`` is ``X_o1 X_o2 X_o2``).
+    ``{"winding": {g: n}}``; with ``order >= 2`` also ``"order2": {"gi gj": c_ij}`` for ``i < j`` in
+    ``generators`` order (``c_ij = -μ(ji)``, docs/homotopy.md); with ``order >= 3`` also
+    ``"magnus"``, every nonzero coefficient up to degree ``order`` keyed by its monomial (``"o1 o2
+    o2"`` is ``X_o1 X_o2 X_o2``).
 
     Examples
     --------

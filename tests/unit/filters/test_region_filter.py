@@ -1,4 +1,5 @@
-"""RegionFilter and RegionSet: the filter step of SPEC §6 on hand-made and example environments."""
+"""RegionFilter and RegionSet: the filter step of docs/filters.md on hand-made and example
+environments."""
 
 from __future__ import annotations
 
@@ -30,7 +31,8 @@ def corridor(directed: bool = False, same_label: bool = False) -> RegionGraph:
 
 def reference(g: RegionGraph, initial: set[int], word: list[Observation],
               bounce: bool = False) -> list[set[int]]:
-    """The filter straight from SPEC §6 over the edge list (states until the first empty one)."""
+    """The filter straight from docs/filters.md over the edge list (states until the first empty
+    one)."""
     states = [set(initial)]
     for y in word:
         nxt = {e.target for e in g.edges if e.source in states[-1] and e.observation == y}
@@ -193,7 +195,7 @@ def test_empty_word() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# Paired beams (SPEC §6)
+# Paired beams (docs/filters.md)
 
 
 def paired_env() -> Environment:

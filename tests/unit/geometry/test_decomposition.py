@@ -1,4 +1,4 @@
-"""Regions, intervals and point location on the shipped examples (SPEC §5)."""
+"""Regions, intervals and point location on the shipped examples (docs/environments.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The region graph G: parallel edges, self-loops, exports (SPEC §5)."""
+"""The region graph G: parallel edges, self-loops, exports (docs/environments.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Event logs (SPEC §4): JSON Lines, CSV, word text; ordering; errors naming line and token."""
+"""Event logs (docs/filters.md): JSON Lines, CSV, word text; ordering; errors naming line and
+token."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Sensor words as text (SPEC §4): separated and compact forms, errors naming index and token."""
+"""Sensor words as text (docs/filters.md): separated and compact forms, errors naming index and
+token."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The SPEC §8 basis: anchors, the rays' crossing words, and the angle-sum winding numbers."""
+"""The docs/homotopy-basis.md basis: anchors, the rays' crossing words, and the angle-sum winding
+numbers."""
 
 from __future__ import annotations
 

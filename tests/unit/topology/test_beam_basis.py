@@ -58,7 +58,8 @@ PERFECT = sufficient_ddd_environments().map(
 def _load(name: str) -> Environment:
     env = load_environment(EXAMPLES / f"{name}.geojson")
     if name == "sufficient_tree":
-        # o1 and o3 both have their topmost-leftmost vertex at x = 2 (SPEC §8 refuses that)
+        # o1 and o3 both have their topmost-leftmost vertex at x = 2 (docs/homotopy-basis.md refuses
+        # that)
         obstacles = tuple(replace(o, anchor=(2.5, 3.5)) if o.id == "o3" else o
                           for o in env.obstacles)
         env = replace(env, obstacles=obstacles)
@@ -210,7 +211,7 @@ def check_loops(env: Environment, seed: int, n: int, *, perfect: bool = False) -
         angles = winding_by_angles(basis, sim.path)
         assert winding_counters(g, sim.word, f) == angles
         assert abelianize(truth, basis.generators) == angles
-        # an open path, closed by the straight segment back (SPEC §8)
+        # an open path, closed by the straight segment back (docs/homotopy-basis.md)
         open_sim = simulate(d, 8, seed=seed + 1000 + k)
         got = forest_class(g, open_sim.word, f, basis, basepoint=open_sim.path[0],
                            end=open_sim.path[-1])
@@ -323,8 +324,8 @@ def test_incremental_counter_matches_the_batch_one() -> None:
 
 
 def test_winding_counters_need_no_valid_basis() -> None:
-    # the shipped sufficient_tree has two anchors with the same x: no SPEC §8 basis, but the
-    # winding numbers are defined all the same
+    # the shipped sufficient_tree has two anchors with the same x: no docs/homotopy-basis.md basis,
+    # but the winding numbers are defined all the same
     env = load_environment(EXAMPLES / "sufficient_tree.geojson")
     g = region_graph(decompose(env))
     sim = simulate(g.decomposition, 20, seed=2, closed=True)

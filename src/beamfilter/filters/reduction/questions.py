@@ -194,7 +194,7 @@ def reduce_filter(
     """The smallest (or a small) filter agreeing with ``f`` on every word ``f`` accepts.
 
     Observations impossible in a state are "don't care": the result may accept more words than
-    ``f``, with any outputs on them (SPEC §7).
+    ``f``, with any outputs on them (docs/bodies.md).
 
     Parameters
     ----------
