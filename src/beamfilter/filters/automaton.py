@@ -569,12 +569,12 @@ class QuestionFilter:
         symbols = tuple(dict.fromkeys(self.alphabet + other.alphabet))
         start = (self.initial, other.initial)
         parent: dict[StatePair, tuple[StatePair, Symbol] | None] = {start: None}
+        if self.outputs[start[0]] != other.outputs[start[1]]:
+            return ()
         queue = deque([start])
         while queue:
             pair = queue.popleft()
             p, q = pair
-            if self.outputs[p] != other.outputs[q]:
-                return traced_word(parent, pair)
             sp = self._succ[p]
             sq = other._succ[q]
             for y in symbols:
@@ -587,6 +587,11 @@ class QuestionFilter:
                 nxt = (tp, tq)
                 if nxt not in parent:
                     parent[nxt] = (pair, y)
+                    # outputs are compared when a pair is found, not when it is expanded: a
+                    # missing transition found while expanding this layer is one letter longer
+                    # than a wrong output one layer down that is still queued
+                    if self.outputs[tp] != other.outputs[tq]:
+                        return traced_word(parent, nxt)
                     queue.append(nxt)
         return None
 

@@ -404,3 +404,16 @@ def test_compact_words_need_one_character_labels() -> None:
     assert mixed.parse_word("ab") == ("ab",)
     with pytest.raises(ParseError):
         mixed.parse_word("abab")  # two readings: no compact form when a label is longer
+
+
+def test_counterexample_is_shortest_when_a_missing_transition_comes_first() -> None:
+    # found by hypothesis: expanding (0, 0) at depth 2 meets g's missing 'b' (a word of length 3)
+    # while the pair (0, 1), reached by "b a'" with different outputs, still waits in the queue
+    f = QuestionFilter(initial=2, alphabet=("a", "a'", "b"),
+                       transitions={(0, "b"): 0, (2, "b"): 3, (3, "a"): 0, (3, "a'"): 0},
+                       outputs=("x", "y", "xy", "x"))
+    g = QuestionFilter(initial=2, alphabet=("a", "a'", "b"),
+                       transitions={(0, "a"): 0, (0, "a'"): 1, (2, "b"): 0},
+                       outputs=("x", "y", "xy", "y"))
+    assert f.counterexample(g, strict=False) == ("b", "a'")
+    assert brute_run(f, ("b", "a'")) != brute_run(g, ("b", "a'"))
