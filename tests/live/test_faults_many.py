@@ -1,5 +1,5 @@
-"""Fault injection at scale (issue 16): ten ``kill -9`` of the watcher at random points of an
-MQTT stream and ten of a followed file, and five broker restarts (SIGTERM) plus one broker
+"""Fault injection at scale (issue 16): twenty ``kill -9`` of the watcher at random points of an
+MQTT stream and twenty of a followed file, and five broker restarts (SIGTERM) plus one broker
 SIGKILL with persistence on. Nothing the broker delivered is lost, nothing is applied twice, and
 every loss is a recorded gap."""
 
@@ -19,13 +19,13 @@ from beamfilter.live.emulator import emulate, emulation_path
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher, offline_state
 
-KILLS = 10
+KILLS = 20
 RATE = 300  # events per second from the publisher: the kills land all along the stream
-EVENTS = 3000
+EVENTS = 6000
 
 
 def _kill_points(n: int, seed: int) -> list[int]:
-    """Ten random event counts at which a watcher is killed, spread over the stream."""
+    """Random event counts (KILLS of them) at which a watcher is killed, spread over the stream."""
     return sorted(random.Random(seed).sample(range(50, n - 200), KILLS))
 
 
@@ -40,7 +40,7 @@ def _kill_repeatedly(source: str, state: Path, points: list[int], n: int) -> Non
 
 @pytest.mark.slow
 @pytest.mark.services
-def test_ten_kills_during_an_mqtt_stream(mosquitto: Broker, tmp_path: Path) -> None:
+def test_twenty_kills_during_an_mqtt_stream(mosquitto: Broker, tmp_path: Path) -> None:
     loaded = example("fig3b")
     state = tmp_path / "s.sqlite"
     url = mosquitto.url("beams")
@@ -60,7 +60,7 @@ def test_ten_kills_during_an_mqtt_stream(mosquitto: Broker, tmp_path: Path) -> N
 
 
 @pytest.mark.slow
-def test_ten_kills_while_following_a_file(tmp_path: Path) -> None:
+def test_twenty_kills_while_following_a_file(tmp_path: Path) -> None:
     loaded = example("fig3b")
     state, log = tmp_path / "s.sqlite", tmp_path / "log.jsonl"
     log.touch()
