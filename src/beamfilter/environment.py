@@ -271,8 +271,9 @@ def validate(env: Environment) -> Environment:
     for o in env.obstacles:
         _check_polygon(o.id, o.polygon, "obstacle")
     tol = env.tolerance
-    _check_obstacles(env, wall, tol)
-    walls = _Walls(env, wall, tuple(o.shape for o in env.obstacles))
+    shapes = tuple(o.shape for o in env.obstacles)
+    _check_obstacles(env, wall, shapes, tol)
+    walls = _Walls(env, wall, shapes)
     beams = tuple(_resolve_beam(env, b, walls, tol) for b in env.beams)
     _check_labels(beams)
     placed = place_ends(beams, walls.corners, walls.edges, tol)
@@ -326,11 +327,13 @@ def _check_polygon(fid: str, ring: tuple[Point2, ...], what: str) -> None:
         raise InvalidEnvironmentError(fid, f"{what} is not a simple polygon ({reason})")
 
 
-def _check_obstacles(env: Environment, wall: Polygon, tol: float) -> None:
-    shapes = [o.shape for o in env.obstacles]
+def _check_obstacles(env: Environment, wall: Polygon, shapes: tuple[Polygon, ...],
+                     tol: float) -> None:
     inner = wall.buffer(-tol) if env.bounded else wall
-    for o, s in zip(env.obstacles, shapes, strict=True):
-        if not inner.contains(s):
+    shapely.prepare(inner)
+    inside = shapely.contains(inner, np.array(shapes, dtype=object)).tolist() if shapes else []
+    for o, s, ok in zip(env.obstacles, shapes, inside, strict=True):
+        if not ok:
             raise InvalidEnvironmentError(o.id, "obstacle touches or leaves the boundary")
         if o.anchor is not None and s.distance(Point(o.anchor)) > tol:
             raise InvalidEnvironmentError(o.id, f"anchor {o.anchor} is not inside the obstacle")
@@ -533,4 +536,6 @@ def _check_pairs(beams: tuple[Beam, ...]) -> tuple[Beam, ...]:
         for x, y in ((b.id, other.id), (other.id, b.id)):
             if partner.setdefault(x, y) != y:
                 raise InvalidEnvironmentError(x, "beam is in two pairs")
-    return tuple(replace(b, pair=partner.get(b.id)) for b in beams)
+    # most beams are unpaired and already say so: keep those objects rather than copy them
+    return tuple(b if b.pair == partner.get(b.id) else replace(b, pair=partner.get(b.id))
+                 for b in beams)

@@ -13,7 +13,6 @@ frame and rounded to the resolution, so that scaling or moving a plan keeps its 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -272,9 +271,9 @@ def decompose(env: Environment) -> Decomposition:
     obstacles = [o.shape for o in env.obstacles]
     faces = shapely.get_parts(shapely.polygonize(noding.pieces))
     faces, samples = _faces_in_free_space(env, faces, obstacles)
-    regions, samples = _ordered_regions(env, faces, samples)
-    intervals = _intervals(env, noding, regions, tol)
-    regions = _finish_regions(env, regions, intervals, obstacles, samples)
+    faces, samples, bounded = _ordered_regions(env, faces, samples)
+    intervals = _intervals(env, noding, faces, tol)
+    regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples)
     return Decomposition(env, regions, intervals)
 
 
@@ -302,16 +301,16 @@ def _faces_in_free_space(env: Environment, faces: np.ndarray,
 
 
 def _ordered_regions(env: Environment, faces: np.ndarray,
-                     samples: np.ndarray) -> tuple[tuple[Region, ...], np.ndarray]:
-    """Regions in the documented order, with their faces oriented (outer ring counterclockwise)
-    and their GEOS interior points in the same order.
+                     samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The regions' faces in the documented order, oriented (outer ring counterclockwise), with
+    their GEOS interior points in the same order and whether each region is bounded.
 
     The order is computed on coordinates normalised to the plan's frame (its lower-left corner
     and diameter) and rounded to the resolution, so that a scaled or moved plan, whose crossing
     points round differently in the last digits, numbers its regions the same way.
     """
     if len(faces) == 0:
-        return (), samples
+        return faces, samples, np.ones(0, dtype=bool)
     faces = shapely.orient_polygons(faces, exterior_cw=False)
     coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(faces), return_index=True)
     xmin, ymin = env.wall.bounds[:2]
@@ -336,16 +335,14 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
     else:
         bounded = shapely.distance(shapely.get_exterior_ring(faces),
                                    env.wall.exterior) > env.tolerance
-    regions = tuple(Region(id=f"r{k + 1}", index=k, polygon=f, sample=(0.0, 0.0),
-                           bounded=bool(b), encloses=())
-                    for k, (f, b) in enumerate(zip(faces, bounded.tolist(), strict=True)))
-    return regions, samples
+    return faces, samples, np.asarray(bounded, dtype=bool)
 
 
-def _finish_regions(env: Environment, regions: tuple[Region, ...],
+def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
                     intervals: tuple[Interval, ...], obstacles: list[Polygon],
                     quick: np.ndarray) -> tuple[Region, ...]:
-    """Sample points clear of every beam, and the obstacles each region really encloses.
+    """The regions of the ordered faces ``polys``: sample points clear of every beam, and the
+    obstacles each region really encloses.
 
     GEOS polygonize drops "cut edges" (beam pieces with the same region on both sides), so a face
     polygon can show an obstacle as a hole although a beam cuts the region from that obstacle to
@@ -358,8 +355,6 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
             inner.setdefault(iv.right, []).append(iv)
     view = _content_box(env)
     want = SAMPLE_CLEARANCE * env.diameter
-    polys = np.array([r.polygon for r in regions], dtype=object)
-    bounded = np.array([r.bounded for r in regions], dtype=bool)
     shapes = polys.copy()
     if not bounded.all():
         # regions reaching infinity: sample near what the user drew, not by the virtual wall
@@ -375,13 +370,19 @@ def _finish_regions(env: Environment, regions: tuple[Region, ...],
         roomier_samples(shapes, edges, inner, want, crowded, samples, clear)
     obstacle_points = (shapely.STRtree(shapely.point_on_surface(np.array(obstacles, dtype=object)))
                        if obstacles else None)
+    # most faces have no holes: ask GEOS once rather than each polygon for its interiors
+    holey = (shapely.get_num_interior_rings(polys) > 0).tolist()
     out = []
-    for r, (x, y), room in zip(regions, samples.tolist(), clear.tolist(), strict=True):
-        cuts = inner.get(r.index, [])
-        holes, hole_count = _enclosing_holes(r.polygon, cuts)
-        encloses = _obstacles_in(env, holes, obstacle_points)
-        out.append(Region(id=r.id, index=r.index, polygon=r.polygon, sample=(x, y),
-                          bounded=r.bounded, encloses=encloses, hole_count=hole_count,
+    for k, (poly, (x, y), room, is_bounded, has_holes) in enumerate(zip(
+            polys.tolist(), samples.tolist(), clear.tolist(), bounded.tolist(), holey,
+            strict=True)):
+        encloses: tuple[str, ...] = ()
+        hole_count = 0
+        if has_holes:
+            holes, hole_count = _enclosing_holes(poly, inner.get(k, []))
+            encloses = _obstacles_in(env, holes, obstacle_points)
+        out.append(Region(id=f"r{k + 1}", index=k, polygon=poly, sample=(x, y),
+                          bounded=is_bounded, encloses=encloses, hole_count=hole_count,
                           clearance=room))
     return tuple(out)
 
@@ -395,7 +396,7 @@ def _content_box(env: Environment) -> Polygon:
     return shapely.box(xmin + shrink, ymin + shrink, xmax - shrink, ymax - shrink)
 
 
-def _sides(regions: Sequence[Region], a0: np.ndarray,
+def _sides(polys: np.ndarray, a0: np.ndarray,
            a1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The regions right and left of each interval ``a0 → a1``.
 
@@ -406,7 +407,6 @@ def _sides(regions: Sequence[Region], a0: np.ndarray,
     both sides. It lies inside that region's polygon, and so does its middle.
     """
     n = len(a0)
-    polys = np.array([r.polygon for r in regions], dtype=object)
     rings, owner = shapely.get_rings(polys, return_index=True)
     coords, ring_of = shapely.get_coordinates(rings, return_index=True)
     same = ring_of[:-1] == ring_of[1:]
@@ -503,7 +503,7 @@ def _obstacles_in(env: Environment, holes: list[Polygon],
     return tuple(env.obstacles[k].id for k in sorted(set(inside.tolist())))
 
 
-def _intervals(env: Environment, noding: Noding, regions: Sequence[Region],
+def _intervals(env: Environment, noding: Noding, polys: np.ndarray,
                tol: float) -> tuple[Interval, ...]:
     """The beams' noded pieces, oriented and counted along their beams, with their sides."""
     if not env.beams:
@@ -521,7 +521,7 @@ def _intervals(env: Environment, noding: Noding, regions: Sequence[Region],
     a1 = np.where(flip[:, None], coords[:, 0], coords[:, 1])
     order = np.lexsort((t.min(axis=1), bi))
     bi, a0, a1 = bi[order], a0[order], a1[order]
-    right, left = _sides(regions, a0, a1)
+    right, left = _sides(polys, a0, a1)
     n = len(bi)
     first = np.r_[True, bi[1:] != bi[:-1]]
     rank = np.arange(n) - np.maximum.accumulate(np.where(first, np.arange(n), 0))
