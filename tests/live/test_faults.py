@@ -62,6 +62,15 @@ def _kill_when(proc: subprocess.Popen[bytes], state: Path, at_least: int,
     pytest.fail(f"the watcher logged fewer than {at_least} events in {timeout} s")
 
 
+def _open_watch_session(url: str, state: Path) -> None:
+    """Create the broker session a watcher of ``state`` will use, before the first message is
+    published, so that none is missed while the watcher starts."""
+    pre = MqttSource(parse_mqtt_url(url), clean_session=False,
+                     client_id=session_client_id(str(state.resolve()), "beams"))
+    assert pre.wait_connected(10)
+    pre.close()
+
+
 def _check_final(state: Path, word: tuple[Observation, ...], truth: str) -> dict:
     loaded = example("fig3b")
     store = Store(state, readonly=True)
@@ -81,11 +90,7 @@ def test_kill_9_mid_stream_over_mqtt(mosquitto: Broker, tmp_path: Path) -> None:
     loaded = example("fig3b")
     state = tmp_path / "s.sqlite"
     url = mosquitto.url("beams")
-    # the session the watcher will use exists before the first message, so none is missed
-    pre = MqttSource(parse_mqtt_url(url), clean_session=False,
-                     client_id=session_client_id(str(state.resolve()), "beams"))
-    assert pre.wait_connected(10)
-    pre.close()
+    _open_watch_session(url, state)
     word, regions = emulation_path(loaded.decomposition, seed=9, events=3000)
     part = 1000
     first = _watch_process(url, state, idle=30)

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 from live_helpers import Broker, example
-from test_faults import _check_final, _kill_when, _logged, _watch_process
+from test_faults import _check_final, _kill_when, _logged, _open_watch_session, _watch_process
 
-from beamfilter.io.sources.mqtt import MqttSource, parse_mqtt_url, session_client_id
+from beamfilter.io.sources.mqtt import MqttSource, parse_mqtt_url
 from beamfilter.live.emulator import emulate, emulation_path
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher, offline_state
@@ -44,10 +44,7 @@ def test_twenty_kills_during_an_mqtt_stream(mosquitto: Broker, tmp_path: Path) -
     loaded = example("fig3b")
     state = tmp_path / "s.sqlite"
     url = mosquitto.url("beams")
-    pre = MqttSource(parse_mqtt_url(url), clean_session=False,
-                     client_id=session_client_id(str(state.resolve()), "beams"))
-    assert pre.wait_connected(10)
-    pre.close()
+    _open_watch_session(url, state)
     word, regions = emulation_path(loaded.decomposition, seed=31, events=EVENTS)
     sender = threading.Thread(target=emulate, args=(loaded.decomposition, url),
                               kwargs={"word": word, "rate": RATE, "timeout": 120})
