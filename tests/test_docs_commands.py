@@ -151,7 +151,9 @@ class Runner:
         if page not in self.pages:
             directory = self.base / re.sub(r"\W", "_", str(page.relative_to(ROOT)))
             directory.mkdir()
-            shutil.copytree(ROOT / "examples", directory / "examples")
+            # examples/ links to the package data of beamfilter.examples: copy the data only
+            shutil.copytree(ROOT / "examples", directory / "examples",
+                            ignore=shutil.ignore_patterns("__pycache__", "*.py"))
             self.pages[page] = PageRun(directory)
         return self.pages[page]
 

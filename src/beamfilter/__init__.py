@@ -3,11 +3,13 @@
 Load an environment, cut it into regions, and ask the filters:
 
 >>> import beamfilter as bf
->>> env = bf.load_environment("examples/fig7.geojson")
->>> g = bf.region_graph(bf.decompose(env))
->>> word = bf.parse_word("a b a'", bf.Alphabet.of(env))
->>> bf.RegionFilter(g).run(word).final.ids
+>>> plan = bf.examples.plan("fig7")
+>>> bf.RegionFilter(plan.graph).run(plan.word("a b a'")).final.ids
 ('r1', 'r3')
+
+A :class:`Plan` loads an environment (``bf.Plan.load("my-plan.geojson")``) and computes its
+decomposition, region graph and alphabet once; :mod:`beamfilter.examples` ships the paper's
+figures as plans. docs/api.md lists every name below in one line each.
 
 The names below are the public API. The filters, topology and bodies layers are imported on first
 use, so ``import beamfilter`` stays light (no matplotlib, SAT solver or MQTT client).
@@ -18,6 +20,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from beamfilter import examples
 from beamfilter.environment import Beam, Environment, Landmark, Obstacle, validate
 from beamfilter.errors import (
     BeamfilterError,
@@ -39,12 +42,14 @@ if TYPE_CHECKING:
     from beamfilter.filters.reduction import reduce_filter
     from beamfilter.filters.region_filter import RegionFilter
     from beamfilter.filters.sequences import PossibleSequences
+    from beamfilter.plan import Plan
     from beamfilter.topology.freegroup import FreeWord
     from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
 
 _LAZY = {
     "BodiesFilter": "beamfilter.filters.bodies",
     "FreeWord": "beamfilter.topology.freegroup",
+    "Plan": "beamfilter.plan",
     "PossibleSequences": "beamfilter.filters.sequences",
     "RegionFilter": "beamfilter.filters.region_filter",
     "homotopy_classes": "beamfilter.topology.homotopy",
@@ -68,12 +73,14 @@ __all__ = [
     "Observation",
     "Obstacle",
     "ParseError",
+    "Plan",
     "PossibleSequences",
     "Region",
     "RegionFilter",
     "RegionGraph",
     "decompose",
     "dump_environment",
+    "examples",
     "format_word",
     "homotopy_classes",
     "load_environment",
