@@ -46,7 +46,7 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.io.logs import events_to_word, read_events
-from beamfilter.io.words import Alphabet
+from beamfilter.words import Alphabet
 
 HERE = Path(__file__).resolve().parent
 EXAMPLES = HERE.parent / "examples"

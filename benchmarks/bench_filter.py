@@ -44,8 +44,8 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.io.logs import event_from_observation, events_to_word, format_event, read_events
-from beamfilter.io.words import Alphabet, format_word, parse_word
 from beamfilter.simulate_bodies import ring_environment
+from beamfilter.words import Alphabet, format_word, parse_word
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -29,9 +29,9 @@ from beamfilter.errors import (
 from beamfilter.geometry.decomposition import Decomposition, Region, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import dump_environment, load_environment
-from beamfilter.io.words import Alphabet, format_word, parse_word
 from beamfilter.observation import Observation
 from beamfilter.simulate import simulate
+from beamfilter.words import Alphabet, format_word, parse_word
 
 if TYPE_CHECKING:
     from beamfilter.filters.bodies import BodiesFilter

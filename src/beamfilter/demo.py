@@ -16,9 +16,9 @@ from rich.rule import Rule
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import format_word
 from beamfilter.plotting import plot_environment, save_figure
 from beamfilter.simulate import simulate
+from beamfilter.words import format_word
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SECTIONS = ("filtering", "homotopy", "bodies", "live", "advise")

@@ -22,7 +22,7 @@ from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet
+from beamfilter.words import Alphabet
 
 OPTIONS = Options(bucket=600.0, piece_bytes=40_000)
 

@@ -18,7 +18,7 @@ from beamfilter.cli import app
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet, format_word
+from beamfilter.words import Alphabet, format_word
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 runner = CliRunner()

@@ -13,7 +13,7 @@ from beamfilter.cli import app
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import dump_environment, load_environment
-from beamfilter.io.words import format_word
+from beamfilter.words import format_word
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 FIG3B = str(EXAMPLES / "fig3b.geojson")

@@ -12,12 +12,12 @@ from live_helpers import example
 
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.io.sources import open_source
-from beamfilter.io.words import format_word, parse_word
 from beamfilter.live.report import build_report, report_html, word_input
 from beamfilter.live.server import Dashboard
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher
 from beamfilter.simulate import simulate
+from beamfilter.words import format_word, parse_word
 
 pytestmark = pytest.mark.services
 expect = pytest.importorskip("playwright.sync_api").expect

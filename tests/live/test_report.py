@@ -18,11 +18,11 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.logs import event_from_observation, format_event
 from beamfilter.io.sources import open_source
-from beamfilter.io.words import Alphabet, format_word
 from beamfilter.live.report import build_report, log_input, report_html, word_input
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher
 from beamfilter.simulate import simulate
+from beamfilter.words import Alphabet, format_word
 from strategies import environments
 
 

@@ -31,7 +31,7 @@ from beamfilter.filters.paired import paired_environment
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.words import Alphabet, parse_word
+from beamfilter.words import Alphabet, parse_word
 
 HOME = EXAMPLES / "home.geojson"
 CLI = [sys.executable, "-c", "from beamfilter.cli import main; main()"]

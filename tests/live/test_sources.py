@@ -25,8 +25,8 @@ from beamfilter.io.sources import (
 from beamfilter.io.sources.files import FileSource, LineParser, StdinSource
 from beamfilter.io.sources.mqtt import parse_mqtt_url
 from beamfilter.io.sources.serial import CharMap, encode_word, split_serial_url
-from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation
+from beamfilter.words import Alphabet
 
 ABC = Alphabet({"a": False, "b": True, "c": True})
 

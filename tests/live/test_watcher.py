@@ -19,7 +19,6 @@ from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.logs import Event, event_from_observation, format_event
 from beamfilter.io.sources import Received, Source, open_source
-from beamfilter.io.words import Alphabet
 from beamfilter.live.counts import count_digits, decimal_text, format_count
 from beamfilter.live.emulator import emulation_path
 from beamfilter.live.store import Store
@@ -27,6 +26,7 @@ from beamfilter.live.tracker import Tracker, TrackerError
 from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state
 from beamfilter.observation import Observation
 from beamfilter.simulate import simulate
+from beamfilter.words import Alphabet
 from strategies import environments
 
 

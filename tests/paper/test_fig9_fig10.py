@@ -17,9 +17,9 @@ from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.io.logs import read_word_log
-from beamfilter.io.words import Alphabet
 from beamfilter.landmarks import landmark_environment, landmark_word, simulate_robot
 from beamfilter.observation import Word
+from beamfilter.words import Alphabet
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

@@ -15,10 +15,10 @@ from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.io.logs import Event
 from beamfilter.io.sources.base import Item, Received, Source
 from beamfilter.io.sources.devices import Device
-from beamfilter.io.words import parse_word
 from beamfilter.live.publish import Publisher, discovery_configs, parse_publish_url, state_payload
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher
+from beamfilter.words import parse_word
 
 REGIONS = [f"r{k}" for k in range(1, 8)]
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

@@ -19,8 +19,8 @@ from pathlib import Path
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation
+from beamfilter.words import Alphabet
 
 __all__ = ["FleetSite", "make_fleet", "random_walk", "write_log"]
 

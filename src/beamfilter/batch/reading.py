@@ -29,8 +29,8 @@ from beamfilter.errors import ParseError
 from beamfilter.io.logs import Event, event_observation, events_to_word, read_events, sniff_format
 from beamfilter.io.sources.base import Rejected
 from beamfilter.io.sources.files import LineParser
-from beamfilter.io.words import Alphabet
 from beamfilter.observation import Word
+from beamfilter.words import Alphabet
 
 __all__ = ["Piece", "PieceRead", "SeqInfo", "log_format", "pieces_in_order", "plan_pieces",
            "read_piece"]

@@ -39,9 +39,9 @@ from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet
 from beamfilter.live.counts import decimal_text
 from beamfilter.observation import Word
+from beamfilter.words import Alphabet
 
 __all__ = [
     "Options",

@@ -20,7 +20,7 @@ from beamfilter.errors import BeamfilterError
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet
+from beamfilter.words import Alphabet
 
 F = TypeVar("F", bound=Callable[..., Any])
 

@@ -39,8 +39,8 @@ from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.logs import FORMATS, events_to_word, read_events
-from beamfilter.io.words import Alphabet, format_word, parse_word
 from beamfilter.observation import Word
+from beamfilter.words import Alphabet, format_word, parse_word
 
 __all__ = ["Prepared", "demo", "draw_sample_path", "draw_steps", "prepare", "register"]
 

@@ -17,8 +17,8 @@ from beamfilter.cli.common import (
     stderr,
     stdout,
 )
-from beamfilter.io.words import format_word
 from beamfilter.simulate import simulate
+from beamfilter.words import format_word
 
 
 def register(app: typer.Typer) -> None:

@@ -263,8 +263,8 @@ def emulate(
                                         help="--dialect: the device mapping (JSON)."),
 ) -> None:
     """Play a simulated body as the paper's hardware would: serial characters, MQTT, JSON."""
-    from beamfilter.io.words import format_word
     from beamfilter.live.emulator import emulate as run_emulator
+    from beamfilter.words import format_word
 
     loaded = load(env)
     if seed is None:

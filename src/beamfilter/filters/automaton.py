@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import math
 import operator
-import re
 from collections import deque
 from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ from typing import Any, Final, SupportsIndex, TypeVar
 
 from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
 from beamfilter.observation import Observation
+from beamfilter.words import tokenize
 
 __all__ = [
     "IMPOSSIBLE",
@@ -44,7 +44,6 @@ T = TypeVar("T", bound=Hashable)
 
 _JSON_FORMAT: Final = "beamfilter.question-filter"
 _JSON_VERSION: Final = 1
-_SEPARATORS = re.compile(r"[\s,]+")
 
 
 class _Impossible:
@@ -367,13 +366,13 @@ class QuestionFilter:
             return tuple(self._symbol(y, i) for i, y in enumerate(word))
         known = self._known
         out: list[Symbol] = []
-        for token in (t for t in _SEPARATORS.split(word) if t):
+        for token in tokenize(word):
             if token in known:
                 out.append(token)
                 continue
             # the compact form is only unambiguous when every label is one character
             # (docs/filters.md)
-            compact = re.findall(r".'?", token)
+            compact = tokenize(token, compact=True)
             if self._compact_ok and all(c in known for c in compact):
                 out.extend(compact)
                 continue

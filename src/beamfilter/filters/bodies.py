@@ -40,8 +40,8 @@ from beamfilter.graph.products import (
     body_product,
 )
 from beamfilter.graph.region_graph import RegionGraph
-from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
+from beamfilter.words import Alphabet, parse_word
 
 __all__ = [
     "ANY",
@@ -430,16 +430,7 @@ class BodiesFilter:
     def parse_word(self, word: str | Iterable[Observation | str]) -> Word:
         """A word as observations: text (docs/filters.md) or an iterable of observations or
         tokens."""
-        if isinstance(word, str):
-            return parse_word(word, self._alphabet)
-        out = []
-        for i, y in enumerate(word):
-            if isinstance(y, Observation):
-                out.append(y)
-            else:
-                out.append(parse_word([y], self._alphabet)[0] if isinstance(y, str)
-                           else _bad_token(i, y))
-        return tuple(out)
+        return parse_word(word, self._alphabet)
 
     def step(self, state: BodiesState, observation: Observation | str | int) -> BodiesState:
         """The next information state (empty when the observation is impossible).
@@ -587,12 +578,6 @@ class BodiesTracker:
         self.state = nxt
         self.index += 1
         return nxt
-
-
-def _bad_token(index: int, token: object) -> Observation:
-    from beamfilter.errors import ParseError
-
-    raise ParseError(index, repr(token), "not an observation")
 
 
 def _region_index(product: BodyProduct, region: object, spec: object) -> int:

@@ -33,8 +33,8 @@ from shapely.geometry import Point
 
 from beamfilter.environment import Beam, Environment, validate
 from beamfilter.errors import ParseError
-from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
+from beamfilter.words import Alphabet, parse_word
 
 __all__ = [
     "BeamPair",

@@ -32,8 +32,8 @@ from typing import TYPE_CHECKING, Any, Final
 import numpy as np
 
 from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
-from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
+from beamfilter.words import Alphabet, parse_word
 
 if TYPE_CHECKING:
     from beamfilter.environment import Point2
@@ -163,7 +163,7 @@ def _index(region: int | str) -> int:
 
 
 def graph_alphabet(graph: RegionGraph) -> Alphabet:
-    """The :class:`~beamfilter.io.words.Alphabet` of a region graph's environment."""
+    """The :class:`~beamfilter.words.Alphabet` of a region graph's environment."""
     return Alphabet.of(graph.decomposition.environment)
 
 
@@ -197,7 +197,7 @@ def encode_word(graph: RegionGraph, word: str | Iterable[Observation | int | str
             bad = int(np.flatnonzero((arr < 0) | (arr >= n))[0])
             raise ParseError(bad, str(arr[bad]), f"not an observation code (0..{n - 1})")
         return arr.astype(dtype, copy=False)
-    obs = _observations(graph, word)
+    obs = parse_word(word, graph_alphabet(graph)) if isinstance(word, str) else list(word)
     code = graph.code
     if all(type(o) is Observation for o in obs):
         try:
@@ -205,39 +205,22 @@ def encode_word(graph: RegionGraph, word: str | Iterable[Observation | int | str
                                count=len(obs))
         except KeyError:
             pass  # the loop below names the position
+    alphabet = graph_alphabet(graph)
     out = np.empty(len(obs), dtype=dtype)
     for i, o in enumerate(obs):
-        if isinstance(o, int):
+        if isinstance(o, int | np.integer) and not isinstance(o, bool):
             if not 0 <= o < n:
                 raise ParseError(i, str(o), f"not an observation code (0..{n - 1})")
             out[i] = o
-        else:
-            c = code.get(o)
-            if c is None:
-                raise ParseError(i, str(o), "not an observation of this environment")
-            out[i] = c
-    return out
-
-
-def _observations(graph: RegionGraph,
-                  word: str | Iterable[Observation | int | str]) -> list[Observation | int]:
-    if isinstance(word, str):
-        return list(parse_word(word, graph_alphabet(graph)))
-    items = list(word)
-    if all(type(t) is Observation for t in items):
-        return items  # type: ignore[return-value]
-    if any(isinstance(t, str) for t in items):
-        alphabet = graph_alphabet(graph)
-        return [alphabet.observation(t, i) if isinstance(t, str) else t
-                for i, t in enumerate(items)]
-    out: list[Observation | int] = []
-    for i, t in enumerate(items):
-        if isinstance(t, Observation):
-            out.append(t)
-        elif isinstance(t, int | np.integer) and not isinstance(t, bool):
-            out.append(int(t))
-        else:
-            raise ParseError(i, repr(t), "not an observation, a token or a code")
+            continue
+        if isinstance(o, str):
+            o = alphabet.observation(o, i)
+        elif not isinstance(o, Observation):
+            raise ParseError(i, repr(o), "not an observation, a token or a code")
+        c = code.get(o)
+        if c is None:
+            raise ParseError(i, str(o), "not an observation of this environment")
+        out[i] = c
     return out
 
 

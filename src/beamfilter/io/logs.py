@@ -26,7 +26,7 @@ file (the CSV header is line 0, so the first CSV record has index 1), and the 0-
 position in a word file. Errors (:class:`~beamfilter.errors.ParseError`) carry the same index.
 
 Turning an event into an :class:`~beamfilter.observation.Observation` needs the environment's
-:class:`~beamfilter.io.words.Alphabet` (:func:`event_observation`):
+:class:`~beamfilter.words.Alphabet` (:func:`event_observation`):
 
 ========================  ===============  ================================================
 label                     ``dir``          observation
@@ -55,8 +55,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from beamfilter.errors import ParseError
-from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
+from beamfilter.words import Alphabet, parse_word, tokenize
 
 __all__ = [
     "FORMATS",
@@ -79,7 +79,6 @@ FORMATS = ("auto", "jsonl", "csv", "word")
 _FIELDS = ("t", "label", "dir", "seq", "source")
 _SUFFIXES = {".jsonl": "jsonl", ".json": "jsonl", ".ndjson": "jsonl", ".csv": "csv",
              ".txt": "word", ".word": "word", ".words": "word"}
-_SEPARATORS = re.compile(r"[\s,]+")
 _INT = re.compile(r"[+-]?\d+")
 _SHOWN = 60  # characters of a bad line quoted in an error
 #: ``seq`` must be below this (and at least 0): it is stored as a signed 64-bit integer.
@@ -353,9 +352,7 @@ def _words(text: str, alphabet: Alphabet | None, name: str | None) -> Iterator[E
             directed = alphabet.directed[o.label]
             yield Event(o.label, (-1 if o.negative else 1) if directed else None, index=i)
         return
-    stripped = text.strip()
-    tokens = [t for t in _SEPARATORS.split(stripped) if t] if stripped else []
-    for i, token in enumerate(tokens):
+    for i, token in enumerate(tokenize(text)):
         negative = token.endswith("'")
         label = token[:-1] if negative else token
         if not label or "'" in label:
@@ -380,7 +377,7 @@ def read_events(source: str | PathLike[str] | TextIO, format: str = "auto", *,
         content (a first line starting with ``{`` is JSON Lines, a first line with a ``label``
         column is CSV, anything else a word).
     alphabet
-        Only for words: with it the word is parsed exactly as :func:`~beamfilter.io.words.
+        Only for words: with it the word is parsed exactly as :func:`~beamfilter.words.
         parse_word` does (compact form, direction marks checked; undirected labels get
         ``dir=None``). Without it tokens are split at whitespace and commas, and a token ``a``
         gets ``dir=1``, ``a'`` gets ``dir=-1``.

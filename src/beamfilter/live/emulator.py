@@ -43,9 +43,9 @@ from beamfilter.errors import BeamfilterError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.io.sources.mqtt import parse_mqtt_url
 from beamfilter.io.sources.serial import CharMap, split_serial_url
-from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation, Word
 from beamfilter.simulate import simulate
+from beamfilter.words import Alphabet
 
 __all__ = ["EmulationResult", "EmulatorError", "PtyPair", "emulate", "emulation_path"]
 

@@ -29,11 +29,11 @@ from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.logs import Event, event_observation
 from beamfilter.io.sources.base import Received, Rejected
-from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.live.counts import decimal_text, format_count
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation, Word
+from beamfilter.words import Alphabet, parse_word
 
 __all__ = ["ReportData", "build_report", "log_input", "report_html", "word_input"]
 

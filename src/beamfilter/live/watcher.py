@@ -34,7 +34,6 @@ from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.geojson import dump_environment
 from beamfilter.io.logs import event_observation
 from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Source
-from beamfilter.io.words import Alphabet
 from beamfilter.live.answers import LiveAnswers
 from beamfilter.live.counts import count_digits, format_count
 from beamfilter.live.reorder import Reorderer
@@ -42,6 +41,7 @@ from beamfilter.live.snapshot import Gap, Snapshot
 from beamfilter.live.store import RAW_LIMIT, Store, bounded
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
+from beamfilter.words import Alphabet
 
 __all__ = ["Reorderer", "Watcher", "WatcherSettings", "offline_state", "render", "run_with_view",
            "verdict"]

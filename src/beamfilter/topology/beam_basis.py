@@ -36,7 +36,7 @@ Examples
 >>> from beamfilter.io.geojson import load_environment
 >>> from beamfilter.geometry.decomposition import decompose
 >>> from beamfilter.graph.region_graph import region_graph
->>> from beamfilter.io.words import Alphabet, parse_word
+>>> from beamfilter.words import Alphabet, parse_word
 >>> from beamfilter.topology.basis import HomotopyBasis
 >>> env = load_environment("examples/perfect.geojson")
 >>> g = region_graph(decompose(env))
@@ -554,7 +554,7 @@ def perfect_class(graph: RegionGraph, word: Sequence[Observation], basis: Homoto
     >>> from beamfilter.io.geojson import load_environment
     >>> from beamfilter.geometry.decomposition import decompose
     >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.io.words import Alphabet, parse_word
+    >>> from beamfilter.words import Alphabet, parse_word
     >>> from beamfilter.topology.basis import HomotopyBasis
     >>> env = load_environment("examples/perfect.geojson")
     >>> g = region_graph(decompose(env))
@@ -605,7 +605,7 @@ def beam_counts(graph: RegionGraph, word: Sequence[Observation]) -> dict[str, in
     >>> from beamfilter.io.geojson import load_environment
     >>> from beamfilter.geometry.decomposition import decompose
     >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.io.words import Alphabet, parse_word
+    >>> from beamfilter.words import Alphabet, parse_word
     >>> env = load_environment("examples/perfect.geojson")
     >>> g = region_graph(decompose(env))
     >>> beam_counts(g, parse_word("a a b' a'", Alphabet.of(env)))
@@ -647,7 +647,7 @@ def winding_counters(graph: RegionGraph, word: Sequence[Observation],
     >>> from beamfilter.io.geojson import load_environment
     >>> from beamfilter.geometry.decomposition import decompose
     >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.io.words import Alphabet, parse_word
+    >>> from beamfilter.words import Alphabet, parse_word
     >>> env = load_environment("examples/sufficient_tree.geojson")
     >>> g = region_graph(decompose(env))
     >>> winding_counters(g, parse_word("f e g'", Alphabet.of(env)))  # once around o4

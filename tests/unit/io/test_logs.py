@@ -24,8 +24,8 @@ from beamfilter.io.logs import (
     read_word_log,
     sniff_format,
 )
-from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation
+from beamfilter.words import Alphabet
 
 ABC = Alphabet({"a": True, "b": False, "c": True})
 

@@ -13,7 +13,6 @@ from beamfilter.errors import InconsistentWordError
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation
 from beamfilter.simulate import polyline_crossings, simulate
 from beamfilter.topology.basis import (
@@ -42,6 +41,7 @@ from beamfilter.topology.beam_basis import (
     winding_table,
 )
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
+from beamfilter.words import Alphabet, parse_word
 from strategies import seeds, sufficient_ddd_environments
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "examples"

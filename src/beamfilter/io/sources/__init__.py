@@ -33,7 +33,7 @@ from beamfilter.io.sources.base import (
     Source,
     SourceError,
 )
-from beamfilter.io.words import Alphabet
+from beamfilter.words import Alphabet
 
 __all__ = [
     "Debouncer",

@@ -55,7 +55,7 @@ from typing import BinaryIO
 from beamfilter.errors import ParseError
 from beamfilter.io.logs import Event, parse_event, sniff_format
 from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now, stamp
-from beamfilter.io.words import Alphabet, parse_word
+from beamfilter.words import Alphabet, parse_word, tokenize
 
 __all__ = ["FileSource", "LineParser", "StdinSource"]
 
@@ -83,7 +83,7 @@ class LineParser:
     format
         ``"auto"``, ``"jsonl"``, ``"csv"`` or ``"word"``.
     alphabet
-        For word text: parse exactly like :func:`~beamfilter.io.words.parse_word` (compact form,
+        For word text: parse exactly like :func:`~beamfilter.words.parse_word` (compact form,
         direction marks checked). Without it a token ``a`` reads as ``dir=1``, ``a'`` as ``-1``.
     number_lines
         Give events without a ``seq`` their line (or token) number as ``seq``.
@@ -181,7 +181,7 @@ class LineParser:
 
     def _word(self, text: str, lineno: int, at: float) -> list[Item]:
         out: list[Item] = []
-        for token in text.replace(",", " ").split():
+        for token in tokenize(text):
             pieces: list[tuple[str, int | None]] = []
             problem = None
             if self.alphabet is not None:

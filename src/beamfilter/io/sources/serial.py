@@ -37,8 +37,8 @@ from urllib.parse import parse_qs
 
 from beamfilter.io.logs import Event
 from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now
-from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation
+from beamfilter.words import Alphabet
 
 __all__ = ["CharDecoder", "CharMap", "SerialSource", "open_serial"]
 

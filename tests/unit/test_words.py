@@ -8,8 +8,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from beamfilter.errors import ParseError
-from beamfilter.io.words import Alphabet, format_word, parse_word
 from beamfilter.observation import Observation
+from beamfilter.words import Alphabet, format_word, parse_word, tokenize
 
 ONE_CHAR = Alphabet({"a": True, "b": False, "c": True})
 LONG = Alphabet({"door": True, "hall": False, "x": False})
@@ -71,3 +71,20 @@ def test_format_then_parse_round_trips(word: list[Observation], compact: bool) -
                                  Observation("hall")]), max_size=20))
 def test_multi_character_labels_round_trip(word: list[Observation]) -> None:
     assert parse_word(format_word(word), LONG) == tuple(word)
+
+
+_label = st.text(alphabet="abcdefgh", min_size=1, max_size=4)
+_token = st.builds(lambda label, mark: label + mark, _label, st.sampled_from(["", "'"]))
+_separator = st.lists(st.sampled_from([" ", ",", "\n", "\t"]), min_size=1, max_size=3).map("".join)
+
+
+@given(st.lists(st.tuples(_token, _separator), max_size=8), _separator)
+def test_tokenize_splits_at_any_run_of_whitespace_and_commas(
+        pieces: list[tuple[str, str]], lead: str) -> None:
+    text = lead + "".join(token + sep for token, sep in pieces)
+    assert tokenize(text) == [token for token, _ in pieces]
+
+
+def test_tokenize_compact_reads_one_character_labels_with_their_marks() -> None:
+    assert tokenize("ab'c, a", compact=True) == ["a", "b'", "c", "a"]
+    assert tokenize("c'' a", compact=True) == ["c''", "a"]  # one label: kept whole for the error
