@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
+from beamfilter.caching import cached_on
 from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
 from beamfilter.observation import Observation, Word
 from beamfilter.words import Alphabet, parse_word
@@ -704,17 +705,6 @@ def _check_region(graph: RegionGraph, region: str | int, position: int) -> int:
     return idx
 
 
-_TABLE_CACHE: dict[tuple[int, Bounce], tuple[Any, _Tables]] = {}
-
-
 def _tables(graph: RegionGraph, bounce: Bounce) -> _Tables:
     """The tables of ``graph`` (shared by every filter over the same graph object)."""
-    key = (id(graph), bounce)
-    hit = _TABLE_CACHE.get(key)
-    if hit is not None and hit[0] is graph:
-        return hit[1]
-    tables = _Tables(graph, bounce)
-    if len(_TABLE_CACHE) > 64:
-        _TABLE_CACHE.clear()
-    _TABLE_CACHE[key] = (graph, tables)
-    return tables
+    return cached_on(graph, _Tables, bounce)

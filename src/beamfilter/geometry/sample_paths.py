@@ -35,7 +35,6 @@ triangulation per region.
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -44,6 +43,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
+from beamfilter.caching import cached_on
 from beamfilter.environment import Point2
 from beamfilter.errors import BeamfilterError, LocationError
 from beamfilter.geometry.decomposition import Decomposition, Interval
@@ -119,18 +119,17 @@ def edge_paths(graph: RegionGraph) -> tuple[tuple[Point2, ...], ...]:
     >>> paths[1] == paths[0][::-1]
     True
     """
-    cached = _EDGE_CACHE.get(graph)
-    if cached is not None:
-        return cached
+    return cached_on(graph, _edge_paths)
+
+
+def _edge_paths(graph: RegionGraph) -> tuple[tuple[Point2, ...], ...]:
     sampler = _sampler(graph.decomposition)
     by_interval = {iv.id: iv for iv in graph.decomposition.intervals}
     out = []
     for e in graph.edges:
         right_to_left = sampler.interval_path(by_interval[e.interval])
         out.append(right_to_left if e.forward else right_to_left[::-1])
-    result = tuple(out)
-    _EDGE_CACHE[graph] = result
-    return result
+    return tuple(out)
 
 
 def region_path(d: Decomposition, region_index: int, a: Point2, b: Point2) -> tuple[Point2, ...]:
@@ -319,17 +318,8 @@ def _point(p: Sequence[float]) -> Point2:
     return (float(p[0]), float(p[1]))
 
 
-_SAMPLERS: weakref.WeakKeyDictionary[Decomposition, _Sampler] = weakref.WeakKeyDictionary()
-_EDGE_CACHE: weakref.WeakKeyDictionary[RegionGraph, tuple[tuple[Point2, ...], ...]] = (
-    weakref.WeakKeyDictionary())
-
-
 def _sampler(d: Decomposition) -> _Sampler:
-    s = _SAMPLERS.get(d)
-    if s is None:
-        s = _Sampler(d)
-        _SAMPLERS[d] = s
-    return s
+    return cached_on(d, _Sampler)
 
 
 class TriangulatedPolygon:
