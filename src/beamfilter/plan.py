@@ -46,7 +46,7 @@ from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.io.logs import FORMATS, events_to_word, read_events
-from beamfilter.io.words import Alphabet, parse_word
+from beamfilter.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
 
 if TYPE_CHECKING:
