@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from beamfilter.errors import TooLargeError
 from beamfilter.filters.bodies import BodiesFilter
-from beamfilter.filters.questions import QuestionExplosionError, question_filter
+from beamfilter.filters.questions import question_filter
 from beamfilter.filters.reduction import hopcroft_minimize, reduce_filter
 from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.products import ProductTooLargeError, StateExplosionError
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate_bodies import ring_environment
@@ -109,10 +109,10 @@ def _timed(fn: Any) -> tuple[Any, float | None, str]:
         t0 = time.perf_counter()
         value = fn()
         return value, time.perf_counter() - t0, ""
-    except StateExplosionError as exc:
+    except TooLargeError as exc:
+        if exc.limit is not None:  # the 64-bit code, not the configurable cap
+            return None, None, "> 2^63 codes"
         return None, None, f"cap ({exc.count:,} configurations)"
-    except ProductTooLargeError:
-        return None, None, "> 2^63 codes"
 
 
 def full_step_rows(quick: bool) -> list[dict[str, Any]]:
@@ -197,7 +197,7 @@ def reduction_rows(quick: bool) -> list[dict[str, Any]]:
             t0 = time.perf_counter()
             f = question_filter(bf, start, q, max_states=5_000, labels=False)
             build = time.perf_counter() - t0
-        except QuestionExplosionError:
+        except TooLargeError:
             rows.append({"case": f"{name}, {n} bodies, {q}", "states": "> 5,000"})
             continue
         t0 = time.perf_counter()

@@ -20,10 +20,10 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from beamfilter.environment import Point2
-from beamfilter.errors import BeamfilterError, LocationError
+from beamfilter.errors import BeamfilterError, LocationError, PathError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.observation import Observation
-from beamfilter.simulate import Crossing, PathError, SimulatedPath
+from beamfilter.simulate import Crossing, SimulatedPath
 
 __all__ = ["polyline_crossings", "simulate", "true_regions"]
 

@@ -24,7 +24,9 @@ from beamfilter.errors import (
     InconsistentWordError,
     InvalidEnvironmentError,
     LocationError,
+    MethodError,
     ParseError,
+    TooLargeError,
 )
 from beamfilter.geometry.decomposition import Decomposition, Region, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
@@ -65,6 +67,7 @@ __all__ = [
     "InvalidEnvironmentError",
     "Landmark",
     "LocationError",
+    "MethodError",
     "Observation",
     "Obstacle",
     "ParseError",
@@ -72,6 +75,7 @@ __all__ = [
     "Region",
     "RegionFilter",
     "RegionGraph",
+    "TooLargeError",
     "decompose",
     "dump_environment",
     "format_word",

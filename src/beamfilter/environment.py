@@ -22,7 +22,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LinearRing, LineString, Point, Polygon
 
-from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.errors import InvalidEnvironmentError, UnknownNameError
 from beamfilter.geometry.noding import Noding, node_linework, polylines
 from beamfilter.geometry.snapping import Placed, beam_polyline, inserted_ring, place_ends
 
@@ -155,19 +155,19 @@ class Environment:
         for b in self.beams:
             if b.label == label:
                 return b.directed
-        raise KeyError(label)
+        raise UnknownNameError("beam label", label, self.labels)
 
     def beam(self, beam_id: str) -> Beam:
         for b in self.beams:
             if b.id == beam_id:
                 return b
-        raise KeyError(beam_id)
+        raise UnknownNameError("beam", beam_id, [b.id for b in self.beams])
 
     def obstacle(self, obstacle_id: str) -> Obstacle:
         for o in self.obstacles:
             if o.id == obstacle_id:
                 return o
-        raise KeyError(obstacle_id)
+        raise UnknownNameError("obstacle", obstacle_id, [o.id for o in self.obstacles])
 
     @cached_property
     def diameter(self) -> float:

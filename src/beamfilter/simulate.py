@@ -28,7 +28,7 @@ import shapely
 from shapely.geometry import LineString
 
 from beamfilter.environment import Point2
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import BeamfilterError, PathError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.observation import Observation, Word
 from beamfilter.simulate_walk import (
@@ -109,10 +109,6 @@ class SimulatedPath:
             "word": [str(o) for o in self.word],
             "regions": list(self.regions),
         }
-
-
-class PathError(BeamfilterError, ValueError):
-    """A polyline that leaves ``X``, touches a beam crossing point or runs along a beam."""
 
 
 class RegionTruth(Protocol):

@@ -15,12 +15,13 @@ from live_helpers import EXAMPLES, Batches, Broker, example
 from typer.testing import CliRunner
 
 from beamfilter.cli import app
+from beamfilter.errors import StateFileError
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.io.logs import Event, event_from_observation
 from beamfilter.io.sources import Received, open_source
 from beamfilter.io.sources.mqtt import MqttSource, parse_mqtt_url
 from beamfilter.live.emulator import emulate, emulation_path
-from beamfilter.live.store import StateFileError, Store
+from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher, offline_state
 from beamfilter.observation import Observation
 

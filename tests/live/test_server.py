@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 from live_helpers import example
 
+from beamfilter.errors import DashboardError
 from beamfilter.io.sources import open_source
-from beamfilter.live.server import Dashboard, DashboardError, is_loopback, parse_bind
+from beamfilter.live.server import Dashboard, is_loopback, parse_bind
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher
 

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from beamfilter.errors import StateFileError
 from beamfilter.io.logs import Event
 from beamfilter.io.sources import Received, Rejected
-from beamfilter.live.store import StateFileError, Store
+from beamfilter.live.store import Store
 
 
 def _rx(label: str, seq: int | None = None, source: str = "s") -> tuple[Received, str]:

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from live_helpers import Batches, example
 
 from beamfilter.environment import Beam, Environment
+from beamfilter.errors import TrackerError
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.geometry.decomposition import decompose
@@ -23,7 +24,7 @@ from beamfilter.io.words import Alphabet
 from beamfilter.live.counts import count_digits, decimal_text, format_count
 from beamfilter.live.emulator import emulation_path
 from beamfilter.live.store import Store
-from beamfilter.live.tracker import Tracker, TrackerError
+from beamfilter.live.tracker import Tracker
 from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state
 from beamfilter.observation import Observation
 from beamfilter.simulate import simulate

@@ -11,9 +11,10 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from beamfilter.environment import Environment
+from beamfilter.errors import TooLargeError
 from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.bodies import BodiesFilter
-from beamfilter.filters.questions import QuestionExplosionError, parse_question, question_filter
+from beamfilter.filters.questions import parse_question, question_filter
 from beamfilter.filters.reduction import reduce_filter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
@@ -85,7 +86,7 @@ def test_question_outputs_contain_the_true_answer(env: Environment, n: int, ques
     bf = BodiesFilter(g, n)
     try:
         f = question_filter(bf, ",".join(sim.assignments[0]), question, max_states=300)
-    except QuestionExplosionError:
+    except TooLargeError:
         assume(False)
     q = parse_question(question, bf)
     for out, truth in zip(f.run([str(y) for y in sim.word]), sim.assignments, strict=True):
@@ -113,7 +114,7 @@ def some_question_filter(env: Environment, n: int, question: str,
     start = bf.state([int(rng.integers(bf.product.size))])
     try:
         return question_filter(bf, start, question, max_states=150)
-    except QuestionExplosionError:
+    except TooLargeError:
         assume(False)
         raise
 

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString
 
 from beamfilter.environment import Environment
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import BeamfilterError, HomotopySetError
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.observation import Observation
@@ -36,7 +36,6 @@ from beamfilter.topology.homotopy import (
     invariants,
     winding_vectors,
 )
-from beamfilter.topology.homotopy_set import HomotopySetError
 from beamfilter.topology.winding import word_invariants
 from strategies import environments, seeds, sufficient_ddd_environments, undirected_environments
 from truth.compare import truth_regions

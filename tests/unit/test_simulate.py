@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import BeamfilterError, PathError
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment
-from beamfilter.simulate import DecompositionRegions, PathError, polyline_crossings, simulate
+from beamfilter.simulate import DecompositionRegions, polyline_crossings, simulate
 from beamfilter.simulate_bodies import simulate_bodies
 from truth.compare import truth_regions
 

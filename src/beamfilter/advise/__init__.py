@@ -28,10 +28,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from beamfilter.advise.plan import AddedBeam, Advice, GoalImpossibleError
+from beamfilter.advise.plan import AddedBeam, Advice
 from beamfilter.environment import Environment
+from beamfilter.errors import AdviseError, GoalImpossibleError
 
-__all__ = ["GOALS", "AddedBeam", "Advice", "GoalImpossibleError", "advise"]
+__all__ = ["GOALS", "AddedBeam", "Advice", "AdviseError", "GoalImpossibleError", "advise"]
 
 GOALS = ("sufficient", "perfect", "ddd", "tight")
 
@@ -62,7 +63,7 @@ def advise(env: Environment, goal: str, *, budget: int | None = None, keep: bool
     ------
     GoalImpossibleError
         When the goal cannot be met (naming the obstacle in the way when there is one).
-    ValueError
+    AdviseError
         For an unknown goal, or ``tight`` without a budget.
     """
     if goal == "sufficient":
@@ -79,9 +80,9 @@ def advise(env: Environment, goal: str, *, budget: int | None = None, keep: bool
         return advise_ddd(env)
     if goal == "tight":
         if budget is None:
-            raise ValueError("goal 'tight' needs a budget (how many beams to add)")
+            raise AdviseError("goal 'tight' needs one (how many beams to add)", where="budget")
         from beamfilter.advise.tight import advise_tight
 
         return advise_tight(env, budget, n_walks=walks, steps=steps, seed=seed,
                             limit=candidates, progress=progress)
-    raise ValueError(f"unknown goal {goal!r} (expected one of {', '.join(GOALS)})")
+    raise AdviseError(f"{goal!r} is not one of {', '.join(GOALS)}", where="goal")

@@ -20,9 +20,9 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from beamfilter.advise.geometry import Mounts
-from beamfilter.advise.plan import AddedBeam, Advice, GoalImpossibleError, fresh_names, with_beams
+from beamfilter.advise.plan import AddedBeam, Advice, fresh_names, with_beams
 from beamfilter.environment import Beam, Environment, Point2, validate
-from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.errors import GoalImpossibleError, InvalidEnvironmentError
 
 __all__ = ["PAIR_GAP", "advise_ddd", "crossing_beams", "ddd_gaps"]
 

@@ -22,9 +22,9 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from beamfilter.advise.geometry import Mounts, is_vertex, nearest_pair, nudged, ring_points
-from beamfilter.advise.plan import AddedBeam, Advice, GoalImpossibleError, fresh_names, with_beams
+from beamfilter.advise.plan import AddedBeam, Advice, fresh_names, with_beams
 from beamfilter.environment import Beam, Environment, Point2, validate
-from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.errors import GoalImpossibleError, InvalidEnvironmentError
 from beamfilter.geometry.decomposition import decompose
 
 __all__ = ["CANDIDATES", "MAX_NODES", "advise_perfect", "outer_candidates"]

@@ -14,19 +14,8 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from beamfilter.environment import Beam, Environment
-from beamfilter.errors import BeamfilterError
 
-__all__ = ["AddedBeam", "Advice", "GoalImpossibleError", "fresh_names", "with_beams"]
-
-
-class GoalImpossibleError(BeamfilterError, ValueError):
-    """The goal cannot be met on this plan; ``obstacle`` names the one in the way, if any."""
-
-    def __init__(self, obstacle: str | None, problem: str) -> None:
-        self.obstacle = obstacle
-        self.problem = problem
-        where = f"obstacle {obstacle!r}: " if obstacle is not None else ""
-        super().__init__(f"{where}{problem}")
+__all__ = ["AddedBeam", "Advice", "fresh_names", "with_beams"]
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,9 @@ from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 from shapely.geometry import LineString, Point, Polygon
 
 from beamfilter.advise.geometry import Component, Mounts, components, free_segment, nudged
-from beamfilter.advise.plan import AddedBeam, Advice, GoalImpossibleError, fresh_names, with_beams
+from beamfilter.advise.plan import AddedBeam, Advice, fresh_names, with_beams
 from beamfilter.environment import Beam, Environment, Point2, validate
-from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.errors import GoalImpossibleError, InvalidEnvironmentError
 from beamfilter.geometry.decomposition import Decomposition, decompose
 
 __all__ = ["advise_sufficient", "enclosed_components", "holes"]

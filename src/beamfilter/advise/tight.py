@@ -35,7 +35,7 @@ from shapely.geometry import LineString
 from beamfilter.advise.geometry import Mounts, nudged
 from beamfilter.advise.plan import AddedBeam, Advice, fresh_names, with_beams
 from beamfilter.environment import Beam, Environment, Point2, validate
-from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.errors import AdviseError, InvalidEnvironmentError
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import region_graph
@@ -248,7 +248,7 @@ def advise_tight(env: Environment, budget: int, *, n_walks: int = 20, steps: int
     (1, True)
     """
     if budget < 0:
-        raise ValueError(f"budget must be at least 0, got {budget}")
+        raise AdviseError(f"must be at least 0, got {budget}", where="budget")
     env = validate(env)
     d = decompose(env)
     paths = walks(d, n_walks, steps, seed)

@@ -18,9 +18,10 @@ HTML overview). Layers: above filters, topology and io; below the CLI. Dask and 
 from __future__ import annotations
 
 from beamfilter.batch.chunks import ChunkSummary, Composed, compose, summarise
-from beamfilter.batch.engine import BatchReport, BatchSetupError, local_client, run_batch
-from beamfilter.batch.manifest import BadRow, Manifest, ManifestError, Site, read_manifest
+from beamfilter.batch.engine import BatchReport, local_client, run_batch
+from beamfilter.batch.manifest import BadRow, Manifest, Site, read_manifest
 from beamfilter.batch.site import Options, SiteResult, compute_site
+from beamfilter.errors import BatchSetupError, ManifestError
 
 __all__ = [
     "BadRow",

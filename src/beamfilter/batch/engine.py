@@ -32,16 +32,12 @@ from beamfilter.batch.site import (
     join_pieces,
     summarise_piece,
 )
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import BatchSetupError, BeamfilterError
 
-__all__ = ["BatchReport", "BatchSetupError", "local_client", "run_batch", "site_key"]
+__all__ = ["BatchReport", "local_client", "run_batch", "site_key"]
 
 #: Changes whenever a result of the same inputs would change (part files of older runs are void).
 RESULT_VERSION = 1
-
-
-class BatchSetupError(BeamfilterError, RuntimeError):
-    """Dask is missing, or the scheduler cannot be reached."""
 
 
 @dataclass(frozen=True)

@@ -30,17 +30,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import ManifestError
 
-__all__ = ["COLUMNS", "BadRow", "Manifest", "ManifestError", "Site", "read_manifest"]
+__all__ = ["COLUMNS", "BadRow", "Manifest", "Site", "read_manifest"]
 
 #: The columns a manifest may have (others are ignored).
 COLUMNS = ("site", "environment", "log", "start", "initial", "bodies", "question")
 _REQUIRED = ("site", "environment", "log")
-
-
-class ManifestError(BeamfilterError, ValueError):
-    """A manifest that cannot be read at all (missing, unknown format, no header)."""
 
 
 @dataclass(frozen=True)
@@ -197,7 +193,7 @@ def _cell(record: Mapping[str, Any], name: str) -> str | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, str | int | float):
-        raise ValueError(f"{name!r} must be text, got {json.dumps(value, default=str)}")
+        raise ManifestError(f"{name!r} must be text, got {json.dumps(value, default=str)}")
     text = str(value).strip()
     return text or None
 
@@ -206,7 +202,7 @@ def _site(row: int, record: Mapping[str, Any], base: Path) -> Site:
     cells = {name: _cell(record, name) for name in COLUMNS}
     for name in _REQUIRED:
         if cells[name] is None:
-            raise ValueError(f"no {name!r}")
+            raise ManifestError(f"no {name!r}")
     bodies = None
     if cells["bodies"] is not None:
         text = cells["bodies"]
@@ -215,13 +211,13 @@ def _site(row: int, record: Mapping[str, Any], base: Path) -> Site:
         except ValueError:
             bodies = 0
         if bodies < 1:
-            raise ValueError(f"'bodies' must be a whole number of at least 1, got {text!r}")
+            raise ManifestError(f"'bodies' must be a whole number of at least 1, got {text!r}")
     if cells["question"] is not None and bodies is None:
-        raise ValueError("'question' needs 'bodies'")
+        raise ManifestError("'question' needs 'bodies'")
     if cells["start"] is not None and bodies is not None:
-        raise ValueError("'start' is for one body; with 'bodies' give 'initial'")
+        raise ManifestError("'start' is for one body; with 'bodies' give 'initial'")
     if cells["start"] is not None and cells["initial"] is not None:
-        raise ValueError("give at most one of 'start' and 'initial'")
+        raise ManifestError("give at most one of 'start' and 'initial'")
     assert cells["site"] is not None and cells["environment"] is not None
     assert cells["log"] is not None
     return Site(row, cells["site"], base / cells["environment"], _logs(cells["log"], base),
@@ -240,5 +236,5 @@ def _logs(spec: str, base: Path) -> tuple[Path, ...]:
         else:
             out.append(Path(pattern))
     if not out:
-        raise ValueError("'log' names no file")
+        raise ManifestError("'log' names no file")
     return tuple(out)

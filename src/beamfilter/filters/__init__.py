@@ -22,21 +22,29 @@ Examples
 4
 """
 
-from beamfilter.filters.automaton import IMPOSSIBLE, InvalidFilterError, QuestionFilter
+from beamfilter.errors import (
+    BodiesSpecError,
+    FilterError,
+    InvalidFilterError,
+    PairingError,
+    QuestionError,
+    ReductionError,
+    TooLargeError,
+    VerilogExportError,
+)
+from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter
 from beamfilter.filters.bodies import (
     ANY,
     TOGETHER,
     BodiesFilter,
     BodiesRun,
-    BodiesSpecError,
     BodiesState,
     BodiesTracker,
 )
-from beamfilter.filters.export import VerilogExportError, to_verilog
+from beamfilter.filters.export import to_verilog
 from beamfilter.filters.paired import (
     BeamPair,
     PairedWord,
-    PairingError,
     beam_pairs,
     pair_word,
     paired_environment,
@@ -44,8 +52,6 @@ from beamfilter.filters.paired import (
 from beamfilter.filters.questions import (
     BUILTIN_QUESTIONS,
     Question,
-    QuestionError,
-    QuestionExplosionError,
     answer,
     parse_question,
     question_filter,
@@ -53,14 +59,12 @@ from beamfilter.filters.questions import (
 from beamfilter.filters.reduction import (
     HopcroftResult,
     Reduction,
-    ReductionError,
     hopcroft_minimize,
     reduce_filter,
     verify_reduction,
 )
 from beamfilter.filters.region_filter import (
     CodeRun,
-    FilterError,
     FilterRun,
     RegionFilter,
     RegionSet,
@@ -89,13 +93,13 @@ __all__ = [
     "PossibleSequences",
     "Question",
     "QuestionError",
-    "QuestionExplosionError",
     "QuestionFilter",
     "Reduction",
     "ReductionError",
     "RegionFilter",
     "RegionSet",
     "SequenceCounter",
+    "TooLargeError",
     "VerilogExportError",
     "answer",
     "beam_pairs",

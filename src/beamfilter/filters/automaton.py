@@ -26,12 +26,11 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Final, SupportsIndex, TypeVar
 
-from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
+from beamfilter.errors import InconsistentWordError, InvalidFilterError, ParseError
 from beamfilter.observation import Observation
 
 __all__ = [
     "IMPOSSIBLE",
-    "InvalidFilterError",
     "QuestionFilter",
     "Symbol",
     "format_output",
@@ -66,23 +65,6 @@ class _Impossible:
 
 IMPOSSIBLE: Final = _Impossible()
 """Output of the dead state that completes a partial machine (see ``hopcroft_minimize``)."""
-
-
-class InvalidFilterError(BeamfilterError, ValueError):
-    """A :class:`QuestionFilter` (or its JSON form) breaks the automaton model.
-
-    Parameters
-    ----------
-    where
-        The field or JSON key at fault (``"transitions"``, ``"initial"`` …).
-    problem
-        What is wrong, naming the offending values.
-    """
-
-    def __init__(self, where: str, problem: str) -> None:
-        self.where = where
-        self.problem = problem
-        super().__init__(f"{where}: {problem}")
 
 
 StatePair = tuple[int, int]

@@ -30,13 +30,12 @@ from typing import Any, Final, TypeAlias
 
 import numpy as np
 
-from beamfilter.errors import BeamfilterError, InconsistentWordError
+from beamfilter.errors import BeamfilterError, BodiesSpecError, InconsistentWordError, TooLargeError
 from beamfilter.graph.products import (
     DEFAULT_MAX_CONFIGURATIONS,
     BodyProduct,
     Codes,
     OccupancyProduct,
-    StateExplosionError,
     body_product,
 )
 from beamfilter.graph.region_graph import RegionGraph
@@ -48,7 +47,6 @@ __all__ = [
     "TOGETHER",
     "BodiesFilter",
     "BodiesRun",
-    "BodiesSpecError",
     "BodiesState",
     "BodiesTracker",
     "InitialSpec",
@@ -62,18 +60,6 @@ TOGETHER: Final = "together"
 _Region: TypeAlias = str | int
 
 _SHOW: Final = 6  # configurations shown by str() before "…"
-
-
-class BodiesSpecError(BeamfilterError, ValueError):
-    """An initial state that cannot be read: names the spec, the alternative and the problem."""
-
-    def __init__(self, spec: object, problem: str) -> None:
-        self.spec = spec
-        self.problem = problem
-        text = spec if isinstance(spec, str) else repr(spec)
-        if len(text) > 80:
-            text = text[:77] + "..."
-        super().__init__(f"initial state {text!r}: {problem}")
 
 
 class BodiesState:
@@ -252,11 +238,11 @@ class BodiesFilter:
         Track assignments (which body is where) instead of occupancy vectors.
     max_configurations
         Cap on the configurations one information state (or one step, before duplicates are
-        merged) may hold; beyond it :class:`~beamfilter.graph.products.StateExplosionError`.
+        merged) may hold; beyond it :class:`~beamfilter.errors.TooLargeError`.
 
     Raises
     ------
-    ProductTooLargeError
+    TooLargeError
         When the configurations do not fit a 64-bit code (see ``docs/bodies.md`` for limits).
 
     Examples
@@ -378,7 +364,7 @@ class BodiesFilter:
         if len(state) == 0:
             raise BodiesSpecError(spec, "the initial state is empty")
         if len(state) > product.max_configurations:
-            raise StateExplosionError("the initial state", len(state), product.max_configurations)
+            raise TooLargeError("the initial state", len(state), product.max_configurations)
         return state
 
     def _from_text(self, spec: str) -> BodiesState:
@@ -415,7 +401,7 @@ class BodiesFilter:
         for c in counts:
             n //= math.factorial(c)
         if n > self.product.max_configurations:
-            raise StateExplosionError(f"the assignments of occupancy {dict(item)}", n,
+            raise TooLargeError(f"the assignments of occupancy {dict(item)}", n,
                                       self.product.max_configurations)
         multiset = [r for r, c in enumerate(counts) for _ in range(c)]
         rows = np.array(list(_multiset_permutations(multiset)), dtype=np.int64)

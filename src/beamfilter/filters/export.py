@@ -24,11 +24,10 @@ import re
 from collections.abc import Hashable, Mapping
 from typing import Final
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import VerilogExportError
 from beamfilter.filters.automaton import QuestionFilter, Symbol, format_output
 
 __all__ = [
-    "VerilogExportError",
     "default_labels",
     "to_verilog",
     "verilog_output_table",
@@ -55,10 +54,6 @@ _KEYWORDS: Final = frozenset(
     }
 )
 _COMMENT_WIDTH: Final = 60
-
-
-class VerilogExportError(BeamfilterError, ValueError):
-    """The filter or the options cannot be turned into Verilog (bad name, missing byte, ...)."""
 
 
 def verilog_output_table(f: QuestionFilter) -> dict[Hashable, int]:

@@ -32,7 +32,7 @@ from typing import Any
 from shapely.geometry import Point
 
 from beamfilter.environment import Beam, Environment, validate
-from beamfilter.errors import ParseError
+from beamfilter.errors import PairingError
 from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
 
@@ -40,16 +40,10 @@ __all__ = [
     "BeamPair",
     "HalfCrossing",
     "PairedWord",
-    "PairingError",
     "beam_pairs",
     "pair_word",
     "paired_environment",
 ]
-
-
-class PairingError(ParseError):
-    """A raw word that paired beams cannot have produced (a half crossing, or a crossing of
-    another beam while the body is between the two members of a pair)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -228,7 +222,7 @@ def pair_word(env: Environment, word: str | Iterable[Observation], *,
     >>> pair_word(env, "x x")
     Traceback (most recent call last):
     ...
-    beamfilter.filters.paired.PairingError: position 2: 'x': half crossing of the pair x|y: \
+    beamfilter.errors.PairingError: position 2: 'x': half crossing of the pair x|y: \
 beam 'x' crossed at position 1 and again at 2 without crossing 'y' (use the bounce option to \
 drop it)
     """

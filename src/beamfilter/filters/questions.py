@@ -31,17 +31,15 @@ from typing import Final
 
 import numpy as np
 
-from beamfilter.errors import BeamfilterError
-from beamfilter.filters.automaton import InvalidFilterError, QuestionFilter
+from beamfilter.errors import InvalidFilterError, QuestionError, TooLargeError
+from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.bodies import ANY, BodiesFilter, BodiesState, InitialSpec
 
 __all__ = [
     "BUILTIN_QUESTIONS",
     "DEFAULT_MAX_STATES",
     "Question",
-    "QuestionError",
     "QuestionExploration",
-    "QuestionExplosionError",
     "answer",
     "explore_question",
     "parse_question",
@@ -55,25 +53,6 @@ DEFAULT_MAX_STATES: Final = 20_000
 BUILTIN_QUESTIONS: Final = ("together", "count:rK", "parity", "occupied")
 
 _LABEL_CHARS: Final = 48
-
-
-class QuestionError(BeamfilterError, ValueError):
-    """A question that cannot be read or asked (unknown name, unknown region)."""
-
-
-class QuestionExplosionError(BeamfilterError, ValueError):
-    """The question filter would have more reachable information states than allowed."""
-
-    def __init__(self, question: str, bodies_filter: BodiesFilter, max_states: int) -> None:
-        self.question = question
-        self.max_states = max_states
-        kind = "labelled" if bodies_filter.labelled else "unlabelled"
-        super().__init__(
-            f"question {question!r} for {bodies_filter.n_bodies} {kind} bodies in "
-            f"{bodies_filter.graph.n_regions} regions: more than {max_states} reachable "
-            "information states; start from a smaller initial state"
-            + (", use unlabelled bodies" if bodies_filter.labelled else "")
-            + " or raise the limit (--max-states)")
 
 
 @dataclass(frozen=True)
@@ -258,7 +237,14 @@ def explore_question(bodies_filter: BodiesFilter, initial: InitialSpec,
                                           max_states=max_states)
     except InvalidFilterError as exc:
         if exc.where == "explore" and max_states is not None:
-            raise QuestionExplosionError(q.name, bodies_filter, max_states) from None
+            kind = "labelled" if bodies_filter.labelled else "unlabelled"
+            raise TooLargeError(
+                f"question {q.name!r} for {bodies_filter.n_bodies} {kind} bodies in "
+                f"{bodies_filter.graph.n_regions} regions", None, max_states,
+                unit="reachable information states",
+                hint="start from a smaller initial state"
+                + (", use unlabelled bodies" if bodies_filter.labelled else "")
+                + " or raise the limit (--max-states)") from None
         raise
     return QuestionExploration(f, tuple(infos), q)
 
@@ -282,7 +268,7 @@ def question_filter(bodies_filter: BodiesFilter, initial: InitialSpec,
     question
         A built-in name, a :class:`Question`, or a callable on information states.
     max_states
-        Stop with :class:`QuestionExplosionError` beyond this many states (``None``: no cap).
+        Stop with :class:`TooLargeError` beyond this many states (``None``: no cap).
     labels
         Label each state with its information state (shortened).
 

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
-from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
+from beamfilter.errors import FilterError, InconsistentWordError, ParseError
 from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
 
@@ -44,7 +44,6 @@ Bounce = bool | frozenset[str]
 
 __all__ = [
     "CodeRun",
-    "FilterError",
     "FilterRun",
     "RegionFilter",
     "RegionSet",
@@ -55,10 +54,6 @@ __all__ = [
 _MEMO_LIMIT: Final = 1 << 16
 #: Observations per slice of the vectorised kernel (keeps its temporaries in cache).
 _CHUNK: Final = 1 << 18
-
-
-class FilterError(BeamfilterError, ValueError):
-    """A filter was asked something that makes no sense (an empty initial set, a bad code)."""
 
 
 # --------------------------------------------------------------------------------------------

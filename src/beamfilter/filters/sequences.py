@@ -37,9 +37,8 @@ from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
-from beamfilter.errors import InconsistentWordError
+from beamfilter.errors import FilterError, InconsistentWordError
 from beamfilter.filters.region_filter import (
-    FilterError,
     RegionFilter,
     RegionSet,
     _bits,

@@ -28,7 +28,7 @@ from beamfilter.environment import (
     noding_source,
     validate,
 )
-from beamfilter.errors import LocationError
+from beamfilter.errors import LocationError, UnknownNameError
 from beamfilter.geometry.noding import Noding
 from beamfilter.geometry.sample_points import clearances, roomier_samples
 
@@ -123,7 +123,7 @@ class Decomposition:
             idx = int(region_id[1:]) - 1
             if 0 <= idx < len(self.regions):
                 return idx
-        raise KeyError(f"unknown region {region_id!r} (regions are r1..r{len(self.regions)})")
+        raise UnknownNameError("region", region_id, f"r1..r{len(self.regions)}")
 
     def locate(self, x: float, y: float) -> Region:
         """The region containing ``(x, y)``, anywhere in the plane.

@@ -45,12 +45,11 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from beamfilter.environment import Point2
-from beamfilter.errors import BeamfilterError, LocationError
+from beamfilter.errors import LocationError, SamplePathError
 from beamfilter.geometry.decomposition import Decomposition, Interval
 from beamfilter.graph.region_graph import RegionGraph
 
 __all__ = [
-    "SamplePathError",
     "TriangulatedPolygon",
     "crossing_stub",
     "edge_paths",
@@ -67,11 +66,6 @@ MIN_CLEARANCE = 1e-3
 # Vertices per quarter circle of the corridors' rounded corners: a coarse corridor triangulates
 # into few triangles, and its chords still keep more than 90% of the clearance.
 _QUAD_SEGS = 4
-
-
-class SamplePathError(BeamfilterError, RuntimeError):
-    """No sample path could be built (two points joined only through a passage narrower than the
-    environment's tolerance, or a point too close to a beam or wall)."""
 
 
 # --------------------------------------------------------------------------------------------

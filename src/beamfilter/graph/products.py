@@ -20,7 +20,7 @@ sorted array of codes, moved by a whole array at a time.
   ``0 … C(m+n-1, n) - 1``, so the limit is the number of occupancies itself, not a padded radix.
 
 Both need the size of their space below ``2^63``; beyond that they raise
-:class:`ProductTooLargeError` when built.
+:class:`TooLargeError` when built.
 """
 
 from __future__ import annotations
@@ -33,17 +33,14 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import BodiesValueError, TooLargeError
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.observation import Observation
 
 __all__ = [
-    "BodiesValueError",
     "BodyProduct",
     "LabelledProduct",
     "OccupancyProduct",
-    "ProductTooLargeError",
-    "StateExplosionError",
     "body_product",
 ]
 
@@ -55,36 +52,6 @@ _BITMAP_MAX = 1 << 28  # spaces up to this size may be deduplicated with a bitma
 
 DEFAULT_MAX_CONFIGURATIONS = 20_000_000
 """Default cap on the configurations one step may produce (before duplicates are removed)."""
-
-
-class ProductTooLargeError(BeamfilterError, ValueError):
-    """The configuration space of ``n`` bodies in ``m`` regions does not fit a 64-bit code."""
-
-    def __init__(self, n_bodies: int, n_regions: int, labelled: bool, size: int) -> None:
-        self.n_bodies = n_bodies
-        self.n_regions = n_regions
-        self.labelled = labelled
-        self.size = size
-        kind = "assignments" if labelled else "occupancies"
-        super().__init__(
-            f"{n_bodies} {'labelled' if labelled else 'unlabelled'} bodies in {n_regions} regions "
-            f"have {size} {kind}, more than a 64-bit code holds (2^63)"
-            + ("; unlabelled bodies need far fewer" if labelled else "")
-        )
-
-
-class StateExplosionError(BeamfilterError, ValueError):
-    """A set of configurations grew beyond the configured cap."""
-
-    def __init__(self, what: str, count: int, cap: int) -> None:
-        self.what = what
-        self.count = count
-        self.cap = cap
-        super().__init__(f"{what}: {count} configurations, more than the cap of {cap}")
-
-
-class BodiesValueError(BeamfilterError, ValueError):
-    """A bad argument to a product: number of bodies, region index, observation."""
 
 
 def _check_bodies(n_bodies: int) -> int:
@@ -121,7 +88,12 @@ class BodyProduct:
         self.max_configurations = int(max_configurations)
         size = self._size()
         if size > _INT64_MAX:
-            raise ProductTooLargeError(self.n_bodies, self.n_regions, self.labelled, size)
+            raise TooLargeError(
+                f"{self.n_bodies} {'labelled' if self.labelled else 'unlabelled'} bodies in "
+                f"{self.n_regions} regions", size, int(_INT64_MAX),
+                unit="assignments" if self.labelled else "occupancies",
+                limit="a 64-bit code holds (2^63)",
+                hint="unlabelled bodies need far fewer" if self.labelled else None)
         self.size: int = size
 
     # -- subclass interface ---------------------------------------------------------------------
@@ -243,7 +215,7 @@ class BodyProduct:
         return out[keep]
 
     def all_codes(self) -> Codes:
-        """Every configuration (raises :class:`StateExplosionError` above the cap).
+        """Every configuration (raises :class:`TooLargeError` above the cap).
 
         Examples
         --------
@@ -255,7 +227,7 @@ class BodyProduct:
         (9, 6)
         """
         if self.size > self.max_configurations:
-            raise StateExplosionError(
+            raise TooLargeError(
                 f"every configuration of {self.n_bodies} bodies in {self.n_regions} regions",
                 self.size, self.max_configurations)
         return np.arange(self.size, dtype=np.int64)
@@ -297,7 +269,7 @@ class BodyProduct:
                 continue
             total += count
             if total > self.max_configurations:
-                raise StateExplosionError(
+                raise TooLargeError(
                     f"moving {len(codes)} configurations on {self.alphabet[obs]}",
                     total, self.max_configurations)
             origin = np.repeat(np.arange(len(codes), dtype=np.int64), deg)
@@ -517,7 +489,7 @@ def body_product(graph: RegionGraph, n_bodies: int, *, labelled: bool = False,
 
     Raises
     ------
-    ProductTooLargeError
+    TooLargeError
         When the configuration space does not fit 64-bit codes.
 
     Examples

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import DialectError
 from beamfilter.io.sources.devices import Device, DeviceMap
 from beamfilter.io.sources.mqtt import parse_mqtt_url
 from beamfilter.observation import Word
@@ -36,10 +36,6 @@ __all__ = ["DIALECTS", "DeviceMessage", "device_messages", "payload", "send_devi
 
 DIALECTS = ("zigbee2mqtt", "esphome")
 _FLICKER = 0.02
-
-
-class DialectError(BeamfilterError, ValueError):
-    """The emulator cannot speak a dialect to these devices."""
 
 
 @dataclass(frozen=True, slots=True)

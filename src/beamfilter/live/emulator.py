@@ -39,7 +39,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import EmulatorError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.io.sources.mqtt import parse_mqtt_url
 from beamfilter.io.sources.serial import CharMap, split_serial_url
@@ -47,11 +47,7 @@ from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation, Word
 from beamfilter.simulate import simulate
 
-__all__ = ["EmulationResult", "EmulatorError", "PtyPair", "emulate", "emulation_path"]
-
-
-class EmulatorError(BeamfilterError, ValueError):
-    """The emulator cannot send where it was asked to."""
+__all__ = ["EmulationResult", "PtyPair", "emulate", "emulation_path"]
 
 
 @dataclass(frozen=True)

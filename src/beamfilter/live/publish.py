@@ -45,15 +45,11 @@ from dataclasses import dataclass
 from typing import Any
 from urllib.parse import parse_qs, urlencode
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import PublishError
 from beamfilter.io.sources.mqtt import MqttSpec, parse_mqtt_url
 
-__all__ = ["PublishError", "PublishTarget", "Publisher", "clear_site", "discovery_configs",
+__all__ = ["PublishTarget", "Publisher", "clear_site", "discovery_configs",
            "parse_publish_url", "state_payload"]
-
-
-class PublishError(BeamfilterError, ValueError):
-    """A ``--publish`` URL that cannot be used, or a broker that does not take the messages."""
 
 
 @dataclass(frozen=True)

@@ -22,15 +22,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from beamfilter.errors import BeamfilterError
-from beamfilter.live.store import (
-    _EVENT_COLUMNS,
-    LoggedEvent,
-    StateFileError,
-    Store,
-    damaged,
-    fingerprint,
-)
+from beamfilter.errors import BeamfilterError, StateFileError
+from beamfilter.live.store import _EVENT_COLUMNS, LoggedEvent, Store, damaged, fingerprint
 
 __all__ = ["check", "salvage"]
 

@@ -18,21 +18,17 @@ import sqlite3
 from dataclasses import replace
 from pathlib import Path
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import StateFileError
 from beamfilter.io.sources.base import Rejected
 
-__all__ = ["RAW_LIMIT", "REASON_LIMIT", "StateFileError", "bounded", "bounded_rejected",
-           "damaged", "fingerprint", "lock"]
+__all__ = ["RAW_LIMIT", "REASON_LIMIT", "bounded", "bounded_rejected", "damaged",
+           "fingerprint", "lock"]
 
 #: What is kept of a rejected input's text and reason: a prefix (plus the length and a digest
 #: of the whole when it is cut), so that a flood of huge messages cannot grow the file, the
 #: dashboard or the watcher's memory.
 RAW_LIMIT = 200
 REASON_LIMIT = 300
-
-class StateFileError(BeamfilterError, ValueError):
-    """A state file that cannot be used: not a beamfilter state file, or made for another setup."""
-
 
 def lock(path: Path) -> int:
     """Hold an exclusive lock on the database file itself while it is open for writing: two

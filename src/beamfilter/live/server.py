@@ -47,12 +47,11 @@ from importlib import resources
 from typing import Any, Protocol
 from urllib.parse import parse_qs, urlsplit
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import BeamfilterError, DashboardError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 
-__all__ = ["Dashboard", "DashboardError", "SnapshotSource", "check_access", "is_loopback",
-           "parse_bind"]
+__all__ = ["Dashboard", "SnapshotSource", "check_access", "is_loopback", "parse_bind"]
 
 _CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
         "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
@@ -61,10 +60,6 @@ _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=
 _COOKIE = "beamfilter_token"
 #: Messages waiting for one stream client, at most; a client this far behind is dropped.
 CLIENT_QUEUE = 32
-
-
-class DashboardError(BeamfilterError, ValueError):
-    """The dashboard cannot be served as asked (an address without a token, a bad address)."""
 
 
 class SnapshotSource(Protocol):

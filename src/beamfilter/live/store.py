@@ -65,17 +65,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from beamfilter.errors import StateFileError
 from beamfilter.io.logs import SEQ_LIMIT, Event
 from beamfilter.io.sources.base import Received, Rejected
-from beamfilter.live.safety import (
-    RAW_LIMIT,
-    StateFileError,
-    bounded,
-    bounded_rejected,
-    damaged,
-    fingerprint,
-    lock,
-)
+from beamfilter.live.safety import RAW_LIMIT, bounded, bounded_rejected, damaged, fingerprint, lock
 from beamfilter.live.snapshot import Gap
 
 __all__ = ["RAW_LIMIT", "SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "bounded",

@@ -24,21 +24,17 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import TrackerError
 from beamfilter.filters.region_filter import RegionFilter, RegionSet
 from beamfilter.filters.sequences import SequenceCounter
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.live.counts import decimal_text
 from beamfilter.observation import Observation
 
-__all__ = ["POLICIES", "Step", "Tracker", "TrackerError"]
+__all__ = ["POLICIES", "Step", "Tracker"]
 
 POLICIES = ("reset", "skip")
 _KEEP_IMPOSSIBLE = 200
-
-
-class TrackerError(BeamfilterError, ValueError):
-    """A bad policy or a checkpoint that does not fit the environment."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -23,6 +23,7 @@ Examples
 ['o1 o2 o1^-1 o2^-1']
 """
 
+from beamfilter.errors import HomotopySetError, MethodError, NoLoopError, NotALoopError
 from beamfilter.topology.basis import (
     HomotopyBasis,
     RayCrossing,
@@ -34,8 +35,6 @@ from beamfilter.topology.basis import (
 )
 from beamfilter.topology.beam_basis import (
     Forest,
-    MethodNotApplicableError,
-    NotALoopError,
     WindingCounter,
     beam_loop_words,
     is_perfect,
@@ -44,11 +43,10 @@ from beamfilter.topology.beam_basis import (
     winding_counters,
 )
 from beamfilter.topology.freegroup import FreeWord, Letter, abelianize, substitute
-from beamfilter.topology.general import NoLoopError, closing_path, edge_words, general_classes
+from beamfilter.topology.general import closing_path, edge_words, general_classes
 from beamfilter.topology.homotopy import (
     METHODS,
     HomotopyResult,
-    MethodError,
     WindingResult,
     choose_method,
     class_loop,
@@ -57,7 +55,7 @@ from beamfilter.topology.homotopy import (
     invariants,
     winding_vectors,
 )
-from beamfilter.topology.homotopy_set import HomotopySet, HomotopySetError
+from beamfilter.topology.homotopy_set import HomotopySet
 from beamfilter.topology.magnus import magnus_coefficients, order2_invariants, winding_numbers
 
 __all__ = [
@@ -70,7 +68,6 @@ __all__ = [
     "HomotopySetError",
     "Letter",
     "MethodError",
-    "MethodNotApplicableError",
     "NoLoopError",
     "NotALoopError",
     "RayCrossing",

@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from beamfilter.environment import Environment, Point2, validate
-from beamfilter.errors import InvalidEnvironmentError
+from beamfilter.errors import InvalidEnvironmentError, PathError
 from beamfilter.topology.freegroup import FreeWord
 
 if TYPE_CHECKING:
@@ -348,7 +348,7 @@ def winding_by_angles(basis: HomotopyBasis, closed_polyline: Sequence[Point2]) -
 
     Raises
     ------
-    ValueError
+    PathError
         If the loop passes through an anchor.
 
     Examples
@@ -371,7 +371,7 @@ def winding_around(points: Mapping[str, Point2],
 
     Raises
     ------
-    ValueError
+    PathError
         If the loop passes through one of the points.
 
     Examples
@@ -389,15 +389,15 @@ def winding_around(points: Mapping[str, Point2],
         vx = pts[:, 0] - float(px)
         vy = pts[:, 1] - float(py)
         if bool(np.any((vx == 0) & (vy == 0))):
-            raise ValueError(f"the loop passes through the anchor of {g!r}")
+            raise PathError(f"the loop passes through the anchor of {g!r}")
         cross = vx[:-1] * vy[1:] - vy[:-1] * vx[1:]
         dot = vx[:-1] * vx[1:] + vy[:-1] * vy[1:]
         if bool(np.any((cross == 0) & (dot < 0))):
-            raise ValueError(f"the loop passes through the anchor of {g!r}")
+            raise PathError(f"the loop passes through the anchor of {g!r}")
         turns = float(np.arctan2(cross, dot).sum()) / (2 * math.pi)
         n = round(turns)
         if abs(turns - n) > 1e-6:  # pragma: no cover - only with a point almost on the loop
-            raise ValueError(f"the loop passes through the anchor of {g!r} "
+            raise PathError(f"the loop passes through the anchor of {g!r} "
                              f"(it sweeps {turns:.6f} turns around it)")
         result[g] = int(n)
     return result

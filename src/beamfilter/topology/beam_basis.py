@@ -64,7 +64,7 @@ import numpy as np
 from shapely.geometry import Point
 
 from beamfilter.environment import Environment, Point2
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import MethodError, NoLoopError, NotALoopError, UnknownNameError
 from beamfilter.filters.region_filter import encode_word
 from beamfilter.geometry.decomposition import Decomposition, Interval, decompose
 from beamfilter.geometry.sample_paths import sample_connector, walk_path
@@ -72,16 +72,10 @@ from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.observation import Observation
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_around
 from beamfilter.topology.freegroup import FreeWord
-from beamfilter.topology.general import (  # edge_words re-exported: one implementation
-    NoLoopError,
-    edge_words,
-    forward_regions,
-)
+from beamfilter.topology.general import edge_words, forward_regions
 
 __all__ = [
     "Forest",
-    "MethodNotApplicableError",
-    "NotALoopError",
     "WindingCounter",
     "beam_counts",
     "beam_loop_paths",
@@ -97,14 +91,6 @@ __all__ = [
     "winding_counters",
     "winding_table",
 ]
-
-
-class MethodNotApplicableError(BeamfilterError, ValueError):
-    """The beams are not of the kind a method needs (perfect, or sufficient DDD); says why."""
-
-
-class NotALoopError(BeamfilterError, ValueError):
-    """A sensor word whose walk does not return to the basepoint's region, asked as a loop."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -295,7 +281,7 @@ def sufficient_forest(graph: RegionGraph) -> Forest:
 
     Raises
     ------
-    MethodNotApplicableError
+    MethodError
         If the beams are not a sufficient DDD collection.
 
     Examples
@@ -310,7 +296,7 @@ def sufficient_forest(graph: RegionGraph) -> Forest:
     """
     problem = ddd_problem(graph)
     if problem is not None:
-        raise MethodNotApplicableError(f"not a sufficient DDD collection: {problem}")
+        raise MethodError("forest", f"not a sufficient DDD collection: {problem}")
     return _forest(graph)
 
 
@@ -519,14 +505,10 @@ def forest_class(graph: RegionGraph, word: Sequence[Observation], forest: Forest
     try:
         forward_regions(graph, codes, r0, rk)
     except NoLoopError as exc:  # G is deterministic here: the walk ends in one other region
-        there = ", ".join(exc.last_state)
         if end is None:
-            raise NotALoopError(
-                f"the word's walk from {graph.region_ids[r0]} ends in {there}: it is not a "
-                "loop; give the end point") from None
-        raise NotALoopError(
-            f"the word's walk ends in {there}, but the end point {x1} is in "
-            f"{graph.region_ids[rk]}") from None
+            raise NotALoopError(graph.region_ids[r0], exc.last_state) from None
+        raise NotALoopError(graph.region_ids[r0], exc.last_state, end_point=x1,
+                            end_region=graph.region_ids[rk]) from None
     head = crossing_word(basis, sample_connector(d, r0, x0)) * tables.to_region[r0].inverse()
     tail = (tables.to_region[rk] * crossing_word(basis, sample_connector(d, rk, x1, leaving=True))
             * crossing_word(basis, [x1, x0]))
@@ -546,7 +528,7 @@ def perfect_class(graph: RegionGraph, word: Sequence[Observation], basis: Homoto
 
     Raises
     ------
-    MethodNotApplicableError
+    MethodError
         If the collection is not perfect.
 
     Examples
@@ -564,7 +546,7 @@ def perfect_class(graph: RegionGraph, word: Sequence[Observation], basis: Homoto
     """
     problem = perfect_problem(graph)
     if problem is not None:
-        raise MethodNotApplicableError(f"not a perfect collection: {problem}")
+        raise MethodError("perfect", f"not a perfect collection: {problem}")
     return forest_class(graph, word, _forest(graph), basis, basepoint, end)
 
 
@@ -639,7 +621,7 @@ def winding_counters(graph: RegionGraph, word: Sequence[Observation],
 
     Raises
     ------
-    MethodNotApplicableError
+    MethodError
         If the collection is not sufficient DDD.
 
     Examples
@@ -691,8 +673,8 @@ class WindingCounter:
         """Count one observation (constant time)."""
         c = self._code.get(observation)
         if c is None:
-            raise MethodNotApplicableError(
-                f"{observation} is not an observation of this environment")
+            raise UnknownNameError("observation", str(observation),
+                                   [str(o) for o in self.graph.alphabet])
         self._counts[c] += 1
 
     def update_many(self, word: Sequence[Observation]) -> None:

@@ -36,7 +36,7 @@ from itertools import chain
 from operator import attrgetter, index, neg
 from typing import Any, Final, final
 
-from beamfilter.errors import ParseError
+from beamfilter.errors import FreeGroupError, ParseError
 
 __all__ = ["FreeWord", "Letter", "abelianize", "substitute"]
 
@@ -72,7 +72,7 @@ def _register(name: str) -> int:
 
     Raises
     ------
-    ValueError
+    FreeGroupError
         If ``name`` is not a valid generator name.
     """
     code = _CODE.get(name)
@@ -80,7 +80,7 @@ def _register(name: str) -> int:
         return code
     problem = _check_name(name)
     if problem is not None:
-        raise ValueError(f"{name!r}: {problem}")
+        raise FreeGroupError(problem, where=f"generator {name!r}")
     with _LOCK:
         code = _CODE.get(name)
         if code is None:
@@ -129,7 +129,7 @@ def _power_codes(codes: tuple[int, ...], n: int) -> tuple[int, ...]:
 @lru_cache(maxsize=64)
 def _rank_table(order: tuple[str, ...]) -> dict[int, int]:
     if len(set(order)) != len(order):
-        raise ValueError(f"the generator order {list(order)!r} repeats a generator")
+        raise FreeGroupError(f"the generator order {list(order)!r} repeats a generator")
     table: dict[int, int] = {}
     for position, name in enumerate(order):
         code = _register(name)
@@ -202,8 +202,8 @@ class FreeWord:
 
     Raises
     ------
-    ValueError
-        If a letter is not a pair of a valid generator name and ``±1``.
+    ParseError
+        If a letter is not a pair of a valid generator name and ``±1`` (naming its position).
 
     See Also
     --------
@@ -261,7 +261,7 @@ class FreeWord:
 
         Raises
         ------
-        ValueError
+        FreeGroupError
             If ``name`` is not a valid generator name.
 
         Examples
@@ -287,8 +287,8 @@ class FreeWord:
 
         Raises
         ------
-        ValueError
-            If a letter is not such a pair; the message gives its position.
+        ParseError
+            If a letter is not such a pair; ``index`` is its position.
 
         Examples
         --------
@@ -297,7 +297,7 @@ class FreeWord:
         >>> FreeWord.from_letters([("o1", 2)])
         Traceback (most recent call last):
         ...
-        ValueError: letter 0: ('o1', 2): the exponent of a letter must be 1 or -1
+        beamfilter.errors.ParseError: position 1: "('o1', 2)": the exponent of a letter must be ...
         """
         return cls._make(_codes_of_letters(letters))
 
@@ -459,7 +459,7 @@ class FreeWord:
 
         Raises
         ------
-        ValueError
+        FreeGroupError
             If a generator of the word is missing from ``order`` or ``order`` repeats one.
 
         Examples
@@ -473,7 +473,7 @@ class FreeWord:
             ranks = tuple(map(table.__getitem__, self._codes))
         except KeyError:
             missing = sorted(self.generators.difference(order))
-            raise ValueError(
+            raise FreeGroupError(
                 f"generators {missing!r} of {str(self)!r} are not in the order {list(order)!r}"
             ) from None
         return len(ranks), ranks
@@ -595,7 +595,7 @@ def _codes_of_letters(letters: Iterable[Letter]) -> tuple[int, ...]:
             if exponent == -1:
                 c = -c
             elif exponent != 1:
-                raise ValueError("the exponent of a letter must be 1 or -1")
+                raise FreeGroupError("the exponent of a letter must be 1 or -1")
             if top + c:
                 push(top)
                 top = c
@@ -605,7 +605,7 @@ def _codes_of_letters(letters: Iterable[Letter]) -> tuple[int, ...]:
         for position, letter in enumerate(sequence):
             problem = _letter_problem(letter)
             if problem is not None:
-                raise ValueError(f"letter {position}: {letter!r}: {problem}") from None
+                raise ParseError(position, repr(letter), problem) from None
         raise
     push(top)
     return tuple(below[1:])
@@ -638,7 +638,7 @@ def abelianize(word: FreeWord, generators: Sequence[str] | None = None) -> dict[
 
     Raises
     ------
-    ValueError
+    FreeGroupError
         If ``generators`` repeats a name.
 
     Examples
@@ -656,7 +656,7 @@ def abelianize(word: FreeWord, generators: Sequence[str] | None = None) -> dict[
         return {_NAME[c]: counts[c] - counts[-c] for c in first}
     names = list(generators)
     if len(set(names)) != len(names):
-        raise ValueError(f"generators {names!r} repeat a name")
+        raise FreeGroupError(f"generators {names!r} repeat a name")
     result: dict[str, int] = {}
     for name in names:
         c = _CODE.get(name)

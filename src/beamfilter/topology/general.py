@@ -59,7 +59,7 @@ import numpy as np
 from shapely.geometry import LineString
 
 from beamfilter.environment import Point2
-from beamfilter.errors import InconsistentWordError
+from beamfilter.errors import InconsistentWordError, NoLoopError
 from beamfilter.filters.region_filter import encode_word
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord
@@ -69,7 +69,6 @@ if TYPE_CHECKING:
     from beamfilter.graph.region_graph import RegionGraph
 
 __all__ = [
-    "NoLoopError",
     "closing_path",
     "determined_walks",
     "edge_words",
@@ -84,23 +83,6 @@ __all__ = [
 
 _EDGE_WORDS: weakref.WeakKeyDictionary[Any, tuple[HomotopyBasis, tuple[FreeWord, ...]]] = (
     weakref.WeakKeyDictionary())
-
-
-class NoLoopError(InconsistentWordError):
-    """The word can be produced from the start region, but never ending in the end region.
-
-    ``index`` is the length of the word, ``last_state`` the regions the body may end in.
-    """
-
-    def __init__(self, length: int, end_region: str, possible: Sequence[str]) -> None:
-        self.index = length
-        self.observation = None
-        self.last_state = tuple(possible)
-        self.end_region = end_region
-        where = ", ".join(possible) or "none"
-        Exception.__init__(self, (
-            f"no path producing this word ends in region {end_region} (the end point's region): "
-            f"after all {length} observations the body can only be in {where}"))
 
 
 def edge_words(graph: RegionGraph, basis: HomotopyBasis | None = None) -> tuple[FreeWord, ...]:

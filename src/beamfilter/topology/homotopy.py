@@ -57,7 +57,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 from beamfilter.environment import Point2
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import HomotopySetError, MethodError
 from beamfilter.filters.region_filter import encode_word
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
@@ -69,7 +69,7 @@ from beamfilter.topology.general import (
     region_walks,
     split_generators,
 )
-from beamfilter.topology.homotopy_set import HomotopySet, HomotopySetError, PathContext, WalkLayers
+from beamfilter.topology.homotopy_set import HomotopySet, PathContext, WalkLayers
 from beamfilter.topology.winding import (
     invariant_set,
     vectors_as_dicts,
@@ -83,7 +83,6 @@ if TYPE_CHECKING:
 __all__ = [
     "METHODS",
     "HomotopyResult",
-    "MethodError",
     "WindingResult",
     "choose_method",
     "class_loop",
@@ -96,10 +95,6 @@ __all__ = [
 Method = Literal["auto", "perfect", "forest", "general"]
 #: The methods, in the order ``"auto"`` tries them.
 METHODS: tuple[str, ...] = ("perfect", "forest", "general")
-
-
-class MethodError(BeamfilterError, ValueError):
-    """A method was asked for on an environment it does not apply to."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -120,7 +115,7 @@ def _why_not(graph: RegionGraph, method: str) -> str | None:
     if method == "general":
         return None
     if method not in METHODS:
-        raise MethodError(f"unknown method {method!r}; choose auto, perfect, forest or general")
+        raise MethodError(method, known=("auto", *METHODS))
     bb = _beam_basis()
     if bb is None:  # pragma: no cover
         return "the beam-basis methods are not available"
@@ -152,7 +147,7 @@ def choose_method(graph: RegionGraph, method: str = "auto") -> str:
         return "general"  # pragma: no cover - general always applies
     why = _why_not(graph, method)
     if why is not None:
-        raise MethodError(f"method {method!r} does not apply: {why}")
+        raise MethodError(method, why)
     return method
 
 
@@ -242,7 +237,7 @@ class HomotopyResult:
 
         Raises
         ------
-        beamfilter.topology.homotopy_set.HomotopySetError
+        beamfilter.errors.HomotopySetError
             If the class uses a generator that is not in the basis (a typo, not a class).
         """
         w = _as_word(klass)
@@ -269,7 +264,7 @@ class HomotopyResult:
 
         Raises
         ------
-        beamfilter.topology.homotopy_set.HomotopySetError
+        beamfilter.errors.HomotopySetError
             If ``klass`` is not in :attr:`classes`.
         """
         if self.walks is not None:
@@ -610,8 +605,9 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     """
     from shapely.geometry import LineString, Point
 
+    from beamfilter.errors import PathError
     from beamfilter.geometry.sample_paths import TOP_CLEARANCE
-    from beamfilter.simulate import CLEARANCE, PathError, polyline_crossings
+    from beamfilter.simulate import CLEARANCE, polyline_crossings
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     w = _as_word(klass)
@@ -752,7 +748,8 @@ class _CutSpace:
         import shapely
         from shapely.geometry import LineString, Point
 
-        from beamfilter.simulate import PathError, polyline_crossings
+        from beamfilter.errors import PathError
+        from beamfilter.simulate import polyline_crossings
 
         east, west = (ax + 3 * self.width, y), (ax - 3 * self.width, y)
         pe = self.tree.query(Point(east), predicate="within")

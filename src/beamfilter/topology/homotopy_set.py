@@ -69,17 +69,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from beamfilter.environment import Point2
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import HomotopySetError
 from beamfilter.topology.freegroup import FreeWord
 
-__all__ = ["HomotopySet", "HomotopySetError", "WalkLayers"]
+__all__ = ["HomotopySet", "WalkLayers"]
 
 Step = tuple[int, int, int]
 """One edge of ``H`` between consecutive layers: ``(source region, target region, edge of G)``."""
-
-
-class HomotopySetError(BeamfilterError, ValueError):
-    """A homotopy set was asked something it cannot answer (e.g. a class it does not contain)."""
 
 
 # --------------------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from beamfilter.errors import FreeGroupError, WindingError
 from beamfilter.topology.freegroup import FreeWord, abelianize
 
 __all__ = ["magnus_coefficients", "order2_invariants", "winding_numbers"]
@@ -143,7 +144,7 @@ def _positions(generators: Sequence[str]) -> dict[str, int]:
             raise TypeError(f"a generator name must be a string, not {name!r}")
     position = {name: i for i, name in enumerate(names)}
     if len(position) != len(names):
-        raise ValueError(f"generators {names!r} repeat a name")
+        raise FreeGroupError(f"generators {names!r} repeat a name")
     return position
 
 
@@ -177,8 +178,10 @@ def magnus_coefficients(
 
     Raises
     ------
-    ValueError
-        If ``degree`` is negative or ``generators`` repeats a name.
+    WindingError
+        If ``degree`` is negative.
+    FreeGroupError
+        If ``generators`` repeats a name.
     TypeError
         If ``word`` is not a :class:`~beamfilter.topology.freegroup.FreeWord`.
 
@@ -199,7 +202,7 @@ def magnus_coefficients(
         raise TypeError(f"magnus_coefficients expects a FreeWord, not {type(word).__name__}")
     d = index(degree)
     if d < 0:
-        raise ValueError(f"degree must be >= 0, not {d}")
+        raise WindingError(f"degree must be >= 0, not {d}")
     position = _positions(generators)
     # Only generators that occur can appear in a nonzero monomial: work over those alone, in the
     # given order so that table order is the documented output order.
@@ -243,7 +246,7 @@ def winding_numbers(word: FreeWord, generators: Sequence[str]) -> dict[str, int]
 
     Raises
     ------
-    ValueError
+    FreeGroupError
         If ``generators`` repeats a name.
 
     See Also
@@ -283,7 +286,7 @@ def order2_invariants(word: FreeWord, generators: Sequence[str]) -> dict[tuple[s
 
     Raises
     ------
-    ValueError
+    FreeGroupError
         If ``generators`` repeats a name.
 
     Examples

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import WindingError
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from beamfilter.topology.homotopy_set import WalkLayers
 from beamfilter.topology.magnus import magnus_coefficients
@@ -63,10 +63,6 @@ _INT64_SAFE = 1 << 62
 #: The most monomials a :class:`MagnusSpace` may have: the exact set propagates dense
 #: ``n x n`` matrices (one per edge), so ``n`` much larger would not fit in memory.
 MAX_MONOMIALS = 1024
-
-
-class WindingError(BeamfilterError, ValueError):
-    """A winding computation was asked for something it cannot do (e.g. a negative order)."""
 
 
 # --------------------------------------------------------------------------------------------

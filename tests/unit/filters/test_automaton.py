@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
-from beamfilter.filters.automaton import IMPOSSIBLE, InvalidFilterError, QuestionFilter
+from beamfilter.errors import BeamfilterError, InconsistentWordError, InvalidFilterError, ParseError
+from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter
 from beamfilter.observation import Observation
 
 T = frozenset({True})

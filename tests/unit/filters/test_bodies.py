@@ -8,11 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from beamfilter.errors import InconsistentWordError, ParseError
-from beamfilter.filters.bodies import BodiesFilter, BodiesSpecError, BodiesState
+from beamfilter.errors import BodiesSpecError, InconsistentWordError, ParseError, TooLargeError
+from beamfilter.filters.bodies import BodiesFilter, BodiesState
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.products import StateExplosionError
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.observation import Observation
@@ -92,10 +91,10 @@ def test_spec_errors(fig11: RegionGraph, spec: object, match: str) -> None:
 def test_initial_too_large() -> None:
     g = region_graph(decompose(load_environment(EXAMPLES / "fig3b.geojson")))
     bf = BodiesFilter(g, 6, labelled=True, max_configurations=1000)
-    with pytest.raises(StateExplosionError, match="cap of 1000"):
+    with pytest.raises(TooLargeError, match="cap of 1000"):
         bf.initial("any")
     small = BodiesFilter(g, 6, labelled=True, max_configurations=math.comb(6, 3) - 1)
-    with pytest.raises(StateExplosionError, match="occupancy"):
+    with pytest.raises(TooLargeError, match="occupancy"):
         small.initial({"r1": 3, "r2": 3})  # 20 assignments
 
 

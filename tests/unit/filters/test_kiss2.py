@@ -16,15 +16,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beamfilter.errors import Kiss2Error
+from beamfilter.errors import Kiss2Error, ReductionError
 from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.mealy import MealyMachine, Row, mealy_from_filter
-from beamfilter.filters.reduction import (
-    ReductionError,
-    reduce_filter,
-    reduce_mealy,
-    verify_mealy,
-)
+from beamfilter.filters.reduction import reduce_filter, reduce_mealy, verify_mealy
 from beamfilter.io.kiss2 import dump_kiss2, load_kiss2, parse_kiss2
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "examples"

@@ -10,11 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beamfilter.errors import QuestionError, TooLargeError
 from beamfilter.filters.bodies import BodiesFilter, BodiesState
 from beamfilter.filters.questions import (
     Question,
-    QuestionError,
-    QuestionExplosionError,
     answer,
     explore_question,
     parse_question,
@@ -117,11 +116,11 @@ def test_labelled_and_unlabelled_agree_on_symmetric_questions(fig1: RegionGraph)
 
 def test_explosion_guard(fig1: RegionGraph) -> None:
     bf = BodiesFilter(fig1, 2, labelled=True)
-    with pytest.raises(QuestionExplosionError, match="more than 5 reachable") as info:
+    with pytest.raises(TooLargeError, match="more than 5 reachable") as info:
         question_filter(bf, "r1,r1", "occupied", max_states=5)
     assert "2 labelled bodies in 5 regions" in str(info.value)
     assert "use unlabelled bodies" in str(info.value)
-    assert info.value.max_states == 5
+    assert info.value.cap == 5 and info.value.count is None
     assert question_filter(bf, "r1,r1", "together", max_states=None).n_states > 5
 
 

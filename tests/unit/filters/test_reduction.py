@@ -18,10 +18,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beamfilter.errors import ReductionError
 from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter
 from beamfilter.filters.reduction import (
     Reduction,
-    ReductionError,
     hopcroft_minimize,
     incompatibility_matrix,
     reduce_filter,

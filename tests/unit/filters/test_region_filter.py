@@ -238,7 +238,8 @@ def test_paired_environment_replaces_the_pair_by_one_directed_beam() -> None:
 
 
 def test_pair_word_conversions_and_errors() -> None:
-    from beamfilter.filters.paired import PairingError, pair_word
+    from beamfilter.errors import PairingError
+    from beamfilter.filters.paired import pair_word
 
     env = paired_env()
     pw = pair_word(env, "z x y w w' y x z")

@@ -17,13 +17,9 @@ from pathlib import Path
 
 import pytest
 
+from beamfilter.errors import VerilogExportError
 from beamfilter.filters.automaton import QuestionFilter
-from beamfilter.filters.export import (
-    VerilogExportError,
-    default_labels,
-    to_verilog,
-    verilog_output_table,
-)
+from beamfilter.filters.export import default_labels, to_verilog, verilog_output_table
 from beamfilter.filters.reduction import reduce_filter
 
 T = frozenset({True})

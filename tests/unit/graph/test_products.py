@@ -11,15 +11,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beamfilter.errors import BodiesValueError, TooLargeError
 from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.products import (
-    BodiesValueError,
-    LabelledProduct,
-    OccupancyProduct,
-    ProductTooLargeError,
-    StateExplosionError,
-    body_product,
-)
+from beamfilter.graph.products import LabelledProduct, OccupancyProduct, body_product
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate_bodies import ring_environment
@@ -140,17 +134,17 @@ def test_self_loops_keep_the_configuration() -> None:
 
 def test_too_large_and_caps() -> None:
     g = region_graph(decompose(ring_environment(3)))
-    with pytest.raises(ProductTooLargeError, match="40 labelled bodies in 3 regions"):
+    with pytest.raises(TooLargeError, match="40 labelled bodies in 3 regions"):
         LabelledProduct(g, 40)
     assert OccupancyProduct(g, 40).size == math.comb(42, 40)
     big = region_graph(decompose(ring_environment(40)))
-    with pytest.raises(ProductTooLargeError, match="unlabelled"):
+    with pytest.raises(TooLargeError, match="unlabelled"):
         OccupancyProduct(big, 40)
     p = LabelledProduct(g, 4, max_configurations=10)
-    with pytest.raises(StateExplosionError, match="cap of 10"):
+    with pytest.raises(TooLargeError, match="cap of 10"):
         p.all_codes()
     codes = p.normalize(range(9))
-    with pytest.raises(StateExplosionError):
+    with pytest.raises(TooLargeError):
         p.step(codes, "a")
 
 

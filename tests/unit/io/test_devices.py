@@ -9,8 +9,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from beamfilter.errors import DeviceMapError, ReadingError
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.sources.devices import Device, DeviceMapError, ReadingError, load_device_map
+from beamfilter.io.sources.devices import Device, load_device_map
 from beamfilter.io.sources.edges import Crossing, EdgeDetector, Pairer, Unpaired
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "examples"

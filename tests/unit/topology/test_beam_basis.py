@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 
 from beamfilter.environment import Beam, Environment, Obstacle
-from beamfilter.errors import InconsistentWordError
+from beamfilter.errors import InconsistentWordError, MethodError, NotALoopError, UnknownNameError
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
@@ -24,8 +24,6 @@ from beamfilter.topology.basis import (
     winding_by_angles,
 )
 from beamfilter.topology.beam_basis import (
-    MethodNotApplicableError,
-    NotALoopError,
     WindingCounter,
     beam_counts,
     beam_loop_paths,
@@ -123,12 +121,12 @@ def test_ddd_needs_distinguishable_disjoint_beams(beams: tuple, why: str) -> Non
 
 def test_methods_refuse_collections_they_do_not_cover() -> None:
     g, basis = _setup(_load("sufficient_tree"))
-    with pytest.raises(MethodNotApplicableError, match="not a perfect collection"):
+    with pytest.raises(MethodError, match="not a perfect collection"):
         perfect_class(g, (), basis)
     g7 = region_graph(decompose(_load("fig7")))
-    with pytest.raises(MethodNotApplicableError, match="undirected"):
+    with pytest.raises(MethodError, match="undirected"):
         sufficient_forest(g7)
-    with pytest.raises(MethodNotApplicableError, match="undirected"):
+    with pytest.raises(MethodError, match="undirected"):
         winding_counters(g7, ())
 
 
@@ -319,8 +317,9 @@ def test_incremental_counter_matches_the_batch_one() -> None:
     for obs in sim.word:
         counter.update(obs)
     assert counter.winding() == winding_counters(g, sim.word) == winding_by_angles(basis, sim.path)
-    with pytest.raises(MethodNotApplicableError):
+    with pytest.raises(UnknownNameError, match="unknown observation 'zz'") as info:
         counter.update(Observation("zz"))
+    assert info.value.name == "zz" and "a" in info.value.known
 
 
 def test_winding_counters_need_no_valid_basis() -> None:

@@ -257,25 +257,26 @@ def test_from_json_errors():
 
 
 @pytest.mark.parametrize(
-    ("letters", "message"),
+    ("letters", "index"),
     [
-        ([("o1", 1), ("o1", 2)], "letter 1"),
-        ([("o1", 1), ("o1", 0)], "letter 1"),
-        ([("o1", 1), ("o1", "1")], "letter 1"),
-        ([("o1", 1), ("o 1", 1)], "letter 1"),
-        ([("o1", 1), ("1", 1)], "letter 1"),
-        ([("o1", 1), ("", 1)], "letter 1"),
-        ([("o1", 1), ("a^b", 1)], "letter 1"),
-        ([("o1", 1), ("o1", 1, 1)], "letter 1"),
-        ([("o1", 1), "o1"], "letter 1"),
-        ([("o1", 1), 5], "letter 1"),
-        ([(["o1"], 1)], "letter 0"),
-        ([(3, 1)], "letter 0"),
+        ([("o1", 1), ("o1", 2)], 1),
+        ([("o1", 1), ("o1", 0)], 1),
+        ([("o1", 1), ("o1", "1")], 1),
+        ([("o1", 1), ("o 1", 1)], 1),
+        ([("o1", 1), ("1", 1)], 1),
+        ([("o1", 1), ("", 1)], 1),
+        ([("o1", 1), ("a^b", 1)], 1),
+        ([("o1", 1), ("o1", 1, 1)], 1),
+        ([("o1", 1), "o1"], 1),
+        ([("o1", 1), 5], 1),
+        ([(["o1"], 1)], 0),
+        ([(3, 1)], 0),
     ],
 )
-def test_from_letters_errors(letters, message):
-    with pytest.raises(ValueError, match=message):
+def test_from_letters_errors(letters, index):
+    with pytest.raises(ParseError, match=f"position {index + 1}: ") as info:
         FreeWord.from_letters(letters)
+    assert info.value.index == index
 
 
 def test_from_letters_rejects_text_and_non_iterables():

@@ -8,7 +8,13 @@ from pathlib import Path
 import pytest
 from shapely.geometry import LineString
 
-from beamfilter.errors import InconsistentWordError, LocationError
+from beamfilter.errors import (
+    HomotopySetError,
+    InconsistentWordError,
+    LocationError,
+    MethodError,
+    NoLoopError,
+)
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
@@ -16,7 +22,6 @@ from beamfilter.simulate import polyline_crossings, simulate
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from beamfilter.topology.general import (
-    NoLoopError,
     closing_path,
     edge_words,
     general_classes,
@@ -24,7 +29,6 @@ from beamfilter.topology.general import (
     general_walks,
 )
 from beamfilter.topology.homotopy import (
-    MethodError,
     choose_method,
     class_loop,
     homotopy_classes,
@@ -32,7 +36,6 @@ from beamfilter.topology.homotopy import (
     invariants,
     winding_vectors,
 )
-from beamfilter.topology.homotopy_set import HomotopySetError
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 

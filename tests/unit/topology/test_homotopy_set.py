@@ -9,8 +9,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from beamfilter.errors import HomotopySetError
 from beamfilter.topology.freegroup import FreeWord, abelianize
-from beamfilter.topology.homotopy_set import HomotopySet, HomotopySetError, WalkLayers
+from beamfilter.topology.homotopy_set import HomotopySet, WalkLayers
 
 GENS = ("a", "b", "c")
 

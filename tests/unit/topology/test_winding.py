@@ -7,13 +7,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 from test_homotopy_set import GENS, brute, layered
 
+from beamfilter.errors import WindingError
 from beamfilter.topology import winding as winding_module
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from beamfilter.topology.homotopy_set import WalkLayers
 from beamfilter.topology.magnus import magnus_coefficients, order2_invariants
 from beamfilter.topology.winding import (
     MagnusSpace,
-    WindingError,
     invariant_set,
     magnus_series_set,
     winding_vector_set,

@@ -26,6 +26,7 @@ anything on the others; the smallest one is the minimum of an incompletely speci
 See docs/bodies.md, "Reduction".
 """
 
+from beamfilter.errors import ReductionError
 from beamfilter.filters.automaton import IMPOSSIBLE
 from beamfilter.filters.reduction.compatibility import incompatibility_matrix
 from beamfilter.filters.reduction.hopcroft import HopcroftResult, hopcroft_minimize
@@ -37,7 +38,7 @@ from beamfilter.filters.reduction.questions import (
     reduce_filter,
 )
 from beamfilter.filters.reduction.sat import MAX_CLAUSES
-from beamfilter.filters.reduction.verify import ReductionError, verify_reduction
+from beamfilter.filters.reduction.verify import verify_reduction
 
 __all__ = [
     "AUTO_EXACT_MAX_STATES",

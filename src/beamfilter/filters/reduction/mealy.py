@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from beamfilter.errors import Kiss2Error
+from beamfilter.errors import Kiss2Error, ReductionError
 from beamfilter.filters.automaton import traced_word
 from beamfilter.filters.mealy import MealyMachine, Row, cube_intersection, cube_minus
 from beamfilter.filters.reduction.compatibility import Spec, propagate
@@ -28,7 +28,6 @@ from beamfilter.filters.reduction.cover import Cover, shrink
 from beamfilter.filters.reduction.greedy import first_bounds, heuristic
 from beamfilter.filters.reduction.questions import AUTO_EXACT_MAX_STATES, DEFAULT_TIME_LIMIT
 from beamfilter.filters.reduction.sat import exact_search
-from beamfilter.filters.reduction.verify import ReductionError
 
 __all__ = ["MealyReduction", "input_atoms", "reduce_mealy", "verify_mealy"]
 

@@ -10,29 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import ReductionError
 from beamfilter.filters.automaton import QuestionFilter, StatePair, Symbol, traced_word
 
-__all__ = ["ReductionError", "verify_reduction"]
-
-
-class ReductionError(BeamfilterError, ValueError):
-    """A claimed reduction does not reproduce the original filter.
-
-    Attributes
-    ----------
-    problem
-        What is wrong.
-    word
-        A shortest observation sequence, accepted by the original, on which the reduction goes
-        wrong (``None`` for purely structural problems such as a malformed mapping).
-    """
-
-    def __init__(self, problem: str, word: tuple[Symbol, ...] | None = None) -> None:
-        self.problem = problem
-        self.word = word
-        where = f" (word: {' '.join(word) or 'empty'})" if word is not None else ""
-        super().__init__(f"{problem}{where}")
+__all__ = ["verify_reduction"]
 
 
 def _normalise_mapping(
@@ -149,7 +130,6 @@ def _check_simulation(
                         f"reduced state {c2} does not stand for original state {s2} (which maps "
                         f"to {sorted(rel[s2])})"
                     )
-
 
 
 def _check_behaviour(

@@ -25,14 +25,8 @@ from __future__ import annotations
 from typing import Any
 from urllib.parse import parse_qs
 
-from beamfilter.io.sources.base import (
-    Debouncer,
-    Item,
-    Received,
-    Rejected,
-    Source,
-    SourceError,
-)
+from beamfilter.errors import SourceError
+from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Source
 from beamfilter.io.words import Alphabet
 
 __all__ = [

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 from types import TracebackType
 from typing import Any
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import SourceError
 from beamfilter.io.logs import Event
 
 __all__ = [
@@ -28,12 +28,7 @@ __all__ = [
     "Received",
     "Rejected",
     "Source",
-    "SourceError",
 ]
-
-
-class SourceError(BeamfilterError, ValueError):
-    """A source specification that cannot be opened (bad syntax, missing file, bad option)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -31,9 +31,10 @@ import threading
 import time
 from typing import Any
 
+from beamfilter.errors import ReadingError
 from beamfilter.io.logs import Event
 from beamfilter.io.sources.base import Item, Received, Rejected, now
-from beamfilter.io.sources.devices import Device, DeviceMap, ReadingError
+from beamfilter.io.sources.devices import Device, DeviceMap
 from beamfilter.io.sources.edges import Crossing, EdgeDetector, Pairer, Unpaired
 from beamfilter.io.sources.mqtt import MqttSource, MqttSpec
 

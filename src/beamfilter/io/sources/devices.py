@@ -53,15 +53,13 @@ from pathlib import Path
 from typing import Any
 
 from beamfilter.environment import Environment
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import DeviceMapError, ReadingError
 
 __all__ = [
     "DIALECTS",
     "Device",
     "DeviceMap",
-    "DeviceMapError",
     "Reading",
-    "ReadingError",
     "load_device_map",
     "payload_time",
 ]
@@ -75,19 +73,6 @@ DEFAULT_HOLD = 0.25
 #: Default largest gap between the two edges of a pair that make one directed crossing.
 DEFAULT_PAIR_GAP = 2.0
 _SHOWN = 60
-
-
-class DeviceMapError(BeamfilterError, ValueError):
-    """A device mapping that cannot be used; the message names the device (or file) and key."""
-
-    def __init__(self, where: str, problem: str) -> None:
-        super().__init__(f"{where}: {problem}")
-        self.where = where
-        self.problem = problem
-
-
-class ReadingError(BeamfilterError, ValueError):
-    """A message on a device's topic that does not say whether the beam is broken."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -34,6 +34,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from beamfilter.errors import SourceError
+
 __all__ = ["Crossing", "DeviceState", "EdgeDetector", "Pairer", "Unpaired"]
 
 VERDICTS = ("baseline", "crossing", "clear", "unchanged", "flap")
@@ -66,7 +68,7 @@ class EdgeDetector:
 
     def __init__(self, hold: float) -> None:
         if hold < 0:
-            raise ValueError(f"hold time must be >= 0 seconds, got {hold}")
+            raise SourceError(f"hold time must be >= 0 seconds, got {hold}")
         self.hold = hold
         self.states: dict[str, DeviceState] = {}
 

@@ -52,9 +52,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import BinaryIO
 
-from beamfilter.errors import ParseError
+from beamfilter.errors import ParseError, SourceError
 from beamfilter.io.logs import Event, parse_event, sniff_format
-from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now, stamp
+from beamfilter.io.sources.base import Item, Received, Rejected, Source, now, stamp
 from beamfilter.io.words import Alphabet, parse_word
 
 __all__ = ["FileSource", "LineParser", "StdinSource"]

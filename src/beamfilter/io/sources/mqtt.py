@@ -45,9 +45,9 @@ from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import parse_qs, unquote
 
-from beamfilter.errors import ParseError
+from beamfilter.errors import ParseError, SourceError
 from beamfilter.io.logs import SEQ_LIMIT, Event, parse_event
-from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now, stamp
+from beamfilter.io.sources.base import Item, Received, Rejected, Source, now, stamp
 
 __all__ = ["MqttSource", "MqttSpec", "parse_mqtt_url", "session_client_id"]
 

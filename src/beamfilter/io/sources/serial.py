@@ -35,8 +35,9 @@ from dataclasses import dataclass
 from typing import Any
 from urllib.parse import parse_qs
 
+from beamfilter.errors import SourceError
 from beamfilter.io.logs import Event
-from beamfilter.io.sources.base import Item, Received, Rejected, Source, SourceError, now
+from beamfilter.io.sources.base import Item, Received, Rejected, Source, now
 from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation
 
