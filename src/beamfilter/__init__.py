@@ -27,7 +27,9 @@ from beamfilter.errors import (
     InconsistentWordError,
     InvalidEnvironmentError,
     LocationError,
+    MethodError,
     ParseError,
+    TooLargeError,
 )
 from beamfilter.geometry.decomposition import Decomposition, Region, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
@@ -70,6 +72,7 @@ __all__ = [
     "InvalidEnvironmentError",
     "Landmark",
     "LocationError",
+    "MethodError",
     "Observation",
     "Obstacle",
     "ParseError",
@@ -78,6 +81,7 @@ __all__ = [
     "Region",
     "RegionFilter",
     "RegionGraph",
+    "TooLargeError",
     "decompose",
     "dump_environment",
     "examples",

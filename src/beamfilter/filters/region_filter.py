@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any, Final
 import numpy as np
 
 from beamfilter.caching import cached_on
-from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
+from beamfilter.errors import FilterError, InconsistentWordError, ParseError
 from beamfilter.observation import Observation, Word
 from beamfilter.words import Alphabet, parse_word
 
@@ -45,7 +45,6 @@ Bounce = bool | frozenset[str]
 
 __all__ = [
     "CodeRun",
-    "FilterError",
     "FilterRun",
     "RegionFilter",
     "RegionSet",
@@ -56,10 +55,6 @@ __all__ = [
 _MEMO_LIMIT: Final = 1 << 16
 #: Observations per slice of the vectorised kernel (keeps its temporaries in cache).
 _CHUNK: Final = 1 << 18
-
-
-class FilterError(BeamfilterError, ValueError):
-    """A filter was asked something that makes no sense (an empty initial set, a bad code)."""
 
 
 # --------------------------------------------------------------------------------------------
