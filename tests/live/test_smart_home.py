@@ -233,8 +233,17 @@ def test_zigbee_pair_and_esphome_beam_give_the_intended_word(mosquitto: Broker,
         pub.z2m("door_inner", True)
         pub.z2m("door_outer", True)
         rec.wait_for(lambda r: (state_of(r) or {}).get("events") == 4)
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/state", timeout=10) as resp:
-            dashboard = json.loads(resp.read())
+        # the fourth event completes on the outer beam's break; its clearing report may still be
+        # on its way: read the dashboard once the watcher has taken it (bounded wait)
+        deadline = time.monotonic() + 10
+        while True:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/state",
+                                        timeout=10) as resp:
+                dashboard = json.loads(resp.read())
+            outer = {d["name"]: d for d in dashboard["devices"]}["door_outer"]
+            if outer["state"] == "clear" or time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
         result, _ = stop(proc)
     finally:
         if proc.poll() is None:
