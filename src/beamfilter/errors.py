@@ -36,6 +36,7 @@ __all__ = [
     "DeviceMapError",
     "DialectError",
     "EmulatorError",
+    "ExampleError",
     "FilterError",
     "FreeGroupError",
     "GoalImpossibleError",
@@ -52,6 +53,7 @@ __all__ = [
     "PairingError",
     "ParseError",
     "PathError",
+    "PlanError",
     "PublishError",
     "QuestionError",
     "ReadingError",
@@ -78,6 +80,19 @@ class _Problem(BeamfilterError):
         self.problem = problem
         self.where = where
         super().__init__(f"{where}: {problem}" if where else problem)
+
+
+# --------------------------------------------------------------------------------------------
+# Plans and the shipped examples
+
+
+class PlanError(_Problem, ValueError):
+    """A request a plan cannot answer as asked: an unknown region, a missing file, a bad option
+    combination (both initial regions and a start point)."""
+
+
+class ExampleError(_Problem, LookupError):
+    """A name that is not one of the shipped examples."""
 
 
 # --------------------------------------------------------------------------------------------

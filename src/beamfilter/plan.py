@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from beamfilter.environment import Environment, Point2, validate
-from beamfilter.errors import BeamfilterError, InvalidEnvironmentError
+from beamfilter.errors import BeamfilterError, InvalidEnvironmentError, PlanError
 from beamfilter.filters.paired import (
     BeamPair,
     PairedWord,
@@ -53,12 +53,7 @@ if TYPE_CHECKING:
     from beamfilter.filters.region_filter import FilterRun
     from beamfilter.filters.sequences import PossibleSequences
 
-__all__ = ["Plan", "PlanError", "Query"]
-
-
-class PlanError(BeamfilterError, ValueError):
-    """A request a plan cannot answer as asked: an unknown region, a missing file, a bad option
-    combination (both initial regions and a start point)."""
+__all__ = ["Plan", "Query"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,7 +297,7 @@ not exist
         >>> plan.initial_regions("r4")
         Traceback (most recent call last):
         ...
-        beamfilter.plan.PlanError: unknown region 'r4' (regions are r1..r3)
+        beamfilter.errors.UnknownNameError: unknown region 'r4' (regions are r1..r3)
         """
         if ids is not None and start is not None:
             raise PlanError("give initial regions or a start point, not both")

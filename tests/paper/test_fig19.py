@@ -41,7 +41,7 @@ def test_fig19_word_gives_the_commutator(method: str) -> None:
     r = homotopy_classes(g, "a b a' b'", x0, method=method)
     assert r.method == method and r.determined
     assert [str(w) for w in r.classes] == [COMMUTATOR]
-    assert winding_vectors(g, "a b a' b'", x0, method=method).vectors == [{"o1": 0, "o2": 0}]
+    assert winding_vectors(g, "a b a' b'", x0, method=method).vectors == ({"o1": 0, "o2": 0},)
     assert invariants(g, "a b a' b'", x0, method=method, order=2) == [
         {"winding": {"o1": 0, "o2": 0}, "order2": {"o1 o2": 1}}]
 

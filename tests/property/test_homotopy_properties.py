@@ -133,7 +133,7 @@ def test_sufficient_ddd_gives_exactly_the_truth_by_every_method(
         assert r.determined and r.method == method
         assert [str(c) for c in r.classes] == [str(truth)], method
         w = winding_vectors(g, sim.word, x0, method=method)
-        assert w.vectors == [angles], method
+        assert w.vectors == (angles,), method
     inv = invariants(g, sim.word, x0, method="general", order=2)
     assert inv == [word_invariants(truth, basis.generators, 2)]
     assert invariants(g, sim.word, x0, method="forest", order=2) == inv

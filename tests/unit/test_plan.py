@@ -14,9 +14,14 @@ from hypothesis import strategies as st
 
 import beamfilter as bf
 import beamfilter.plan as plan_module
-from beamfilter.errors import BeamfilterError, InvalidEnvironmentError, ParseError
-from beamfilter.examples import ExampleError
-from beamfilter.plan import Plan, PlanError
+from beamfilter.errors import (
+    BeamfilterError,
+    ExampleError,
+    InvalidEnvironmentError,
+    ParseError,
+    PlanError,
+)
+from beamfilter.plan import Plan
 from beamfilter.simulate import simulate
 
 ROOT_EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

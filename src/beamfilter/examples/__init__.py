@@ -24,18 +24,14 @@ from importlib.resources import as_file, files
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import ExampleError
 
 if TYPE_CHECKING:
     from beamfilter.plan import Plan
 
-__all__ = ["ExampleError", "names", "path", "plan"]
+__all__ = ["names", "path", "plan"]
 
 _SUFFIX = ".geojson"
-
-
-class ExampleError(BeamfilterError, LookupError):
-    """A name that is not one of the shipped examples."""
 
 
 def _folder() -> Path:
@@ -72,7 +68,7 @@ def path(name: str) -> Path:
     >>> path("fig99")
     Traceback (most recent call last):
     ...
-    beamfilter.examples.ExampleError: no example named 'fig99' (plans: ambiguous, \
+    beamfilter.errors.ExampleError: no example named 'fig99' (plans: ambiguous, \
 ambiguous_grid, fig1, fig10, fig11, fig3b, fig4, fig7, fig9, home, insufficient, landmarks4, \
 perfect, sufficient_tree, unbounded_rays)
     """

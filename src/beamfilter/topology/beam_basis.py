@@ -236,7 +236,7 @@ def is_perfect(source: Environment | Decomposition | RegionGraph) -> bool:
 # The forest
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Forest:
     """A minimally sufficient collection of beams (Prop. 5.3) and the spanning tree deleted.
 
@@ -253,6 +253,8 @@ class Forest:
         Labels of the forest beams, in file order: the letters kept, each mapped to its loop.
     dangling
         Labels outside the tree with a free end: deleted too, since their loops are trivial.
+    edges
+        ``(source, target, interval)`` of every edge of ``G``, to walk the tree back up.
     """
 
     root: int
@@ -260,7 +262,7 @@ class Forest:
     tree: tuple[str, ...]
     beams: tuple[str, ...]
     dangling: tuple[str, ...]
-    _edges: tuple[tuple[int, int, str], ...] = field(default=(), repr=False, compare=False)
+    edges: tuple[tuple[int, int, str], ...] = field(default=(), repr=False, compare=False)
 
     def path_to(self, region: int) -> list[int]:
         """Edge indices of the tree path from the root to ``region``."""
@@ -269,7 +271,7 @@ class Forest:
         while u != self.root:
             k = self.tree_edges[u]
             out.append(k)
-            u = self._edges[k][0]
+            u = self.edges[k][0]
         return out[::-1]
 
 
@@ -331,7 +333,8 @@ def _forest(graph: RegionGraph) -> Forest:
         else:
             dangling.append(b.label)
     edges = tuple((e.source, e.target, e.interval) for e in graph.edges)
-    return Forest(root, tuple(parent_edge), tree, tuple(beams), tuple(dangling), edges)
+    return Forest(root=root, tree_edges=tuple(parent_edge), tree=tree, beams=tuple(beams),
+                  dangling=tuple(dangling), edges=edges)
 
 
 # --------------------------------------------------------------------------------------------

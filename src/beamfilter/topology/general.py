@@ -277,7 +277,7 @@ def general_walks(graph: RegionGraph, word: Any, basepoint: Point2, *,
     leave = _path_word(b, [*sample_connector(d, r1, x1, leaving=True), *closing[1:]])
     walks = WalkLayers.build(b.generators, edge_words(graph, b),
                              _candidate_steps(graph, codes, forward), {r0: enter}, {r1: leave})
-    return walks, PathContext(graph, b, x0, x1, closing)
+    return walks, PathContext(graph=graph, basis=b, start=x0, end=x1, closing=closing)
 
 
 def general_classes(graph: RegionGraph, word: Any, basepoint: Point2, *,
@@ -375,7 +375,8 @@ def region_walks(graph: RegionGraph, word: Any, *,
             closing = closing_path(graph, xs, xt)
             walks = WalkLayers.build(b.generators, words, steps, {s: FreeWord.identity()},
                                      {t: _path_word(b, closing)})
-            out[(s, t)] = (walks, PathContext(graph, b, xs, xt, closing))
+            out[(s, t)] = (walks, PathContext(graph=graph, basis=b, start=xs, end=xt,
+                                                   closing=closing))
     return out
 
 

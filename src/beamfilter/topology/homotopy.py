@@ -52,7 +52,7 @@ Examples
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -61,6 +61,7 @@ from beamfilter.errors import HomotopySetError, MethodError
 from beamfilter.filters.region_filter import encode_word
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
+from beamfilter.topology.frozen import FrozenDict, freeze
 from beamfilter.topology.general import (
     closing_path,
     determined_walks,
@@ -79,6 +80,10 @@ from beamfilter.topology.winding import (
 
 if TYPE_CHECKING:
     from beamfilter.graph.region_graph import RegionGraph
+    from beamfilter.observation import Observation
+
+    #: A sensor word as the front door takes it: text, observations, tokens or codes.
+    WordInput = str | Iterable[Observation | int | str]
 
 __all__ = [
     "METHODS",
@@ -155,7 +160,7 @@ def choose_method(graph: RegionGraph, method: str = "auto") -> str:
 # Results
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class HomotopyResult:
     """The possible homotopy classes of a sensor word's paths, and what is determined.
 
@@ -182,6 +187,11 @@ class HomotopyResult:
         ``x_0`` and ``x_1`` (``end`` is ``None`` for a loop).
     closing
         The fixed path from ``end`` back to ``basepoint`` (``()`` for a loop).
+    walks
+        The layered graph ``H`` the classes were built from (general method), else ``None``.
+    graph, word
+        The region graph and the sensor word asked about (to draw representatives of classes
+        found without walks).
     """
 
     classes: HomotopySet
@@ -189,15 +199,19 @@ class HomotopyResult:
     method: str
     basis: HomotopyBasis
     sufficient: bool
-    enclosing: dict[str, tuple[str, ...]]
-    visited: dict[str, tuple[str, ...]]
+    enclosing: Mapping[str, tuple[str, ...]]
+    visited: Mapping[str, tuple[str, ...]]
     undetermined: tuple[str, ...]
-    basepoint: Point2 | None
+    basepoint: Point2
     end: Point2 | None = None
     closing: tuple[Point2, ...] = ()
     walks: WalkLayers | None = field(default=None, repr=False)
-    _graph: Any = field(default=None, repr=False)
-    _word: Any = field(default=None, repr=False)
+    graph: RegionGraph = field(repr=False)
+    word: WordInput | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "enclosing", FrozenDict(self.enclosing))
+        object.__setattr__(self, "visited", FrozenDict(self.visited))
 
     @property
     def determined(self) -> bool:
@@ -269,8 +283,8 @@ class HomotopyResult:
         """
         if self.walks is not None:
             return self.classes.representative_path(klass)
-        walks, ctx = general_walks(self._graph, self._word, self.basepoint,  # type: ignore[arg-type]
-                                   end=self.end, basis=self.basis)
+        walks, ctx = general_walks(self.graph, self.word, self.basepoint, end=self.end,
+                                   basis=self.basis)
         return HomotopySet.build(walks, ctx).representative_path(klass)
 
     def winding_vectors(self) -> list[dict[str, int]]:
@@ -300,20 +314,27 @@ class HomotopyResult:
         return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class WindingResult:
     """The possible winding vectors (and higher invariants) of a sensor word's loops.
 
     ``vectors`` are over the ``generators`` the word determines (all of them when
-    ``undetermined`` is empty), each a dict in basis order.
+    ``undetermined`` is empty), each a dict in basis order; ``invariants`` are those of
+    :func:`invariants` (for ``order >= 2``). Both are made immutable (tuples of
+    :class:`~beamfilter.topology.frozen.FrozenDict`), so a result is a hashable value.
     """
 
-    vectors: list[dict[str, int]]
+    vectors: tuple[FrozenDict[str, int], ...]
     generators: tuple[str, ...]
     undetermined: tuple[str, ...]
     method: str
     sufficient: bool
-    invariants: list[dict[str, Any]] | None = None
+    invariants: tuple[FrozenDict[str, Any], ...] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "vectors", freeze(self.vectors))
+        if self.invariants is not None:
+            object.__setattr__(self, "invariants", freeze(self.invariants))
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"vectors": self.vectors, "method": self.method,
@@ -407,23 +428,28 @@ def homotopy_classes(graph: RegionGraph, word: Any, basepoint: Sequence[float], 
         return _result_from_walks(graph, walks, ctx, "general", b, sufficient, enclosing,
                                   x0, x1)
     klass, closing = _beam_basis_class(graph, word, x0, x1, chosen, b)
-    ctx = PathContext(graph, b, x0, x1 if x1 is not None else x0, closing)
+    ctx = PathContext(graph=graph, basis=b, start=x0, end=x1 if x1 is not None else x0,
+                      closing=closing)
     s = HomotopySet.of_words([klass], b.generators, context=ctx)
-    return HomotopyResult(s, s, chosen, b, sufficient, enclosing, {}, (), x0, x1, closing,
-                          None, graph, word)
+    return HomotopyResult(classes=s, determined_classes=s, method=chosen, basis=b,
+                          sufficient=sufficient, enclosing=enclosing, visited={},
+                          undetermined=(), basepoint=x0, end=x1, closing=closing, graph=graph,
+                          word=word)
 
 
 def _result_from_walks(graph: RegionGraph, walks: WalkLayers, ctx: PathContext, method: str,
                        basis: HomotopyBasis, sufficient: bool,
-                       enclosing: dict[str, tuple[str, ...]], x0: Point2 | None,
+                       enclosing: dict[str, tuple[str, ...]], x0: Point2,
                        x1: Point2 | None) -> HomotopyResult:
     classes = HomotopySet.build(walks, ctx)
     projected, undetermined = determined_walks(graph, walks)
     visited_ids = {graph.region_ids[r] for r in walks.visited_regions()}
     visited = {r: o for r, o in enclosing.items() if r in visited_ids}
     determined = classes if not undetermined else HomotopySet.build(projected)
-    return HomotopyResult(classes, determined, method, basis, sufficient, enclosing, visited,
-                          undetermined, x0, x1, ctx.closing, walks, graph, None)
+    return HomotopyResult(classes=classes, determined_classes=determined, method=method,
+                          basis=basis, sufficient=sufficient, enclosing=enclosing,
+                          visited=visited, undetermined=undetermined, basepoint=x0, end=x1,
+                          closing=ctx.closing, walks=walks, graph=graph)
 
 
 def _beam_basis_class(graph: RegionGraph, word: Any, x0: Point2, x1: Point2 | None,
@@ -499,7 +525,7 @@ def winding_vectors(graph: RegionGraph, word: Any, basepoint: Sequence[float], *
     >>> from beamfilter.graph.region_graph import region_graph
     >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
     >>> winding_vectors(g, "a b a b'", (0.5, 0.5)).vectors
-    [{'o1': 2, 'o2': 0, 'o3': 0}]
+    ({'o1': 2, 'o2': 0, 'o3': 0},)
     """
     b, chosen, x0, x1 = _setup(graph, basepoint, end, method, basis)
     sufficient = graph.decomposition.sufficient
@@ -508,11 +534,15 @@ def winding_vectors(graph: RegionGraph, word: Any, basepoint: Sequence[float], *
         gens, undetermined = split_generators(graph, walks)
         vecs = vectors_as_dicts(winding_vector_set(walks, gens), gens)
         inv = invariant_set(walks, order, gens) if order >= 2 else None
-        return WindingResult(vecs, gens, undetermined, chosen, sufficient, inv)
+        return WindingResult(vectors=freeze(vecs), generators=gens, undetermined=undetermined,
+                             method=chosen, sufficient=sufficient,
+                             invariants=None if inv is None else freeze(inv))
     vec = _beam_basis_winding(graph, word, x0, x1, chosen, b)
     inv = invariants(graph, word, x0, end=x1, method=chosen, order=order, basis=b) \
         if order >= 2 else None
-    return WindingResult([vec], b.generators, (), chosen, sufficient, inv)
+    return WindingResult(vectors=(FrozenDict(vec),), generators=b.generators, undetermined=(),
+                         method=chosen, sufficient=sufficient,
+                         invariants=None if inv is None else freeze(inv))
 
 
 def _beam_basis_winding(graph: RegionGraph, word: Any, x0: Point2, x1: Point2 | None,

@@ -63,14 +63,17 @@ from __future__ import annotations
 
 import itertools
 import random
-import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 from beamfilter.environment import Point2
 from beamfilter.errors import HomotopySetError
 from beamfilter.topology.freegroup import FreeWord
+
+if TYPE_CHECKING:
+    from beamfilter.graph.region_graph import RegionGraph
+    from beamfilter.topology.basis import HomotopyBasis
 
 __all__ = ["HomotopySet", "WalkLayers"]
 
@@ -316,38 +319,46 @@ class _Dag:
         return n
 
     def union(self, a: int, b: int) -> int:
-        """The node of ``L(a) ∪ L(b)``: a memoised product-style merge."""
-        if a == b or b == EMPTY:
-            return a
-        if a == EMPTY:
-            return b
-        # Recursion depth is the length of the longest word; CPython >= 3.11 does not use the C
-        # stack for Python-to-Python calls, so raising the limit to that depth is safe.
-        need = 4 * max(self.depth(a), self.depth(b)) + 1000
-        if need > sys.getrecursionlimit():
-            sys.setrecursionlimit(need)
-        return self._union_rec(a, b)
+        """The node of ``L(a) ∪ L(b)``: a memoised product-style merge.
 
-    def _union_rec(self, a: int, b: int) -> int:
-        if a > b:
-            a, b = b, a
-        key = (a << 32) | b
+        Iterative (an explicit stack of pairs still to merge) so that words of any length merge
+        without deep recursion: a pair is built once the unions of all its common children are.
+        """
         memo = self._union
-        r = memo.get(key)
-        if r is not None:
-            return r
-        merged = dict(self.kids[a])
-        rec = self._union_rec
-        for x, c in self.kids[b]:
-            old = merged.get(x)
-            if old is None:
-                merged[x] = c
-            elif old != c:
-                merged[x] = rec(old, c)
-        kids = tuple(sorted(merged.items()))
-        r = self.node(self.final[a] or self.final[b], kids)
-        memo[key] = r
-        return r
+        kids, final = self.kids, self.final
+
+        def done(a: int, b: int) -> int | None:
+            """The union if it needs no work (equal, empty or memoised), else ``None``."""
+            if a == b or b == EMPTY:
+                return a
+            if a == EMPTY:
+                return b
+            return memo.get((a << 32) | b if a < b else (b << 32) | a)
+
+        first = done(a, b)
+        if first is not None:
+            return first
+        stack = [(a, b)]
+        while stack:
+            x, y = stack[-1]
+            if done(x, y) is not None:  # merged meanwhile, under another parent
+                stack.pop()
+                continue
+            merged = dict(kids[x])
+            todo = [(old, c) for letter, c in kids[y]
+                    if (old := merged.get(letter)) is not None and done(old, c) is None]
+            if todo:
+                stack.extend(reversed(todo))  # the first child on top: merged first
+                continue
+            for letter, c in kids[y]:
+                old = merged.get(letter)
+                merged[letter] = c if old is None else done(old, c)  # type: ignore[assignment]
+            r = self.node(final[x] or final[y], tuple(sorted(merged.items())))
+            memo[(x << 32) | y if x < y else (y << 32) | x] = r
+            stack.pop()
+        result = done(a, b)
+        assert result is not None
+        return result
 
     def depth(self, n: int) -> int:
         """Length of the longest word of ``L(n)`` (memoised; ids are topologically ordered)."""
@@ -383,7 +394,7 @@ class _Dag:
 # The set
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class PathContext:
     """What a :class:`HomotopySet` needs to turn walks into polylines and polylines into classes.
 
@@ -391,8 +402,8 @@ class PathContext:
     path), or ``()`` for a loop.
     """
 
-    graph: Any
-    basis: Any
+    graph: RegionGraph
+    basis: HomotopyBasis
     start: Point2
     end: Point2
     closing: tuple[Point2, ...] = ()

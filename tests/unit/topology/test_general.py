@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+import json
 from pathlib import Path
 
 import pytest
@@ -29,6 +31,8 @@ from beamfilter.topology.general import (
     general_walks,
 )
 from beamfilter.topology.homotopy import (
+    HomotopyResult,
+    WindingResult,
     choose_method,
     class_loop,
     homotopy_classes,
@@ -103,7 +107,7 @@ def test_fig11_ring_each_way() -> None:
     assert [str(w) for w in counter.classes] == ["o1"]
     twice = homotopy_classes(g, "b c a b c a", x0)
     assert [str(w) for w in twice.classes] == ["o1 o1"]
-    assert winding_vectors(g, "b c a b c a", x0).vectors == [{"o1": 2}]
+    assert winding_vectors(g, "b c a b c a", x0).vectors == ({"o1": 2},)
 
 
 def test_open_path_is_closed_by_the_straight_segment() -> None:
@@ -150,7 +154,7 @@ def test_insufficient_environment_reports_what_is_determined() -> None:
     assert truth == FreeWord.parse("o2")
     assert truth not in r.classes and r.check(truth) == "undetermined"
     assert r.check("o1") == "impossible" and r.check("1") == "possible"
-    assert winding_vectors(g, "b' b", x0).vectors == [{"o1": 0}]
+    assert winding_vectors(g, "b' b", x0).vectors == ({"o1": 0},)
     assert winding_vectors(g, "b' b", x0).undetermined == ("o2",)
     # staying west of b never visits r2: then everything is determined
     west = homotopy_classes(g, "a a'", x0)
@@ -189,7 +193,7 @@ def test_perfect_forest_and_general_agree_on_the_perfect_example() -> None:
         assert answers == {m: [truth] for m in answers}
         vectors = {m: winding_vectors(g, sim.word, (0.5, 0.5), method=m).vectors
                    for m in answers}
-        assert vectors == {m: [winding_by_angles(basis, sim.path)] for m in answers}
+        assert vectors == {m: (winding_by_angles(basis, sim.path),) for m in answers}
 
 
 def test_grouped_by_start_and_end_region() -> None:
@@ -281,3 +285,26 @@ def test_check_refuses_a_generator_not_in_the_basis() -> None:
     with pytest.raises(HomotopySetError, match="'o9'"):
         r.check("o1 o9^2")
     assert r.check("o1") == "impossible"
+
+
+def test_results_are_keyword_only_frozen_values() -> None:
+    g = graph("perfect")
+    w = winding_vectors(g, "a b a b'", (0.5, 0.5), order=2)
+    assert hash(w) == hash(winding_vectors(g, "a b a b'", (0.5, 0.5), order=2))
+    assert w == winding_vectors(g, "a b a b'", (0.5, 0.5), order=2)
+    assert w != winding_vectors(g, "a b", (0.5, 0.5), order=2)
+    with pytest.raises(TypeError):
+        w.vectors[0]["o1"] = 5  # type: ignore[index]
+    assert w.invariants is not None
+    with pytest.raises(TypeError):
+        w.invariants[0]["winding"]["o1"] = 5  # type: ignore[index]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        w.method = "general"  # type: ignore[misc]
+    assert json.loads(json.dumps(w.to_json()))["vectors"] == [{"o1": 2, "o2": 0, "o3": 0}]
+    r = homotopy_classes(g, "a b a' b'", (0.5, 0.5))
+    with pytest.raises(TypeError):
+        r.enclosing["r1"] = ()  # type: ignore[index]
+    with pytest.raises(TypeError):
+        HomotopyResult(r.classes, r.classes)  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        WindingResult(w.vectors, w.generators)  # type: ignore[misc]

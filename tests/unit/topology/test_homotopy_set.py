@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import sys
 from collections import Counter
 
 import pytest
@@ -178,3 +179,17 @@ def test_empty_set() -> None:
         s.sample(0)
     with pytest.raises(HomotopySetError, match="not in the set"):
         s.representative_walk("1")
+
+
+def test_union_of_long_words_leaves_the_recursion_limit_alone() -> None:
+    # two classes sharing a prefix longer than any recursion could follow: merging them walks
+    # the whole prefix; it used to raise the interpreter's recursion limit (a global side effect)
+    limit = sys.getrecursionlimit()
+    n = 3 * limit
+    long_a = FreeWord.from_letters([("a", 1)] * n)
+    long_ab = FreeWord.from_letters([("a", 1)] * (n - 1) + [("b", 1)])
+    s = HomotopySet.of_words([long_a, long_ab, long_a], GENS)
+    assert sys.getrecursionlimit() == limit
+    assert s.count() == 2
+    assert long_a in s and long_ab in s
+    assert FreeWord.from_letters([("a", 1)] * (n - 1)) not in s
