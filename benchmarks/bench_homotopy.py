@@ -49,7 +49,7 @@ from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord
 from beamfilter.topology.general import edge_words, general_walks
 from beamfilter.topology.homotopy import homotopy_classes
-from beamfilter.topology.homotopy_set import WalkLayers
+from beamfilter.topology.walks import WalkLayers
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

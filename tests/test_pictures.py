@@ -148,7 +148,7 @@ def test_step_panels_read(name: str) -> None:
 ])
 def test_loop_pictures_read(name: str, classes: list[str], basepoint: tuple[float, float]) -> None:
     from beamfilter.topology.basis import HomotopyBasis
-    from beamfilter.topology.homotopy import class_loop
+    from beamfilter.topology.loops import class_loop
 
     d = _decomposition(name)
     g = bf.region_graph(d)

@@ -17,7 +17,8 @@ from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
-from beamfilter.topology.homotopy import class_loop, homotopy_classes, invariants, winding_vectors
+from beamfilter.topology.homotopy import homotopy_classes, invariants, winding_vectors
+from beamfilter.topology.loops import class_loop
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 COMMUTATOR = "o1 o2 o1^-1 o2^-1"

@@ -311,10 +311,10 @@ def draw_class(loaded: Loaded, klass: str, basepoint: Point2, output: Path) -> N
     """Draw a loop at ``basepoint`` of homotopy class ``klass`` (``beamfilter plot --class``).
 
     The loop is built from the class alone (no sensor word): see
-    :func:`beamfilter.topology.homotopy.class_loop`. The imaginary rays are drawn dashed.
+    :func:`beamfilter.topology.loops.class_loop`. The imaginary rays are drawn dashed.
     """
     from beamfilter.topology.freegroup import FreeWord
-    from beamfilter.topology.homotopy import class_loop
+    from beamfilter.topology.loops import class_loop
 
     w = FreeWord.parse(klass)
     loop = class_loop(loaded.graph, w, basepoint)

@@ -42,7 +42,7 @@ def plot_loops(d: Decomposition, loops: Sequence[tuple[str, Sequence[Point2]]], 
     --------
     >>> import beamfilter as bf
     >>> from beamfilter.topology.basis import HomotopyBasis
-    >>> from beamfilter.topology.homotopy import class_loop
+    >>> from beamfilter.topology.loops import class_loop
     >>> g = bf.region_graph(bf.decompose(bf.load_environment("examples/fig1.geojson")))
     >>> loop = class_loop(g, "o1", (1, 1))
     >>> basis = HomotopyBasis.of(g)

@@ -15,10 +15,8 @@ Examples
 >>> from beamfilter.topology import FreeWord, homotopy_classes, order2_invariants
 >>> order2_invariants(FreeWord.parse("o1 o2 o1^-1 o2^-1"), ["o1", "o2"])
 {('o1', 'o2'): 1}
->>> from beamfilter.io.geojson import load_environment
->>> from beamfilter.geometry.decomposition import decompose
->>> from beamfilter.graph.region_graph import region_graph
->>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+>>> import beamfilter as bf
+>>> g = bf.examples.plan("perfect").graph
 >>> [str(w) for w in homotopy_classes(g, "a b a' b'", (0.5, 0.5)).classes]
 ['o1 o2 o1^-1 o2^-1']
 """
@@ -46,17 +44,16 @@ from beamfilter.topology.freegroup import FreeWord, Letter, abelianize, substitu
 from beamfilter.topology.general import closing_path, edge_words, general_classes
 from beamfilter.topology.homotopy import (
     METHODS,
-    HomotopyResult,
-    WindingResult,
     choose_method,
-    class_loop,
     homotopy_classes,
     homotopy_classes_by_regions,
     invariants,
     winding_vectors,
 )
 from beamfilter.topology.homotopy_set import HomotopySet
+from beamfilter.topology.loops import class_loop
 from beamfilter.topology.magnus import magnus_coefficients, order2_invariants, winding_numbers
+from beamfilter.topology.results import HomotopyResult, WindingResult
 
 __all__ = [
     "METHODS",

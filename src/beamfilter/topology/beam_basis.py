@@ -33,13 +33,11 @@ numbers, up to each beam's orientation.
 
 Examples
 --------
->>> from beamfilter.io.geojson import load_environment
->>> from beamfilter.geometry.decomposition import decompose
->>> from beamfilter.graph.region_graph import region_graph
+>>> import beamfilter as bf
 >>> from beamfilter.words import Alphabet, parse_word
 >>> from beamfilter.topology.basis import HomotopyBasis
->>> env = load_environment("examples/perfect.geojson")
->>> g = region_graph(decompose(env))
+>>> plan = bf.examples.plan("perfect")
+>>> env, g = plan.environment, plan.graph
 >>> is_perfect(g)
 True
 >>> basis = HomotopyBasis.of(env)
@@ -119,10 +117,10 @@ def ddd_problem(source: Environment | Decomposition | RegionGraph) -> str | None
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> ddd_problem(load_environment("examples/fig7.geojson"))
+    >>> import beamfilter as bf
+    >>> ddd_problem(bf.examples.plan("fig7").environment)
     "beam 'b' is undirected"
-    >>> print(ddd_problem(load_environment("examples/sufficient_tree.geojson")))
+    >>> print(ddd_problem(bf.examples.plan("sufficient_tree").environment))
     None
     """
     g = _graph_of(source)
@@ -161,10 +159,10 @@ def is_sufficient_ddd(source: Environment | Decomposition | RegionGraph) -> bool
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> is_sufficient_ddd(load_environment("examples/sufficient_tree.geojson"))
+    >>> import beamfilter as bf
+    >>> is_sufficient_ddd(bf.examples.plan("sufficient_tree").environment)
     True
-    >>> is_sufficient_ddd(load_environment("examples/insufficient.geojson"))
+    >>> is_sufficient_ddd(bf.examples.plan("insufficient").environment)
     False
     """
     return ddd_problem(source) is None
@@ -188,10 +186,10 @@ def perfect_problem(source: Environment | Decomposition | RegionGraph) -> str | 
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> print(perfect_problem(load_environment("examples/perfect.geojson")))
+    >>> import beamfilter as bf
+    >>> print(perfect_problem(bf.examples.plan("perfect").environment))
     None
-    >>> perfect_problem(load_environment("examples/sufficient_tree.geojson"))
+    >>> perfect_problem(bf.examples.plan("sufficient_tree").environment)
     "beam 'b' joins o1 and o2, not an obstacle and the wall"
     """
     g = _graph_of(source)
@@ -223,10 +221,10 @@ def is_perfect(source: Environment | Decomposition | RegionGraph) -> bool:
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> is_perfect(load_environment("examples/perfect.geojson"))
+    >>> import beamfilter as bf
+    >>> is_perfect(bf.examples.plan("perfect").environment)
     True
-    >>> is_perfect(load_environment("examples/sufficient_tree.geojson"))
+    >>> is_perfect(bf.examples.plan("sufficient_tree").environment)
     False
     """
     return perfect_problem(source) is None
@@ -288,10 +286,8 @@ def sufficient_forest(graph: RegionGraph) -> Forest:
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/sufficient_tree.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("sufficient_tree").graph
     >>> f = sufficient_forest(g)
     >>> f.tree, f.beams, f.dangling
     (('a', 'f', 'g'), ('b', 'c', 'd', 'e'), ())
@@ -354,10 +350,8 @@ def beam_loop_paths(graph: RegionGraph,
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("perfect").graph
     >>> loops = beam_loop_paths(g)
     >>> sorted(loops), loops["a"][0] == loops["a"][-1] == g.decomposition.regions[0].sample
     (['a', 'b', 'c'], True)
@@ -420,12 +414,10 @@ def beam_loop_words(graph: RegionGraph, basis: HomotopyBasis,
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> import beamfilter as bf
     >>> from beamfilter.topology.basis import HomotopyBasis
-    >>> env = load_environment("examples/perfect.geojson")
-    >>> g = region_graph(decompose(env))
+    >>> plan = bf.examples.plan("perfect")
+    >>> env, g = plan.environment, plan.graph
     >>> {k: str(v) for k, v in beam_loop_words(g, HomotopyBasis.of(env)).items()}
     {'a': 'o1', 'b': 'o2', 'c': 'o3'}
     """
@@ -536,13 +528,11 @@ def perfect_class(graph: RegionGraph, word: Sequence[Observation], basis: Homoto
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> import beamfilter as bf
     >>> from beamfilter.words import Alphabet, parse_word
     >>> from beamfilter.topology.basis import HomotopyBasis
-    >>> env = load_environment("examples/perfect.geojson")
-    >>> g = region_graph(decompose(env))
+    >>> plan = bf.examples.plan("perfect")
+    >>> env, g = plan.environment, plan.graph
     >>> word = parse_word("a a c'", Alphabet.of(env))
     >>> print(perfect_class(g, word, HomotopyBasis.of(env)))
     o1 o1 o3^-1
@@ -566,10 +556,8 @@ def winding_table(graph: RegionGraph,
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/sufficient_tree.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("sufficient_tree").graph
     >>> table = winding_table(g)
     >>> {b: [o for o, n in row.items() if n] for b, row in table.items()}
     {'b': ['o1', 'o3'], 'c': ['o1', 'o2', 'o3'], 'd': ['o3'], 'e': ['o4']}
@@ -587,12 +575,10 @@ def beam_counts(graph: RegionGraph, word: Sequence[Observation]) -> dict[str, in
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> import beamfilter as bf
     >>> from beamfilter.words import Alphabet, parse_word
-    >>> env = load_environment("examples/perfect.geojson")
-    >>> g = region_graph(decompose(env))
+    >>> plan = bf.examples.plan("perfect")
+    >>> env, g = plan.environment, plan.graph
     >>> beam_counts(g, parse_word("a a b' a'", Alphabet.of(env)))
     {'a': 1, 'b': -1, 'c': 0}
     """
@@ -629,12 +615,10 @@ def winding_counters(graph: RegionGraph, word: Sequence[Observation],
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> import beamfilter as bf
     >>> from beamfilter.words import Alphabet, parse_word
-    >>> env = load_environment("examples/sufficient_tree.geojson")
-    >>> g = region_graph(decompose(env))
+    >>> plan = bf.examples.plan("sufficient_tree")
+    >>> env, g = plan.environment, plan.graph
     >>> winding_counters(g, parse_word("f e g'", Alphabet.of(env)))  # once around o4
     {'o1': 0, 'o2': 0, 'o3': 0, 'o4': 1}
     """
@@ -650,11 +634,9 @@ class WindingCounter:
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> import beamfilter as bf
     >>> from beamfilter.observation import Observation
-    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> g = bf.examples.plan("perfect").graph
     >>> counter = WindingCounter(g)
     >>> for label in "abb":
     ...     counter.update(Observation(label))

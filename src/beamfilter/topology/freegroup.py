@@ -38,7 +38,7 @@ from typing import Any, Final, final
 
 from beamfilter.errors import FreeGroupError, ParseError
 
-__all__ = ["FreeWord", "Letter", "abelianize", "substitute"]
+__all__ = ["FreeWord", "Letter", "abelianize", "as_free_word", "substitute"]
 
 Letter = tuple[str, int]
 """One letter of a word: a generator name and an exponent, ``+1`` or ``-1``."""
@@ -614,6 +614,21 @@ def _codes_of_letters(letters: Iterable[Letter]) -> tuple[int, ...]:
 def _check_word(word: object, caller: str) -> None:
     if not isinstance(word, FreeWord):
         raise TypeError(f"{caller} expects a FreeWord, not {type(word).__name__}")
+
+
+def as_free_word(item: FreeWord | str | Sequence[str]) -> FreeWord:
+    """A class as the topology functions take it: a :class:`FreeWord`, its text or its JSON form.
+
+    Examples
+    --------
+    >>> as_free_word("o1 o2^-1") == as_free_word(["o1", "o2^-1"]) == FreeWord.parse("o1 o2^-1")
+    True
+    """
+    if isinstance(item, FreeWord):
+        return item
+    if isinstance(item, str):
+        return FreeWord.parse(item)
+    return FreeWord.from_json(list(item))
 
 
 def abelianize(word: FreeWord, generators: Sequence[str] | None = None) -> dict[str, int]:

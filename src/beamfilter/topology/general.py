@@ -37,12 +37,9 @@ stay comparable.
 
 Examples
 --------
->>> from beamfilter.io.geojson import load_environment
->>> from beamfilter.geometry.decomposition import decompose
->>> from beamfilter.graph.region_graph import region_graph
->>> from pathlib import Path
->>> env = load_environment(Path("examples/perfect.geojson"))
->>> g = region_graph(decompose(env))
+>>> import beamfilter as bf
+>>> plan = bf.examples.plan("perfect")
+>>> env, g = plan.environment, plan.graph
 >>> s = general_classes(g, "", (0.5, 0.5))
 >>> [str(w) for w in s]
 ['1']
@@ -63,7 +60,8 @@ from beamfilter.errors import InconsistentWordError, NoLoopError
 from beamfilter.filters.region_filter import encode_word
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord
-from beamfilter.topology.homotopy_set import HomotopySet, PathContext, WalkLayers
+from beamfilter.topology.homotopy_set import HomotopySet, PathContext
+from beamfilter.topology.walks import WalkLayers
 
 if TYPE_CHECKING:
     from beamfilter.graph.region_graph import RegionGraph
@@ -93,10 +91,8 @@ def edge_words(graph: RegionGraph, basis: HomotopyBasis | None = None) -> tuple[
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("perfect").graph
     >>> words = edge_words(g)
     >>> [str(w) for w in words]
     ['o1', 'o1^-1', 'o2', 'o2^-1', 'o3', 'o3^-1']
@@ -176,10 +172,8 @@ def closing_path(graph: RegionGraph, start: Point2, end: Point2) -> tuple[Point2
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("perfect").graph
     >>> closing_path(g, (0.5, 0.5), (1.5, 0.5))
     ((1.5, 0.5), (0.5, 0.5))
     """
@@ -290,10 +284,8 @@ def general_classes(graph: RegionGraph, word: Any, basepoint: Point2, *,
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("perfect").graph
     >>> # crossing beam a (up from o1's anchor) westwards, between two points west of it
     >>> [str(w) for w in general_classes(g, "a", (0.5, 0.5), end=(1.5, 0.5))]
     ['o1']
@@ -311,10 +303,8 @@ def split_generators(graph: RegionGraph,
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/insufficient.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("insufficient").graph
     >>> walks, _ = general_walks(g, "", (7, 4))     # in the region around o2
     >>> split_generators(g, walks)
     (('o1',), ('o2',))
@@ -388,10 +378,8 @@ def general_classes_by_regions(graph: RegionGraph, word: Any, *,
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> g = region_graph(decompose(load_environment("examples/fig1.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("fig1").graph
     >>> groups = general_classes_by_regions(g, "b")
     >>> all(s.count() >= 1 for s in groups.values())
     True

@@ -44,6 +44,7 @@ Two regions ``0`` and ``1`` joined by two edges observed alike; crossing by edge
 by edge 1 (the far side of an obstacle ``o``) reads ``o`` one way and ``o^-1`` back:
 
 >>> from beamfilter.topology.freegroup import FreeWord
+>>> from beamfilter.topology.walks import WalkLayers
 >>> o, one = FreeWord.parse("o"), FreeWord.identity()
 >>> walks = WalkLayers.build(
 ...     generators=("o",),
@@ -61,334 +62,22 @@ by edge 1 (the far side of an obstacle ``o``) reads ``o`` one way and ``o^-1`` b
 
 from __future__ import annotations
 
-import itertools
 import random
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from beamfilter.environment import Point2
 from beamfilter.errors import HomotopySetError
-from beamfilter.topology.freegroup import FreeWord
+from beamfilter.topology.freegroup import FreeWord, as_free_word
+from beamfilter.topology.walks import WalkLayers, check_word_generators
+from beamfilter.topology.word_dag import EMPTY, WordDag
 
 if TYPE_CHECKING:
     from beamfilter.graph.region_graph import RegionGraph
     from beamfilter.topology.basis import HomotopyBasis
 
-__all__ = ["HomotopySet", "WalkLayers"]
-
-Step = tuple[int, int, int]
-"""One edge of ``H`` between consecutive layers: ``(source region, target region, edge of G)``."""
-
-
-# --------------------------------------------------------------------------------------------
-# The layered walk graph
-
-
-@dataclass(frozen=True, eq=False)
-class WalkLayers:
-    """The layered graph ``H`` of one sensor word, with a free-group word on every edge.
-
-    Only *alive* states are kept: those on some walk from a start region at layer 0 to an end
-    region at the last layer. Build it with :meth:`build`, which prunes.
-
-    Attributes
-    ----------
-    generators
-        The generators (obstacle ids) in basis order; they fix the shortlex order.
-    edge_words
-        ``edge_words[e]`` is the word of edge ``e`` of ``G`` (the crossing word of its sample
-        path); only the edges used by ``steps`` matter.
-    steps
-        ``steps[i]`` lists the edges of ``H`` from layer ``i`` to layer ``i + 1`` as
-        ``(u, v, e)``: region ``u`` to region ``v`` along edge ``e`` of ``G``.
-    starts
-        Start region at layer 0 → word read before the walk (basepoint to sample point).
-    ends
-        End region at the last layer → word read after the walk (sample point back to the
-        basepoint, closing segment included).
-    """
-
-    generators: tuple[str, ...]
-    edge_words: tuple[FreeWord, ...]
-    steps: tuple[tuple[Step, ...], ...]
-    starts: Mapping[int, FreeWord]
-    ends: Mapping[int, FreeWord]
-    layers: tuple[tuple[int, ...], ...] = field(default=())
-
-    @classmethod
-    def build(cls, generators: Sequence[str], edge_words: Sequence[FreeWord],
-              steps: Sequence[Iterable[Step]], starts: Mapping[int, FreeWord],
-              ends: Mapping[int, FreeWord]) -> WalkLayers:
-        """Prune ``steps`` to the states alive in both passes and freeze the result.
-
-        Parameters
-        ----------
-        generators
-            Generators in basis order.
-        edge_words
-            One word per edge of ``G``.
-        steps
-            Per observation, the candidate edges ``(u, v, e)``; anything not on a walk from
-            ``starts`` to ``ends`` is dropped.
-        starts, ends
-            Entry and exit words per region (see the class docstring).
-
-        Returns
-        -------
-        WalkLayers
-            Possibly with no walk at all (check :attr:`empty`).
-
-        Examples
-        --------
-        >>> one = FreeWord.identity()
-        >>> w = WalkLayers.build(("o",), (one,) * 3, [[(0, 1, 0), (2, 1, 2)], [(1, 0, 1)]],
-        ...                      {0: one}, {0: one})
-        >>> w.layers, w.steps
-        (((0,), (1,), (0,)), (((0, 1, 0),), ((1, 0, 1),)))
-        """
-        gens = tuple(generators)
-        for name, word in itertools.chain(starts.items(), ends.items()):
-            _check_word_generators(word, gens, f"the entry/exit word of region {name}")
-        raw: list[tuple[Step, ...]] = [
-            tuple(dict.fromkeys((int(u), int(v), int(e)) for u, v, e in layer))
-            for layer in steps]
-        k = len(raw)
-        forward: list[set[int]] = [set(starts)]
-        for i in range(k):
-            forward.append({v for u, v, _ in raw[i] if u in forward[i]})
-        backward: list[set[int]] = [set() for _ in range(k + 1)]
-        backward[k] = set(ends) & forward[k]
-        for i in range(k - 1, -1, -1):
-            backward[i] = {u for u, v, _ in raw[i] if v in backward[i + 1] and u in forward[i]}
-        kept = tuple(tuple(s for s in raw[i] if s[0] in backward[i] and s[1] in backward[i + 1])
-                     for i in range(k))
-        used = {e for layer in kept for _, _, e in layer}
-        for e in used:
-            _check_word_generators(edge_words[e], gens, f"the word of edge {e}")
-        layers = tuple(tuple(sorted(b)) for b in backward)
-        return cls(gens, tuple(edge_words), kept,
-                   {r: w for r, w in starts.items() if r in backward[0]},
-                   {r: w for r, w in ends.items() if r in backward[k]}, layers)
-
-    @property
-    def length(self) -> int:
-        """Number of observations (steps)."""
-        return len(self.steps)
-
-    @property
-    def empty(self) -> bool:
-        """True when no walk goes from a start region to an end region."""
-        return not self.layers or not self.layers[0]
-
-    def walk_count(self) -> int:
-        """The exact number of walks of ``H`` (parallel edges counted separately).
-
-        Examples
-        --------
-        >>> one = FreeWord.identity()
-        >>> WalkLayers.build(("o",), (one,) * 2, [[(0, 0, 0), (0, 0, 1)]] * 10,
-        ...                  {0: one}, {0: one}).walk_count()
-        1024
-        """
-        if self.empty:
-            return 0
-        ways = {r: 1 for r in self.ends}
-        for layer in reversed(self.steps):
-            nxt: dict[int, int] = {}
-            for u, v, _ in layer:
-                nxt[u] = nxt.get(u, 0) + ways.get(v, 0)
-            ways = nxt
-        return sum(ways.get(r, 0) for r in self.starts)
-
-    def visited_regions(self) -> frozenset[int]:
-        """Every region some walk of ``H`` passes through."""
-        return frozenset(r for layer in self.layers for r in layer)
-
-    def project(self, keep: Sequence[str]) -> WalkLayers:
-        """The same walks with every generator outside ``keep`` deleted from every word.
-
-        Deleting generators is a homomorphism of free groups (it kills their normal closure),
-        so the classes of the projected walks are the projections of the classes.
-
-        Examples
-        --------
-        >>> one, ab = FreeWord.identity(), FreeWord.parse("a b")
-        >>> w = WalkLayers.build(("a", "b"), (ab,), [[(0, 0, 0)]], {0: one}, {0: one})
-        >>> print(w.project(["b"]).edge_words[0])
-        b
-        """
-        from beamfilter.topology.freegroup import substitute
-
-        keep_t = tuple(g for g in self.generators if g in set(keep))
-        mapping = {g: FreeWord.generator(g) for g in keep_t}
-
-        def proj(w: FreeWord) -> FreeWord:
-            return substitute(w, mapping)
-
-        return WalkLayers(keep_t, tuple(proj(w) for w in self.edge_words), self.steps,
-                          {r: proj(w) for r, w in self.starts.items()},
-                          {r: proj(w) for r, w in self.ends.items()}, self.layers)
-
-
-def _check_word_generators(word: FreeWord, gens: tuple[str, ...], what: str) -> None:
-    if not isinstance(word, FreeWord):
-        raise TypeError(f"{what} is not a FreeWord: {word!r}")
-    extra = word.generators.difference(gens)
-    if extra:
-        raise HomotopySetError(f"{what} ({word}) uses generators {sorted(extra)!r} that are "
-                               f"not in the basis {list(gens)!r}")
-
-
-# --------------------------------------------------------------------------------------------
-# The hash-consed DAG of finite sets of reduced words
-
-# Letters are small ints: 2j is generator j, 2j + 1 its inverse; so ``x ^ 1`` is the inverse and
-# the natural order of ints is the shortlex letter order (g_1 < g_1^-1 < g_2 < …).
-EMPTY = 0  # the empty set of words
-EPS = 1  # the set holding only the empty word
-
-
-class _Dag:
-    """Nodes are finite sets of reduced words; equal sets are the same node (hash-consing).
-
-    A node is ``(final, kids)``: whether the empty word is in the set, and ``(letter, child)``
-    pairs sorted by letter. Children are always created before their parents, so node ids
-    increase from the leaves up: ascending id order is a topological order.
-    """
-
-    __slots__ = ("_depth", "_table", "_union", "final", "kids")
-
-    def __init__(self) -> None:
-        self.final: list[bool] = [False, True]
-        self.kids: list[tuple[tuple[int, int], ...]] = [(), ()]
-        self._table: dict[tuple[bool, tuple[tuple[int, int], ...]], int] = {
-            (False, ()): EMPTY, (True, ()): EPS}
-        self._union: dict[int, int] = {}
-        self._depth: list[int] = [0, 0]
-
-    def __len__(self) -> int:
-        return len(self.final)
-
-    def node(self, final: bool, kids: tuple[tuple[int, int], ...]) -> int:
-        key = (final, kids)
-        n = self._table.get(key)
-        if n is None:
-            n = len(self.final)
-            self.final.append(final)
-            self.kids.append(kids)
-            self._table[key] = n
-        return n
-
-    def child(self, n: int, letter: int) -> int:
-        for x, c in self.kids[n]:
-            if x == letter:
-                return c
-        return EMPTY
-
-    def word(self, letters: Sequence[int]) -> int:
-        """The node of the singleton ``{letters}`` (``letters`` must be reduced)."""
-        n = EPS
-        for x in reversed(letters):
-            n = self.node(False, ((x, n),))
-        return n
-
-    def prepend(self, x: int, n: int) -> int:
-        """``red(x · L(n))`` for a set ``L(n)`` of reduced words; ``O(alphabet)``."""
-        if n == EMPTY:
-            return EMPTY
-        xi = x ^ 1
-        kids = self.kids[n]
-        cancel = EMPTY
-        rest: list[tuple[int, int]] = []
-        for pair in kids:
-            if pair[0] == xi:
-                cancel = pair[1]
-            else:
-                rest.append(pair)
-        keep = n if cancel == EMPTY else self.node(self.final[n], tuple(rest))
-        if keep == EMPTY:
-            return cancel
-        # ``cancel`` holds words r with x^-1 r reduced, so none starts with x: no merge needed.
-        merged = sorted((*self.kids[cancel], (x, keep)))
-        return self.node(self.final[cancel], tuple(merged))
-
-    def prepend_word(self, letters: Sequence[int], n: int) -> int:
-        for x in reversed(letters):
-            n = self.prepend(x, n)
-        return n
-
-    def union(self, a: int, b: int) -> int:
-        """The node of ``L(a) ∪ L(b)``: a memoised product-style merge.
-
-        Iterative (an explicit stack of pairs still to merge) so that words of any length merge
-        without deep recursion: a pair is built once the unions of all its common children are.
-        """
-        memo = self._union
-        kids, final = self.kids, self.final
-
-        def done(a: int, b: int) -> int | None:
-            """The union if it needs no work (equal, empty or memoised), else ``None``."""
-            if a == b or b == EMPTY:
-                return a
-            if a == EMPTY:
-                return b
-            return memo.get((a << 32) | b if a < b else (b << 32) | a)
-
-        first = done(a, b)
-        if first is not None:
-            return first
-        stack = [(a, b)]
-        while stack:
-            x, y = stack[-1]
-            if done(x, y) is not None:  # merged meanwhile, under another parent
-                stack.pop()
-                continue
-            merged = dict(kids[x])
-            todo = [(old, c) for letter, c in kids[y]
-                    if (old := merged.get(letter)) is not None and done(old, c) is None]
-            if todo:
-                stack.extend(reversed(todo))  # the first child on top: merged first
-                continue
-            for letter, c in kids[y]:
-                old = merged.get(letter)
-                merged[letter] = c if old is None else done(old, c)  # type: ignore[assignment]
-            r = self.node(final[x] or final[y], tuple(sorted(merged.items())))
-            memo[(x << 32) | y if x < y else (y << 32) | x] = r
-            stack.pop()
-        result = done(a, b)
-        assert result is not None
-        return result
-
-    def depth(self, n: int) -> int:
-        """Length of the longest word of ``L(n)`` (memoised; ids are topologically ordered)."""
-        d = self._depth
-        if n < len(d):
-            return d[n]
-        kids = self.kids
-        for m in range(len(d), n + 1):
-            d.append(1 + max((d[c] for _, c in kids[m]), default=-1))
-        return d[n]
-
-    def reachable(self, root: int) -> list[int]:
-        """Nodes reachable from ``root``, in ascending (topological, leaves first) order."""
-        seen = {root}
-        todo = [root]
-        while todo:
-            n = todo.pop()
-            for _, c in self.kids[n]:
-                if c not in seen:
-                    seen.add(c)
-                    todo.append(c)
-        return sorted(seen)
-
-    def contains(self, n: int, letters: Iterable[int]) -> bool:
-        for x in letters:
-            n = self.child(n, x)
-            if n == EMPTY:
-                return False
-        return self.final[n]
-
+__all__ = ["HomotopySet", "PathContext"]
 
 # --------------------------------------------------------------------------------------------
 # The set
@@ -425,7 +114,7 @@ class HomotopySet:
     (False, True)
     """
 
-    def __init__(self, generators: Sequence[str], dag: _Dag, root: int,
+    def __init__(self, generators: Sequence[str], dag: WordDag, root: int,
                  walks: WalkLayers | None = None, nodes: Sequence[Mapping[int, int]] = (),
                  context: PathContext | None = None) -> None:
         self._generators = tuple(generators)
@@ -465,7 +154,7 @@ class HomotopySet:
         ['a', 'a a a', 'a^-1', 'a^-1 a^-1 a^-1']
         """
         gens = walks.generators
-        dag = _Dag()
+        dag = WordDag()
         index = {g: i for i, g in enumerate(gens)}
         k = walks.length
         nodes: list[dict[int, int]] = [{} for _ in range(k + 1)]
@@ -507,11 +196,11 @@ class HomotopySet:
         """
         gens = tuple(generators)
         index = {g: i for i, g in enumerate(gens)}
-        dag = _Dag()
+        dag = WordDag()
         root = EMPTY
         for item in words:
-            w = _as_word(item)
-            _check_word_generators(w, gens, f"class {w}")
+            w = as_free_word(item)
+            check_word_generators(w, gens, f"class {w}")
             root = dag.union(root, dag.word(_letters(w, index)))
         return cls(gens, dag, root, context=context)
 
@@ -565,7 +254,7 @@ class HomotopySet:
 
     def __contains__(self, item: object) -> bool:
         try:
-            w = _as_word(item)  # type: ignore[arg-type]
+            w = as_free_word(item)  # type: ignore[arg-type]
         except (TypeError, ValueError):
             return False
         if not w.generators <= set(self._index):
@@ -707,7 +396,7 @@ class HomotopySet:
         walks = self._walks
         if walks is None or not self._nodes:
             raise HomotopySetError("this set was not built from walks; it has no representatives")
-        target = _as_word(klass)
+        target = as_free_word(klass)
         if target not in self:
             raise HomotopySetError(f"class {target} is not in the set")
         dag, index = self._dag, self._index
@@ -824,23 +513,9 @@ def _far(a: Point2, b: Point2, tol: float) -> bool:
     return abs(a[0] - b[0]) > tol or abs(a[1] - b[1]) > tol
 
 
-def _as_word(item: FreeWord | str | Sequence[str]) -> FreeWord:
-    if isinstance(item, FreeWord):
-        return item
-    if isinstance(item, str):
-        return FreeWord.parse(item)
-    return FreeWord.from_json(list(item))
-
-
 def _letters(word: FreeWord, index: Mapping[str, int]) -> tuple[int, ...]:
     return tuple(2 * index[g] + (e < 0) for g, e in word.letters)
 
 
 def _word_of(letters: Iterable[int], gens: Sequence[str]) -> FreeWord:
     return FreeWord.from_letters((gens[x >> 1], -1 if x & 1 else 1) for x in letters)
-
-
-def word_letters(word: FreeWord, generators: Sequence[str]) -> tuple[int, ...]:
-    """The internal letter codes of ``word`` (for the DP modules); see :class:`_Dag`."""
-    return _letters(word, {g: i for i, g in enumerate(generators)})
-

@@ -21,7 +21,7 @@ a fixed series is an affine map, applied to a whole set as one integer matrix pr
 Examples
 --------
 >>> from beamfilter.topology.freegroup import FreeWord
->>> from beamfilter.topology.homotopy_set import WalkLayers
+>>> from beamfilter.topology.walks import WalkLayers
 >>> o1, o2, one = FreeWord.parse("o1"), FreeWord.parse("o2"), FreeWord.identity()
 >>> walks = WalkLayers.build(("o1", "o2"), (o1, o2, one), [[(0, 0, 0), (0, 0, 1), (0, 0, 2)]] * 2,
 ...                          {0: one}, {0: one})
@@ -45,8 +45,8 @@ import numpy as np
 
 from beamfilter.errors import WindingError
 from beamfilter.topology.freegroup import FreeWord, abelianize
-from beamfilter.topology.homotopy_set import WalkLayers
 from beamfilter.topology.magnus import magnus_coefficients
+from beamfilter.topology.walks import WalkLayers
 
 __all__ = [
     "MAX_MONOMIALS",
@@ -93,7 +93,7 @@ def winding_vector_set(walks: WalkLayers,
 
     Examples
     --------
-    >>> from beamfilter.topology.homotopy_set import WalkLayers
+    >>> from beamfilter.topology.walks import WalkLayers
     >>> a, one = FreeWord.parse("a"), FreeWord.identity()
     >>> w = WalkLayers.build(("a",), (a, a.inverse()), [[(0, 0, 0), (0, 0, 1)]] * 3,
     ...                      {0: one}, {0: one})
@@ -286,7 +286,7 @@ def magnus_series_set(walks: WalkLayers, degree: int,
 
     Examples
     --------
-    >>> from beamfilter.topology.homotopy_set import WalkLayers
+    >>> from beamfilter.topology.walks import WalkLayers
     >>> one = FreeWord.identity()
     >>> c = FreeWord.parse("o1 o2 o1^-1 o2^-1")
     >>> w = WalkLayers.build(("o1", "o2"), (c, c.inverse()), [[(0, 0, 0), (0, 0, 1)]],
@@ -390,7 +390,7 @@ def invariant_set(walks: WalkLayers, order: int,
 
     Examples
     --------
-    >>> from beamfilter.topology.homotopy_set import WalkLayers
+    >>> from beamfilter.topology.walks import WalkLayers
     >>> one, c = FreeWord.identity(), FreeWord.parse("o1 o2 o1^-1 o2^-1")
     >>> w = WalkLayers.build(("o1", "o2"), (c, one), [[(0, 0, 0), (0, 0, 1)]],
     ...                      {0: one}, {0: one})

@@ -16,7 +16,7 @@ from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize
-from beamfilter.topology.homotopy import class_loop
+from beamfilter.topology.loops import class_loop
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 

@@ -31,15 +31,14 @@ from beamfilter.topology.general import (
     general_walks,
 )
 from beamfilter.topology.homotopy import (
-    HomotopyResult,
-    WindingResult,
     choose_method,
-    class_loop,
     homotopy_classes,
     homotopy_classes_by_regions,
     invariants,
     winding_vectors,
 )
+from beamfilter.topology.loops import class_loop
+from beamfilter.topology.results import HomotopyResult, WindingResult
 
 EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 

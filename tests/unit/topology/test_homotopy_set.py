@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 
 from beamfilter.errors import HomotopySetError
 from beamfilter.topology.freegroup import FreeWord, abelianize
-from beamfilter.topology.homotopy_set import HomotopySet, WalkLayers
+from beamfilter.topology.homotopy_set import HomotopySet
+from beamfilter.topology.walks import WalkLayers
 
 GENS = ("a", "b", "c")
 

@@ -10,8 +10,8 @@ from test_homotopy_set import GENS, brute, layered
 from beamfilter.errors import WindingError
 from beamfilter.topology import winding as winding_module
 from beamfilter.topology.freegroup import FreeWord, abelianize
-from beamfilter.topology.homotopy_set import WalkLayers
 from beamfilter.topology.magnus import magnus_coefficients, order2_invariants
+from beamfilter.topology.walks import WalkLayers
 from beamfilter.topology.winding import (
     MagnusSpace,
     invariant_set,
