@@ -9,7 +9,7 @@ stops after :data:`MAX_NODES` nodes and then says the answer is the best found, 
 
 Beams point away from their obstacle (``p`` on it, ``q`` on the wall), so a counterclockwise loop
 around an obstacle crosses its beam positively. The plan is accepted only when
-:func:`beamfilter.topology.beam_basis.perfect_problem` finds nothing wrong with it.
+:func:`beamfilter.topology.beam_collections.perfect_problem` finds nothing wrong with it.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def advise_perfect(env: Environment, *, keep: bool = False,
     >>> [round(a.length, 3) for a in advice.added], advice.achieved, advice.removed
     ([2.0, 2.0], 'perfect', ('a', 'b', 'c', 'd', 'e', 'f'))
     """
-    from beamfilter.topology.beam_basis import perfect_problem
+    from beamfilter.topology.beam_collections import perfect_problem
 
     env = validate(env)
     if perfect_problem(env) is None:
@@ -170,7 +170,7 @@ def _beams(bare: Environment, mounts: Mounts, cands: list[list[Segment]], choice
 
 def _check(env: Environment, beams: tuple[Beam, ...], keep: bool) -> str | None:
     """Why the plan with ``beams`` is not what the goal needs (``None``: it is)."""
-    from beamfilter.topology.beam_basis import perfect_problem
+    from beamfilter.topology.beam_collections import perfect_problem
 
     drop = [] if keep else [b.id for b in env.beams]
     try:

@@ -31,15 +31,9 @@ from beamfilter.topology.basis import (
     winding_around,
     winding_by_angles,
 )
-from beamfilter.topology.beam_basis import (
-    Forest,
-    WindingCounter,
-    beam_loop_words,
-    is_perfect,
-    is_sufficient_ddd,
-    sufficient_forest,
-    winding_counters,
-)
+from beamfilter.topology.beam_basis import Forest, beam_loop_words, sufficient_forest
+from beamfilter.topology.beam_collections import is_perfect, is_sufficient_ddd
+from beamfilter.topology.beam_winding import WindingCounter, winding_counters
 from beamfilter.topology.freegroup import FreeWord, Letter, abelianize, substitute
 from beamfilter.topology.general import closing_path, edge_words, general_classes
 from beamfilter.topology.homotopy import (

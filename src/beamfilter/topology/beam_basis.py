@@ -36,6 +36,8 @@ Examples
 >>> import beamfilter as bf
 >>> from beamfilter.words import Alphabet, parse_word
 >>> from beamfilter.topology.basis import HomotopyBasis
+>>> from beamfilter.topology.beam_collections import is_perfect
+>>> from beamfilter.topology.beam_winding import winding_counters
 >>> plan = bf.examples.plan("perfect")
 >>> env, g = plan.environment, plan.graph
 >>> is_perfect(g)
@@ -58,176 +60,31 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-from shapely.geometry import Point
-
-from beamfilter.environment import Environment, Point2
-from beamfilter.errors import MethodError, NoLoopError, NotALoopError, UnknownNameError
+from beamfilter.environment import Point2
+from beamfilter.errors import MethodError, NoLoopError, NotALoopError
 from beamfilter.filters.region_filter import encode_word
-from beamfilter.geometry.decomposition import Decomposition, Interval, decompose
 from beamfilter.geometry.sample_paths import sample_connector, walk_path
-from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.observation import Observation
-from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_around
+from beamfilter.topology.basis import HomotopyBasis, crossing_word
+from beamfilter.topology.beam_collections import (
+    ddd_problem,
+    end_contacts,
+    intervals_by_label,
+    perfect_problem,
+)
 from beamfilter.topology.freegroup import FreeWord
 from beamfilter.topology.general import edge_words, forward_regions
 
 __all__ = [
     "Forest",
-    "WindingCounter",
-    "beam_counts",
     "beam_loop_paths",
     "beam_loop_words",
-    "ddd_problem",
     "edge_words",
     "forest_class",
-    "is_perfect",
-    "is_sufficient_ddd",
     "perfect_class",
-    "perfect_problem",
     "sufficient_forest",
-    "winding_counters",
-    "winding_table",
 ]
-
-
-# --------------------------------------------------------------------------------------------
-# Which collections the methods apply to
-
-
-def _graph_of(source: Environment | Decomposition | RegionGraph) -> RegionGraph:
-    if isinstance(source, RegionGraph):
-        return source
-    if isinstance(source, Decomposition):
-        return region_graph(source)
-    if isinstance(source, Environment):
-        return region_graph(decompose(source))
-    raise TypeError(f"expected an Environment, Decomposition or RegionGraph, not {source!r}")
-
-
-def _intervals_by_label(g: RegionGraph) -> dict[str, list[Interval]]:
-    out: dict[str, list[Interval]] = {}
-    for iv in g.decomposition.intervals:
-        out.setdefault(iv.label, []).append(iv)
-    return out
-
-
-def ddd_problem(source: Environment | Decomposition | RegionGraph) -> str | None:
-    """Why the beams are not a sufficient DDD collection, or ``None`` when they are.
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> ddd_problem(bf.examples.plan("fig7").environment)
-    "beam 'b' is undirected"
-    >>> print(ddd_problem(bf.examples.plan("sufficient_tree").environment))
-    None
-    """
-    g = _graph_of(source)
-    problem = _beams_problem(g)
-    if problem is not None:
-        return problem
-    for r in g.decomposition.regions:
-        if r.encloses:
-            return (f"region {r.id} encloses obstacle(s) {', '.join(r.encloses)}, so the "
-                    "collection is not sufficient")
-    return None
-
-
-def _beams_problem(g: RegionGraph) -> str | None:
-    """Why the beams are not disjoint, distinguishable and directed, or ``None``."""
-    env = g.decomposition.environment
-    by_label = _intervals_by_label(g)
-    for b in env.beams:
-        if not b.directed:
-            return f"beam {b.id!r} is undirected"
-    seen: dict[str, str] = {}
-    for b in env.beams:
-        if b.label in seen:
-            return f"beams {seen[b.label]!r} and {b.id!r} share the label {b.label!r}"
-        seen[b.label] = b.id
-    for b in env.beams:
-        pieces = by_label.get(b.label, [])
-        if len(pieces) != 1:
-            return (f"beam {b.id!r} is cut into {len(pieces)} intervals by other beams "
-                    "(the beams are not disjoint)")
-    return None
-
-
-def is_sufficient_ddd(source: Environment | Decomposition | RegionGraph) -> bool:
-    """Whether the beams are a sufficient collection of DDD beams (Props. 5.2–5.3 apply).
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> is_sufficient_ddd(bf.examples.plan("sufficient_tree").environment)
-    True
-    >>> is_sufficient_ddd(bf.examples.plan("insufficient").environment)
-    False
-    """
-    return ddd_problem(source) is None
-
-
-def _end_contacts(env: Environment, point: Point2) -> list[str]:
-    """What a beam end touches: obstacle ids and ``"wall"`` (the virtual one when unbounded)."""
-    pt = Point(point)
-    tol = 4 * env.tolerance
-    out = [o.id for o in env.obstacles if o.shape.exterior.distance(pt) <= tol]
-    if env.wall.exterior.distance(pt) <= tol:
-        out.append("wall")
-    return out
-
-
-def perfect_problem(source: Environment | Decomposition | RegionGraph) -> str | None:
-    """Why the beams are not a perfect collection (Prop. 5.1), or ``None`` when they are.
-
-    Perfect: DDD beams, exactly one per obstacle, each joining its obstacle to the outer wall (or
-    a ray to infinity).
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> print(perfect_problem(bf.examples.plan("perfect").environment))
-    None
-    >>> perfect_problem(bf.examples.plan("sufficient_tree").environment)
-    "beam 'b' joins o1 and o2, not an obstacle and the wall"
-    """
-    g = _graph_of(source)
-    problem = _beams_problem(g)
-    if problem is not None:
-        return problem
-    env = g.decomposition.environment
-    owner: dict[str, str] = {}
-    for b in env.beams:
-        ends = [_end_contacts(env, b.p), _end_contacts(env, b.q)]
-        kinds = sorted(("wall" in e, tuple(x for x in e if x != "wall")) for e in ends)
-        if not (len(kinds[0][1]) == 1 and not kinds[0][0] and kinds[1] == (True, ())):
-            what = " and ".join(" ".join(e) if e else "nothing" for e in ends)
-            return f"beam {b.id!r} joins {what}, not an obstacle and the wall"
-        oid = kinds[0][1][0]
-        if oid in owner:
-            return f"obstacle {oid!r} has two beams, {owner[oid]!r} and {b.id!r}"
-        owner[oid] = b.id
-    for o in env.obstacles:
-        if o.id not in owner:
-            return f"obstacle {o.id!r} has no beam to the wall"
-    if len(g.decomposition.regions) != 1:  # pragma: no cover - implied by the checks above
-        return f"the beams leave {len(g.decomposition.regions)} regions, not one"
-    return ddd_problem(g)  # sufficiency, implied too
-
-
-def is_perfect(source: Environment | Decomposition | RegionGraph) -> bool:
-    """Whether the beams are a perfect collection (Prop. 5.1).
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> is_perfect(bf.examples.plan("perfect").environment)
-    True
-    >>> is_perfect(bf.examples.plan("sufficient_tree").environment)
-    False
-    """
-    return perfect_problem(source) is None
 
 
 # --------------------------------------------------------------------------------------------
@@ -324,7 +181,7 @@ def _forest(graph: RegionGraph) -> Forest:
     for b in env.beams:
         if b.label in tree_labels:
             continue
-        if _end_contacts(env, b.p) and _end_contacts(env, b.q):
+        if end_contacts(env, b.p) and end_contacts(env, b.q):
             beams.append(b.label)
         else:
             dangling.append(b.label)
@@ -359,7 +216,7 @@ def beam_loop_paths(graph: RegionGraph,
     if forest is None:
         forest = sufficient_forest(graph)
     index = _edge_index(graph)
-    by_label = _intervals_by_label(graph)
+    by_label = intervals_by_label(graph)
     out = {}
     for label in forest.beams:
         iv = by_label[label][0]
@@ -541,135 +398,3 @@ def perfect_class(graph: RegionGraph, word: Sequence[Observation], basis: Homoto
     if problem is not None:
         raise MethodError("perfect", f"not a perfect collection: {problem}")
     return forest_class(graph, word, _forest(graph), basis, basepoint, end)
-
-
-# --------------------------------------------------------------------------------------------
-# Winding numbers
-
-
-def winding_table(graph: RegionGraph,
-                  forest: Forest | None = None) -> dict[str, dict[str, int]]:
-    """For each forest beam, the winding number of its loop around every obstacle (Sec. 6.2).
-
-    These are the obstacles the loop encloses, with sign ``+1`` when it goes round them
-    counterclockwise. Computed by angle sums around the anchors, so no valid basis is needed.
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> g = bf.examples.plan("sufficient_tree").graph
-    >>> table = winding_table(g)
-    >>> {b: [o for o, n in row.items() if n] for b, row in table.items()}
-    {'b': ['o1', 'o3'], 'c': ['o1', 'o2', 'o3'], 'd': ['o3'], 'e': ['o4']}
-    """
-    if forest is None:
-        forest = sufficient_forest(graph)
-    env = graph.decomposition.environment
-    anchors = {o.id: o.anchor_point for o in env.obstacles}
-    return {label: winding_around(anchors, path)
-            for label, path in beam_loop_paths(graph, forest).items()}
-
-
-def beam_counts(graph: RegionGraph, word: Sequence[Observation]) -> dict[str, int]:
-    """One counter per beam label: positive minus negative crossings (Sec. 6.1), ``O(|word|)``.
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> from beamfilter.words import Alphabet, parse_word
-    >>> plan = bf.examples.plan("perfect")
-    >>> env, g = plan.environment, plan.graph
-    >>> beam_counts(g, parse_word("a a b' a'", Alphabet.of(env)))
-    {'a': 1, 'b': -1, 'c': 0}
-    """
-    codes = encode_word(graph, word).astype(np.int64)
-    counts = np.bincount(codes, minlength=len(graph.alphabet))
-    out = dict.fromkeys(graph.decomposition.environment.labels, 0)
-    for obs, c in graph.code.items():
-        out[obs.label] += int(counts[c]) * (-1 if obs.negative else 1)
-    return out
-
-
-def _matrix(graph: RegionGraph, table: dict[str, dict[str, int]]) -> np.ndarray:
-    obstacles = [o.id for o in graph.decomposition.environment.obstacles]
-    m = np.zeros((len(graph.alphabet), len(obstacles)), dtype=np.int64)
-    for obs, c in graph.code.items():
-        row = table.get(obs.label)
-        if row is not None:
-            m[c] = [(-row[o] if obs.negative else row[o]) for o in obstacles]
-    return m
-
-
-def winding_counters(graph: RegionGraph, word: Sequence[Observation],
-                     forest: Forest | None = None) -> dict[str, int]:
-    """Winding numbers of a loop around every obstacle, from per-beam counters (Sec. 6.1–6.2).
-
-    The word is assumed to be a loop (the region filter checks consistency); the result does not
-    depend on the basepoint. Time ``O(|word|)``: a count per observation code, then the forest
-    correction of :func:`winding_table`.
-
-    Raises
-    ------
-    MethodError
-        If the collection is not sufficient DDD.
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> from beamfilter.words import Alphabet, parse_word
-    >>> plan = bf.examples.plan("sufficient_tree")
-    >>> env, g = plan.environment, plan.graph
-    >>> winding_counters(g, parse_word("f e g'", Alphabet.of(env)))  # once around o4
-    {'o1': 0, 'o2': 0, 'o3': 0, 'o4': 1}
-    """
-    counter = WindingCounter(graph, forest)
-    counter.update_many(word)
-    return counter.winding()
-
-
-class WindingCounter:
-    """The constant-time winding filter of Sec. 6.1–6.2: ``v_{k+1} = φ(v_k, y_{k+1})``.
-
-    Keeps one integer per observation code; :meth:`winding` applies the forest correction.
-
-    Examples
-    --------
-    >>> import beamfilter as bf
-    >>> from beamfilter.observation import Observation
-    >>> g = bf.examples.plan("perfect").graph
-    >>> counter = WindingCounter(g)
-    >>> for label in "abb":
-    ...     counter.update(Observation(label))
-    >>> counter.winding()
-    {'o1': 1, 'o2': 2, 'o3': 0}
-    """
-
-    def __init__(self, graph: RegionGraph, forest: Forest | None = None) -> None:
-        if forest is None:
-            forest = sufficient_forest(graph)
-        self.graph = graph
-        self.forest = forest
-        self._matrix = _matrix(graph, winding_table(graph, forest))
-        self._code = graph.code
-        self._counts = np.zeros(len(graph.alphabet), dtype=np.int64)
-        self._obstacles = [o.id for o in graph.decomposition.environment.obstacles]
-
-    def update(self, observation: Observation) -> None:
-        """Count one observation (constant time)."""
-        c = self._code.get(observation)
-        if c is None:
-            raise UnknownNameError("observation", str(observation),
-                                   [str(o) for o in self.graph.alphabet])
-        self._counts[c] += 1
-
-    def update_many(self, word: Sequence[Observation]) -> None:
-        """Count a whole word at once (vectorised)."""
-        codes = encode_word(self.graph, word).astype(np.int64)
-        self._counts += np.bincount(codes, minlength=len(self._counts))
-
-    def winding(self) -> dict[str, int]:
-        """The winding number around every obstacle of the loop counted so far."""
-        v = self._counts @ self._matrix
-        return {o: int(n) for o, n in zip(self._obstacles, v.tolist(), strict=True)}
-
-

@@ -58,6 +58,8 @@ from beamfilter.errors import MethodError
 from beamfilter.filters.region_filter import encode_word
 from beamfilter.topology import beam_basis as bb
 from beamfilter.topology.basis import HomotopyBasis
+from beamfilter.topology.beam_collections import ddd_problem, perfect_problem
+from beamfilter.topology.beam_winding import winding_counters
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from beamfilter.topology.frozen import FrozenDict, freeze
 from beamfilter.topology.general import (
@@ -105,7 +107,7 @@ def _why_not(graph: RegionGraph, method: str) -> str | None:
         return None
     if method not in METHODS:
         raise MethodError(method, known=("auto", *METHODS))
-    return bb.perfect_problem(graph) if method == "perfect" else bb.ddd_problem(graph)
+    return perfect_problem(graph) if method == "perfect" else ddd_problem(graph)
 
 
 def choose_method(graph: RegionGraph, method: str = "auto") -> str:
@@ -327,7 +329,7 @@ def _beam_basis_winding(graph: RegionGraph, word: Any, x0: Point2, x1: Point2 | 
     codes = encode_word(graph, word)
     r0 = d.locate(*x0).index
     forward_regions(graph, codes, r0, r0)
-    counts = bb.winding_counters(graph, [graph.alphabet[int(c)] for c in codes])
+    counts = winding_counters(graph, [graph.alphabet[int(c)] for c in codes])
     return {g: int(counts[g]) for g in basis.generators}
 
 

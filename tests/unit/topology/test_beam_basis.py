@@ -23,18 +23,22 @@ from beamfilter.topology.basis import (
     winding_by_angles,
 )
 from beamfilter.topology.beam_basis import (
-    WindingCounter,
-    beam_counts,
     beam_loop_paths,
     beam_loop_words,
-    ddd_problem,
     edge_words,
     forest_class,
+    perfect_class,
+    sufficient_forest,
+)
+from beamfilter.topology.beam_collections import (
+    ddd_problem,
     is_perfect,
     is_sufficient_ddd,
-    perfect_class,
     perfect_problem,
-    sufficient_forest,
+)
+from beamfilter.topology.beam_winding import (
+    WindingCounter,
+    beam_counts,
     winding_counters,
     winding_table,
 )
