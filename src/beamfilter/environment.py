@@ -397,12 +397,6 @@ class _Walls:
                                 for k, r in enumerate(self.rings)])
         return seg, owner, shapely.STRtree(shapely.linestrings(seg))
 
-    def near_obstacles(self, geom: shapely.Geometry, distance: float) -> list[int]:
-        if not self.shapes:
-            return []
-        return sorted(self.obstacle_tree.query(geom, predicate="dwithin",
-                                               distance=distance).tolist())
-
 
 def _resolve_beam(env: Environment, b: Beam, walls: _Walls, tol: float) -> Beam:
     """Finite coordinates, a length, and a ray cut where it first meets something."""

@@ -13,6 +13,10 @@ a process-wide table of generator names, so free reduction is one stack pass ove
 comparisons. Codes never leave this module: equality, hashing within a process, ordering keys,
 text, JSON and pickles are all defined by the generator names.
 
+The module is longer than the house's ~500 lines on purpose: keeping the codes private to one
+module is what guarantees they never leak, and :class:`FreeWord` (most of the file) is one class
+whose every operation works on them.
+
 Examples
 --------
 >>> u = FreeWord.parse("o1 o2")
