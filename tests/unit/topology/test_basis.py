@@ -6,16 +6,15 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+import beamfilter as bf
 from beamfilter.environment import Environment, Obstacle
 from beamfilter.errors import InvalidEnvironmentError
 from beamfilter.geometry.decomposition import decompose
-from beamfilter.io.geojson import load_environment
 from beamfilter.topology.basis import (
     HomotopyBasis,
     crossing_word,
@@ -24,8 +23,6 @@ from beamfilter.topology.basis import (
     winding_by_angles,
 )
 from beamfilter.topology.freegroup import FreeWord, abelianize
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 BOX = ((0.0, 0.0), (20.0, 0.0), (20.0, 20.0), (0.0, 20.0))
 
@@ -76,15 +73,15 @@ def test_same_x_anchors_are_refused_with_a_hint() -> None:
 
 
 def test_of_accepts_decomposition_and_basis_is_a_value() -> None:
-    env = load_environment(EXAMPLES / "fig1.geojson")
+    env = bf.examples.plan("fig1").environment
     a, b = HomotopyBasis.of(env), HomotopyBasis.of(decompose(env))
     assert a == b and hash(a) == hash(b)
     assert a.anchors == {"o1": (3.0, 6.0), "o2": (9.0, 6.0)}
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.geojson")))
+@pytest.mark.parametrize("name", bf.examples.names())
 def test_every_example_has_a_basis_or_a_clear_error(name: str) -> None:
-    env = load_environment(EXAMPLES / name)
+    env = bf.examples.plan(name).environment
     xs = [o.anchor_point[0] for o in env.obstacles]
     if len(set(xs)) == len(xs):
         assert HomotopyBasis.of(env).generators == tuple(o.id for o in env.obstacles)

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 from hypothesis import given
 
+import beamfilter as bf
 from beamfilter.environment import Beam, Environment, Obstacle
 from beamfilter.errors import InconsistentWordError, MethodError, NotALoopError, UnknownNameError
 from beamfilter.geometry.decomposition import decompose
@@ -46,8 +46,6 @@ from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.words import Alphabet, parse_word
 from strategies import seeds, sufficient_ddd_environments
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
-
 # The strategy's upward rays can cross each other beyond the wall of an unbounded environment,
 # which makes the beams not disjoint; those draws are not what these tests are about.
 SUFFICIENT_DDD = sufficient_ddd_environments().filter(is_sufficient_ddd)
@@ -58,7 +56,7 @@ PERFECT = sufficient_ddd_environments().map(
 
 
 def _load(name: str) -> Environment:
-    env = load_environment(EXAMPLES / f"{name}.geojson")
+    env = load_environment(bf.examples.path(name))  # as read: replaced below, then validated
     if name == "sufficient_tree":
         # o1 and o3 both have their topmost-leftmost vertex at x = 2 (docs/homotopy-basis.md refuses
         # that)
@@ -329,8 +327,8 @@ def test_incremental_counter_matches_the_batch_one() -> None:
 def test_winding_counters_need_no_valid_basis() -> None:
     # the shipped sufficient_tree has two anchors with the same x: no docs/homotopy-basis.md basis,
     # but the winding numbers are defined all the same
-    env = load_environment(EXAMPLES / "sufficient_tree.geojson")
-    g = region_graph(decompose(env))
+    plan = bf.examples.plan("sufficient_tree")
+    env, g = plan.environment, plan.graph
     sim = simulate(g.decomposition, 20, seed=2, closed=True)
     anchors = {o.id: o.anchor_point for o in env.obstacles}
     assert winding_counters(g, sim.word) == winding_around(anchors, sim.path)

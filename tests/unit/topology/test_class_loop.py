@@ -3,22 +3,19 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 from shapely.geometry import LineString, Point
 
+import beamfilter as bf
 from beamfilter.environment import Environment, Obstacle
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.geometry.sample_paths import TOP_CLEARANCE
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from beamfilter.topology.loops import class_loop
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def _clearance(env: Environment, loop: tuple[tuple[float, float], ...]) -> float:
@@ -40,7 +37,7 @@ def _check(g: RegionGraph, w: FreeWord, loop: tuple[tuple[float, float], ...]) -
 
 
 def _graph(name: str) -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / f"{name}.geojson")))
+    return bf.examples.plan(name).graph
 
 
 @pytest.mark.parametrize(("name", "x0"), [("fig1", (1.0, 1.0)), ("ambiguous_grid", (2.0, 2.0)),

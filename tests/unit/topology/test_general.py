@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-from pathlib import Path
 
 import pytest
 from shapely.geometry import LineString
 
+import beamfilter as bf
 from beamfilter.errors import (
     HomotopySetError,
     InconsistentWordError,
@@ -19,7 +19,6 @@ from beamfilter.errors import (
 )
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings, simulate
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize
@@ -40,11 +39,9 @@ from beamfilter.topology.homotopy import (
 from beamfilter.topology.loops import class_loop
 from beamfilter.topology.results import HomotopyResult, WindingResult
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
-
 
 def graph(name: str) -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / f"{name}.geojson")))
+    return bf.examples.plan(name).graph
 
 
 def brute_classes(g: RegionGraph, word: str, x0: tuple[float, float]) -> set[FreeWord]:
