@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from beamfilter.errors import WindingError
+from beamfilter.errors import TooLargeError, WindingError
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from beamfilter.topology.magnus import magnus_coefficients
 from beamfilter.topology.walks import WalkLayers
@@ -226,10 +226,11 @@ class MagnusSpace:
         object.__setattr__(self, "generators", tuple(self.generators))
         size = monomial_count(len(self.generators), self.degree)
         if size > MAX_MONOMIALS:
-            raise WindingError(
-                f"order {self.degree} over {len(self.generators)} generators needs more than "
-                f"{MAX_MONOMIALS} Magnus monomials (has {size if size <= 10**12 else 'over 10^12'})"
-                "; ask for a lower order")
+            # the count itself is astronomic for high orders: give it only while readable
+            raise TooLargeError(
+                f"order {self.degree} over {len(self.generators)} generators",
+                size if size <= 10**12 else None, MAX_MONOMIALS, unit="Magnus monomials",
+                hint="ask for a lower order")
 
     @cached_property
     def monomials(self) -> tuple[tuple[str, ...], ...]:

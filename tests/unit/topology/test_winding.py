@@ -7,12 +7,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 from test_homotopy_set import GENS, brute, layered
 
-from beamfilter.errors import WindingError
+from beamfilter.errors import TooLargeError, WindingError
 from beamfilter.topology import winding as winding_module
 from beamfilter.topology.freegroup import FreeWord, abelianize
 from beamfilter.topology.magnus import magnus_coefficients, order2_invariants
 from beamfilter.topology.walks import WalkLayers
 from beamfilter.topology.winding import (
+    MAX_MONOMIALS,
     MagnusSpace,
     invariant_set,
     magnus_series_set,
@@ -125,9 +126,10 @@ def test_winding_of_long_walks_is_exact() -> None:
 
 
 def test_too_large_a_magnus_space_is_refused_up_front() -> None:
-    with pytest.raises(WindingError, match="order 8 over 4 generators"):
+    with pytest.raises(TooLargeError, match="order 8 over 4 generators") as info:
         MagnusSpace(("a", "b", "c", "d"), 8)
-    with pytest.raises(WindingError, match="order 10000 over 3 generators"):
+    assert (info.value.count, info.value.cap) == (sum(4**k for k in range(1, 9)), MAX_MONOMIALS)
+    with pytest.raises(TooLargeError, match="order 10000 over 3 generators: more than 1024"):
         MagnusSpace(("a", "b", "c"), 10_000)
 
 
