@@ -29,13 +29,13 @@ from beamfilter.simulate import (
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.topology.homotopy import (
-    HomotopyResult,
     choose_method,
-    class_loop,
     homotopy_classes,
     invariants,
     winding_vectors,
 )
+from beamfilter.topology.loops import class_loop
+from beamfilter.topology.results import HomotopyResult
 from beamfilter.topology.winding import word_invariants
 from strategies import environments, seeds, sufficient_ddd_environments, undirected_environments
 from truth.compare import truth_regions
