@@ -48,6 +48,12 @@ def test_all_lists_every_public_class() -> None:
     assert set(errors.__all__) == public
 
 
+def test_the_errors_page_lists_every_class(request: pytest.FixtureRequest) -> None:
+    page = (request.config.rootpath / "docs" / "errors.md").read_text(encoding="utf-8")
+    rows = {line.split("`")[1] for line in page.splitlines() if line.startswith("| `")}
+    assert rows == set(errors.__all__)
+
+
 def _defined_errors(path: Path) -> list[str]:
     """Public classes in ``path`` named ``...Error`` or deriving from a beamfilter error."""
     names = set(errors.__all__) | {"BeamfilterError"}
