@@ -194,7 +194,7 @@ def _check_distinct_x(gens: Sequence[str], anchors: Mapping[str, Point2], tol: f
                 f'explicit "anchor" property with a different x')
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class RayCrossing:
     """One crossing of a polyline with an imaginary ray.
 
@@ -269,7 +269,7 @@ RayCrossing(point=(0.0, 1.0), generator='o1', exponent=1, segment=1))
     seg, gen, exp, xs, ys = _crossing_arrays(basis, polyline)
     gens = basis.generators
     return tuple(
-        RayCrossing((float(x), float(y)), gens[g], int(e), int(s))
+        RayCrossing(point=(float(x), float(y)), generator=gens[g], exponent=int(e), segment=int(s))
         for s, g, e, x, y in zip(seg.tolist(), gen.tolist(), exp.tolist(), xs.tolist(),
                                  ys.tolist(), strict=True))
 

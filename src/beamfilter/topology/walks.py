@@ -22,7 +22,7 @@ Step = tuple[int, int, int]
 
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class WalkLayers:
     """The layered graph ``H`` of one sensor word, with a free-group word on every edge.
 
@@ -104,9 +104,9 @@ class WalkLayers:
         for e in used:
             check_word_generators(edge_words[e], gens, f"the word of edge {e}")
         layers = tuple(tuple(sorted(b)) for b in backward)
-        return cls(gens, tuple(edge_words), kept,
-                   {r: w for r, w in starts.items() if r in backward[0]},
-                   {r: w for r, w in ends.items() if r in backward[k]}, layers)
+        return cls(generators=gens, edge_words=tuple(edge_words), steps=kept,
+                   starts={r: w for r, w in starts.items() if r in backward[0]},
+                   ends={r: w for r, w in ends.items() if r in backward[k]}, layers=layers)
 
     @property
     def length(self) -> int:
@@ -163,9 +163,9 @@ class WalkLayers:
         def proj(w: FreeWord) -> FreeWord:
             return substitute(w, mapping)
 
-        return WalkLayers(keep_t, tuple(proj(w) for w in self.edge_words), self.steps,
-                          {r: proj(w) for r, w in self.starts.items()},
-                          {r: proj(w) for r, w in self.ends.items()}, self.layers)
+        return WalkLayers(generators=keep_t, edge_words=tuple(proj(w) for w in self.edge_words),
+                          steps=self.steps, starts={r: proj(w) for r, w in self.starts.items()},
+                          ends={r: proj(w) for r, w in self.ends.items()}, layers=self.layers)
 
 
 def check_word_generators(word: FreeWord, gens: tuple[str, ...], what: str) -> None:
