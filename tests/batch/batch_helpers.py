@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import pytest
 
+from beamfilter import examples
 from beamfilter.batch.site import SiteResult
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-PLANS = [EXAMPLES / "fig3b.geojson", EXAMPLES / "fig1.geojson", EXAMPLES / "fig7.geojson"]
+#: the shipped examples folder (``examples/`` of a checkout, package data when installed)
+EXAMPLES = examples.path("fig1").parent
+PLANS = [examples.path("fig3b"), examples.path("fig1"), examples.path("fig7")]
 
 
 def comparable(r: SiteResult) -> SiteResult:

@@ -10,14 +10,13 @@ import random
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from beamfilter import Plan, examples
 from beamfilter.batch.chunks import compose, summarise
 from beamfilter.batch.fleet import random_walk
 from beamfilter.environment import Environment
 from beamfilter.filters.region_filter import RegionSet, encode_word
 from beamfilter.filters.sequences import PossibleSequences
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
+from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.observation import Observation
 from strategies import environments, seeds
 
@@ -80,7 +79,7 @@ def cuts(length: int, rng: random.Random, n: int) -> list[tuple[int, int]]:
        st.booleans())
 def test_random_chunkings_compose_to_the_whole_and_the_oracle(
         env: Environment, seed: int, n_cuts: int, bad: bool, untimed: bool) -> None:
-    g = region_graph(decompose(env))
+    g = Plan(env).graph
     rng = random.Random(seed)
     _, walk = random_walk(g, rng.randint(0, 60), seed)
     word = corrupt(g, walk, rng) if bad else walk
@@ -108,7 +107,7 @@ def test_random_chunkings_compose_to_the_whole_and_the_oracle(
 
 def test_a_long_ambiguous_word_in_many_chunks() -> None:
     """fig3b has indistinguishable beams: counts of thousands of digits compose exactly."""
-    g = region_graph(decompose(load_environment("examples/fig3b.geojson")))
+    g = examples.plan("fig3b").graph
     _, word = random_walk(g, 6000, seed=11)
     codes = encode_word(g, word)
     buckets = [i // 50 for i in range(len(codes))]

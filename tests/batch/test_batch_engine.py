@@ -19,10 +19,7 @@ from beamfilter.batch.manifest import read_manifest
 from beamfilter.batch.reading import file_digest
 from beamfilter.batch.site import Options, compute_site
 from beamfilter.filters.region_filter import RegionFilter
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
-from beamfilter.words import Alphabet
+from beamfilter.plan import Plan
 
 OPTIONS = Options(bucket=600.0, piece_bytes=40_000)
 
@@ -33,15 +30,15 @@ def fleet(tmp_path_factory: pytest.TempPathFactory) -> Path:
     with bad lines, a missing log and a bad row."""
     root = tmp_path_factory.mktemp("fleet")
     make_fleet(root, PLANS, 9, 1500, seed=3, suffix=".jsonl")
-    env = load_environment(PLANS[0])
-    g = region_graph(decompose(env))
+    plan = Plan.load(PLANS[0])
+    g = plan.graph
     _, word = random_walk(g, 12_000, seed=5)
     # an observation that makes the word impossible there: the failure is in a late piece
     word = next(w for y in g.alphabet
                 if not RegionFilter(g).run(w := [*word[:9_000], y, *word[9_000:]]).consistent)
-    write_log(root / "logs" / "long.jsonl", word, Alphabet.of(env), spacing=2.0)
+    write_log(root / "logs" / "long.jsonl", word, plan.alphabet, spacing=2.0)
     _, word = random_walk(g, 6_000, seed=6)
-    write_log(root / "logs" / "long.csv", word, Alphabet.of(env), seq=True)
+    write_log(root / "logs" / "long.csv", word, plan.alphabet, seq=True)
     lines = (root / "logs" / "long.csv").read_text().splitlines()
     body = lines[1:]
     part = body[2000:2100]

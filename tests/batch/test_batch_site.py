@@ -15,12 +15,10 @@ from beamfilter.batch.manifest import Site, read_manifest
 from beamfilter.batch.reading import file_digest
 from beamfilter.batch.site import Options, SiteResult, compute_site, decompositions
 from beamfilter.cli import app
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
-from beamfilter.words import Alphabet, format_word
+from beamfilter.examples import path as example
+from beamfilter.plan import Plan
+from beamfilter.words import format_word
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 runner = CliRunner()
 
 
@@ -52,14 +50,14 @@ def answers(r: SiteResult) -> dict:  # type: ignore[type-arg]
 
 def walk_log(tmp: Path, env: Path, name: str, steps: int, seed: int, *,
              corrupt: bool = False) -> Path:
-    e = load_environment(env)
-    g = region_graph(decompose(e))
+    loaded = Plan.load(env)
+    g = loaded.graph
     _, word = random_walk(g, steps, seed)
     if corrupt:
         rng = random.Random(seed)
         word.insert(rng.randrange(len(word)), rng.choice(g.alphabet))
     path = tmp / name
-    write_log(path, word, Alphabet.of(e), seq=name.endswith(".csv"))
+    write_log(path, word, loaded.alphabet, seq=name.endswith(".csv"))
     return path
 
 
@@ -72,7 +70,7 @@ def walk_log(tmp: Path, env: Path, name: str, steps: int, seed: int, *,
 ])
 def test_site_equals_filter_and_sequences(tmp_path: Path, env: str, suffix: str, corrupt: bool,
                                           extra: dict) -> None:  # type: ignore[type-arg]
-    plan = EXAMPLES / f"{env}.geojson"
+    plan = example(env)
     for seed in range(3):
         log = walk_log(tmp_path, plan, f"{env}-{seed}{suffix}", 300, seed, corrupt=corrupt)
         flags = []
@@ -87,7 +85,7 @@ def test_site_equals_filter_and_sequences(tmp_path: Path, env: str, suffix: str,
 
 
 def test_bad_lines_are_rejected_and_the_rest_is_what_the_cli_says_of_it(tmp_path: Path) -> None:
-    plan = EXAMPLES / "fig3b.geojson"
+    plan = example("fig3b")
     log = walk_log(tmp_path, plan, "clean.jsonl", 200, 7)
     lines = log.read_text().splitlines()
     dirty = [*lines[:10], "{not json", *lines[10:50], '{"label": "zz", "dir": 1}',
@@ -104,7 +102,7 @@ def test_bad_lines_are_rejected_and_the_rest_is_what_the_cli_says_of_it(tmp_path
 
 
 def test_logs_of_a_glob_are_read_in_order_as_one_word(tmp_path: Path) -> None:
-    plan = EXAMPLES / "fig3b.geojson"
+    plan = example("fig3b")
     parts = [walk_log(tmp_path, plan, f"day{d}.jsonl", 100, d) for d in (1, 2, 3)]
     joined = tmp_path / "all.jsonl"
     joined.write_text("".join(p.read_text() for p in parts))
@@ -119,15 +117,15 @@ def test_logs_of_a_glob_are_read_in_order_as_one_word(tmp_path: Path) -> None:
 
 
 def test_bodies_site_equals_beamfilter_bodies(tmp_path: Path) -> None:
-    plan = EXAMPLES / "fig11.geojson"
-    e = load_environment(plan)
-    g = region_graph(decompose(e))
+    plan = example("fig11")
+    loaded = Plan.load(plan)
+    g = loaded.graph
     for seed in range(4):
         _, word = random_walk(g, 25, seed, start=0)
         if seed == 3:
             word.insert(5, word[4])  # often impossible for two bodies from r1,r1
         log = tmp_path / f"b{seed}.jsonl"
-        write_log(log, word, Alphabet.of(e))
+        write_log(log, word, loaded.alphabet)
         res = runner.invoke(app, ["bodies", str(plan), format_word(word), "--bodies", "2",
                                   "--initial", "r1,r1", "--question", "together", "--json"])
         doc = json.loads(res.stdout)
@@ -139,7 +137,7 @@ def test_bodies_site_equals_beamfilter_bodies(tmp_path: Path) -> None:
 
 
 def test_unreadable_inputs_are_the_sites_error(tmp_path: Path) -> None:
-    plan = EXAMPLES / "fig3b.geojson"
+    plan = example("fig3b")
     r = site_of(plan, [tmp_path / "missing.jsonl"])
     assert r.error is not None and "missing.jsonl" in r.error and r.consistent is None
     r = site_of(tmp_path / "nope.geojson", [tmp_path / "missing.jsonl"])
@@ -151,7 +149,7 @@ def test_unreadable_inputs_are_the_sites_error(tmp_path: Path) -> None:
 def test_each_plan_is_decomposed_once_per_process(tmp_path: Path) -> None:
     plan = tmp_path / "plan.geojson"
     # the same plan as an example, but other bytes: a digest no earlier test has seen
-    plan.write_text((EXAMPLES / "fig7.geojson").read_text() + " " * (id(tmp_path) % 97 + 3))
+    plan.write_text(example("fig7").read_text() + " " * (id(tmp_path) % 97 + 3))
     log = walk_log(tmp_path, plan, "l.jsonl", 20, 1)
     before = decompositions()
     for _ in range(5):
@@ -160,12 +158,9 @@ def test_each_plan_is_decomposed_once_per_process(tmp_path: Path) -> None:
 
 
 def test_homotopy_and_winding_equal_the_cli() -> None:
-    plan = EXAMPLES / "perfect.geojson"
-    log = EXAMPLES / "batch" / "logs" / "garage-loop.jsonl"
-    e = load_environment(plan)
-    from beamfilter.io.logs import read_word_log
-
-    word = format_word(read_word_log(log, Alphabet.of(e)))
+    plan = example("perfect")
+    log = example("batch/logs/garage-loop.jsonl")
+    word = format_word(Plan.load(plan).raw_word_from_log(log))
     site = Site(2, "g", plan, (log,), start="4,1")
     r = compute_site(site, "k", file_digest(plan), Options(homotopy=True, winding=True))
     _, classes = cli("homotopy", str(plan), word, "--basepoint", "4,1", "--count", "--json")

@@ -112,13 +112,11 @@ def summarise(graph: RegionGraph, codes: Sequence[int] | np.ndarray,
 
     Examples
     --------
-    >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> from beamfilter import Beam, Environment, Plan
     >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="x"),
     ...                          Beam("b", (4, 0), (4, 2), label="x")))
-    >>> g = region_graph(decompose(env))
+    >>> g = Plan(env).graph
     >>> s = summarise(g, [0, 0])         # "x x"
     >>> [RegionSet(e).ids for e in s.ends]
     [('r1', 'r3'), ('r2',), ('r1', 'r3')]
@@ -219,13 +217,11 @@ def compose(summaries: Sequence[ChunkSummary], initial: RegionSet,
 
     Examples
     --------
-    >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> from beamfilter import Beam, Environment, Plan
     >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
     ...                          Beam("b", (4, 0), (4, 2), label="b")))
-    >>> g = region_graph(decompose(env))
+    >>> g = Plan(env).graph
     >>> word = [g.code[o] for o in RegionFilter(g).run("a b b b a").word]
     >>> whole = compose([summarise(g, word, count=True)], RegionSet.full(3))
     >>> parts = compose([summarise(g, word[:2], count=True), summarise(g, word[2:], count=True)],

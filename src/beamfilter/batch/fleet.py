@@ -16,10 +16,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.observation import Observation
+from beamfilter.plan import Plan
 from beamfilter.words import Alphabet
 
 __all__ = ["FleetSite", "make_fleet", "random_walk", "write_log"]
@@ -32,7 +31,8 @@ def random_walk(graph: RegionGraph, steps: int, seed: int,
     Examples
     --------
     >>> from beamfilter.filters.region_filter import RegionFilter
-    >>> g = region_graph(decompose(load_environment("examples/fig7.geojson")))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("fig7").graph
     >>> start, word = random_walk(g, 5, seed=1)
     >>> len(word), RegionFilter(g, [start]).run(word).consistent
     (5, True)
@@ -99,8 +99,10 @@ def make_fleet(folder: Path, environments: Sequence[Path], sites: int, events: i
     folder.mkdir(parents=True, exist_ok=True)
     plans = []
     for env_path in environments:
-        env = load_environment(env_path)
-        plans.append((Path(env_path).resolve(), region_graph(decompose(env)), Alphabet.of(env)))
+        plan = Plan.load(env_path)
+        # the walk is over the beams as a body meets them: a raw log, both members of a pair
+        graph = plan.graph if not plan.paired else region_graph(plan.beams_decomposition)
+        plans.append((Path(env_path).resolve(), graph, plan.alphabet))
     out: list[FleetSite] = []
     for k in range(sites):
         env_path, graph, alphabet = plans[k % len(plans)]
