@@ -26,6 +26,7 @@ from beamfilter.environment import Environment, validate
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
+from beamfilter.plan import Plan
 from beamfilter.simulate import polyline_crossings, simulate
 from beamfilter.topology import HomotopyBasis, homotopy_classes, is_perfect, true_class
 from strategies import environments
@@ -170,7 +171,7 @@ def test_perfect_plans_read_the_true_class(env: Environment, seed: int) -> None:
             [b.p, b.q], key=lambda e: plan.wall.exterior.distance(Point(e)))[::-1]
         assert sum(o.shape.exterior.distance(Point(ends[0])) < 1e-6 for o in plan.obstacles) == 1
         assert plan.wall.exterior.distance(Point(ends[1])) < 1e-6
-    g = region_graph(decompose(plan))
+    g = Plan(plan).graph
     basis = HomotopyBasis.of(plan)
     sim = simulate(g.decomposition, 10, seed=seed, closed=True)
     result = homotopy_classes(g, sim.word, sim.path[0], method="perfect")

@@ -16,8 +16,8 @@ The package sits above the geometry, graph, filters and topology layers and belo
 
 Examples
 --------
->>> from beamfilter.io.geojson import load_environment
->>> advice = advise(load_environment("examples/insufficient.geojson"), "sufficient")
+>>> import beamfilter as bf
+>>> advice = advise(bf.examples.plan("insufficient"), "sufficient")
 >>> [(a.beam.id, a.joins, round(a.length, 2)) for a in advice.added]
 [('n1', ('o2', 'wall'), 2.0)]
 >>> advice.achieved
@@ -31,21 +31,22 @@ from collections.abc import Callable
 from beamfilter.advise.plan import AddedBeam, Advice
 from beamfilter.environment import Environment
 from beamfilter.errors import AdviseError, GoalImpossibleError
+from beamfilter.plan import Plan
 
 __all__ = ["GOALS", "AddedBeam", "Advice", "AdviseError", "GoalImpossibleError", "advise"]
 
 GOALS = ("sufficient", "perfect", "ddd", "tight")
 
 
-def advise(env: Environment, goal: str, *, budget: int | None = None, keep: bool = False,
+def advise(plan: Plan | Environment, goal: str, *, budget: int | None = None, keep: bool = False,
            walks: int = 20, steps: int = 30, seed: int = 0, candidates: int | None = 200,
            progress: Callable[[int, int], None] | None = None) -> Advice:
-    """Advice for ``goal`` on ``env``.
+    """Advice for ``goal`` on ``plan``.
 
     Parameters
     ----------
-    env
-        The plan.
+    plan
+        The plan (a :class:`~beamfilter.plan.Plan`, or an environment).
     goal
         One of :data:`GOALS`.
     budget
@@ -66,6 +67,7 @@ def advise(env: Environment, goal: str, *, budget: int | None = None, keep: bool
     AdviseError
         For an unknown goal, or ``tight`` without a budget.
     """
+    env = plan.environment if isinstance(plan, Plan) else plan
     if goal == "sufficient":
         from beamfilter.advise.sufficient import advise_sufficient
 

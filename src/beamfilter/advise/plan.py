@@ -99,7 +99,7 @@ class Advice:
     def to_geojson(self, original: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """The new plan as GeoJSON: ``original``'s features untouched (except beams removed or
         relabeled by the advice), then the added beams with ``"added": true``."""
-        from beamfilter.io.geojson import environment_to_geojson
+        from beamfilter.io.geojson import beam_feature, environment_to_geojson
 
         if original is None:
             base = self.environment
@@ -117,17 +117,7 @@ class Advice:
                 old["label"] = self.relabeled[feat["id"]]
                 feat = {**feat, "properties": old}
             feats.append(feat)
-        for a in self.added:
-            b = a.beam
-            props: dict[str, Any] = {"kind": "beam", "label": b.label, "directed": b.directed,
-                                     "added": True, "reason": a.reason}
-            if b.ray:
-                props["ray"] = True
-            if b.pair is not None:
-                props["pair"] = b.pair
-            feats.append({"type": "Feature", "id": b.id, "properties": props,
-                          "geometry": {"type": "LineString",
-                                       "coordinates": [list(b.p), list(b.q)]}})
+        feats.extend(beam_feature(a.beam, added=True, reason=a.reason) for a in self.added)
         return {**{k: v for k, v in original.items() if k != "features"}, "features": feats}
 
 

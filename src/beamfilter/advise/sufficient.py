@@ -56,8 +56,8 @@ def advise_sufficient(env: Environment, *, progress: Progress | None = None) -> 
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> advice = advise_sufficient(load_environment("examples/insufficient.geojson"))
+    >>> import beamfilter as bf
+    >>> advice = advise_sufficient(bf.examples.plan("insufficient").environment)
     >>> [(a.joins, round(a.length, 3)) for a in advice.added], advice.achieved
     ([(('o2', 'wall'), 2.0)], 'sufficient')
     """

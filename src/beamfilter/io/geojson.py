@@ -26,7 +26,7 @@ from typing import Any
 from beamfilter.environment import Beam, Environment, Landmark, Obstacle, Point2, validate
 from beamfilter.errors import InvalidEnvironmentError
 
-__all__ = ["dump_environment", "environment_from_geojson", "environment_to_geojson",
+__all__ = ["beam_feature", "dump_environment", "environment_from_geojson", "environment_to_geojson",
            "load_environment"]
 
 _KINDS = {"boundary": "Polygon", "obstacle": "Polygon", "beam": "LineString",
@@ -238,17 +238,29 @@ def environment_to_geojson(env: Environment) -> dict[str, Any]:
         ring = [list(p) for p in o.polygon]
         extra = {} if o.anchor is None else {"anchor": list(o.anchor)}
         feature(o.id, "obstacle", {"type": "Polygon", "coordinates": [ring + ring[:1]]}, **extra)
-    for b in env.beams:
-        props: dict[str, Any] = {"label": b.label, "directed": b.directed}
-        if b.ray:
-            props["ray"] = True
-        if b.pair is not None:
-            props["pair"] = b.pair
-        feature(b.id, "beam", {"type": "LineString", "coordinates": [list(b.p), list(b.q)]},
-                **props)
+    feats.extend(beam_feature(b) for b in env.beams)
     for lm in env.landmarks:
         feature(lm.id, "landmark", {"type": "Point", "coordinates": list(lm.point)})
     return {"type": "FeatureCollection", "features": feats}
+
+
+def beam_feature(beam: Beam, **extra: Any) -> dict[str, Any]:
+    """The GeoJSON feature of one beam, with ``extra`` properties after the standard ones
+    (the advisor adds ``"added"`` and ``"reason"``; docs/environments.md lists the rest).
+
+    Examples
+    --------
+    >>> beam_feature(Beam("a", (0, 0), (0, 2), "a", directed=True), added=True)["properties"]
+    {'kind': 'beam', 'label': 'a', 'directed': True, 'added': True}
+    """
+    props: dict[str, Any] = {"kind": "beam", "label": beam.label, "directed": beam.directed}
+    if beam.ray:
+        props["ray"] = True
+    if beam.pair is not None:
+        props["pair"] = beam.pair
+    return {"type": "Feature", "id": beam.id, "properties": {**props, **extra},
+            "geometry": {"type": "LineString",
+                         "coordinates": [list(beam.p), list(beam.q)]}}
 
 
 def dump_environment(env: Environment, path: str | PathLike[str] | None = None) -> str:

@@ -6,16 +6,15 @@ import json
 import math
 from pathlib import Path
 
+from beamfilter import examples
 from beamfilter.advise import advise
 from beamfilter.filters.paired import pair_word, paired_environment
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.io.geojson import load_environment
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
-
 
 def test_undirected_beam_gets_a_parallel_pair_reaching_the_same_walls() -> None:
-    env = load_environment(EXAMPLES / "fig7.geojson")
+    env = examples.plan("fig7").environment
     advice = advise(env, "ddd")
     [pair] = advice.added
     b = env.beam("b")
@@ -35,7 +34,7 @@ def test_undirected_beam_gets_a_parallel_pair_reaching_the_same_walls() -> None:
 
 
 def test_crossing_the_pair_reads_as_one_directed_crossing() -> None:
-    advice = advise(load_environment(EXAMPLES / "fig7.geojson"), "ddd")
+    advice = advise(examples.plan("fig7"), "ddd")
     new = advice.added[0].beam.label
     plan = advice.environment
     forward = pair_word(plan, f"b {new}")
@@ -44,7 +43,7 @@ def test_crossing_the_pair_reads_as_one_directed_crossing() -> None:
 
 
 def test_shared_labels_get_their_own(tmp_path: Path) -> None:
-    raw = json.loads((EXAMPLES / "fig3b.geojson").read_text())
+    raw = json.loads(examples.path("fig3b").read_text())
     env = load_environment(raw)
     advice = advise(env, "ddd")
     assert set(advice.relabeled) == {"b2", "c2", "a2"}
@@ -60,11 +59,11 @@ def test_shared_labels_get_their_own(tmp_path: Path) -> None:
 
 
 def test_ddd_plan_is_already_met() -> None:
-    advice = advise(load_environment(EXAMPLES / "perfect.geojson"), "ddd")
+    advice = advise(examples.plan("perfect"), "ddd")
     assert advice.already_met and not advice.added and not advice.relabeled
 
 
 def test_rays_get_ray_partners() -> None:
-    advice = advise(load_environment(EXAMPLES / "unbounded_rays.geojson"), "ddd")
+    advice = advise(examples.plan("unbounded_rays"), "ddd")
     partner = next(a.beam for a in advice.added if a.beam.pair == "b")
     assert partner.ray

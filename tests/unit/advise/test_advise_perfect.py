@@ -4,26 +4,23 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from shapely.geometry import LineString
 
+from beamfilter import examples
 from beamfilter.advise import GoalImpossibleError, advise
 from beamfilter.advise.perfect import _search
 from beamfilter.environment import Environment, Obstacle
 from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
+from beamfilter.plan import Plan
 from beamfilter.simulate import simulate
 from beamfilter.topology import HomotopyBasis, homotopy_classes, is_perfect, true_class
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
-
 
 def test_fig1_gets_a_perfect_collection_of_least_length() -> None:
-    env = load_environment(EXAMPLES / "fig1.geojson")
+    env = examples.plan("fig1").environment
     advice = advise(env, "perfect")
     # o1 = [3, 5] x [2, 6] and o2 = [9, 11] x [2, 6] in a 14 x 8 room: 2 is the least distance
     # from either to the wall
@@ -36,9 +33,9 @@ def test_fig1_gets_a_perfect_collection_of_least_length() -> None:
 
 
 def test_fig3b_gets_one_beam_and_loops_read_right() -> None:
-    advice = advise(load_environment(EXAMPLES / "fig3b.geojson"), "perfect")
+    advice = advise(examples.plan("fig3b"), "perfect")
     assert len(advice.added) == 1 and advice.added[0].length == pytest.approx(1.0)
-    g = region_graph(decompose(advice.environment))
+    g = Plan(advice.environment).graph
     basis = HomotopyBasis.of(g.decomposition.environment)
     for seed in range(5):
         sim = simulate(g.decomposition, 12, seed=seed, closed=True)
@@ -47,12 +44,12 @@ def test_fig3b_gets_one_beam_and_loops_read_right() -> None:
 
 
 def test_already_perfect_plan_adds_nothing() -> None:
-    advice = advise(load_environment(EXAMPLES / "perfect.geojson"), "perfect")
+    advice = advise(examples.plan("perfect"), "perfect")
     assert advice.already_met and not advice.added and not advice.removed
 
 
 def test_keep_keeps_the_existing_beams_and_says_sufficient() -> None:
-    env = load_environment(EXAMPLES / "fig1.geojson")
+    env = examples.plan("fig1").environment
     advice = advise(env, "perfect", keep=True)
     assert advice.removed == ()
     assert {b.id for b in advice.environment.beams} >= {"a", "b", "c", "d", "e", "f"}
@@ -60,7 +57,7 @@ def test_keep_keeps_the_existing_beams_and_says_sufficient() -> None:
 
 
 def test_unbounded_plan_gets_rays() -> None:
-    advice = advise(load_environment(EXAMPLES / "unbounded_rays.geojson"), "perfect")
+    advice = advise(examples.plan("unbounded_rays"), "perfect")
     assert all(a.beam.ray for a in advice.added) and len(advice.added) == 2
     assert is_perfect(advice.environment)
 
@@ -108,7 +105,7 @@ def test_search_matches_brute_force_over_the_candidates(seed: int) -> None:
 def test_counterclockwise_loop_crosses_each_new_beam_positively() -> None:
     from beamfilter.simulate import polyline_crossings
 
-    advice = advise(load_environment(EXAMPLES / "fig1.geojson"), "perfect")
+    advice = advise(examples.plan("fig1"), "perfect")
     d = decompose(advice.environment)
     # counterclockwise around o1 = [3, 5] x [2, 6], then around o2 = [9, 11] x [2, 6]
     for loop in ([(2, 1), (6, 1), (6, 7), (2, 7), (2, 1)],

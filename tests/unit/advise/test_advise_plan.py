@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
+from beamfilter import examples
 from beamfilter.advise import advise
 from beamfilter.advise.geometry import Mounts, components, nearest_pair, nudged
 from beamfilter.advise.plan import fresh_names
 from beamfilter.environment import Beam, Environment, Obstacle
 from beamfilter.io.geojson import load_environment
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def test_fresh_names_avoid_every_id_and_label() -> None:
@@ -23,7 +21,7 @@ def test_fresh_names_avoid_every_id_and_label() -> None:
 
 
 def test_geojson_without_the_source_still_round_trips() -> None:
-    advice = advise(load_environment(EXAMPLES / "insufficient.geojson"), "sufficient")
+    advice = advise(examples.plan("insufficient"), "sufficient")
     doc = json.loads(json.dumps(advice.to_geojson()))
     ids = [f["id"] for f in doc["features"]]
     assert ids == ["boundary", "o1", "o2", "a", "b", "n1"]

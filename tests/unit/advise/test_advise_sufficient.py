@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import pytest
 
+from beamfilter import examples
 from beamfilter.advise import advise
 from beamfilter.advise.sufficient import enclosed_components
 from beamfilter.environment import Environment, Obstacle
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.io.geojson import load_environment
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def square(oid: str, x0: float, y0: float, x1: float, y1: float) -> Obstacle:
@@ -22,7 +20,7 @@ def square(oid: str, x0: float, y0: float, x1: float, y1: float) -> Obstacle:
 
 
 def test_insufficient_example_gets_its_enclosing_region_fixed() -> None:
-    env = load_environment(EXAMPLES / "insufficient.geojson")
+    env = examples.plan("insufficient").environment
     before = decompose(env)
     assert any(r.encloses == ("o2",) for r in before.regions)
     advice = advise(env, "sufficient")
@@ -40,7 +38,7 @@ def test_insufficient_example_gets_its_enclosing_region_fixed() -> None:
 
 
 def test_goal_already_met_adds_nothing() -> None:
-    advice = advise(load_environment(EXAMPLES / "fig1.geojson"), "sufficient")
+    advice = advise(examples.plan("fig1"), "sufficient")
     assert advice.already_met and advice.added == () and advice.achieved == "sufficient"
 
 

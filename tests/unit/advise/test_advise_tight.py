@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from beamfilter import examples
 from beamfilter.advise import advise
 from beamfilter.advise.tight import (
     _interval_array,
@@ -19,11 +18,8 @@ from beamfilter.advise.tight import (
 )
 from beamfilter.environment import Environment
 from beamfilter.geometry.decomposition import decompose
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings, simulate
 from beamfilter.testing import random_environment
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -45,7 +41,7 @@ def test_a_room_without_beams_is_all_possible() -> None:
 
 
 def test_curve_goes_down_and_matches_the_plan_it_writes() -> None:
-    env = load_environment(EXAMPLES / "insufficient.geojson")
+    env = examples.plan("insufficient").environment
     advice = advise(env, "tight", budget=2, walks=4, steps=10, candidates=30)
     shares = [row["share"] for row in advice.curve]
     assert len(advice.added) == 2 and len(shares) == 3
@@ -57,13 +53,13 @@ def test_curve_goes_down_and_matches_the_plan_it_writes() -> None:
 
 
 def test_budget_zero_adds_nothing() -> None:
-    advice = advise(load_environment(EXAMPLES / "fig1.geojson"), "tight", budget=0, walks=2,
+    advice = advise(examples.plan("fig1"), "tight", budget=0, walks=2,
                     steps=5, candidates=5)
     assert advice.added == () and len(advice.curve) == 1
 
 
 def test_greedy_is_no_better_than_the_exhaustive_optimum() -> None:
-    env = load_environment(EXAMPLES / "insufficient.geojson")
+    env = examples.plan("insufficient").environment
     paths = walks(decompose(env), 3, 8, 1)
     cands = candidates(env, limit=10, seed=1)
     scorer = _Scorer(env, cands, paths, ["x1", "x2"])
@@ -74,7 +70,7 @@ def test_greedy_is_no_better_than_the_exhaustive_optimum() -> None:
 
 
 def test_candidates_are_free_and_mounted() -> None:
-    env = load_environment(EXAMPLES / "fig1.geojson")
+    env = examples.plan("fig1").environment
     cands = candidates(env, limit=None)
     free = env.free_space.buffer(1e-9)
     for c in cands[:80]:
