@@ -35,6 +35,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from beamfilter import Plan, examples
 from beamfilter.batch.engine import local_client, run_batch
 from beamfilter.batch.fleet import make_fleet, random_walk, write_log
 from beamfilter.batch.manifest import read_manifest
@@ -42,16 +43,11 @@ from beamfilter.batch.reading import file_digest
 from beamfilter.batch.site import Options, compute_site
 from beamfilter.filters.region_filter import RegionFilter, encode_word
 from beamfilter.filters.sequences import PossibleSequences
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.io.logs import events_to_word, read_events
-from beamfilter.words import Alphabet
 
 HERE = Path(__file__).resolve().parent
-EXAMPLES = HERE.parent / "examples"
 CACHE = HERE / ".cache" / "batch"
-PLANS = [EXAMPLES / "fig3b.geojson", EXAMPLES / "fig1.geojson", EXAMPLES / "fig7.geojson"]
+PLANS = [examples.path("fig3b"), examples.path("fig1"), examples.path("fig7")]
 BEAMFILTER = Path(sys.executable).parent / "beamfilter"
 
 
@@ -70,10 +66,10 @@ def _long_log(events: int) -> Path:
     manifest = folder / "manifest.csv"
     if not (folder / "done").exists():
         shutil.rmtree(folder, ignore_errors=True)
-        env = load_environment(PLANS[0])
-        g = region_graph(decompose(env))
+        plan = Plan.load(PLANS[0])
+        g = plan.graph
         _, word = random_walk(g, events, seed=21)
-        write_log(folder / "long.csv", word, Alphabet.of(env), spacing=0.5)
+        write_log(folder / "long.csv", word, plan.alphabet, spacing=0.5)
         with manifest.open("w", newline="") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(["site", "environment", "log"])
@@ -105,8 +101,8 @@ def _library(manifest: Path, sample: int) -> dict[str, Any]:
     t = time.perf_counter()
     for s in sites:
         if s.environment not in graphs:
-            env = load_environment(s.environment)
-            graphs[s.environment] = (region_graph(decompose(env)), Alphabet.of(env))
+            plan = Plan.load(s.environment)
+            graphs[s.environment] = (plan.graph, plan.alphabet)
         g, alphabet = graphs[s.environment]
         word = events_to_word(read_events(s.logs[0], alphabet=alphabet), alphabet)
         codes = encode_word(g, word)

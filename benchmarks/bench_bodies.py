@@ -16,21 +16,18 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from beamfilter import examples
 from beamfilter.errors import TooLargeError
 from beamfilter.filters.bodies import BodiesFilter
 from beamfilter.filters.questions import question_filter
 from beamfilter.filters.reduction import hopcroft_minimize, reduce_filter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate_bodies import ring_environment
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 FILTER_SIZES = [(3, 2), (3, 6), (6, 3), (10, 2), (10, 4), (10, 6), (20, 3), (20, 5), (30, 4),
                 (6, 10), (10, 8), (40, 5)]
@@ -54,7 +51,7 @@ def _graph(name: str) -> RegionGraph:
         directed = name.endswith("d")
         k = int(name[4:].rstrip("d"))
         return region_graph(decompose(ring_environment(k, directed=directed)))
-    return region_graph(decompose(load_environment(EXAMPLES / f"{name}.geojson")))
+    return examples.plan(name).graph
 
 
 def random_word(g: RegionGraph, n: int, length: int, seed: int) -> list[int]:

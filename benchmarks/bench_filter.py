@@ -32,22 +32,19 @@ import math
 import random
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from beamfilter import examples
 from beamfilter.environment import Beam, Environment
 from beamfilter.filters.region_filter import RegionFilter, _Tables, encode_word
 from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.io.logs import event_from_observation, events_to_word, format_event, read_events
 from beamfilter.simulate_bodies import ring_environment
 from beamfilter.words import Alphabet, format_word, parse_word
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def _best(fn: Callable[[], Any], repeat: int = 3) -> float:
@@ -341,8 +338,8 @@ def run(quick: bool = False) -> dict[str, Any]:
     ]
 
     # (c) counting
-    for name, graph in (("fig3b (paper)", region_graph(decompose(
-            load_environment(EXAMPLES / "fig3b.geojson")))), ("4 × 4 grid", uniform_grid(3))):
+    for name, graph in (("fig3b (paper)", examples.plan("fig3b").graph),
+                        ("4 × 4 grid", uniform_grid(3))):
         cw = walk(graph, k_count, seed=7)
 
         def ours(graph: RegionGraph = graph, cw: np.ndarray = cw) -> int:

@@ -41,17 +41,14 @@ try:
 except ModuleNotFoundError:  # a checkout that is not installed
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
+from beamfilter import examples
+from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.simulate import simulate
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord
 from beamfilter.topology.general import edge_words, general_walks
 from beamfilter.topology.homotopy import homotopy_classes
 from beamfilter.topology.homotopy_set import WalkLayers
-
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _timed(fn: Any, repeat: int = 1) -> tuple[float, Any]:
@@ -133,7 +130,7 @@ def _random_walk(w: WalkLayers, rng: random.Random) -> tuple[int, int, list[int]
 
 def _fixture(name: str) -> tuple[RegionGraph, float]:
     t = time.perf_counter()
-    g = region_graph(decompose(load_environment(EXAMPLES / f"{name}.geojson")))
+    g = examples.plan(name).graph
     edge_words(g)  # sample paths and their crossing words: the one-off part
     return g, time.perf_counter() - t
 
