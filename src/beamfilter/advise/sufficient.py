@@ -109,7 +109,7 @@ def advise_sufficient(env: Environment, *, progress: Progress | None = None) -> 
         if key[0] == child:  # stored from child to parent's mounts the other way round
             p, q = q, p
         # p on the child, q towards the wall: a counterclockwise loop around the child crosses
-        # positively (SPEC orientation)
+        # positively (the orientation of docs/environments.md)
         p, q = _oriented(mounts, (p, q), nodes[child])
         if _already_joined(current, nodes[child], nodes[par]):
             notes.append(f"{nodes[child].name} got joined by an earlier beam crossing its beams")
