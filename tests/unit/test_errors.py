@@ -143,3 +143,55 @@ def test_problem_errors_keep_problem_and_where() -> None:
                                   "ParseError", "TooLargeError"])
 def test_public_api_exports_the_errors_of_public_functions(name: str) -> None:
     assert getattr(beamfilter, name) is getattr(errors, name)
+
+
+# --------------------------------------------------------------------------------------------
+# Public functions that used to raise a bare ValueError / KeyError
+
+
+def test_unknown_names_are_unknown_name_errors() -> None:
+    env = beamfilter.examples.plan("fig7").environment
+    with pytest.raises(UnknownNameError, match="unknown beam 'zz' \\(known: ") as info:
+        env.beam("zz")
+    assert isinstance(info.value, KeyError) and info.value.name == "zz"
+    with pytest.raises(UnknownNameError, match="unknown obstacle 'o9'"):
+        env.obstacle("o9")
+    with pytest.raises(UnknownNameError, match="unknown beam label 'q'"):
+        env.is_directed("q")
+
+
+def test_advise_refuses_a_bad_goal_or_budget_by_name() -> None:
+    from beamfilter.advise import advise
+
+    plan = beamfilter.examples.plan("insufficient")
+    with pytest.raises(errors.AdviseError, match="goal: 'fastest' is not one of") as info:
+        advise(plan, "fastest")
+    assert info.value.where == "goal" and isinstance(info.value, ValueError)
+    with pytest.raises(errors.AdviseError, match="budget: goal 'tight' needs one"):
+        advise(plan, "tight")
+    with pytest.raises(errors.AdviseError, match="budget: must be at least 0, got -1"):
+        advise(plan, "tight", budget=-1)
+
+
+def test_free_group_generators_and_loops_through_anchors() -> None:
+    from beamfilter.topology.basis import winding_around
+    from beamfilter.topology.freegroup import FreeWord, abelianize
+    from beamfilter.topology.magnus import magnus_coefficients
+
+    with pytest.raises(errors.FreeGroupError, match="repeat a name"):
+        abelianize(FreeWord.parse("a"), ["a", "a"])
+    with pytest.raises(errors.FreeGroupError, match="generator 'a b'"):
+        FreeWord.generator("a b")
+    with pytest.raises(errors.WindingError, match="degree must be >= 0"):
+        magnus_coefficients(FreeWord.parse("a"), ["a"], -1)
+    square = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)]
+    assert winding_around({"o": (1.0, 1.0)}, square) == {"o": 1}
+    with pytest.raises(errors.PathError, match="passes through the anchor of 'o'"):
+        winding_around({"o": (2.0, 1.0)}, square)
+
+
+def test_an_edge_detector_refuses_a_negative_hold() -> None:
+    from beamfilter.io.sources.edges import EdgeDetector
+
+    with pytest.raises(errors.SourceError, match="hold time must be >= 0 seconds, got -1"):
+        EdgeDetector(hold=-1)
