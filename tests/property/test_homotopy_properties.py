@@ -29,13 +29,13 @@ from beamfilter.simulate import (
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.topology.homotopy import (
-    HomotopyResult,
     choose_method,
-    class_loop,
     homotopy_classes,
     invariants,
     winding_vectors,
 )
+from beamfilter.topology.loops import class_loop
+from beamfilter.topology.results import HomotopyResult
 from beamfilter.topology.winding import word_invariants
 from strategies import environments, seeds, sufficient_ddd_environments, undirected_environments
 from truth.compare import truth_regions
@@ -133,7 +133,7 @@ def test_sufficient_ddd_gives_exactly_the_truth_by_every_method(
         assert r.determined and r.method == method
         assert [str(c) for c in r.classes] == [str(truth)], method
         w = winding_vectors(g, sim.word, x0, method=method)
-        assert w.vectors == [angles], method
+        assert w.vectors == (angles,), method
     inv = invariants(g, sim.word, x0, method="general", order=2)
     assert inv == [word_invariants(truth, basis.generators, 2)]
     assert invariants(g, sim.word, x0, method="forest", order=2) == inv

@@ -21,7 +21,7 @@ a fixed series is an affine map, applied to a whole set as one integer matrix pr
 Examples
 --------
 >>> from beamfilter.topology.freegroup import FreeWord
->>> from beamfilter.topology.homotopy_set import WalkLayers
+>>> from beamfilter.topology.walks import WalkLayers
 >>> o1, o2, one = FreeWord.parse("o1"), FreeWord.parse("o2"), FreeWord.identity()
 >>> walks = WalkLayers.build(("o1", "o2"), (o1, o2, one), [[(0, 0, 0), (0, 0, 1), (0, 0, 2)]] * 2,
 ...                          {0: one}, {0: one})
@@ -43,10 +43,10 @@ from typing import Any
 
 import numpy as np
 
-from beamfilter.errors import WindingError
+from beamfilter.errors import TooLargeError, WindingError
 from beamfilter.topology.freegroup import FreeWord, abelianize
-from beamfilter.topology.homotopy_set import WalkLayers
 from beamfilter.topology.magnus import magnus_coefficients
+from beamfilter.topology.walks import WalkLayers
 
 __all__ = [
     "MAX_MONOMIALS",
@@ -93,7 +93,7 @@ def winding_vector_set(walks: WalkLayers,
 
     Examples
     --------
-    >>> from beamfilter.topology.homotopy_set import WalkLayers
+    >>> from beamfilter.topology.walks import WalkLayers
     >>> a, one = FreeWord.parse("a"), FreeWord.identity()
     >>> w = WalkLayers.build(("a",), (a, a.inverse()), [[(0, 0, 0), (0, 0, 1)]] * 3,
     ...                      {0: one}, {0: one})
@@ -226,10 +226,11 @@ class MagnusSpace:
         object.__setattr__(self, "generators", tuple(self.generators))
         size = monomial_count(len(self.generators), self.degree)
         if size > MAX_MONOMIALS:
-            raise WindingError(
-                f"order {self.degree} over {len(self.generators)} generators needs more than "
-                f"{MAX_MONOMIALS} Magnus monomials (has {size if size <= 10**12 else 'over 10^12'})"
-                "; ask for a lower order")
+            # the count itself is astronomic for high orders: give it only while readable
+            raise TooLargeError(
+                f"order {self.degree} over {len(self.generators)} generators",
+                size if size <= 10**12 else None, MAX_MONOMIALS, unit="Magnus monomials",
+                hint="ask for a lower order")
 
     @cached_property
     def monomials(self) -> tuple[tuple[str, ...], ...]:
@@ -286,7 +287,7 @@ def magnus_series_set(walks: WalkLayers, degree: int,
 
     Examples
     --------
-    >>> from beamfilter.topology.homotopy_set import WalkLayers
+    >>> from beamfilter.topology.walks import WalkLayers
     >>> one = FreeWord.identity()
     >>> c = FreeWord.parse("o1 o2 o1^-1 o2^-1")
     >>> w = WalkLayers.build(("o1", "o2"), (c, c.inverse()), [[(0, 0, 0), (0, 0, 1)]],
@@ -390,7 +391,7 @@ def invariant_set(walks: WalkLayers, order: int,
 
     Examples
     --------
-    >>> from beamfilter.topology.homotopy_set import WalkLayers
+    >>> from beamfilter.topology.walks import WalkLayers
     >>> one, c = FreeWord.identity(), FreeWord.parse("o1 o2 o1^-1 o2^-1")
     >>> w = WalkLayers.build(("o1", "o2"), (c, one), [[(0, 0, 0), (0, 0, 1)]],
     ...                      {0: one}, {0: one})
