@@ -64,15 +64,17 @@ def test_unknown_dialect_is_a_usage_error() -> None:
 def test_terminal_view_lists_devices() -> None:
     from rich.console import Console
 
+    from beamfilter.live.snapshot import Snapshot
     from beamfilter.live.watcher import render
 
-    snap = {"possible": ["r2"], "regions": ["r1", "r2"], "source": "mqtt://x/#",
-            "finished": False, "source_status": "connected", "sequences_text": "1",
-            "segment_start": 0, "consistent": True, "impossible": 0, "policy": "reset",
-            "events": 1, "rejected": 0, "duplicates": 0, "rate": 0.0, "source_stats": {},
-            "latest": [], "latest_rejected": [],
-            "devices": [{"name": "door_inner", "availability": "offline", "state": "broken",
-                         "crossings": 3, "unchanged": 2, "flaps": 1}]}
+    snap = Snapshot(
+        version=1, possible=("r2",), regions=("r1", "r2"), source="mqtt://x/#", finished=False,
+        source_status="connected", sequences="1", sequences_text="1", sequences_digits=1,
+        segment_start=0, consistent=True, impossible=0, impossible_events=(), policy="reset",
+        events=1, rejected=0, duplicates=0, replayed=0, held=0, gaps=(), gaps_total=0,
+        quarantined=0, rate=0.0, started=0.0, source_stats={}, latest=(), latest_rejected=(),
+        devices=[{"name": "door_inner", "availability": "offline", "state": "broken",
+                  "crossings": 3, "unchanged": 2, "flaps": 1}])
     console = Console(width=120, record=True)
     console.print(render(snap))
     text = console.export_text()

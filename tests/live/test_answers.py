@@ -16,11 +16,11 @@ from beamfilter.simulate import simulate
 from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
 
 
-def _finish(answers: LiveAnswers, snap: dict | None = None) -> dict[str, str]:
-    answers.answers(snap)
+def _finish(answers: LiveAnswers, possible: tuple[str, ...] | None = None) -> dict[str, str]:
+    answers.answers(possible)
     if answers._worker is not None:
         answers._worker.join(timeout=60)
-    return answers.answers(snap)
+    return answers.answers(possible)
 
 
 def test_homotopy_and_winding_of_a_loop(tmp_path: Path) -> None:
@@ -34,7 +34,7 @@ def test_homotopy_and_winding_of_a_loop(tmp_path: Path) -> None:
     answers = LiveAnswers(g, basepoint=base, bodies=2, every=0.0)
     w = Watcher(g, open_source(f"file:{log}"), Store(tmp_path / "s.sqlite"), answers=answers)
     w.run()
-    got = _finish(answers, w.snapshot())
+    got = _finish(answers, w.snapshot().possible)
     classes = homotopy_classes(g, sim.word, base)
     key = next(k for k in got if k.startswith("homotopy classes"))
     assert got[key].startswith(f"{classes.count()}:")
@@ -47,7 +47,7 @@ def test_homotopy_and_winding_of_a_loop(tmp_path: Path) -> None:
     again = LiveAnswers(g, basepoint=base, bodies=2, every=0.0)
     w2 = Watcher(g, open_source(f"file:{log}"), Store(tmp_path / "s.sqlite"), answers=again)
     w2.run()
-    assert _finish(again, w2.snapshot()) == got
+    assert _finish(again, w2.snapshot().possible) == got
 
 
 def test_not_a_loop_and_too_long() -> None:
@@ -57,10 +57,10 @@ def test_not_a_loop_and_too_long() -> None:
     answers = LiveAnswers(g, basepoint=base, every=0.0, max_events=3)
     for o in simulate(loaded.decomposition, 6, seed=2).word[:2]:
         answers.observe(o)
-    assert "cannot be back in r1" in _finish(answers, {"possible": ["r5"]})["homotopy"]
+    assert "cannot be back in r1" in _finish(answers, ("r5",))["homotopy"]
     for o in simulate(loaded.decomposition, 6, seed=2).word[:3]:
         answers.observe(o)
-    assert "longer than 3" in _finish(answers, {"possible": ["r1"]})["homotopy"]
+    assert "longer than 3" in _finish(answers, ("r1",))["homotopy"]
 
 
 def test_bodies_restart_after_an_impossible_event() -> None:

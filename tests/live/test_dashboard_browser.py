@@ -58,7 +58,7 @@ def test_the_page_shows_the_plan_and_follows_events(chromium: Any, tmp_path: Pat
             expect(page.locator("#events-count")).to_have_text("3", timeout=TIMEOUT_MS)
             expect(page.locator("#rejected-count")).to_have_text("1", timeout=TIMEOUT_MS)
             expected = list(RegionFilter(loaded.graph).run(word).final.ids)
-            assert _highlighted(page) == expected == watcher.snapshot()["possible"]
+            assert _highlighted(page) == expected == list(watcher.snapshot().possible)
             chips = page.eval_on_selector_all("#possible .chip",
                                               "els => els.map(e => e.textContent)")
             assert chips == expected

@@ -146,7 +146,7 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
     assert 300 <= watcher.events < len(word)
     mosquitto.stop()  # SIGTERM: mosquitto saves the session and its queued messages
     assert _disconnected(src, watcher)
-    assert watcher.snapshot()["source_status"].startswith("not connected (disconnected")
+    assert str(watcher.snapshot().source_status).startswith("not connected (disconnected")
     time.sleep(0.5)
     mosquitto.start()
     deadline = time.monotonic() + 45
@@ -154,7 +154,7 @@ def test_broker_restart_the_watcher_reconnects_and_catches_up(mosquitto: Broker,
         watcher.process(src.poll(0.1))
     sender.join(timeout=60)
     assert watcher.reorderer.gaps == 0 and watcher.reorderer.held == 0
-    assert watcher.snapshot()["source_status"] == "connected"
+    assert watcher.snapshot().source_status == "connected"
     src.close()
     assert src.connects >= 2 and src.disconnects >= 1
     watcher.checkpoint()
@@ -192,12 +192,12 @@ def test_random_garbage_on_a_serial_line_is_counted_not_fatal(tmp_path: Path) ->
         pair.close()
     from_noise = [b for b in noise if b in known]
     snap = watcher.snapshot()
-    assert snap["rejected"] == sum(1 for b in noise if b not in known and b not in ignored)
-    assert snap["events"] == len(from_noise) + len(word)
+    assert snap.rejected == sum(1 for b in noise if b not in known and b not in ignored)
+    assert snap.events == len(from_noise) + len(word)
     logged = [Observation(e.label, e.dir == -1) for e in watcher.store.events_after(0)]
     assert tuple(logged[len(from_noise):]) == word
     # the noise made impossible events; the policy restarted, and the state is still exact
     t = Tracker(loaded.graph)
     for o in logged:
         t.apply(o)
-    assert snap["possible"] == list(t.state.ids)
+    assert snap.possible == t.state.ids

@@ -68,10 +68,10 @@ def test_one_high_seq_does_not_poison_an_mqtt_source(mosquitto: Broker, tmp_path
         watcher.process(src.poll(0.05), flush=True)
     src.close()
     snap = watcher.snapshot()
-    assert snap["events"] == len(word), snap["latest_rejected"][-3:]
-    assert snap["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
-    assert regions[-1] in snap["possible"] and snap["consistent"]
-    assert snap["quarantined"] == 1 and snap["rejected"] == 0
+    assert snap.events == len(word), snap.latest_rejected[-3:]
+    assert snap.possible == RegionFilter(loaded.graph).run(word).final.ids
+    assert regions[-1] in snap.possible and snap.consistent
+    assert snap.quarantined == 1 and snap.rejected == 0
     watcher.checkpoint()
     watcher.store.close()
     # it survives a restart without harm, and an operator sees it and clears it
@@ -85,7 +85,7 @@ def test_one_high_seq_does_not_poison_an_mqtt_source(mosquitto: Broker, tmp_path
     again = Watcher(loaded.graph, _Batches([[_rx(word[0], 600)]]), Store(state), reorder=0.3,
                     append=True)
     again.run()
-    assert again.snapshot()["events"] == len(word) + 1
+    assert again.snapshot().events == len(word) + 1
     again.store.close()
     code, _, err = _run("state", str(state), "--clear-quarantine")
     assert code == 0 and "1 quarantined" in err
@@ -104,8 +104,8 @@ def test_a_confirmed_jump_is_a_gap_not_a_quarantine() -> None:
                 reorder=0.01)
     w.run()
     snap = w.snapshot()
-    assert snap["events"] == 40 and snap["quarantined"] == 0
-    assert [(g["source"], g["first"], g["last"]) for g in snap["gaps"]] == [
+    assert snap.events == 40 and snap.quarantined == 0
+    assert [(g.source, g.first, g.last) for g in snap.gaps] == [
         ("emulator", 20, 49_999)]
 
 
@@ -160,8 +160,8 @@ def test_a_huge_unknown_label_is_kept_as_a_prefix_and_a_digest(tmp_path: Path) -
     w = Watcher(loaded.graph, _Batches([items]), Store(tmp_path / "s.sqlite"))
     w.run()
     snap = w.snapshot()
-    assert snap["rejected"] == 20
-    assert len(json.dumps(snap)) < 60_000
+    assert snap.rejected == 20
+    assert len(json.dumps(snap.to_json())) < 60_000
     rows = w.store.db.execute("SELECT raw, reason FROM rejected").fetchall()
     assert all(len(raw) < 400 and len(reason) < 400 for raw, reason in rows)
     assert "sha256" in rows[0][0] and str(1 << 20) in rows[0][0]
@@ -175,9 +175,9 @@ def test_a_huge_source_name_is_rejected() -> None:
     w = Watcher(loaded.graph, _Batches([[item]]), Store(None))
     w.run()
     snap = w.snapshot()
-    assert (snap["events"], snap["rejected"]) == (0, 1)
-    assert "source name" in snap["latest_rejected"][0]["reason"]
-    assert len(snap["latest_rejected"][0]["source"]) < 400
+    assert (snap.events, snap.rejected) == (0, 1)
+    assert "source name" in snap.latest_rejected[0].reason
+    assert len(snap.latest_rejected[0].source) < 400
 
 
 # hole 5: unusable state files are one clear line -----------------------------------------------
@@ -294,9 +294,9 @@ def test_a_restart_on_a_followed_file_resumes_from_its_offset(tmp_path: Path) ->
     second = Watcher(loaded.graph, src, Store(state))
     second.run(until_idle=0.3)
     snap = second.snapshot()
-    assert snap["events"] == 400 and snap["duplicates"] == 0
+    assert snap.events == 400 and snap.duplicates == 0
     assert src.stats["bytes"] == log.stat().st_size - old_size
-    assert snap["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
+    assert snap.possible == RegionFilter(loaded.graph).run(word).final.ids
     second.store.close()
 
 
@@ -424,9 +424,9 @@ def test_huge_mqtt_messages_are_bounded_everywhere(mosquitto: Broker, tmp_path: 
         w.process(src.poll(0.1))
     src.close()
     snap = w.snapshot()
-    assert (snap["events"], snap["rejected"]) == (1, 5)
-    assert "bytes" in snap["latest_rejected"][0]["reason"]
-    assert len(json.dumps(snap)) < 60_000
+    assert (snap.events, snap.rejected) == (1, 5)
+    assert "bytes" in snap.latest_rejected[0].reason
+    assert len(json.dumps(snap.to_json())) < 60_000
     w.store.close()
 
 

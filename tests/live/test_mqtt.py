@@ -42,9 +42,9 @@ def test_emulator_to_watcher_through_mosquitto(mosquitto: Broker, tmp_path: Path
     _run_until(w, 800)
     w.source.close()
     snap = w.snapshot()
-    assert snap["events"] == 800 and snap["rejected"] == 0
-    assert snap["possible"] == list(RegionFilter(loaded.graph).run(res.word).final.ids)
-    assert res.final_region in snap["possible"]
+    assert snap.events == 800 and snap.rejected == 0
+    assert snap.possible == RegionFilter(loaded.graph).run(res.word).final.ids
+    assert res.final_region in snap.possible
     seqs = [r[0] for r in w.store.db.execute("SELECT seq FROM events ORDER BY id")]
     assert seqs == list(range(800))
 
@@ -66,7 +66,7 @@ def test_malformed_messages_are_counted_with_their_position(mosquitto: Broker,
         w.process(w.source.poll(0.1))
     w.source.close()
     assert (w.events, w.rejected) == (2, 5)
-    where = [r["position"] for r in w.snapshot()["latest_rejected"]]
+    where = [r.position for r in w.snapshot().latest_rejected]
     assert where == [f"message {k} (topic beams)" for k in (1, 2, 3, 4, 5)]
 
 
@@ -88,8 +88,8 @@ def test_a_persistent_session_keeps_what_was_sent_while_away(mosquitto: Broker,
     _run_until(second, 400)
     second.source.close()
     assert second.events == 400 and res2.sent == 200
-    assert second.snapshot()["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
-    assert regions[-1] in second.snapshot()["possible"]
+    assert second.snapshot().possible == RegionFilter(loaded.graph).run(word).final.ids
+    assert regions[-1] in second.snapshot().possible
 
 
 def test_watcher_started_before_the_broker_connects_later(tmp_path: Path) -> None:

@@ -87,7 +87,7 @@ def test_events_over_tls_with_a_password(tls_broker: TlsBroker, tmp_path: Path) 
     src.close()
     assert watcher.events == len(word) and watcher.rejected == 0
     final = RegionFilter(loaded.graph).run(word).final
-    assert watcher.snapshot()["possible"] == list(final.ids) and regions[-1] in final.ids
+    assert watcher.snapshot().possible == final.ids and regions[-1] in final.ids
     watcher.store.close()
 
 

@@ -56,7 +56,7 @@ def test_a_renamed_log_is_finished_and_the_new_one_read_from_its_start(tmp_path:
     assert watcher.events == len(word) and watcher.duplicates == 0
     assert src.rotations == 1
     expected = RegionFilter(loaded.graph).run(word).final
-    assert watcher.snapshot()["possible"] == list(expected.ids)
+    assert watcher.snapshot().possible == expected.ids
     assert regions[-1] in expected.ids
     watcher.checkpoint()
     watcher.store.close()
@@ -68,7 +68,7 @@ def test_a_renamed_log_is_finished_and_the_new_one_read_from_its_start(tmp_path:
     _drain(again, len(word) + 1, timeout=0.5)
     assert again.events == len(word) and again.duplicates == 0
     assert again.source.resumed_at == log.stat().st_size
-    assert again.snapshot()["possible"] == list(expected.ids)
+    assert again.snapshot().possible == expected.ids
     again.store.close()
 
 
@@ -91,7 +91,7 @@ def test_a_truncated_log_is_read_again_from_its_first_line(tmp_path: Path) -> No
     _drain(watcher, len(word))
     assert watcher.events == len(word) and watcher.duplicates == 0
     assert src.rotations == 1
-    assert watcher.snapshot()["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
+    assert watcher.snapshot().possible == RegionFilter(loaded.graph).run(word).final.ids
     watcher.store.close()
 
 
@@ -110,7 +110,7 @@ def test_a_log_truncated_to_the_same_first_line_shows_as_lines_reused(tmp_path: 
     log.write_text(a + '{"label": "c"}\n')
     _drain(watcher, 4, timeout=0.5)
     snap = watcher.snapshot()
-    assert (snap["events"], snap["duplicates"], snap["rejected"]) == (3, 1, 1)
+    assert (snap.events, snap.duplicates, snap.rejected) == (3, 1, 1)
     assert watcher.store.rejected_by_reason() == {"line reused": 1}
     watcher.store.close()
 

@@ -41,9 +41,9 @@ def test_pty_serial_with_line_noise(tmp_path: Path) -> None:
     res = done["res"]
     assert res.garbage_bytes > 0
     snap = watcher.snapshot()
-    assert snap["events"] == 400 and snap["rejected"] == res.garbage_bytes
-    assert snap["possible"] == list(RegionFilter(loaded.graph).run(res.word).final.ids)
-    assert res.final_region in snap["possible"]
+    assert snap.events == 400 and snap.rejected == res.garbage_bytes
+    assert snap.possible == RegionFilter(loaded.graph).run(res.word).final.ids
+    assert res.final_region in snap.possible
     logged = [Observation(e.label, e.dir == -1) for e in watcher.store.events_after(0)]
     assert tuple(logged) == res.word
 

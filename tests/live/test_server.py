@@ -93,7 +93,7 @@ def test_nothing_the_page_sends_changes_anything(feed: Feed) -> None:
             assert status == 405 and headers["allow"] == "GET, HEAD"
         _get(dash, "/api/state?label=a&dir=1")  # query strings are not input either
     after = feed.watcher.snapshot()
-    assert (after["events"], after["possible"]) == (before["events"], before["possible"])
+    assert (after.events, after.possible) == (before.events, before.possible)
     assert feed.watcher.store.counts()["events"] == 1
 
 
@@ -160,7 +160,7 @@ def test_server_sent_events_follow_the_watcher(feed: Feed) -> None:
         states = [first]
         while states[-1]["events"] < 3:
             states += _sse_states(resp, 1, states[-1])
-        assert states[-1]["possible"] == feed.watcher.snapshot()["possible"]
+        assert states[-1]["possible"] == list(feed.watcher.snapshot().possible)
         assert [e["observation"] for e in states[-1]["latest"]] == ["e", "e", "b"]
         conn.close()
 
@@ -172,6 +172,13 @@ def test_addresses() -> None:
     with pytest.raises(DashboardError):
         parse_bind("127.0.0.1:70000")
     assert is_loopback("127.8.9.1") and not is_loopback("example.org")
+
+
+class _Json(dict):
+    """A snapshot of the fake source: its JSON is itself."""
+
+    def to_json(self) -> dict:
+        return dict(self)
 
 
 class _Counting:
@@ -188,11 +195,11 @@ class _Counting:
             self.version += 1
             self.cond.notify_all()
 
-    def snapshot(self) -> dict:
+    def snapshot(self) -> _Json:
         with self.cond:
             self.calls += 1
-            return {"version": self.version, "events": self.version, "regions": ["r1", "r2"],
-                    "pad": "x" * self.big + str(self.version)}
+            return _Json({"version": self.version, "events": self.version,
+                          "regions": ["r1", "r2"], "pad": "x" * self.big + str(self.version)})
 
     def wait_change(self, version: int, timeout: float) -> int:
         with self.cond:

@@ -107,3 +107,29 @@ def test_snapshot_json_is_the_recorded_one(name: str, tmp_path: Path) -> None:
         watcher.store.close()
     assert list(json.loads(got)) == list(json.loads(recorded))  # the keys, in order
     assert got == recorded
+
+
+def test_a_snapshot_is_a_frozen_keyword_only_value(tmp_path: Path) -> None:
+    import dataclasses
+
+    watcher = scenario_plain(tmp_path)
+    snap = watcher.snapshot()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        snap.events = 5  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        snap.source_stats["x"] = 1  # type: ignore[index]
+    with pytest.raises(TypeError):
+        type(snap)(*dataclasses.astuple(snap))  # keyword-only
+    assert snap == watcher.snapshot()  # nothing changed in between: equal values
+    assert snap.latest[0].possible == ("r2", "r3") and snap.latest[0].to_json()["possible"] == [
+        "r2", "r3"]
+
+
+def test_a_checkpoint_with_unreadable_impossible_events_is_refused() -> None:
+    from beamfilter.live.tracker import Tracker, TrackerError
+
+    tracker = Tracker(example("fig11").graph)
+    data = tracker.checkpoint()
+    tracker.restore(data)
+    with pytest.raises(TrackerError, match="unreadable checkpoint"):
+        tracker.restore({**data, "impossible_events": [{"index": 0, "observation": "a"}]})

@@ -7,6 +7,8 @@ import sqlite3
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from beamfilter.io.logs import Event
 from beamfilter.io.sources import Received, Rejected
@@ -197,3 +199,33 @@ def test_an_unrelated_sqlite_database_is_refused_untouched(tmp_path: Path) -> No
     sqlite3.connect(tmp_path / "empty.sqlite").close()
     Store(tmp_path / "empty.sqlite").close()
     Store(tmp_path / "empty.sqlite").close()
+
+
+@settings(max_examples=40, deadline=None)
+@given(batches=st.lists(st.lists(st.tuples(st.sampled_from(["s", "t"]),
+                                            st.integers(0, 12)), max_size=6), max_size=5),
+       reopen=st.booleans())
+def test_last_seq_and_has_event_answer_from_the_log(tmp_path_factory: pytest.TempPathFactory,
+                                                    batches: list[list[tuple[str, int]]],
+                                                    reopen: bool) -> None:
+    # the model: a (source, seq) is logged the first time it comes (same label, so later copies
+    # are duplicates); the last seq of a source is that of its event logged last
+    path = tmp_path_factory.mktemp("q") / "s.sqlite"
+    store = Store(path)
+    store.bind("{}", {})
+    logged: set[tuple[str, int]] = set()
+    last: dict[str, int] = {}
+    for batch in batches:
+        store.write([_rx("a", seq, source) for source, seq in batch], [])
+        for source, seq in batch:
+            if (source, seq) not in logged:
+                logged.add((source, seq))
+                last[source] = seq
+    if reopen:  # what a restart reads
+        store.close()
+        store = Store(path, readonly=True)
+    for source in ("s", "t", "never"):
+        assert store.last_seq(source) == last.get(source)
+        for seq in range(13):
+            assert store.has_event(source, seq) == ((source, seq) in logged)
+    store.close()

@@ -55,10 +55,10 @@ def test_watching_a_log_gives_the_offline_filter_and_contains_the_truth(
     w = _watch(g, folder / "log.jsonl", folder / "s.sqlite")
     snap = w.snapshot()
     offline = RegionFilter(g).run(sim.word)
-    assert snap["possible"] == list(offline.final.ids)
-    assert sim.regions[-1] in snap["possible"]
-    assert snap["events"] == len(sim.word) and snap["consistent"]
-    assert int(snap["sequences"]) == PossibleSequences(g, sim.word).count()
+    assert snap.possible == offline.final.ids
+    assert sim.regions[-1] in snap.possible
+    assert snap.events == len(sim.word) and snap.consistent
+    assert snap.sequences == str(PossibleSequences(g, sim.word).count())
 
 
 @settings(max_examples=15)
@@ -91,11 +91,11 @@ def test_a_crash_anywhere_then_a_restart_loses_and_repeats_nothing(
     assert again.replayed == cut - saved
     assert again.duplicates == cut
     offline = RegionFilter(g).run(sim.word)
-    assert again.snapshot()["possible"] == list(offline.final.ids)
-    assert again.tracker.applied == n == again.snapshot()["events"]
+    assert again.snapshot().possible == offline.final.ids
+    assert again.tracker.applied == n == again.snapshot().events
     rows = again.store.db.execute("SELECT seq FROM events ORDER BY id").fetchall()
     assert [r[0] for r in rows] == list(range(n))
-    assert int(again.snapshot()["sequences"]) == PossibleSequences(g, sim.word).count()
+    assert again.snapshot().sequences == str(PossibleSequences(g, sim.word).count())
     ro = Store(state, readonly=True)
     assert offline_state(g, ro)["possible"] == list(offline.final.ids)
 
@@ -146,8 +146,8 @@ def test_bad_events_are_rejected_with_position_and_reason(tmp_path: Path) -> Non
     w = _watch(loaded.graph, log, tmp_path / "s.sqlite")
     snap = w.snapshot()
     # line 4 (numbered) and "seq": 4 are two events (issue 6); the second "seq": 4 is a replay
-    assert (snap["events"], snap["rejected"], snap["duplicates"]) == (3, 3, 1)
-    reasons = {r["position"]: r["reason"] for r in snap["latest_rejected"]}
+    assert (snap.events, snap.rejected, snap.duplicates) == (3, 3, 1)
+    reasons = {r.position: r.reason for r in snap.latest_rejected}
     assert "needs dir" in reasons["line 1"]
     assert "undirected" in reasons["line 2"]
     assert "unknown beam label" in reasons["line 3"]
@@ -161,8 +161,8 @@ def test_debounce_in_the_watcher(tmp_path: Path) -> None:
     times = [0.0, 0.01, 0.2, 0.21, 0.5]
     log.write_text("".join(f'{{"label": "a", "t": {t}}}\n' for t in times))
     w = _watch(loaded.graph, log, None, debounce=0.05)
-    assert w.snapshot()["events"] == 3 and w.snapshot()["rejected"] == 2
-    assert all("debounced" in r["reason"] for r in w.snapshot()["latest_rejected"])
+    assert w.snapshot().events == 3 and w.snapshot().rejected == 2
+    assert all("debounced" in r.reason for r in w.snapshot().latest_rejected)
 
 
 def test_settings_start_and_policy(tmp_path: Path) -> None:
@@ -171,7 +171,7 @@ def test_settings_start_and_policy(tmp_path: Path) -> None:
     log = tmp_path / "log.jsonl"
     _write_log(log, [Observation("e"), Observation("e")], loaded.alphabet)
     w = _watch(g, log, tmp_path / "s.sqlite", settings=WatcherSettings(("r1",), False, "skip"))
-    assert w.snapshot()["possible"] == ["r1"]
+    assert w.snapshot().possible == ("r1",)
     w.store.close()
     with pytest.raises(Exception, match="other filter settings"):
         Watcher(g, open_source(f"file:{log}"), Store(tmp_path / "s.sqlite"))
@@ -219,7 +219,7 @@ def test_reordering_restores_seq_order(data: st.DataObject) -> None:
     w.run()
     logged = [e.seq for e in w.store.events_after(0)]
     assert logged == list(range(len(word))) and w.reorderer.gaps == 0
-    assert w.snapshot()["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
+    assert w.snapshot().possible == RegionFilter(loaded.graph).run(word).final.ids
 
 
 def test_late_events_and_gaps() -> None:
@@ -233,7 +233,7 @@ def test_late_events_and_gaps() -> None:
     w.run()
     assert [e.seq for e in w.store.events_after(0)] == [0, 1, 3]
     assert w.reorderer.gaps == 1 and w.duplicates == 1
-    assert [r["reason"][:4] for r in w.snapshot()["latest_rejected"]] == ["late"]
+    assert [r.reason[:4] for r in w.snapshot().latest_rejected] == ["late"]
 
 
 def test_huge_counts_survive_checkpoints_and_text() -> None:
@@ -300,7 +300,7 @@ def test_a_line_without_seq_and_an_explicit_seq_0_are_two_events(tmp_path: Path)
     assert again.events == 2 and again.store.counts() == {"events": 2, "rejected": 0,
                                                           "duplicates": 2}
     offline = RegionFilter(g).run([Observation("a"), Observation("a", True)])
-    assert again.snapshot()["possible"] == list(offline.final.ids)
+    assert again.snapshot().possible == offline.final.ids
     again.store.close()
 
 
@@ -329,7 +329,7 @@ def test_debounce_keeps_timeless_file_and_stdin_lines(tmp_path: Path) -> None:
     w = _watch(loaded.graph, log, None, debounce=0.05)
     offline = RegionFilter(loaded.graph).run(word)
     assert (w.events, w.rejected) == (3, 0)
-    assert w.snapshot()["possible"] == list(offline.final.ids)
+    assert w.snapshot().possible == offline.final.ids
     stream = io.BytesIO(log.read_bytes())
     w = Watcher(loaded.graph, StdinSource(stream, alphabet=loaded.alphabet), Store(None),
                 debounce=0.05)
@@ -384,4 +384,4 @@ def test_an_unstorable_seq_is_a_rejection_in_the_watcher_not_a_duplicate() -> No
     w = Watcher(g, Once(), Store(None))
     w.run()
     assert (w.events, w.rejected, w.duplicates) == (1, 1, 1)
-    assert w.snapshot()["duplicates"] == w.store.counts()["duplicates"] == 1
+    assert w.snapshot().duplicates == w.store.counts()["duplicates"] == 1

@@ -23,7 +23,7 @@ from __future__ import annotations
 import threading
 import time
 from array import array
-from collections.abc import Mapping
+from collections.abc import Collection
 from typing import Any
 
 from beamfilter.errors import BeamfilterError
@@ -116,8 +116,12 @@ class LiveAnswers:
         with self._lock:
             self._segment = start
 
-    def answers(self, snapshot: Mapping[str, Any] | None = None) -> dict[str, str]:
-        """The current extras as text (may start a background recomputation)."""
+    def answers(self, possible: Collection[str] | None = None) -> dict[str, str]:
+        """The current extras as text (may start a background recomputation).
+
+        ``possible`` is the set of regions the single-body filter allows now (the homotopy
+        answer needs the body to be able to be back at the basepoint); ``None``: not known.
+        """
         out: dict[str, str] = {}
         with self._lock:
             if self._bodies is not None:
@@ -126,19 +130,20 @@ class LiveAnswers:
                 out["bodies note"] = self._bodies_note
             if self.basepoint is not None:
                 out.update(self._topology)
-                self._maybe_recompute(snapshot)
+                self._maybe_recompute(possible)
         return out
 
-    def _maybe_recompute(self, snapshot: Mapping[str, Any] | None) -> None:
+    def _maybe_recompute(self, possible: Collection[str] | None) -> None:
         n = len(self._codes)
         stale = self._computed_for != n
         busy = self._worker is not None and self._worker.is_alive()
         if not stale or busy or time.monotonic() - self._last_run < self.every:
             return
         word = self._codes[self._segment:].tolist()
-        possible = None if snapshot is None else set(snapshot.get("possible", ()))
         self._last_run = time.monotonic()
-        self._worker = threading.Thread(target=self._compute, args=(n, word, possible),
+        self._worker = threading.Thread(target=self._compute,
+                                        args=(n, word, None if possible is None else
+                                              set(possible)),
                                         name="beamfilter-answers", daemon=True)
         self._worker.start()
 

@@ -40,13 +40,14 @@ import json
 import re
 import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 from urllib.parse import parse_qs, urlencode
 
 from beamfilter.errors import BeamfilterError
 from beamfilter.io.sources.mqtt import MqttSpec, parse_mqtt_url
+from beamfilter.live.snapshot import Snapshot
 
 __all__ = ["PublishError", "PublishTarget", "Publisher", "clear_site", "discovery_configs",
            "parse_publish_url", "state_payload"]
@@ -141,7 +142,7 @@ def discovery_configs(target: PublishTarget, regions: Sequence[str], *,
     return out
 
 
-def state_payload(site: str, snap: dict[str, Any]) -> dict[str, Any]:
+def state_payload(site: str, snap: Mapping[str, Any]) -> dict[str, Any]:
     """The retained state document of a watcher's snapshot."""
     latest = snap.get("latest") or []
     last = latest[-1] if latest else None
@@ -154,7 +155,7 @@ def state_payload(site: str, snap: dict[str, Any]) -> dict[str, Any]:
             "t": time.time()}
 
 
-def steps_of(snap: dict[str, Any], after: int) -> list[dict[str, Any]]:
+def steps_of(snap: Mapping[str, Any], after: int) -> list[dict[str, Any]]:
     """The snapshots after each event of ``snap["latest"]`` with an id above ``after``, except
     the last (which is ``snap`` itself): the regions possible after each (from the event list),
     the number of events and impossible events up to it; ``sequences`` is only known at the
@@ -246,8 +247,11 @@ class Publisher:
         self.connected.wait(self.timeout)
         return self
 
-    def update(self, snap: dict[str, Any]) -> bool:
-        """Publish the state of ``snap`` when it changed; return whether it did."""
+    def update(self, snap: Snapshot | Mapping[str, Any]) -> bool:
+        """Publish the state of ``snap`` (a watcher's snapshot, or its JSON) when it changed;
+        return whether it did."""
+        if isinstance(snap, Snapshot):
+            snap = snap.to_json()
         latest = snap.get("latest") or []
         if latest and isinstance(latest[-1].get("id"), int):
             self._last_id = max(self._last_id, latest[-1]["id"])
@@ -266,7 +270,7 @@ class Publisher:
         """A ``Watcher(on_change=...)`` callback: one state per event applied since the last
         call (a batch of events is applied at once; its events come from the snapshot's list of
         latest events, the last 50), the last one with everything the snapshot says."""
-        snap = watcher.snapshot()
+        snap = watcher.snapshot().to_json()
         for step in steps_of(snap, self._last_id):
             self.update(step)
         self.update(snap)

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from html import escape
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from beamfilter.errors import BeamfilterError
 from beamfilter.filters.sequences import PossibleSequences
@@ -34,6 +34,9 @@ from beamfilter.live.counts import decimal_text, format_count
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation, Word
+
+if TYPE_CHECKING:
+    from beamfilter.live.store import Store
 
 __all__ = ["ReportData", "build_report", "log_input", "report_html", "word_input"]
 
@@ -111,7 +114,7 @@ def _state_input(path: Path, alphabet: Alphabet) -> ReportData:
         store.close()
 
 
-def _read_state(store: Any, path: Path, alphabet: Alphabet) -> ReportData:
+def _read_state(store: Store, path: Path, alphabet: Alphabet) -> ReportData:
     word: list[Observation] = []
     events: list[dict[str, Any]] = []
     for ev in store.events_after(0):
@@ -120,7 +123,8 @@ def _read_state(store: Any, path: Path, alphabet: Alphabet) -> ReportData:
                        "source": ev.source, "position": ev.position})
     rejected = [{"position": f"{r['source']} {r['position']}", "raw": r["raw"],
                  "reason": r["reason"]} for r in store.latest_rejected(1000)]
-    return ReportData(tuple(word), events, rejected, path.name, store.gaps(),
+    return ReportData(tuple(word), events, rejected, path.name,
+                      [g.to_json() for g in store.gaps()],
                       store.quarantine(1000))
 
 

@@ -39,7 +39,7 @@ import json
 import queue
 import socket
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from http import HTTPStatus
 from http.cookies import SimpleCookie
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -51,8 +51,8 @@ from beamfilter.errors import BeamfilterError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 
-__all__ = ["Dashboard", "DashboardError", "SnapshotSource", "check_access", "is_loopback",
-           "parse_bind"]
+__all__ = ["Dashboard", "DashboardError", "JsonSnapshot", "SnapshotSource", "check_access",
+           "is_loopback", "parse_bind"]
 
 _CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
         "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
@@ -67,10 +67,16 @@ class DashboardError(BeamfilterError, ValueError):
     """The dashboard cannot be served as asked (an address without a token, a bad address)."""
 
 
+class JsonSnapshot(Protocol):
+    """A snapshot the dashboard can send: a :class:`~beamfilter.live.snapshot.Snapshot` fits."""
+
+    def to_json(self) -> dict[str, Any]: ...
+
+
 class SnapshotSource(Protocol):
     """What the dashboard reads: a :class:`~beamfilter.live.watcher.Watcher` fits."""
 
-    def snapshot(self) -> Mapping[str, Any]: ...
+    def snapshot(self) -> JsonSnapshot: ...
 
     def wait_change(self, version: int, timeout: float) -> int: ...
 
@@ -437,7 +443,7 @@ class Dashboard:
         return self._plan
 
     def state(self) -> dict[str, Any]:
-        snap = dict(self.source.snapshot())
+        snap = self.source.snapshot().to_json()
         snap["title"] = self.title
         if self.extras is not None:
             try:

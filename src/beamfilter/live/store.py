@@ -648,6 +648,38 @@ class Store:
                 yield LoggedEvent(*row)
             last = rows[-1][0]
 
+    def last_seq(self, source: str) -> int | None:
+        """The ``seq`` of the event of ``source`` logged last (``None``: none logged yet); the
+        reorderer continues each source's numbering from it after a restart.
+
+        Examples
+        --------
+        >>> from beamfilter.io.logs import Event
+        >>> s = Store(None)
+        >>> _ = s.write([(Received(Event("a", seq=s_, source="x"), 0.0, "m"), "a")
+        ...              for s_ in (7, 3)], [])
+        >>> s.last_seq("x"), s.last_seq("y")
+        (3, None)
+        """
+        row = self.db.execute("SELECT seq FROM events WHERE source = ? ORDER BY id DESC LIMIT 1",
+                              (source,)).fetchone()
+        return None if row is None else int(row[0])
+
+    def has_event(self, source: str, seq: int) -> bool:
+        """Whether an event of ``source`` with this ``seq`` is logged (a late copy of it is then
+        a duplicate, not a late event).
+
+        Examples
+        --------
+        >>> from beamfilter.io.logs import Event
+        >>> s = Store(None)
+        >>> _ = s.write([(Received(Event("a", seq=5, source="x"), 0.0, "m"), "a")], [])
+        >>> s.has_event("x", 5), s.has_event("x", 4), s.has_event("y", 5)
+        (True, False, False)
+        """
+        return self.db.execute("SELECT 1 FROM events WHERE source = ? AND seq = ?",
+                               (source, seq)).fetchone() is not None
+
     def latest_events(self, limit: int = 20) -> list[LoggedEvent]:
         rows = self.db.execute(f"SELECT {_EVENT_COLUMNS} FROM events ORDER BY id DESC LIMIT ?",
                                (limit,)).fetchall()

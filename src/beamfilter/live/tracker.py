@@ -29,6 +29,7 @@ from beamfilter.filters.region_filter import RegionFilter, RegionSet
 from beamfilter.filters.sequences import SequenceCounter
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.live.counts import decimal_text
+from beamfilter.live.snapshot import ImpossibleEvent
 from beamfilter.observation import Observation
 
 __all__ = ["POLICIES", "Step", "Tracker", "TrackerError"]
@@ -113,7 +114,7 @@ class Tracker:
         self.state: RegionSet = self.filter.initial
         self.applied = 0
         self.impossible = 0
-        self.impossible_events: deque[dict[str, Any]] = deque(maxlen=_KEEP_IMPOSSIBLE)
+        self.impossible_events: deque[ImpossibleEvent] = deque(maxlen=_KEEP_IMPOSSIBLE)
         self.segment_start = 0
         self.count = count
         self._counter = _counter(graph, self.state, bounce) if count else None
@@ -141,9 +142,9 @@ class Tracker:
                 self._counter.update(code)
             return Step(nxt, False)
         self.impossible += 1
-        self.impossible_events.append({"index": index, "id": event_id,
-                                       "observation": str(observation),
-                                       "before": list(self.state.ids)})
+        self.impossible_events.append(ImpossibleEvent(index=index, id=event_id,
+                                                      observation=str(observation),
+                                                      before=self.state.ids))
         if self.policy == "reset":
             self.state = self.anywhere.update(self.anywhere.initial, code)
             self.segment_start = self.applied
@@ -157,7 +158,7 @@ class Tracker:
             "possible": list(self.state.ids),
             "applied": self.applied,
             "impossible": self.impossible,
-            "impossible_events": list(self.impossible_events),
+            "impossible_events": [e.to_json() for e in self.impossible_events],
             "segment_start": self.segment_start,
             # hex: exact at any size, where decimal str() stops at 4300 digits
             "counts": None if self._counter is None else [
@@ -173,8 +174,9 @@ class Tracker:
             self.state = state
             self.applied = int(data["applied"])
             self.impossible = int(data["impossible"])
-            self.impossible_events = deque(data.get("impossible_events", ()),
-                                           maxlen=_KEEP_IMPOSSIBLE)
+            self.impossible_events = deque(
+                map(ImpossibleEvent.from_json, data.get("impossible_events", ())),
+                maxlen=_KEEP_IMPOSSIBLE)
             self.segment_start = int(data.get("segment_start", 0))
             counts = data.get("counts")
             if self.count:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from beamfilter.errors import ParseError
+from beamfilter.filters.region_filter import RegionSet
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.geojson import dump_environment
@@ -38,8 +39,8 @@ from beamfilter.io.words import Alphabet
 from beamfilter.live.answers import LiveAnswers
 from beamfilter.live.counts import count_digits, format_count
 from beamfilter.live.reorder import Reorderer
-from beamfilter.live.snapshot import Gap, Snapshot
-from beamfilter.live.store import RAW_LIMIT, Store, bounded
+from beamfilter.live.snapshot import Gap, LatestEvent, RejectedInput, Snapshot
+from beamfilter.live.store import RAW_LIMIT, LoggedEvent, Store, bounded
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
 
@@ -142,12 +143,14 @@ class Watcher:
         self.latest_gaps: deque[Gap] = deque(store.gaps(20), maxlen=20)
         #: When the last item (event or rejected input) arrived (``time.monotonic()``).
         self.last_input = time.monotonic()
-        self.latest: deque[Any] = deque(
-            (e.to_json() for e in store.latest_events(_LATEST)), maxlen=_LATEST)
-        self.latest_rejected: deque[dict[str, Any]] = deque(store.latest_rejected(20),
-                                                            maxlen=20)
+        # an applied event is kept as a tuple, made a LatestEvent only when a view asks (most
+        # events are never shown); events read back from the store after a restart are ready
+        self.latest: deque[LatestEvent | _Applied] = deque(
+            (_logged_event(e) for e in store.latest_events(_LATEST)), maxlen=_LATEST)
+        self.latest_rejected: deque[RejectedInput] = deque(
+            (RejectedInput(**r) for r in store.latest_rejected(20)), maxlen=20)
         self._rate: deque[tuple[float, int]] = deque(maxlen=64)
-        self.reorderer = Reorderer(reorder, self._last_seq)
+        self.reorderer = Reorderer(reorder, store.last_seq)
 
     # start-up ---------------------------------------------------------------------------------
 
@@ -184,11 +187,6 @@ class Watcher:
 
     # the loop ---------------------------------------------------------------------------------
 
-    def _last_seq(self, source: str) -> int | None:
-        row = self.store.db.execute("SELECT seq FROM events WHERE source = ? ORDER BY id DESC "
-                                    "LIMIT 1", (source,)).fetchone()
-        return None if row is None else int(row[0])
-
     def process(self, items: Iterable[Item], *, flush: bool = False) -> int:
         """Check, store, acknowledge and apply one batch; return the number of new events.
 
@@ -222,7 +220,9 @@ class Watcher:
                 rejected.append(self._rejected(item, f"source name of {len(event.source)} "
                                                f"characters (at most {RAW_LIMIT})"))
                 continue
-            if self.reorderer.is_late(item) and not self._logged(event):
+            # late and logged already: a copy, which the store counts as a duplicate
+            if (self.reorderer.is_late(item) and event.seq is not None
+                    and not self.store.has_event(str(event.source), event.seq)):
                 rejected.append(self._rejected(
                     item, f"late: seq {event.seq} arrived after later events were applied"))
                 continue
@@ -262,7 +262,6 @@ class Watcher:
                 self._applied_id = eid
                 new += 1
                 e = item.event
-                # a tuple now, a dict only when a view asks (most events are never shown)
                 self.latest.append((eid, item, text, step.possible, step.impossible))
                 if self.latencies is not None:
                     self.latencies.append(applied_at - (e.t if e.t is not None
@@ -272,13 +271,13 @@ class Watcher:
             self.quarantined += len(to_quarantine)
             for source, first, last in self.reorderer.new_gaps:
                 self.gaps += 1
-                self.latest_gaps.append({"source": source, "first": first, "last": last,
-                                         "detected": applied_at})
+                self.latest_gaps.append(Gap(source=source, first=first, last=last,
+                                            detected=applied_at))
             for r in self.store.last_rejected:
                 self.rejected += r.count
-                self.latest_rejected.append({"source": r.source, "position": r.position,
-                                             "raw": r.raw, "reason": r.reason,
-                                             "received": r.received, "count": r.count})
+                self.latest_rejected.append(RejectedInput(
+                    source=r.source, position=r.position, raw=r.raw, reason=r.reason,
+                    received=r.received, count=r.count))
             self._rate.append((time.monotonic(), self.events))
             self.version += 1
             self.changed.notify_all()
@@ -293,10 +292,6 @@ class Watcher:
         e = item.event
         return Rejected(bounded(e.source or self.source.name), item.position, _raw(item), reason,
                         item.received, token=item.token, replay_key=item.replay_key)
-
-    def _logged(self, event: Any) -> bool:
-        return self.store.db.execute("SELECT 1 FROM events WHERE source = ? AND seq = ?",
-                                     (event.source, event.seq)).fetchone() is not None
 
     def checkpoint(self) -> None:
         """Save the tracker's state now (with the flags of the events applied since the last)."""
@@ -368,8 +363,8 @@ class Watcher:
     # views ------------------------------------------------------------------------------------
 
     def snapshot(self) -> Snapshot:
-        """Everything a view shows, as JSON-ready data (thread-safe); the keys are those of
-        :class:`~beamfilter.live.snapshot.Snapshot`."""
+        """Everything a view shows (thread-safe); :meth:`Snapshot.to_json
+        <beamfilter.live.snapshot.Snapshot.to_json>` is what the dashboard sends."""
         with self.lock:
             t = self.tracker
             rate = 0.0
@@ -378,41 +373,41 @@ class Watcher:
                 if t1 > t0:
                     rate = (n1 - n0) / (t1 - t0)
             seq = t.sequences
-            snap: Snapshot = {
-                "version": self.version,
-                "source": self.source.name,
-                "source_stats": dict(self.source.stats),
-                "source_status": self.source.status,
-                "finished": self.source.finished,
-                "events": self.events,
-                "rejected": self.rejected,
-                "duplicates": self.duplicates,
-                "replayed": self.replayed,
-                "held": self.reorderer.held,
-                "gaps": list(self.latest_gaps),
-                "gaps_total": self.gaps,
-                "quarantined": self.quarantined,
-                "possible": list(t.state.ids),
+            snap = Snapshot(
+                version=self.version,
+                source=self.source.name,
+                source_stats=self.source.stats,
+                source_status=self.source.status,
+                finished=self.source.finished,
+                events=self.events,
+                rejected=self.rejected,
+                duplicates=self.duplicates,
+                replayed=self.replayed,
+                held=self.reorderer.held,
+                gaps=tuple(self.latest_gaps),
+                gaps_total=self.gaps,
+                quarantined=self.quarantined,
+                possible=t.state.ids,
                 # exact text only while it is short: a view refreshes many times a second
-                "sequences": None if seq is None or seq.bit_length() > 3300 else str(seq),
-                "sequences_text": format_count(seq),
-                "sequences_digits": None if seq is None else count_digits(seq),
-                "consistent": t.consistent,
-                "impossible": t.impossible,
-                "impossible_events": list(t.impossible_events)[-20:],
-                "segment_start": t.segment_start,
-                "policy": t.policy,
-                "latest": [_latest_json(e) for e in self.latest],
-                "latest_rejected": list(self.latest_rejected),
-                "rate": rate,
-                "started": self.started,
-                "regions": list(self.graph.region_ids),
-            }
+                sequences=None if seq is None or seq.bit_length() > 3300 else str(seq),
+                sequences_text=format_count(seq),
+                sequences_digits=None if seq is None else count_digits(seq),
+                consistent=t.consistent,
+                impossible=t.impossible,
+                impossible_events=tuple(t.impossible_events)[-20:],
+                segment_start=t.segment_start,
+                policy=t.policy,
+                latest=tuple(map(_latest_event, self.latest)),
+                latest_rejected=tuple(self.latest_rejected),
+                rate=rate,
+                started=self.started,
+                regions=tuple(self.graph.region_ids),
+            )
         if self.answers is not None and self.answers.enabled:
-            snap["extras"] = self.answers.answers(snap)
+            snap = snap.with_extras(self.answers.answers(snap.possible))
         devices = getattr(self.source, "device_snapshot", None)  # smart-home device sources
         if devices is not None:
-            snap["devices"] = devices()
+            snap = snap.with_devices(devices())
         return snap
 
     def wait_change(self, version: int, timeout: float) -> int:
@@ -422,14 +417,24 @@ class Watcher:
             return self.version
 
 
-def _latest_json(entry: Any) -> dict[str, Any]:
-    if isinstance(entry, dict):  # read back from the store after a restart
+#: An applied event as the watcher keeps it: id, item, observation text, regions after, impossible.
+_Applied = tuple[int, Received, str, RegionSet, bool]
+
+
+def _latest_event(entry: LatestEvent | _Applied) -> LatestEvent:
+    if isinstance(entry, LatestEvent):  # read back from the store after a restart
         return entry
     eid, item, text, possible, impossible = entry
     e = item.event
-    return {"id": eid, "source": e.source, "seq": e.seq, "observation": text, "label": e.label,
-            "dir": e.dir, "t": e.t, "received": item.received, "position": item.position,
-            "flag": "impossible" if impossible else None, "possible": list(possible.ids)}
+    return LatestEvent(id=eid, source=e.source, seq=e.seq, observation=text, label=e.label,
+                       dir=e.dir, t=e.t, received=item.received, position=item.position,
+                       flag="impossible" if impossible else None, possible=possible.ids)
+
+
+def _logged_event(e: LoggedEvent) -> LatestEvent:
+    return LatestEvent(id=e.id, source=e.source, seq=e.seq, observation=e.observation,
+                       label=e.label, dir=e.dir, t=e.t, received=e.received,
+                       position=e.position, flag=e.flag)
 
 
 def _raw(item: Received) -> str:
@@ -482,7 +487,7 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
         tracker.apply(obs, ev.id)
     counts = store.counts()
     summary = tracker.summary()
-    gaps = store.gaps()
+    gaps = [g.to_json() for g in store.gaps()]
     return {
         "events": counts["events"],
         "rejected": counts["rejected"],
@@ -491,7 +496,7 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
         "consistent": summary["consistent"],
         "impossible": summary["impossible"],
         "sequences": summary["sequences"],
-        "impossible_events": list(tracker.impossible_events),
+        "impossible_events": [e.to_json() for e in tracker.impossible_events],
         "rejected_by_reason": store.rejected_by_reason(),
         "gaps": gaps,
         "verdict": verdict(summary["consistent"], summary["impossible"], len(gaps)),
@@ -512,63 +517,62 @@ def render(snap: Snapshot, *, title: str = "beamfilter watch") -> Any:
     from rich.table import Table
     from rich.text import Text
 
-    possible = set(snap["possible"])
+    possible = set(snap.possible)
     regions = Text()
-    for rid in snap["regions"]:
+    for rid in snap.regions:
         style = "bold black on dark_orange" if rid in possible else "dim"
         regions.append(f" {rid} ", style=style)
         regions.append(" ")
     head = Table.grid(padding=(0, 2))
     head.add_column(style="bold")
     head.add_column()
-    status = snap.get("source_status")
-    head.add_row("source", Text(snap["source"] + ("  (finished)" if snap["finished"] else ""))
+    status = snap.source_status
+    head.add_row("source", Text(snap.source + ("  (finished)" if snap.finished else ""))
                  + (Text("") if status is None else
                     Text(f"  {status}", style="green" if status == "connected" else "bold red")))
     head.add_row("possible regions", regions)
-    head.add_row("possible sequences", snap["sequences_text"] +
-                 ("" if not snap["segment_start"] else
-                  f"  (since event {snap['segment_start']})"))
-    verdict = (Text("consistent", style="green") if snap["consistent"] else
-               Text(f"INCONSISTENT: {snap['impossible']} impossible event(s), policy "
-                    f"{snap['policy']}", style="bold red"))
-    gaps = snap.get("gaps_total", 0)
+    head.add_row("possible sequences", snap.sequences_text +
+                 ("" if not snap.segment_start else f"  (since event {snap.segment_start})"))
+    verdict = (Text("consistent", style="green") if snap.consistent else
+               Text(f"INCONSISTENT: {snap.impossible} impossible event(s), policy "
+                    f"{snap.policy}", style="bold red"))
+    gaps = snap.gaps_total
     if gaps:
-        last = snap["gaps"][-1] if snap.get("gaps") else None
+        last = snap.gaps[-1] if snap.gaps else None
         verdict.append(f", with {gaps} gap{'s' if gaps != 1 else ''}" +
                        ("" if last is None else
-                        f" (last: {last['source']} seq {last['first']} .. {last['last']})"),
+                        f" (last: {last.source} seq {last.first} .. {last.last})"),
                        style="yellow")
     head.add_row("word", verdict)
-    if snap.get("quarantined"):
-        head.add_row("quarantined", Text(f"{snap['quarantined']} event(s) with an implausible "
+    if snap.quarantined:
+        head.add_row("quarantined", Text(f"{snap.quarantined} event(s) with an implausible "
                                          "seq jump (beamfilter state FILE --quarantine)",
                                          style="yellow"))
-    head.add_row("events", f"{snap['events']} accepted · {snap['rejected']} rejected · "
-                 f"{snap['duplicates']} duplicate · {snap['rate']:.0f}/s")
-    stats = snap["source_stats"]
+    head.add_row("events", f"{snap.events} accepted · {snap.rejected} rejected · "
+                 f"{snap.duplicates} duplicate · {snap.rate:.0f}/s")
+    stats = snap.source_stats
     if stats:
         head.add_row("source stats", " · ".join(f"{k} {v}" for k, v in stats.items()))
     events = Table(title="latest events", expand=True, title_justify="left")
     for col in ("#", "observation", "seq", "where", "possible after"):
         events.add_column(col, overflow="fold")
-    for e in snap["latest"][-10:]:
-        style = "red" if e.get("flag") else ""
-        events.add_row(str(e["id"]), e["observation"], str(e["seq"]), str(e["position"]),
-                       " ".join(e.get("possible") or ()) or "(before restart)", style=style)
-    for key, value in snap.get("extras", {}).items():
+    for e in snap.latest[-10:]:
+        style = "red" if e.flag else ""
+        events.add_row(str(e.id), e.observation, str(e.seq), str(e.position),
+                       " ".join(e.possible or ()) or "(before restart)", style=style)
+    for key, value in (snap.extras or {}).items():
         head.add_row(key, str(value))
-    for d in snap.get("devices", ()):  # smart-home device sources
+    for d in snap.devices or ():  # smart-home device sources
         head.add_row(f"device {d['name']}", f"{d['availability']} · {d['state'] or '—'} · "
                      f"{d['crossings']} crossing(s), {d['unchanged']} repeat(s), "
                      f"{d['flaps']} flap(s)")
     parts: list[Any] = [head, events]
-    if snap["latest_rejected"]:
+    if snap.latest_rejected:
         rej = Table(title="latest rejected input", expand=True, title_justify="left")
         for col in ("where", "input", "reason"):
             rej.add_column(col, overflow="fold")
-        for r in snap["latest_rejected"][-5:]:
-            rej.add_row(f"{r['source']} {r['position']}", r["raw"], r["reason"])
+        for r in snap.latest_rejected[-5:]:
+            rej.add_row(f"{r.source} {r.position}", r.raw, r.reason)
         parts.append(rej)
     return Panel(Group(*parts), title=title, border_style="blue")
 
