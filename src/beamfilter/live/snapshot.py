@@ -16,7 +16,7 @@ Examples
 >>> gap = Gap(source="door", first=3, last=4, detected=1.5)
 >>> gap.to_json()
 {'source': 'door', 'first': 3, 'last': 4, 'detected': 1.5}
->>> Gap.from_json(gap.to_json()) == gap
+>>> gap == Gap(source="door", first=3, last=4, detected=1.5)
 True
 """
 
@@ -44,11 +44,6 @@ class Gap:
         return {"source": self.source, "first": self.first, "last": self.last,
                 "detected": self.detected}
 
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> Gap:
-        return cls(source=str(data["source"]), first=int(data["first"]),
-                   last=int(data["last"]), detected=float(data["detected"]))
-
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class ImpossibleEvent:
@@ -64,17 +59,6 @@ class ImpossibleEvent:
     def to_json(self) -> dict[str, Any]:
         return {"index": self.index, "id": self.id, "observation": self.observation,
                 "before": list(self.before)}
-
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> ImpossibleEvent:
-        """Read :meth:`to_json` back (a checkpoint); ``KeyError``, ``TypeError`` or
-        ``ValueError`` when ``data`` is not such an object."""
-        event_id = data["id"]
-        before = data["before"]
-        if not isinstance(before, list) or not all(isinstance(r, str) for r in before):
-            raise TypeError(f"'before' must be a list of region ids, got {before!r:.40}")
-        return cls(index=int(data["index"]), id=None if event_id is None else int(event_id),
-                   observation=str(data["observation"]), before=tuple(before))
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

@@ -175,7 +175,7 @@ class Tracker:
             self.applied = int(data["applied"])
             self.impossible = int(data["impossible"])
             self.impossible_events = deque(
-                map(ImpossibleEvent.from_json, data.get("impossible_events", ())),
+                map(_impossible_event, data.get("impossible_events", ())),
                 maxlen=_KEEP_IMPOSSIBLE)
             self.segment_start = int(data.get("segment_start", 0))
             counts = data.get("counts")
@@ -201,3 +201,14 @@ class Tracker:
             "applied": self.applied,
             "segment_start": self.segment_start,
         }
+
+
+def _impossible_event(data: dict[str, Any]) -> ImpossibleEvent:
+    """An :class:`ImpossibleEvent` read back from a checkpoint (``KeyError``, ``TypeError`` or
+    ``ValueError``, which :meth:`Tracker.restore` reports, when it is not one)."""
+    event_id, before = data["id"], data["before"]
+    if not isinstance(before, list) or not all(isinstance(r, str) for r in before):
+        raise TypeError(f"'before' must be a list of region ids, got {before!r:.40}")
+    return ImpossibleEvent(index=int(data["index"]),
+                           id=None if event_id is None else int(event_id),
+                           observation=str(data["observation"]), before=tuple(before))
