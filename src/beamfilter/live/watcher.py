@@ -397,7 +397,7 @@ class Watcher:
                 impossible_events=tuple(t.impossible_events)[-20:],
                 segment_start=t.segment_start,
                 policy=t.policy,
-                latest=tuple(map(_latest_event, self.latest)),
+                latest=self._latest_shown(),
                 latest_rejected=tuple(self.latest_rejected),
                 rate=rate,
                 started=self.started,
@@ -409,6 +409,13 @@ class Watcher:
         if devices is not None:
             snap = snap.with_devices(devices())
         return snap
+
+    def _latest_shown(self) -> tuple[LatestEvent, ...]:
+        """The latest events as values; each is made once, when a view first shows it (call
+        with :attr:`lock` held)."""
+        shown = tuple(map(_latest_event, self.latest))
+        self.latest = deque(shown, maxlen=_LATEST)
+        return shown
 
     def wait_change(self, version: int, timeout: float) -> int:
         """Block until :attr:`version` differs from ``version`` (or ``timeout``); return it."""
