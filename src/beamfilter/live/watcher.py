@@ -35,7 +35,6 @@ from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.geojson import dump_environment
 from beamfilter.io.logs import event_observation
 from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Source
-from beamfilter.io.words import Alphabet
 from beamfilter.live.answers import LiveAnswers
 from beamfilter.live.counts import count_digits, format_count
 from beamfilter.live.reorder import Reorderer
@@ -43,6 +42,7 @@ from beamfilter.live.snapshot import Gap, LatestEvent, RejectedInput, Snapshot
 from beamfilter.live.store import RAW_LIMIT, LoggedEvent, Store, bounded
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
+from beamfilter.words import Alphabet
 
 __all__ = ["Reorderer", "Watcher", "WatcherSettings", "offline_state", "render", "run_with_view",
            "verdict"]
