@@ -65,7 +65,7 @@ def test_terminal_view_lists_devices() -> None:
     from rich.console import Console
 
     from beamfilter.live.snapshot import Snapshot
-    from beamfilter.live.watcher import render
+    from beamfilter.live.view import render
 
     snap = Snapshot(
         version=1, possible=("r2",), regions=("r1", "r2"), source="mqtt://x/#", finished=False,

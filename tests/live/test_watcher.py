@@ -261,7 +261,7 @@ def test_huge_counts_survive_checkpoints_and_text() -> None:
 def test_terminal_view_shows_state_counters_and_rejections(tmp_path: Path) -> None:
     from rich.console import Console
 
-    from beamfilter.live.watcher import render
+    from beamfilter.live.view import render
 
     loaded = example("fig3b")
     log = tmp_path / "log.jsonl"
@@ -279,7 +279,7 @@ def test_terminal_view_shows_state_counters_and_rejections(tmp_path: Path) -> No
 def test_live_view_runs_the_watcher(tmp_path: Path) -> None:
     from rich.console import Console
 
-    from beamfilter.live.watcher import run_with_view
+    from beamfilter.live.view import run_with_view
 
     loaded = example("fig1")
     log = tmp_path / "log.jsonl"

@@ -115,7 +115,8 @@ def watch(
     from beamfilter.live.server import Dashboard, check_access, parse_bind
     from beamfilter.live.store import Store
     from beamfilter.live.tracker import POLICIES
-    from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state, run_with_view
+    from beamfilter.live.view import run_with_view
+    from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state
 
     if policy not in POLICIES:
         raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")

@@ -3,7 +3,9 @@ hardware emulator and self-contained HTML reports.
 
 - :mod:`beamfilter.live.store`: the SQLite state file (write-ahead event log + checkpoints).
 - :mod:`beamfilter.live.tracker`: the region filter with a policy for impossible events.
-- :mod:`beamfilter.live.watcher`: the loop source → store → filter, and the terminal view.
+- :mod:`beamfilter.live.watcher`: the loop source → store → filter; what a state file says.
+- :mod:`beamfilter.live.snapshot`: what a view reads, as a typed value with its JSON.
+- :mod:`beamfilter.live.view`: the terminal view.
 - :mod:`beamfilter.live.server`: the read-only web dashboard (server-sent events).
 - :mod:`beamfilter.live.plan`: the floor plan as SVG.
 - :mod:`beamfilter.live.report`: one-file HTML reports with a step slider.

@@ -271,3 +271,10 @@ def test_sensors_of_one_esphome_node_share_its_status_topic(tmp_path: Path) -> N
         for n, b in (("o", "door_outer"), ("i", "door_inner"), ("k", "kitchen"))}))
     assert m is not None
     assert m.by_availability == {"house/status": list(m.devices)}
+
+
+def test_a_negative_hold_time_is_a_source_error() -> None:
+    from beamfilter.errors import SourceError
+
+    with pytest.raises(SourceError, match="hold time must be >= 0"):
+        EdgeDetector(-0.1)
