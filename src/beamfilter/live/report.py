@@ -33,6 +33,7 @@ from beamfilter.live.counts import decimal_text, format_count
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation, Word
+from beamfilter.plan import Plan
 from beamfilter.words import Alphabet, parse_word
 
 if TYPE_CHECKING:
@@ -143,10 +144,15 @@ def _event_json(e: Event, obs: str, position: str) -> dict[str, Any]:
     return out
 
 
-def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str] | None = None,
+def build_report(plan: Plan | RegionGraph, data: ReportData, *,
+                 initial: Sequence[str] | None = None,
                  bounce: bool = False, policy: str = "reset",
                  basepoint: tuple[float, float] | None = None) -> dict[str, Any]:
     """Everything the page shows, as JSON-ready data.
+
+    ``plan`` is the plan the report answers in (its :attr:`~beamfilter.plan.Plan.graph`: for a
+    plan with paired beams, that of the paired environment, so ``data.word`` is a word over it),
+    or a region graph.
 
     Returns ``{"regions", "steps", "summary", "events", "rejected"}``; ``steps[k]`` (``k`` from
     0, the initial state, to the number of events) has ``possible`` and ``smoothed`` as hex
@@ -154,19 +160,15 @@ def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str]
 
     Examples
     --------
-    >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
-    ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
-    ...                          Beam("b", (4, 0), (4, 2), label="b")))
-    >>> g = region_graph(decompose(env))
-    >>> rep = build_report(g, word_input("a b", Alphabet.of(env)))
+    >>> import beamfilter as bf
+    >>> plan = bf.examples.plan("fig7")
+    >>> rep = build_report(plan, word_input("a b a'", plan.alphabet))
     >>> [s["possible"] for s in rep["steps"]], rep["summary"]["final"]
-    (['7', '3', '4'], ['r3'])
+    (['f', 'a', 'a', '5'], ['r1', 'r3'])
     >>> rep["summary"]["consistent"], rep["summary"]["sequences"]
-    (True, '1')
+    (True, '2')
     """
+    graph = plan.graph if isinstance(plan, Plan) else plan
     tracker = Tracker(graph, initial, bounce=bounce, policy=policy)
     steps: list[dict[str, Any]] = [{"possible": format(tracker.state.mask, "x"), "flag": None}]
     first_impossible: int | None = None
@@ -313,8 +315,10 @@ def _fact(dt: str, dd: str, cls: str | None = None) -> str:
     return f"<dt>{escape(dt)}</dt><dd{attr}>{escape(dd)}</dd>"
 
 
-def report_html(graph: RegionGraph, report: dict[str, Any], *, title: str) -> str:
-    """The self-contained HTML page of a :func:`build_report` result."""
+def report_html(plan: Plan | RegionGraph, report: dict[str, Any], *, title: str) -> str:
+    """The self-contained HTML page of a :func:`build_report` result, over the same plan (or
+    region graph)."""
+    graph = plan.graph if isinstance(plan, Plan) else plan
     s = report["summary"]
     n = len(report["steps"]) - 1
     svg = plan_svg(graph.decomposition, element_id="plan", title=title)

@@ -17,6 +17,24 @@ On start it loads the checkpoint and re-applies the logged events after it, so a
 after ``kill -9`` — continues exactly where the log ends. Views (the rich terminal view in
 :mod:`beamfilter.live.view`, the web dashboard) read :meth:`Watcher.snapshot`, which is safe to
 call from other threads.
+
+A watcher starts from a :class:`~beamfilter.plan.Plan` (or a region graph), an open source and a
+store: ``Watcher(plan, source, store, *, settings=..., debounce=..., ...)``. It answers in
+``plan.graph``, the regions ``beamfilter filter`` names for the same plan (for paired beams, those
+of the paired environment: the source then delivers each pair's crossings as one):
+
+>>> import beamfilter as bf
+>>> from beamfilter.io.sources import open_source
+>>> from beamfilter.live.store import Store
+>>> plan = bf.examples.plan("fig3b")
+>>> log = bf.examples.path("fig3b_log.csv")
+>>> watcher = Watcher(plan, open_source(f"file:{log}", alphabet=plan.alphabet), Store(None))
+>>> watcher.run()
+>>> snap = watcher.snapshot()
+>>> snap.events, snap.possible, snap.consistent
+(17, ('r6',), True)
+>>> snap.to_json()["possible"]
+['r6']
 """
 
 from __future__ import annotations
@@ -43,6 +61,7 @@ from beamfilter.live.snapshot import Gap, LatestEvent, RejectedInput, Snapshot
 from beamfilter.live.store import RAW_LIMIT, LoggedEvent, Store, bounded
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation
+from beamfilter.plan import Plan
 from beamfilter.words import Alphabet
 
 __all__ = ["Reorderer", "Watcher", "WatcherSettings", "offline_state", "verdict"]
@@ -68,8 +87,13 @@ class Watcher:
 
     Parameters
     ----------
-    graph
-        The region graph of the environment.
+    plan
+        The plan the watcher answers in: its :attr:`~beamfilter.plan.Plan.graph` (for a plan
+        with paired beams, that of the paired environment, as ``beamfilter filter`` answers), or
+        a region graph. Events are checked against that graph's labels, so on a paired plan the
+        source gives each pair's two crossings as one directed crossing (``beamfilter watch``
+        pairs the stream the way :meth:`~beamfilter.plan.Plan.word` pairs a word; smart-home
+        device sources pair their devices themselves).
     source
         An open source (see :func:`beamfilter.io.sources.open_source`).
     store
@@ -99,12 +123,13 @@ class Watcher:
         :meth:`~beamfilter.live.store.Store.bind`).
     """
 
-    def __init__(self, graph: RegionGraph, source: Source, store: Store, *,
+    def __init__(self, plan: Plan | RegionGraph, source: Source, store: Store, *,
                  settings: WatcherSettings | None = None, debounce: float = 0.0,
                  checkpoint_every: int = 1000, checkpoint_seconds: float = 1.0,
                  count: bool = True, on_change: Callable[[Watcher], None] | None = None,
                  keep_latencies: bool = False, reorder: float = 0.0,
                  answers: LiveAnswers | None = None, append: bool = False) -> None:
+        graph = plan.graph if isinstance(plan, Plan) else plan
         self.graph = graph
         self.decomposition: Decomposition = graph.decomposition
         self.source = source
@@ -464,7 +489,7 @@ def verdict(consistent: bool, impossible: int, gaps: int) -> str:
     return text + (f", with {gaps} gap{'s' if gaps != 1 else ''}" if gaps else "")
 
 
-def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
+def offline_state(plan: Plan | RegionGraph, store: Store, *, from_start: bool = False
                   ) -> dict[str, Any]:
     """The state of a state file: its checkpoint plus the logged events after it, without
     writing anything (what ``beamfilter state`` prints); with ``from_start``, a replay of the
@@ -475,6 +500,7 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
     "sources", "settings"}``; ``gaps`` lists every recorded gap (source, first and last missing
     seq, when it was found).
     """
+    graph = plan.graph if isinstance(plan, Plan) else plan
     settings = store.settings()
     initial = settings.get("initial")
     tracker = Tracker(graph, None if initial is None else tuple(initial),

@@ -1,0 +1,65 @@
+"""The watcher, the state of a state file and the report start from a Plan and answer in its graph:
+for a plan with paired beams, the paired environment's regions, as ``filter`` does."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from live_helpers import Batches
+
+import beamfilter as bf
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.io.logs import event_from_observation
+from beamfilter.io.sources import Received
+from beamfilter.live.report import ReportData, build_report
+from beamfilter.live.store import Store
+from beamfilter.live.watcher import Watcher, offline_state
+from beamfilter.simulate import simulate
+from beamfilter.words import Alphabet
+
+
+def _events(plan: bf.Plan, word: tuple) -> list[Received]:
+    """The word as a source delivers it over the plan's graph (a pair's crossings made one)."""
+    alphabet = Alphabet.of(plan.decomposition.environment)
+    return [Received(event_from_observation(o, alphabet, seq=i, source="s"), 0.0, f"#{i}")
+            for i, o in enumerate(word)]
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), name=st.sampled_from(["fig4", "fig3b"]))
+def test_watcher_state_and_report_answer_in_the_plans_regions(
+        tmp_path_factory: pytest.TempPathFactory, seed: int, name: str) -> None:
+    plan = bf.examples.plan(name)
+    # a body among the beams as they are (both members of a pair), its word paired by the plan
+    sim = simulate(plan.beams_decomposition, 15, seed=seed)
+    word = plan.word(sim.word, bounce=True)  # a body may turn back between a pair's beams
+    expected = RegionFilter(plan.graph).run(word).final.ids
+    if not plan.paired:
+        assert sim.regions[-1] in expected  # the truth
+    state = tmp_path_factory.mktemp("p") / "s.sqlite"
+    watcher = Watcher(plan, Batches([_events(plan, word)]), Store(state))
+    watcher.run(poll=0.0)
+    assert watcher.snapshot().possible == expected
+    assert set(watcher.snapshot().regions) == set(plan.region_ids)
+    watcher.store.close()
+    store = Store(state, readonly=True)
+    try:
+        assert offline_state(plan, store)["possible"] == list(expected)
+    finally:
+        store.close()
+    rep = build_report(plan, ReportData(word))
+    assert rep["summary"]["final"] == list(expected)
+    assert rep["regions"] == list(plan.region_ids)
+
+
+def test_a_paired_plan_watches_in_the_paired_regions(tmp_path: Path) -> None:
+    plan = bf.examples.plan("fig4")
+    word = plan.word("d a b")  # a then b: one positive crossing of the pair
+    assert [str(o) for o in word] == ["d", "a"]
+    watcher = Watcher(plan, Batches([_events(plan, word)]), Store(None))
+    watcher.run(poll=0.0)
+    assert watcher.snapshot().possible == RegionFilter(plan.graph).run(word).final.ids
+    assert len(watcher.snapshot().regions) == len(plan.decomposition.regions) == 3
