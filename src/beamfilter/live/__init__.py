@@ -1,7 +1,8 @@
 """Live runs (docs/live.md): watching a source with a crash-safe state file, the web dashboard, the
 hardware emulator and self-contained HTML reports.
 
-- :mod:`beamfilter.live.store`: the SQLite state file (write-ahead event log + checkpoints).
+- :mod:`beamfilter.live.store`: the SQLite state file (write-ahead event log + checkpoints);
+  its tables in :mod:`beamfilter.live.schema`, its queries in :mod:`beamfilter.live.queries`.
 - :mod:`beamfilter.live.tracker`: the region filter with a policy for impossible events.
 - :mod:`beamfilter.live.watcher`: the loop source → store → filter; what a state file says.
 - :mod:`beamfilter.live.snapshot`: what a view reads, as a typed value with its JSON.

@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from beamfilter.errors import BeamfilterError, StateFileError
-from beamfilter.live.store import _EVENT_COLUMNS, LoggedEvent, Store, damaged, fingerprint
+from beamfilter.live.schema import EVENT_COLUMNS, LoggedEvent
+from beamfilter.live.store import Store, damaged, fingerprint
 
 __all__ = ["check", "salvage"]
 
@@ -151,7 +152,7 @@ def salvage(path: Path, new: Path) -> dict[str, int]:
         if "environment" not in meta:
             raise StateFileError(f"{path}: holds no environment: nothing to salvage")
         lost: list[int] = []
-        events = [LoggedEvent(*r) for r in _rows(db, "events", _EVENT_COLUMNS, lost)]
+        events = [LoggedEvent(*r) for r in _rows(db, "events", EVENT_COLUMNS, lost)]
         ignored: list[int] = []
         rejected = list(_rows(db, "rejected", "source, position, raw, reason, received, count, "
                                                "replay_key", ignored))

@@ -1,41 +1,8 @@
 """The state file of a live run: SQLite in WAL mode, a write-ahead log of events plus checkpoints.
 
-Tables (schema version 1):
-
-``meta``
-    ``key → value`` text: the environment (GeoJSON text), its fingerprint, the settings the filter
-    state depends on (initial regions, bounce, impossible-event policy) and the schema version.
-``events``
-    Every accepted event, in the order it was applied (``id``), with ``(source, seq)`` unique, the
-    observation it reports (``"a"``, ``"a'"``), its fields, where it came from and when it was
-    received; ``flag`` is set to ``"impossible"`` for an event that no possible region allowed.
-``rejected``
-    Every input that was not applied: garbage, malformed lines or messages, unknown labels,
-    debounced repeats — with the source, position, raw text, reason and ``count`` (a run of
-    garbage bytes is one row).
-``checkpoint``
-    One row: the id of the last event the saved filter state includes, and that state (JSON).
-``counters``
-    ``duplicates`` (events received again, ignored) and other running totals.
-``gaps``
-    Every run of ``seq`` numbers a source skipped (``source``, ``first``, ``last``, ``detected``):
-    events the watcher never received — a broker that lost its queue, a device that dropped
-    messages. A file with gaps is "consistent, with N gaps", never just consistent.
-``quarantine``
-    Events whose ``seq`` jumped implausibly far ahead of their source and that nothing
-    confirmed: stored with the reason, never applied, never moving the source on (see
-    docs/live.md, "Late events, gaps and quarantine"); ``beamfilter state FILE --quarantine``
-    lists them, ``--clear-quarantine`` drops them.
-``positions``
-    Where a source may resume reading (a followed file: the byte offset after the last logged
-    line of each incarnation), written in the same transaction as the events it covers.
-
-The ``sources`` meta key lists the sources the file has watched: a run on another source is
-refused unless it asks to append (``--append``), so that two unrelated streams are not mixed by
-accident.
-
-Tables added after the first release (``gaps``, ``quarantine``, ``positions``) are created when
-an older file is opened for writing, and read as empty from an older file opened read-only.
+The tables are described in :mod:`beamfilter.live.schema`; the queries (what a state file says)
+are in :mod:`beamfilter.live.queries`, which :class:`Store` extends with opening, binding and
+writing.
 
 Crash safety. Events are committed *before* they are applied, and a source's acknowledgement
 (MQTT) is sent only after that commit. The checkpoint is written every so often; on a restart the
@@ -47,9 +14,8 @@ seq)`` turns a second copy of an event into a no-op).
 Durability. ``synchronous=FULL`` (the default) makes each commit survive a power loss too;
 ``synchronous="NORMAL"`` is faster and still survives any crash of the process.
 
-The module is longer than most (about 700 lines) on purpose: one class holds every statement on
-the file, so that what belongs to one batch is written in one transaction; the lock, the bounds
-and the error wording are in :mod:`beamfilter.live.safety`, checks and salvage in
+Every write of one batch is in :meth:`Store.write`, in one transaction; the lock, the bounds and
+the error wording are in :mod:`beamfilter.live.safety`, checks and salvage in
 :mod:`beamfilter.live.repair`.
 """
 
@@ -60,118 +26,27 @@ import json
 import os
 import sqlite3
 import time
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from beamfilter.errors import StateFileError
 from beamfilter.io.logs import SEQ_LIMIT, Event
 from beamfilter.io.sources.base import Received, Rejected
+from beamfilter.live.queries import StoreQueries
 from beamfilter.live.safety import RAW_LIMIT, bounded, bounded_rejected, damaged, fingerprint, lock
-from beamfilter.live.snapshot import Gap
+from beamfilter.live.schema import (
+    POSITIONS_KEPT,
+    REQUIRED_TABLES,
+    SCHEMA,
+    SCHEMA_VERSION,
+    LoggedEvent,
+)
 
 __all__ = ["RAW_LIMIT", "SCHEMA_VERSION", "LoggedEvent", "StateFileError", "Store", "bounded",
            "bounded_rejected", "damaged", "fingerprint"]
 
-SCHEMA_VERSION = 1
-
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS events (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    source TEXT NOT NULL,
-    seq INTEGER NOT NULL,
-    observation TEXT NOT NULL,
-    label TEXT NOT NULL,
-    dir INTEGER,
-    t REAL,
-    received REAL NOT NULL,
-    position TEXT NOT NULL,
-    flag TEXT,
-    UNIQUE (source, seq)
-);
-CREATE TABLE IF NOT EXISTS rejected (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    source TEXT NOT NULL,
-    position TEXT NOT NULL,
-    raw TEXT NOT NULL,
-    reason TEXT NOT NULL,
-    received REAL NOT NULL,
-    count INTEGER NOT NULL DEFAULT 1,
-    replay_key TEXT,
-    UNIQUE (source, replay_key)
-);
-CREATE TABLE IF NOT EXISTS checkpoint (
-    one INTEGER PRIMARY KEY CHECK (one = 1),
-    applied INTEGER NOT NULL,
-    state TEXT NOT NULL,
-    written REAL NOT NULL
-);
-CREATE TABLE IF NOT EXISTS counters (name TEXT PRIMARY KEY, value INTEGER NOT NULL);
-CREATE TABLE IF NOT EXISTS gaps (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    source TEXT NOT NULL,
-    first INTEGER NOT NULL,
-    last INTEGER NOT NULL,
-    detected REAL NOT NULL,
-    UNIQUE (source, first)
-);
-CREATE TABLE IF NOT EXISTS quarantine (
-    id INTEGER PRIMARY KEY AUTOINCREMENT,
-    source TEXT NOT NULL,
-    seq INTEGER NOT NULL,
-    observation TEXT NOT NULL,
-    label TEXT NOT NULL,
-    dir INTEGER,
-    t REAL,
-    received REAL NOT NULL,
-    position TEXT NOT NULL,
-    reason TEXT NOT NULL,
-    UNIQUE (source, seq)
-);
-CREATE TABLE IF NOT EXISTS positions (
-    source TEXT NOT NULL,
-    key TEXT NOT NULL,
-    value TEXT NOT NULL,
-    saved REAL NOT NULL,
-    PRIMARY KEY (source, key)
-);
-"""
-
-_REQUIRED = {"meta", "events", "rejected", "checkpoint", "counters"}
-#: Tables a file written by an older beamfilter may lack (read as empty).
-_LATER = ("gaps", "quarantine", "positions")
-#: Positions kept per source (a followed file's last incarnations).
-_POSITIONS_KEPT = 8
-
-
-@dataclass(frozen=True, slots=True)
-class LoggedEvent:
-    """One row of ``events``."""
-
-    id: int
-    source: str
-    seq: int
-    observation: str
-    label: str
-    dir: int | None
-    t: float | None
-    received: float
-    position: str
-    flag: str | None
-
-    def to_json(self) -> dict[str, Any]:
-        return {"id": self.id, "source": self.source, "seq": self.seq,
-                "observation": self.observation, "label": self.label, "dir": self.dir,
-                "t": self.t, "received": self.received, "position": self.position,
-                "flag": self.flag}
-
-
-_EVENT_COLUMNS = "id, source, seq, observation, label, dir, t, received, position, flag"
-
-
-class Store:
+class Store(StoreQueries):
     """A state file (or an in-memory one when ``path`` is ``None``).
 
     Parameters
@@ -228,7 +103,7 @@ class Store:
                 self.db.execute("PRAGMA journal_mode=WAL")
                 self.db.execute(f"PRAGMA synchronous={synchronous.upper()}")
                 # tables and marker in one transaction: a crash cannot leave tables unmarked
-                self.db.executescript(f"BEGIN; {_SCHEMA} INSERT OR IGNORE INTO meta (key, value) "
+                self.db.executescript(f"BEGIN; {SCHEMA} INSERT OR IGNORE INTO meta (key, value) "
                                       f"VALUES ('schema', '{SCHEMA_VERSION}'); COMMIT;")
             self._check_schema()
         except sqlite3.DatabaseError as exc:
@@ -278,7 +153,7 @@ class Store:
     def _check_schema(self) -> None:
         tables = {r[0] for r in self.db.execute("SELECT name FROM sqlite_master "
                                                 "WHERE type = 'table'")}
-        if not tables >= _REQUIRED:
+        if not tables >= REQUIRED_TABLES:
             raise StateFileError(f"{self.path}: not a beamfilter state file (tables missing)")
         version = self.meta("schema")
         if version is None and not self.readonly:
@@ -288,10 +163,6 @@ class Store:
                                  f"reads version {SCHEMA_VERSION}")
 
     # metadata ---------------------------------------------------------------------------------
-
-    def meta(self, key: str) -> str | None:
-        row = self.db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
-        return None if row is None else str(row[0])
 
     def set_meta(self, key: str, value: str) -> None:
         self.db.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", (key, value))
@@ -342,58 +213,6 @@ class Store:
                                  "use a new --state file, or --append to add this source's "
                                  "events to the same run")
         self.set_meta("sources", json.dumps([*sources, source]))
-
-    def sources(self) -> list[str]:
-        """The sources the file has watched, in the order they were first watched."""
-        text = self.meta("sources")
-        if text is None:
-            return []
-        try:
-            data = json.loads(text)
-        except ValueError:
-            data = None
-        if not isinstance(data, list) or not all(isinstance(x, str) for x in data):
-            raise StateFileError(f"{self.path}: the stored sources cannot be read; the state "
-                                 "file is damaged")
-        return data
-
-    def environment_text(self) -> str:
-        text = self.meta("environment")
-        if text is None:
-            raise StateFileError(f"{self.path}: the state file holds no environment yet")
-        return text
-
-    def environment_data(self) -> dict[str, Any]:
-        """The stored environment, parsed (never taken for a path, whatever the text is).
-
-        Raises
-        ------
-        StateFileError
-            When there is none, or it is not a JSON object.
-        """
-        return self._json_object(self.environment_text(), "the stored environment")
-
-    def settings(self) -> dict[str, Any]:
-        """The filter settings the file is bound to (``{}`` before :meth:`bind`).
-
-        Raises
-        ------
-        StateFileError
-            When the stored settings are not a JSON object.
-        """
-        text = self.meta("settings")
-        return {} if text is None else self._json_object(text, "the stored settings")
-
-    def _json_object(self, text: str, what: str) -> dict[str, Any]:
-        try:
-            data = json.loads(text)
-        except (ValueError, RecursionError) as exc:
-            raise StateFileError(f"{self.path}: {what} cannot be read ({exc}); the state "
-                                 "file is damaged") from None
-        if not isinstance(data, dict):
-            raise StateFileError(f"{self.path}: {what} is not a JSON object; the state file "
-                                 "is damaged")
-        return data
 
     # the log ----------------------------------------------------------------------------------
 
@@ -531,52 +350,7 @@ class Store:
                     "VALUES (?, ?, ?, ?)", (source, key, json.dumps(value), now))
         cur.execute("DELETE FROM positions WHERE source = ? AND key NOT IN (SELECT key FROM "
                     "positions WHERE source = ? ORDER BY saved DESC LIMIT ?)",
-                    (source, source, _POSITIONS_KEPT))
-
-    def positions(self, source: str) -> dict[str, dict[str, Any]]:
-        """Where ``source`` may resume: ``key → value`` as the source saved them (a followed
-        file: one entry per incarnation, see :class:`~beamfilter.io.sources.files.FileSource`).
-        """
-        if "positions" not in self._tables:
-            return {}
-        out: dict[str, dict[str, Any]] = {}
-        for key, value in self.db.execute("SELECT key, value FROM positions WHERE source = ?",
-                                          (source,)):
-            with contextlib.suppress(ValueError):
-                data = json.loads(value)
-                if isinstance(data, dict):
-                    out[str(key)] = data
-        return out
-
-    def gaps(self, limit: int | None = None) -> list[Gap]:
-        """The recorded gaps, oldest first (the last ``limit`` of them when given)."""
-        if "gaps" not in self._tables:
-            return []
-        rows = self.db.execute("SELECT source, first, last, detected FROM gaps ORDER BY id DESC "
-                               "LIMIT ?", (-1 if limit is None else limit,)).fetchall()
-        return [Gap(source=str(r[0]), first=int(r[1]), last=int(r[2]), detected=float(r[3]))
-                for r in reversed(rows)]
-
-    def gap_count(self) -> int:
-        if "gaps" not in self._tables:
-            return 0
-        return int(self.db.execute("SELECT COUNT(*) FROM gaps").fetchone()[0])
-
-    def quarantine(self, limit: int | None = None) -> list[dict[str, Any]]:
-        """The events in quarantine, oldest first (the last ``limit`` when given)."""
-        if "quarantine" not in self._tables:
-            return []
-        rows = self.db.execute("SELECT id, source, seq, observation, label, dir, t, received, "
-                               "position, reason FROM quarantine ORDER BY id DESC LIMIT ?",
-                               (-1 if limit is None else limit,)).fetchall()
-        keys = ("id", "source", "seq", "observation", "label", "dir", "t", "received",
-                "position", "reason")
-        return [dict(zip(keys, r, strict=True)) for r in reversed(rows)]
-
-    def quarantined_count(self) -> int:
-        if "quarantine" not in self._tables:
-            return 0
-        return int(self.db.execute("SELECT COUNT(*) FROM quarantine").fetchone()[0])
+                    (source, source, POSITIONS_KEPT))
 
     def clear_quarantine(self) -> int:
         """Drop every quarantined event (an operator's decision); return how many there were.
@@ -612,97 +386,6 @@ class Store:
             if self.db.in_transaction:
                 self.db.execute("ROLLBACK")
             raise
-
-    def load_checkpoint(self) -> tuple[int, dict[str, Any]] | None:
-        """``(applied, state)`` of the saved checkpoint, ``None`` when there is none yet.
-
-        Raises
-        ------
-        StateFileError
-            When the checkpoint row cannot be read.
-        """
-        row = self.db.execute("SELECT applied, state FROM checkpoint WHERE one = 1").fetchone()
-        if row is None:
-            return None
-        if type(row[0]) is not int or not isinstance(row[1], str):
-            raise StateFileError(f"{self.path}: the checkpoint cannot be read (applied "
-                                 f"{row[0]!r:.40}); the state file is damaged")
-        return row[0], self._json_object(row[1], "the checkpoint")
-
-    def events_after(self, applied: int, *, batch: int = 10_000) -> Iterator[LoggedEvent]:
-        """Logged events with ``id > applied``, in order (what a restart re-applies)."""
-        last = applied
-        while True:
-            rows = self.db.execute(f"SELECT {_EVENT_COLUMNS} FROM events WHERE id > ? "
-                                   "ORDER BY id LIMIT ?", (last, batch)).fetchall()
-            if not rows:
-                return
-            for row in rows:
-                yield LoggedEvent(*row)
-            last = rows[-1][0]
-
-    def last_seq(self, source: str) -> int | None:
-        """The ``seq`` of the event of ``source`` logged last (``None``: none logged yet); the
-        reorderer continues each source's numbering from it after a restart.
-
-        Examples
-        --------
-        >>> from beamfilter.io.logs import Event
-        >>> s = Store(None)
-        >>> _ = s.write([(Received(Event("a", seq=s_, source="x"), 0.0, "m"), "a")
-        ...              for s_ in (7, 3)], [])
-        >>> s.last_seq("x"), s.last_seq("y")
-        (3, None)
-        """
-        row = self.db.execute("SELECT seq FROM events WHERE source = ? ORDER BY id DESC LIMIT 1",
-                              (source,)).fetchone()
-        return None if row is None else int(row[0])
-
-    def has_event(self, source: str, seq: int) -> bool:
-        """Whether an event of ``source`` with this ``seq`` is logged (a late copy of it is then
-        a duplicate, not a late event).
-
-        Examples
-        --------
-        >>> from beamfilter.io.logs import Event
-        >>> s = Store(None)
-        >>> _ = s.write([(Received(Event("a", seq=5, source="x"), 0.0, "m"), "a")], [])
-        >>> s.has_event("x", 5), s.has_event("x", 4), s.has_event("y", 5)
-        (True, False, False)
-        """
-        return self.db.execute("SELECT 1 FROM events WHERE source = ? AND seq = ?",
-                               (source, seq)).fetchone() is not None
-
-    def latest_events(self, limit: int = 20) -> list[LoggedEvent]:
-        rows = self.db.execute(f"SELECT {_EVENT_COLUMNS} FROM events ORDER BY id DESC LIMIT ?",
-                               (limit,)).fetchall()
-        return [LoggedEvent(*r) for r in reversed(rows)]
-
-    def latest_rejected(self, limit: int = 20) -> list[dict[str, Any]]:
-        rows = self.db.execute("SELECT id, source, position, raw, reason, received, count "
-                               "FROM rejected ORDER BY id DESC LIMIT ?", (limit,)).fetchall()
-        keys = ("id", "source", "position", "raw", "reason", "received", "count")
-        return [dict(zip(keys, r, strict=True)) for r in reversed(rows)]
-
-    def counts(self) -> dict[str, int]:
-        """``events`` (accepted, in the log), ``rejected`` (inputs), ``duplicates`` (ignored)."""
-        events = self.db.execute("SELECT COUNT(*) FROM events").fetchone()[0]
-        rejected = self.db.execute("SELECT COALESCE(SUM(count), 0) FROM rejected").fetchone()[0]
-        dup = self.db.execute("SELECT value FROM counters WHERE name = 'duplicates'").fetchone()
-        return {"events": int(events), "rejected": int(rejected),
-                "duplicates": 0 if dup is None else int(dup[0])}
-
-    def rejected_by_reason(self) -> dict[str, int]:
-        """Rejected inputs per kind of reason (the text before the first colon)."""
-        out: dict[str, int] = {}
-        for reason, count in self.db.execute("SELECT reason, count FROM rejected"):
-            key = str(reason).split(":")[0].split(" (")[0]
-            out[key] = out.get(key, 0) + int(count)
-        return out
-
-    def last_event_id(self) -> int:
-        row = self.db.execute("SELECT MAX(id) FROM events").fetchone()
-        return 0 if row[0] is None else int(row[0])
 
     def __del__(self) -> None:
         with contextlib.suppress(Exception):
