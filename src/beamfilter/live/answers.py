@@ -1,7 +1,7 @@
-"""More answers for the dashboard, when the parts that compute them are installed.
+"""More answers for the dashboard, when a run asks for them.
 
-The region filter is the core of a live run; these are extras, each behind an optional import so
-that the dashboard works without them:
+The region filter is the core of a live run; these are extras, each computed only when asked for
+(their layers are imported then):
 
 - **several bodies** (``--bodies N``, :mod:`beamfilter.filters.bodies`): a
   :class:`~beamfilter.filters.bodies.BodiesTracker` follows the stream event by event (the
@@ -81,20 +81,17 @@ class LiveAnswers:
         self._bodies_note = ""
         self._bodies_spec = bodies_start or "any"
         if bodies is not None:
-            try:
-                from beamfilter.filters.bodies import BodiesFilter
-            except ImportError:  # pragma: no cover - the bodies layer is an optional part
-                self._bodies_note = "not available in this installation"
-            else:
-                self._bodies_filter = BodiesFilter(graph, bodies)
-                self._bodies = self._bodies_filter.tracker(self._bodies_spec)
+            from beamfilter.filters.bodies import BodiesFilter
+
+            self._bodies_filter = BodiesFilter(graph, bodies)
+            self._bodies = self._bodies_filter.tracker(self._bodies_spec)
         self._base_region: str | None = None
         if basepoint is not None:
             self._base_region = graph.decomposition.locate(*basepoint).id
 
     @property
     def enabled(self) -> bool:
-        return self.basepoint is not None or self._bodies is not None or bool(self._bodies_note)
+        return self.basepoint is not None or self._bodies is not None
 
     def observe(self, observation: Observation) -> None:
         """One applied event (called by the watcher, in order)."""
@@ -159,27 +156,25 @@ class LiveAnswers:
             result["homotopy"] = (f"the body cannot be back in {self._base_region} now, so the "
                                   "path so far is not a loop at the basepoint")
         else:
+            # imported here: the topology layer is only loaded when a basepoint asks for it
+            from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
+
             try:
-                from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
-            except ImportError:  # pragma: no cover - the topology layer is an optional part
-                result["homotopy"] = "not available in this installation"
+                classes = homotopy_classes(self.graph, word, self.basepoint)
+                winding = winding_vectors(self.graph, word, self.basepoint)
+            except BeamfilterError as exc:
+                result["homotopy"] = f"not computed: {exc}"
             else:
-                try:
-                    classes = homotopy_classes(self.graph, word, self.basepoint)
-                    winding = winding_vectors(self.graph, word, self.basepoint)
-                except BeamfilterError as exc:
-                    result["homotopy"] = f"not computed: {exc}"
-                else:
-                    shown = [str(w) for w in classes.classes.enumerate(3)]
-                    count = classes.count()
-                    result[f"homotopy classes ({where})"] = (
-                        f"{count}: {', '.join(shown)}{' …' if count > len(shown) else ''}")
-                    vectors = winding.vectors[:4]
-                    result["winding numbers"] = "; ".join(
-                        ", ".join(f"{k} {v:+d}" for k, v in vec.items()) or "(no obstacles)"
-                        for vec in vectors) + (" …" if len(winding.vectors) > 4 else "")
-                    if classes.undetermined:
-                        result["undetermined obstacles"] = ", ".join(classes.undetermined)
+                shown = [str(w) for w in classes.classes.enumerate(3)]
+                count = classes.count()
+                result[f"homotopy classes ({where})"] = (
+                    f"{count}: {', '.join(shown)}{' …' if count > len(shown) else ''}")
+                vectors = winding.vectors[:4]
+                result["winding numbers"] = "; ".join(
+                    ", ".join(f"{k} {v:+d}" for k, v in vec.items()) or "(no obstacles)"
+                    for vec in vectors) + (" …" if len(winding.vectors) > 4 else "")
+                if classes.undetermined:
+                    result["undetermined obstacles"] = ", ".join(classes.undetermined)
         with self._lock:
             self._topology = result
             self._computed_for = n

@@ -210,12 +210,10 @@ def build_report(plan: Plan | RegionGraph, data: ReportData, *,
 
 
 def _topology(graph: RegionGraph, word: Word, basepoint: tuple[float, float]) -> dict[str, Any]:
-    """Homotopy classes and winding numbers of the word as a loop at ``basepoint``, when the
-    topology layer is installed (an optional part: the report works without it)."""
-    try:
-        from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
-    except ImportError:
-        return {}
+    """Homotopy classes and winding numbers of the word as a loop at ``basepoint``."""
+    # imported here: the topology layer is only loaded when a basepoint asks for it
+    from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
+
     try:
         classes = homotopy_classes(graph, word, basepoint)
         winding = winding_vectors(graph, word, basepoint)
