@@ -14,13 +14,12 @@ from live_helpers import example
 
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.logs import event_from_observation, format_event
 from beamfilter.io.sources import open_source
 from beamfilter.live.report import build_report, log_input, report_html, word_input
 from beamfilter.live.store import Store
 from beamfilter.live.watcher import Watcher
+from beamfilter.plan import Plan
 from beamfilter.simulate import simulate
 from beamfilter.words import Alphabet, format_word
 from strategies import environments
@@ -56,8 +55,8 @@ def _payload(html: str) -> dict:
 @settings(max_examples=15)
 @given(env=environments(), seed=st.integers(0, 10_000))
 def test_every_step_is_the_filter_and_the_smoothing(env, seed: int) -> None:
-    d = decompose(env)
-    g = region_graph(d)
+    plan = Plan(env)
+    d, g = plan.decomposition, plan.graph
     sim = simulate(d, 15, seed=seed)
     rep = build_report(g, word_input(format_word(sim.word), Alphabet.of(env)))
     run = RegionFilter(g).run(sim.word)

@@ -16,8 +16,7 @@ from beamfilter.environment import Beam, Environment
 from beamfilter.errors import TrackerError
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.logs import Event, event_from_observation, format_event
 from beamfilter.io.sources import Received, Source, open_source
 from beamfilter.live.counts import count_digits, decimal_text, format_count
@@ -26,6 +25,7 @@ from beamfilter.live.store import Store
 from beamfilter.live.tracker import Tracker
 from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state
 from beamfilter.observation import Observation
+from beamfilter.plan import Plan
 from beamfilter.simulate import simulate
 from beamfilter.words import Alphabet
 from strategies import environments
@@ -48,8 +48,8 @@ def _watch(graph: RegionGraph, log: Path, state: Path | None, **kw) -> Watcher:
 @given(env=environments(), seed=st.integers(0, 10_000))
 def test_watching_a_log_gives_the_offline_filter_and_contains_the_truth(
         tmp_path_factory: pytest.TempPathFactory, env, seed: int) -> None:
-    d = decompose(env)
-    g = region_graph(d)
+    plan = Plan(env)
+    d, g = plan.decomposition, plan.graph
     sim = simulate(d, 25, seed=seed)
     folder = tmp_path_factory.mktemp("w")
     _write_log(folder / "log.jsonl", sim.word, Alphabet.of(env))
@@ -66,8 +66,8 @@ def test_watching_a_log_gives_the_offline_filter_and_contains_the_truth(
 @given(env=environments(), seed=st.integers(0, 10_000), data=st.data())
 def test_a_crash_anywhere_then_a_restart_loses_and_repeats_nothing(
         tmp_path_factory: pytest.TempPathFactory, env, seed: int, data: st.DataObject) -> None:
-    d = decompose(env)
-    g = region_graph(d)
+    plan = Plan(env)
+    d, g = plan.decomposition, plan.graph
     alphabet = Alphabet.of(env)
     sim = simulate(d, 25, seed=seed)
     n = len(sim.word)
@@ -119,7 +119,7 @@ def _reference(g: RegionGraph, word, policy: str) -> tuple[set[int], int]:
 @settings(max_examples=25)
 @given(env=environments(), data=st.data(), policy=st.sampled_from(["reset", "skip"]))
 def test_impossible_events_follow_the_policy(env, data: st.DataObject, policy: str) -> None:
-    g = region_graph(decompose(env))
+    g = Plan(env).graph
     word = data.draw(st.lists(st.sampled_from(g.alphabet), max_size=30), label="word")
     t = Tracker(g, policy=policy)
     flagged = [t.apply(o).impossible for o in word]
@@ -244,7 +244,7 @@ def test_huge_counts_survive_checkpoints_and_text() -> None:
     env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
                       beams=(Beam("p", (2, 0), (2, 2), label="x"),
                              Beam("q", (4, 0), (4, 2), label="x")))
-    g = region_graph(decompose(env))
+    g = Plan(env).graph
     t = Tracker(g)
     for _ in range(30_000):
         t.apply(Observation("x"))

@@ -51,12 +51,11 @@ class LiveAnswers:
     Examples
     --------
     >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> from beamfilter.plan import Plan
     >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
     ...                          Beam("b", (4, 0), (4, 2), label="b")))
-    >>> extra = LiveAnswers(region_graph(decompose(env)), bodies=2, bodies_start="r1,r1")
+    >>> extra = LiveAnswers(Plan(env).graph, bodies=2, bodies_start="r1,r1")
     >>> for o in (Observation("a"), Observation("b")):
     ...     extra.observe(o)
     >>> extra.answers()["bodies"]

@@ -76,10 +76,10 @@ def emulation_path(d: Decomposition, *, steps: int = 40, seed: int | None = None
     Examples
     --------
     >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.plan import Plan
     >>> env = Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),))
-    >>> word, regions = emulation_path(decompose(env), seed=1, events=7)
+    >>> word, regions = emulation_path(Plan(env).decomposition, seed=1, events=7)
     >>> len(word), len(regions)
     (7, 8)
     """
@@ -233,11 +233,11 @@ def emulate(d: Decomposition, to: str | Any, *, steps: int = 40, seed: int | Non
     --------
     >>> import serial
     >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.plan import Plan
     >>> env = Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a", directed=True),))
     >>> port = serial.serial_for_url("loop://", timeout=0.1)
-    >>> res = emulate(decompose(env), port, seed=2, events=5, rate=0)
+    >>> res = emulate(Plan(env).decomposition, port, seed=2, events=5, rate=0)
     >>> port.read(10).decode() == "".join("A" if o.negative else "a" for o in res.word)
     True
     """

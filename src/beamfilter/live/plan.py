@@ -86,10 +86,10 @@ def plan_svg(d: Decomposition, *, possible: tuple[str, ...] | list[str] = (),
     Examples
     --------
     >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
+    >>> from beamfilter.plan import Plan
     >>> env = Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a", directed=True),))
-    >>> svg = plan_svg(decompose(env), possible=["r2"])
+    >>> svg = plan_svg(Plan(env).decomposition, possible=["r2"])
     >>> svg.count('<path class="region'), 'class="region possible" id="region-r2"' in svg
     (2, True)
     """

@@ -82,12 +82,11 @@ class Tracker:
     Examples
     --------
     >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> from beamfilter.plan import Plan
     >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
     ...                          Beam("b", (4, 0), (4, 2), label="b")))
-    >>> t = Tracker(region_graph(decompose(env)), ["r1"])
+    >>> t = Tracker(Plan(env).graph, ["r1"])
     >>> t.apply(Observation("a")).possible.ids, t.sequences
     (('r2',), 1)
     >>> step = t.apply(Observation("a"))       # fine: back to r1
