@@ -6,11 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from live_helpers import Batches
 
 import beamfilter as bf
+from beamfilter.errors import PairingError
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.io.logs import event_from_observation
 from beamfilter.io.sources import Received
@@ -35,7 +36,10 @@ def test_watcher_state_and_report_answer_in_the_plans_regions(
     plan = bf.examples.plan(name)
     # a body among the beams as they are (both members of a pair), its word paired by the plan
     sim = simulate(plan.beams_decomposition, 15, seed=seed)
-    word = plan.word(sim.word, bounce=True)  # a body may turn back between a pair's beams
+    try:
+        word = plan.word(sim.word, bounce=True)  # a body may turn back between a pair's beams
+    except PairingError:  # a path through a pair's thin strip onto another beam's end
+        assume(False)
     expected = RegionFilter(plan.graph).run(word).final.ids
     if not plan.paired:
         assert sim.regions[-1] in expected  # the truth

@@ -4,7 +4,8 @@ hardware emulator and self-contained HTML reports.
 - :mod:`beamfilter.live.store`: the SQLite state file (write-ahead event log + checkpoints);
   its tables in :mod:`beamfilter.live.schema`, its queries in :mod:`beamfilter.live.queries`.
 - :mod:`beamfilter.live.tracker`: the region filter with a policy for impossible events.
-- :mod:`beamfilter.live.watcher`: the loop source → store → filter; what a state file says.
+- :mod:`beamfilter.live.watcher`: the loop source → store → filter.
+- :mod:`beamfilter.live.replay`: what a state file says, without a watcher (``beamfilter state``).
 - :mod:`beamfilter.live.snapshot`: what a view reads, as a typed value with its JSON.
 - :mod:`beamfilter.live.view`: the terminal view.
 - :mod:`beamfilter.live.server`: the read-only web dashboard (server-sent events).
