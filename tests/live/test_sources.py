@@ -308,12 +308,12 @@ def test_absurd_lines_are_rejected_not_fatal(tmp_path: Path) -> None:
 
 
 def test_any_exception_from_one_line_becomes_a_rejected_record(monkeypatch) -> None:
-    import beamfilter.io.sources.files as files
+    import beamfilter.io.sources.lines as lines
 
     def broken(*args, **kwargs):
         raise KeyError("surprise")
 
-    monkeypatch.setattr(files, "parse_event", broken)
+    monkeypatch.setattr(lines, "parse_event", broken)
     p = LineParser("demo", "jsonl")
     items = p.feed('{"label": "a"}', 4, 1.0)
     assert len(items) == 1 and isinstance(items[0], Rejected)
