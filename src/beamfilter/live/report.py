@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from html import escape
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -57,22 +57,52 @@ class ReportData:
     quarantined: list[dict[str, Any]] = field(default_factory=list)
 
 
-def word_input(text: str, alphabet: Alphabet) -> ReportData:
-    """A report of a sensor word given as text (docs/filters.md)."""
-    word = parse_word(text, alphabet)
+def word_input(text: str, reader: Plan | Alphabet, *, bounce: bool = False) -> ReportData:
+    """A report of a sensor word given as text (docs/filters.md), as the beams report it.
+
+    With a :class:`~beamfilter.plan.Plan` the word is read over :attr:`Plan.alphabet
+    <beamfilter.plan.Plan.alphabet>` and, for a plan with paired beams, paired as
+    :meth:`Plan.word <beamfilter.plan.Plan.word>` pairs it (``bounce`` drops half crossings), so
+    that it is a word over :attr:`Plan.graph <beamfilter.plan.Plan.graph>`; with an alphabet it
+    is read as it is.
+
+    Raises
+    ------
+    ParseError
+        For an unknown label or a bad direction mark; :class:`~beamfilter.errors.PairingError`
+        for a word paired beams cannot have produced.
+
+    Examples
+    --------
+    >>> import beamfilter as bf
+    >>> plan = bf.examples.plan("fig4")
+    >>> [e["observation"] for e in word_input("d a b", plan).events]
+    ['d', 'a']
+    """
+    if isinstance(reader, Plan):
+        return _paired(word_input(text, reader.alphabet), reader, bounce)
+    word = parse_word(text, reader)
     return ReportData(word, [{"observation": str(o)} for o in word], [], "word")
 
 
-def log_input(path: str | Path, alphabet: Alphabet) -> ReportData:
+def log_input(path: str | Path, reader: Plan | Alphabet, *, bounce: bool = False) -> ReportData:
     """A report of a log file (JSON Lines, CSV, word text) or of a watcher's state file.
 
-    Lines that cannot be read, unknown labels and bad directions are listed, not fatal.
+    Lines that cannot be read, unknown labels and bad directions are listed, not fatal. With a
+    :class:`~beamfilter.plan.Plan`, a log is paired like :func:`word_input`'s word, while a state
+    file, which holds the watcher's events over :attr:`Plan.graph
+    <beamfilter.plan.Plan.graph>` already, is read as it is.
     """
     p = Path(path)
     if not p.exists():
         raise BeamfilterError(f"log file {str(p)!r} does not exist")
     with p.open("rb") as fh:
         head = fh.read(len(_SQLITE_MAGIC))
+    if isinstance(reader, Plan):
+        if head == _SQLITE_MAGIC:
+            return _state_input(p, Alphabet.of(reader.paired_environment))
+        return _paired(log_input(p, reader.alphabet), reader, bounce)
+    alphabet = reader
     if head == _SQLITE_MAGIC:
         return _state_input(p, alphabet)
     from beamfilter.io.sources.files import FileSource
@@ -98,6 +128,17 @@ def log_input(path: str | Path, alphabet: Alphabet) -> ReportData:
         word.append(obs)
         events.append(_event_json(e, str(obs), item.position))
     return ReportData(tuple(word), events, rejected, p.name)
+
+
+def _paired(data: ReportData, plan: Plan, bounce: bool) -> ReportData:
+    """``data`` (read as the beams report it) over ``plan.graph``: each pair's two crossings one
+    directed crossing, at the event that completed it."""
+    if not plan.paired:
+        return data
+    pairing = plan.pair(data.word, bounce=bounce)
+    events = [{**data.events[s], "observation": str(o)}
+              for s, o in zip(pairing.sources, pairing.word, strict=True)]
+    return replace(data, word=pairing.word, events=events)
 
 
 def _state_input(path: Path, alphabet: Alphabet) -> ReportData:
