@@ -136,8 +136,8 @@ def test_five_broker_restarts_and_one_broker_kill(tmp_path: Path) -> None:
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)  # in order, none twice
     # the SIGKILL lost the queue (and the broker forgot the acknowledgements since its last
     # save: those events came again, as duplicates); that loss is a recorded gap
-    assert [(g["first"], g["last"]) for g in gaps] == [(before, before + lost - 1)]
-    missing = [k for g in gaps for k in range(g["first"], g["last"] + 1)]
+    assert [(g.first, g.last) for g in gaps] == [(before, before + lost - 1)]
+    missing = [k for g in gaps for k in range(g.first, g.last + 1)]
     # every seq is either logged or inside a recorded gap, never both
     assert sorted(seqs + missing) == list(range(n)), (len(seqs), gaps)
     assert "late" not in ours["rejected_by_reason"]  # nothing delivered was thrown away
