@@ -59,18 +59,49 @@ def delta_of_filter(f: QuestionFilter) -> NDArray[np.intp]:
     return delta
 
 
+_FLAT_PAIRS_MAX = 8_000_000
+"""Up to this many (state pair, input) moves, :func:`propagate` keeps them all as flat indices."""
+
+
 def propagate(inc: NDArray[np.bool_], delta: NDArray[np.intp]) -> NDArray[np.bool_]:
     """The least fixpoint of "``inc``, or some input defined in both leads to an incompatible pair".
 
-    Pairs are updated a whole input at a time with numpy, which is why this is fast enough for
-    thousands of states.
+    Every move ``(p, q) -y-> (δ(p, y), δ(q, y))`` is kept as a pair of flat indices into the
+    matrix, and each round drops the moves whose source pair is already incompatible: after the
+    first round few compatible pairs are left, so later rounds cost little. On machines too big
+    for that list, the rounds go a whole input at a time over the matrix instead.
     """
-    inc = inc.copy()
-    moves = []
-    for row in delta:
-        idx = np.nonzero(row >= 0)[0]
+    n = inc.shape[0]
+    defined = [np.nonzero(row >= 0)[0] for row in delta]
+    if sum(len(d) ** 2 for d in defined) > _FLAT_PAIRS_MAX:
+        return _propagate_dense(inc, delta, defined)
+    flat = inc.copy().ravel()
+    here_parts, there_parts = [], []
+    for row, idx in zip(delta, defined, strict=True):
         if len(idx) > 1:
-            moves.append((np.ix_(idx, idx), np.ix_(row[idx], row[idx])))
+            here_parts.append((idx[:, None] * n + idx[None, :]).ravel())
+            t = row[idx]
+            there_parts.append((t[:, None] * n + t[None, :]).ravel())
+    if not here_parts:
+        return flat.reshape(n, n)
+    here, there = np.concatenate(here_parts), np.concatenate(there_parts)
+    keep = ~flat[here]
+    here, there = here[keep], there[keep]
+    while len(here):
+        hit = flat[there]
+        if not hit.any():
+            break
+        flat[here[hit]] = True
+        keep = ~flat[here]
+        here, there = here[keep], there[keep]
+    return flat.reshape(n, n)
+
+
+def _propagate_dense(inc: NDArray[np.bool_], delta: NDArray[np.intp],
+                     defined: list[NDArray[np.intp]]) -> NDArray[np.bool_]:
+    inc = inc.copy()
+    moves = [(np.ix_(idx, idx), np.ix_(row[idx], row[idx]))
+             for row, idx in zip(delta, defined, strict=True) if len(idx) > 1]
     count = int(inc.sum())
     while True:
         for here, there in moves:

@@ -8,17 +8,26 @@ same "partial solution": a large clique of pairwise incompatible states is pinne
 ``0, 1, …``, which removes symmetric solutions and, since a state incompatible with the pinned
 member of a class can never join it, many variables before the solver starts.
 
-What differs: an incremental solver serves a range of ``k`` (the clauses that depend on ``k``
-carry an activation literal, and the classes from ``k`` on are switched off by assumption), so
-what it learns for one ``k`` carries over to the next; the classes beyond the pinned ones are
-ordered by their smallest member, which removes their symmetry; and the clauses are built as
-numpy arrays, a whole input at a time, because building them one by one in Python costs more
-than solving on most machines of the benchmark.
+What differs, because clauses cost about 2 µs each to hand to the solver from Python (more than
+solving, on most machines of the benchmark) while MeMin builds a whole formula per ``k`` in C++:
+
+- *one* incremental solver for the whole search: classes are added one at a time as ``k`` goes
+  up, and the clauses that depend on ``k`` (every state in one of the first ``k`` classes, some
+  successor class among them) carry an activation literal of that ``k``, assumed when solving,
+  so what the solver learns for one ``k`` carries over to the next;
+- closure clauses are added *lazily* (counterexample-guided): the solver first sees only the
+  cover and incompatibility clauses; each model is checked for closure, the clauses of every
+  violated (class, input) pair are added and the solver runs again. Most (class, input) pairs
+  never need their clauses, and an unsatisfiable answer without them is already a proof;
+- the classes beyond the pinned ones are ordered by their smallest member, which removes their
+  symmetry;
+- clauses are built as numpy arrays, a whole class or input at a time.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any, Final
 
@@ -38,12 +47,14 @@ _SOLVER: Final = "glucose4"  # supports conflict budgets, which the time limit r
 _BUDGET: Final = 5_000
 """Conflicts per solver call between two looks at the clock."""
 
+Clauses = NDArray[np.int64] | list[list[int]]
 
-def _fast_adder(solver: Any) -> Callable[[list[int]], object]:
-    """Glucose's own clause adder, without python-sat's per-clause wrapper when it is there.
 
-    Adding clauses one by one through the wrapper costs about as much as building them; the
-    module-level function it calls takes the same arguments. Falls back to ``add_clause``.
+def _fast_adder(solver: Any) -> Callable[[list[list[int]]], None]:
+    """Glucose's own clause adder mapped over a list, without python-sat's per-clause wrapper.
+
+    The wrapper costs about as much as the solver's own work per clause; the module-level
+    function it calls takes the same arguments. Falls back to ``add_clause``.
     """
     handle = getattr(getattr(solver, "solver", None), "glucose", None)
     try:
@@ -51,10 +62,17 @@ def _fast_adder(solver: Any) -> Callable[[list[int]], object]:
 
         raw = pysolvers.glucose41_add_cl
     except (ImportError, AttributeError):
-        return solver.add_clause
+        handle = None
     if handle is None:
-        return solver.add_clause
-    return lambda clause: raw(handle, clause)
+        def add_each(clauses: list[list[int]]) -> None:
+            deque(map(solver.add_clause, clauses), maxlen=0)
+
+        return add_each
+
+    def add_raw(clauses: list[list[int]]) -> None:
+        deque(map(raw, [handle] * len(clauses), clauses), maxlen=0)  # a loop in C
+
+    return add_raw
 
 
 class Timeout(Exception):
@@ -62,20 +80,12 @@ class Timeout(Exception):
 
 
 def _check_time(deadline: float | None) -> None:
-    # Building a big encoding takes seconds; honour the deadline while doing it.
     if deadline is not None and time.monotonic() >= deadline:
         raise Timeout
 
 
 class CoverSolver:
-    """Incremental SAT search for closed covers with ``k`` classes, any ``k <= capacity``.
-
-    The whole encoding for ``capacity`` classes is built at once, as numpy arrays. The clauses
-    that depend on ``k`` (every state in one of the first ``k`` classes; for each class and
-    input, some successor class among the first ``k``) are added when ``k`` is first asked for
-    and carry an *activation literal* of that ``k``, so that they hold only when it is assumed;
-    classes from ``k`` on are switched off by assuming their enable literals false. Unpinned
-    classes are ordered by their smallest member, which removes their symmetry.
+    """One incremental SAT search for closed covers with ``k`` classes, ``k`` growing on demand.
 
     Parameters
     ----------
@@ -83,133 +93,160 @@ class CoverSolver:
         The machine.
     clique
         Pairwise incompatible states, pinned to classes ``0, 1, …``.
-    capacity
-        The most classes any call may ask for (at least ``len(clique)``).
     deadline
-        ``time.monotonic()`` value after which building and solving give up with
-        :class:`Timeout`.
+        ``time.monotonic()`` value after which solving gives up with :class:`Timeout`.
     """
 
-    def __init__(self, spec: Spec, clique: Sequence[int], capacity: int, *,
-                 deadline: float | None) -> None:
+    def __init__(self, spec: Spec, clique: Sequence[int], *, deadline: float | None) -> None:
         from pysat.solvers import Solver
 
         self.spec = spec
         self.deadline = deadline
-        self.capacity = cap = max(capacity, len(clique))
-        self.pinned = p = len(clique)
+        self.pins = np.asarray(clique, dtype=np.intp)
         self.solver = Solver(name=_SOLVER)
+        self._add_raw = _fast_adder(self.solver)
         self.n_vars = 0
         self.n_clauses = 0
-        self._add_clause = _fast_adder(self.solver)
+        self.n_classes = 0
         m = spec.n_states
-        pinned = np.asarray(clique, dtype=np.intp)
-        allowed = np.ones((m, cap), dtype=bool)
-        allowed[:, :p] = ~spec.inc[:, pinned]
-        x = np.zeros((m, cap), dtype=np.int64)
-        x[allowed] = self._new(int(allowed.sum()))
-        self.x = x
-        blocks: list[NDArray[np.int64]] = [x[pinned, np.arange(p)][:, None]]
-        # incompatible states never in one class
+        # x[s, c]: 0 where state s can never be in class c (or c is not encoded yet)
+        self.x = np.zeros((m, m), dtype=np.int64)
+        self._prev_prefix: NDArray[np.int64] | None = None
         ii, jj = np.nonzero(np.triu(spec.inc, 1))
-        pair, cls = np.nonzero(allowed[ii] & allowed[jj])
-        blocks.append(np.stack([-x[ii[pair], cls], -x[jj[pair], cls]], axis=1))
-        # unpinned classes: enabled to hold states, and ordered by their smallest member
-        self.enable = self._new(cap - p)
-        s_idx, c_idx = np.nonzero(allowed[:, p:])
-        blocks.append(np.stack([-x[s_idx, p + c_idx], self.enable[c_idx]], axis=1))
-        if cap - p > 1:
-            prefix = self._new(m * (cap - p)).reshape(m, cap - p)  # some state <= s in class
-            xu = x[:, p:]
-            blocks.append(np.stack([-xu.ravel(), prefix.ravel()], axis=1))
-            blocks.append(np.stack([-prefix[:-1].ravel(), prefix[1:].ravel()], axis=1))
-            blocks.append(np.stack([-prefix[1:].ravel(), prefix[:-1].ravel(),
-                                    xu[1:].ravel()], axis=1))
-            blocks.append(np.stack([-prefix[0], xu[0]], axis=1))
-            blocks.append(np.stack([-xu[:, 1:].ravel(), prefix[:, :-1].ravel()], axis=1))
-        # closure, t[c, y, d] ∧ x[s, c] → x[δ(s, y), d], with t only where some member of c
-        # can move to d
-        self.t: list[NDArray[np.int64]] = []  # per input, (cap, cap); 0 where no variable
-        self._members: list[tuple[NDArray[np.intp], NDArray[np.intp]]] = []
-        for row in spec.delta:
-            src = np.nonzero(row >= 0)[0]
-            a_src = allowed[src].astype(np.int32)
-            a_dst = allowed[row[src]].astype(np.int32)
-            reach = (a_src.T @ a_dst) > 0
-            tv = np.zeros((cap, cap), dtype=np.int64)
-            tv[reach] = self._new(int(reach.sum()))
-            self.t.append(tv)
-            ci, si = np.nonzero(allowed[src].T)  # sorted by class
-            self._members.append((src[si], ci))
-        for y, tv in enumerate(self.t):
-            blocks.extend(self._closure(y, np.argwhere(tv != 0)))
-        for block in blocks:
-            self._add(block.tolist())
+        self._pairs = (ii, jj)
+        self._src = [np.nonzero(row >= 0)[0] for row in spec.delta]
+        self._dst = [row[src] for row, src in zip(spec.delta, self._src, strict=True)]
+        # per input: t[c, d], the literal "class c goes to d" of each added group (0: none),
+        # and which groups (classes) have their closure clauses
+        self.t = [np.zeros((m, m), dtype=np.int64) for _ in spec.delta]
+        self.grouped = [np.zeros(m, dtype=bool) for _ in spec.delta]
+        # linked[y][s, c]: the closure clauses of member s in group (c, y) are in the solver
+        self.linked = [np.zeros((m, m), dtype=bool) for _ in spec.delta]
         self._activation: dict[int, int] = {}
-        self._part: int | None = None
-        _check_time(deadline)
+        self._part: dict[int, int] = {}
 
     def _new(self, count: int) -> NDArray[np.int64]:
         first = self.n_vars + 1
         self.n_vars += count
         return np.arange(first, first + count, dtype=np.int64)
 
+    def _add(self, clauses: Clauses) -> None:
+        rows: list[list[int]] = clauses.tolist() if isinstance(clauses, np.ndarray) else clauses
+        if rows:
+            self._add_raw(rows)
+            self.n_clauses += len(rows)
+
+    # -- building -------------------------------------------------------------------------------
+
+    def _add_class(self) -> None:
+        """Class number ``n_classes``: its variables, pin, incompatibilities and symmetry."""
+        spec, c = self.spec, self.n_classes
+        m = spec.n_states
+        pinned = c < len(self.pins)
+        allowed = ~spec.inc[:, self.pins[c]] if pinned else np.ones(m, dtype=bool)
+        col = self.x[:, c]
+        col[allowed] = self._new(int(allowed.sum()))
+        self.n_classes = c + 1
+        if pinned:
+            self._add([[int(col[self.pins[c]])]])
+        ii, jj = self._pairs
+        both = allowed[ii] & allowed[jj]
+        self._add(np.stack([-col[ii[both]], -col[jj[both]]], axis=1))
+        if c - 1 >= len(self.pins):
+            # unpinned classes ordered, min(c - 1) <= min(c): "some member of c - 1 at or
+            # below s" for every member s of c
+            pre = self._new(m)
+            xp = self.x[:, c - 1]
+            pairs = np.concatenate([np.stack([-xp, pre], axis=1),
+                                    np.stack([-pre[:-1], pre[1:]], axis=1),
+                                    np.stack([-col, pre], axis=1)])
+            pairs = pairs[(pairs != 0).all(axis=1)]
+            self._add([*pairs.tolist(), [-int(pre[0]), int(xp[0])]])
+            self._add(np.stack([-pre[1:], pre[:-1], xp[1:]], axis=1))
+        for y, grouped in enumerate(self.grouped):
+            cs = np.nonzero(grouped[:c])[0]
+            if len(cs):
+                self._targets(y, cs, np.array([c], dtype=np.intp))
+
+    def _targets(self, y: int, cs: NDArray[np.intp], ds: NDArray[np.intp]) -> None:
+        """Literals ``t[c, y, d]`` for the groups ``(c, y)``, ``c`` in ``cs``, towards ``ds``.
+
+        Only where some state that may be in ``c`` can move into ``d``; then the closure clauses
+        of the members linked so far.
+        """
+        src, dst = self._src[y], self._dst[y]
+        a = (self.x[src][:, cs] != 0).astype(np.int32)
+        b = (self.x[dst][:, ds] != 0).astype(np.int32)
+        ci, di = np.nonzero((a.T @ b) > 0)
+        if not len(ci):
+            return
+        self.t[y][cs[ci], ds[di]] = self._new(len(ci))
+        ss, cc = np.nonzero(self.linked[y][:, cs])
+        if len(ss):
+            self._member_clauses(y, ss, cs[cc], ds)
+
+    def _member_clauses(self, y: int, ss: NDArray[np.intp], cs: NDArray[np.intp],
+                        ds: NDArray[np.intp]) -> None:
+        """``t[c, y, d] ∧ x[s, c] → x[δ(s, y), d]`` for the pairs ``(s, c)`` and each ``d``."""
+        tv = self.t[y][cs][:, ds]
+        i, j = np.nonzero(tv)
+        if not len(i):
+            return
+        s, c, d = ss[i], cs[i], ds[j]
+        target = self.x[self.spec.delta[y, s], d]
+        rows = np.stack([-tv[i, j], -self.x[s, c], target], axis=1)
+        ok = target != 0
+        self._add(rows[ok])
+        self._add(rows[~ok][:, :2])
+
+    def _some_successor(self, y: int, cs: NDArray[np.intp], k: int, a: int) -> list[list[int]]:
+        """Under activation ``a`` of ``k``: each group ``(c, y)`` goes to some class below ``k``."""
+        out: list[list[int]] = []
+        for c, row in zip(cs.tolist(), self.t[y][cs, :k].tolist(), strict=True):
+            lits = [v for v in row if v]
+            if lits:
+                out.append([-a, *lits])
+            else:  # no class below k can take the successors: no member may have one
+                src = self._src[y]
+                xs = self.x[src, c]
+                out.extend([-a, -v] for v in xs[xs != 0].tolist())
+        return out
+
+    def _open(self, y: int, cs: NDArray[np.intp]) -> None:
+        """Groups ``(c, y)`` for ``c`` in ``cs``: successor literals, "some successor" clauses."""
+        self.grouped[y][cs] = True
+        self._targets(y, cs, np.arange(self.n_classes))
+        clauses: list[list[int]] = []
+        for k, a in self._activation.items():
+            clauses += self._some_successor(y, cs[cs < k], k, a)
+        self._add(clauses)
+
+    def _link(self, y: int, ss: NDArray[np.intp], cs: NDArray[np.intp]) -> None:
+        """The closure clauses of member ``s`` in group ``(c, y)`` for the pairs given."""
+        self.linked[y][ss, cs] = True
+        self._member_clauses(y, ss, cs, np.arange(self.n_classes))
+
     def _activate(self, k: int) -> int:
-        """The literal under which every state is in, and every class moves to, classes < k."""
+        """The literal under which every state is in, and every group moves to, classes < k."""
         a = self._activation.get(k)
         if a is not None:
             return a
+        while self.n_classes < k:
+            self._add_class()
         a = self._activation[k] = int(self._new(1)[0])
-        clauses: list[list[int]] = []
-        xs = self.x[:, :k]
-        for row in xs:
-            clauses.append([-a, *row[row != 0].tolist()])
-        for tv, (ms, cs) in zip(self.t, self._members, strict=True):
-            for c in range(k):
-                targets = tv[c, :k]
-                targets = targets[targets != 0]
-                if len(targets):
-                    clauses.append([-a, *targets.tolist()])
-                else:
-                    clauses.extend([-a, -int(v)] for v in self.x[ms[cs == c], c].tolist())
+        clauses = [[-a, *(v for v in row if v)] for row in self.x[:, :k].tolist()]
+        for y, grouped in enumerate(self.grouped):
+            clauses += self._some_successor(y, np.nonzero(grouped[:k])[0], k, a)
         self._add(clauses)
         return a
 
-    def _partition_literal(self) -> int:
-        """A literal that, assumed, keeps every state in one class (made on first use).
-
-        A sequential chain per state, "in some class so far", over all classes; its clauses
-        carry the literal's negation, so without the assumption they are void.
-        """
-        if self._part is not None:
-            return self._part
-        p = self._part = int(self._new(1)[0])
-        x = self.x
-        m, cap = x.shape
-        used = self._new(m * cap).reshape(m, cap)
-        allowed = x != 0
-        blocks = [np.stack([-x[allowed], used[allowed]], axis=1),
-                  np.stack([-used[:, :-1].ravel(), used[:, 1:].ravel()], axis=1)]
-        later = allowed[:, 1:]
-        blocks.append(np.stack([np.full(int(later.sum()), -p), -used[:, :-1][later],
-                                -x[:, 1:][later]], axis=1))
-        for block in blocks:
-            self._add(block.tolist())
-        return p
+    # -- solving --------------------------------------------------------------------------------
 
     def close(self) -> None:
         """Free the solver."""
         self.solver.delete()
 
-    def _add(self, clauses: list[list[int]]) -> None:
-        add = self._add_clause
-        for i, clause in enumerate(clauses):
-            add(clause)
-            if i % 65536 == 65535:
-                _check_time(self.deadline)  # a big encoding takes seconds to add
-        self.n_clauses += len(clauses)
-
-    def _run(self, assumptions: list[int]) -> bool | None:
+    def _run(self, assumptions: list[int]) -> bool:
         """Solve in slices of :data:`_BUDGET` conflicts, checking the clock between slices.
 
         Slices rather than a timer thread that interrupts the solver: starting and joining a
@@ -222,59 +259,80 @@ class CoverSolver:
             if status is not None:
                 return bool(status)
 
-    def solve(self, k: int, *, partition: bool = False) -> Cover | None:
-        """A cover with at most ``k`` classes, or ``None`` if there is none.
-
-        ``partition``: no state in two classes. Raises :class:`Timeout` when the deadline passes
-        first.
-        """
-        assumptions = [self._activate(k)]
-        assumptions += (-self.enable[max(0, k - self.pinned):]).tolist()
-        if partition:
-            assumptions.append(self._partition_literal())
-        if not self._run(assumptions):
-            return None
+    def _model(self, k: int) -> NDArray[np.bool_]:
         model = self.solver.get_model()
         assert model is not None
         value = np.zeros(self.n_vars + 1, dtype=bool)
         pos = np.asarray(model, dtype=np.int64)
         value[pos[pos > 0]] = True
         xs = self.x[:, :k]
-        inside = value[xs] & (xs != 0)
-        succ = np.full((k, self.spec.n_symbols), -1, dtype=np.intp)
-        for y, tv in enumerate(self.t):
-            chosen = value[tv[:k, :k]] & (tv[:k, :k] != 0)
-            has = chosen.any(axis=1)
-            succ[has, y] = np.argmax(chosen[has], axis=1)
-        members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
-        initial = int(np.nonzero(inside[self.spec.initial])[0][0])
-        return Cover(members, succ, initial)
+        return value[xs] & (xs != 0)
 
-    def _closure(self, y: int, pairs: NDArray[np.intp]) -> list[NDArray[np.int64]]:
-        """The closure clauses of input ``y`` for the ``(c, d)`` rows of ``pairs``."""
-        if not len(pairs):
-            return []
-        x, row = self.x, self.spec.delta[y]
-        ms, cs = self._members[y]
-        # every member s of c, against every d of c among the pairs
-        order = np.argsort(pairs[:, 0], kind="stable")
-        pairs = pairs[order]
-        start = np.searchsorted(cs, pairs[:, 0], side="left")
-        stop = np.searchsorted(cs, pairs[:, 0], side="right")
-        counts = stop - start
-        rep = np.repeat(np.arange(len(pairs)), counts)
-        offsets = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-        member = start[rep] + offsets
-        s, c, d = ms[member], pairs[rep, 0], pairs[rep, 1]
-        tv = self.t[y][c, d]
-        target = x[row[s], d]
-        ok = target != 0
-        lits = np.stack([-tv, -x[s, c], target], axis=1)
-        return [lits[ok], lits[~ok][:, :2]]
+    def _closure(self, inside: NDArray[np.bool_]) -> tuple[NDArray[np.intp], bool]:
+        """Per class and input the first class holding all successors; adds violated groups.
+
+        Returns the successor table and whether some group was violated (and is now added).
+        """
+        k = inside.shape[1]
+        succ = np.full((k, self.spec.n_symbols), -1, dtype=np.intp)
+        violated = False
+        for y, (src, dst) in enumerate(zip(self._src, self._dst, strict=True)):
+            a = inside[src].T.astype(np.int32)  # class x member
+            miss = a @ (~inside[dst]).astype(np.int32)  # members of c whose successor is not in d
+            has = a.any(axis=1)
+            ok = miss == 0
+            fine = ok.any(axis=1)
+            good = has & fine
+            succ[good, y] = np.argmax(ok[good], axis=1)
+            bad = np.nonzero(has & ~fine)[0]
+            if len(bad):
+                # Lazily: the group gets its successor literals, and the members it has in this
+                # model their clauses; a later model may bring other members.
+                violated = True
+                fresh = bad[~self.grouped[y][bad]]
+                if len(fresh):
+                    self._open(y, fresh)
+                ms, cs = np.nonzero(inside[src][:, bad] & ~self.linked[y][src][:, bad])
+                self._link(y, src[ms], bad[cs])
+        return succ, violated
+
+    def solve(self, k: int, *, partition: bool = False) -> Cover | None:
+        """A cover with at most ``k`` classes, or ``None`` if there is none.
+
+        ``partition``: no state in two classes (to be asked right after a cover of this ``k``
+        was found). Raises :class:`Timeout` when the deadline passes first.
+        """
+        assumptions = [self._activate(k)]
+        q = 0
+        if partition:
+            q = self._part.setdefault(k, int(self._new(1)[0]))
+            assumptions.append(q)
+        while True:
+            if not self._run(assumptions):
+                return None
+            inside = self._model(k)
+            succ, violated = self._closure(inside)
+            if partition:
+                twice = np.nonzero(inside.sum(axis=1) > 1)[0].tolist()
+                for s in twice:
+                    self._one_class(s, k, q)
+                violated = violated or bool(twice)
+            if violated:
+                continue
+            members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
+            initial = int(np.nonzero(inside[self.spec.initial])[0][0])
+            return Cover(members, succ, initial)
+
+    def _one_class(self, s: int, k: int, q: int) -> None:
+        """Under ``q``: state ``s`` in at most one class below ``k``."""
+        lits = self.x[s, :k]
+        lits = lits[lits != 0]
+        i, j = np.triu_indices(len(lits), 1)
+        self._add(np.stack([np.full(len(i), -q), -lits[i], -lits[j]], axis=1))
 
 
 def estimate_clauses(spec: Spec, k: int) -> int:
-    """An upper bound on the clauses of a :class:`CoverSolver` with capacity ``k``."""
+    """An upper bound on the clauses of a :class:`CoverSolver` with ``k`` classes."""
     pairs = int(spec.inc.sum()) // 2
     transitions = int((spec.delta >= 0).sum())
     return pairs * k + transitions * k * k + spec.n_states + k * spec.n_symbols
@@ -293,47 +351,45 @@ def exact_search(
 ) -> tuple[Cover, int, bool]:
     """Improve ``best`` by SAT; returns (best cover, proven lower bound, proven minimal).
 
-    The search goes *up* from the clique, as MeMin's does, but with incremental solvers that
-    serve several sizes each: each unsatisfiable size raises the proven lower bound, and the
-    first satisfiable one is the minimum. Reaching the size of ``best`` proves ``best`` minimal
-    without another call. With a time limit, the upward search gets :data:`UPWARD_SHARE` of it;
-    if that runs out, the rest goes *down* from ``best`` (satisfiable calls well above the
-    minimum are quick), so that a time-out still returns a better machine than the heuristic's,
-    with the lower bound proven on the way up.
+    The search goes *up* from the clique, as MeMin's does, with one incremental solver: each
+    unsatisfiable size raises the proven lower bound, and the first satisfiable one is the
+    minimum. Reaching the size of ``best`` proves ``best`` minimal without another call. With a
+    time limit, the upward search gets :data:`UPWARD_SHARE` of it; if that runs out, the rest goes
+    *down* from ``best`` (satisfiable calls well above the minimum are quick), so that a time-out
+    still returns a better machine than the heuristic's, with the lower bound proven on the way up.
     """
     if best.n_classes <= lower:
         return best, lower, True
     if estimate_clauses(spec, best.n_classes) > MAX_CLAUSES:
         return best, lower, False
-    upward_deadline = None
-    if deadline is not None:
-        now = time.monotonic()
-        upward_deadline = now + UPWARD_SHARE * max(0.0, deadline - now)
-    solver: CoverSolver | None = None
+    solver = CoverSolver(spec, clique, deadline=deadline)
     try:
-        k = lower
-        while k < best.n_classes:
-            # Encodings grow with the square of their capacity and the minimum is usually near
-            # the clique, so capacity grows in steps: a new solver when one is used up.
-            step = max(2, k // 16)
-            if solver is not None:
-                solver.close()
-            solver = CoverSolver(spec, clique, min(best.n_classes - 1, k + step),
-                                 deadline=upward_deadline)
-            while k <= solver.capacity:
+        if deadline is not None:
+            now = time.monotonic()
+            solver.deadline = now + UPWARD_SHARE * max(0.0, deadline - now)
+        try:
+            k = lower
+            while k < best.n_classes:
                 found = solver.solve(k)
                 if found is None:
                     lower = k = k + 1
                     continue
                 return _prefer_partition(solver, spec, found, k), k, True
-        return best, best.n_classes, True
-    except Timeout:
-        pass
+            return best, best.n_classes, True
+        except Timeout:
+            pass
+        solver.deadline = deadline
+        try:
+            while best.n_classes > lower:
+                found = solver.solve(best.n_classes - 1)
+                if found is None:
+                    return best, best.n_classes, True
+                best = shrink(spec, found)[0]
+            return best, best.n_classes, True
+        except Timeout:
+            return best, lower, False
     finally:
-        if solver is not None:
-            solver.close()
-    best, proven = _downward(spec, clique, best, lower, deadline)
-    return best, best.n_classes if proven else lower, proven
+        solver.close()
 
 
 def _prefer_partition(solver: CoverSolver, spec: Spec, found: Cover, k: int) -> Cover:
@@ -346,25 +402,3 @@ def _prefer_partition(solver: CoverSolver, spec: Spec, found: Cover, k: int) -> 
     except Timeout:
         part = None
     return shrink(spec, part)[0] if part is not None else shrunk
-
-
-def _downward(spec: Spec, clique: Sequence[int], best: Cover, lower: int,
-              deadline: float | None) -> tuple[Cover, bool]:
-    """Smaller covers than ``best`` until the deadline; and whether the last is proven minimal.
-
-    An unsatisfiable call one below the best size proves it minimal, as does reaching ``lower``.
-    """
-    solver: CoverSolver | None = None
-    try:
-        solver = CoverSolver(spec, clique, best.n_classes - 1, deadline=deadline)
-        while best.n_classes > lower:
-            found = solver.solve(best.n_classes - 1)
-            if found is None:
-                return best, True
-            best = shrink(spec, found)[0]
-        return best, True
-    except Timeout:
-        return best, False
-    finally:
-        if solver is not None:
-            solver.close()
