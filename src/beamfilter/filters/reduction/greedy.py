@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import Final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -116,10 +117,12 @@ def greedy_partition(spec: Spec, order: Sequence[int]) -> list[int]:
     return [merger.find(s) for s in range(m)]
 
 
-def heuristic(spec: Spec, deadline: float | None, lower: int = 1, orders: int = 3) -> Cover:
+def heuristic(spec: Spec, deadline: float | None, lower: int = 1, orders: int = 3,
+              start: Cover | None = None) -> Cover:
     """Best greedy partition over up to ``orders`` state orders (the first always runs through).
 
     Stops as soon as one has ``lower`` classes (a proven lower bound), or at the deadline.
+    ``start``: the result of the first order, already computed.
     """
     m = spec.n_states
     degree = spec.inc.sum(axis=1)
@@ -128,8 +131,8 @@ def heuristic(spec: Spec, deadline: float | None, lower: int = 1, orders: int = 
         [int(s) for s in np.argsort(-degree, kind="stable")],  # most constrained first
         range(m - 1, -1, -1),
     ]
-    best: Cover | None = None
-    for order in tried[:orders]:
+    best: Cover | None = start
+    for order in tried[1 if start is not None else 0:orders]:
         if best is not None and (best.n_classes <= lower or (
                 deadline is not None and time.monotonic() > deadline)):
             break
@@ -140,21 +143,30 @@ def heuristic(spec: Spec, deadline: float | None, lower: int = 1, orders: int = 
     return best
 
 
+CLOSE: Final = 2
+"""When the first greedy order ends this close to the clique, the other orders are tried too."""
+
+
 def first_bounds(spec: Spec, deadline: float | None,
                  orders: int = 3) -> tuple[Cover, list[int]]:
     """The heuristic's cover and a large clique, each search stopping when the other meets it.
 
     One quick clique first: when it holds every state (or the first greedy order meets it), the
-    answer is known and the remaining orders and clique tries are skipped.
+    answer is known and the remaining orders and clique tries are skipped. With ``orders=1``
+    (for the exact search, which needs a good lower bound more than a good start), the other
+    orders still run when the first ends within :data:`CLOSE` of the clique: they may meet it
+    and save the whole search.
     """
     clique = greedy_clique(spec.inc, tries=1)
     if len(clique) == spec.n_states:  # every pair incompatible: nothing can merge
         return partition_cover(spec, range(spec.n_states)), clique
-    best = heuristic(spec, deadline, lower=len(clique), orders=orders)
+    best = heuristic(spec, deadline, lower=len(clique), orders=1)
+    if len(clique) < best.n_classes and (orders > 1 or best.n_classes <= len(clique) + CLOSE):
+        best = heuristic(spec, deadline, lower=len(clique), orders=max(orders, 3), start=best)
     if best.n_classes > len(clique):
         # a larger clique pins more classes and saves unsatisfiable rounds of the SAT search,
         # which is worth many greedy tries on the larger machines
-        tries = 16 if spec.n_states <= 120 else 64
+        tries = 4 if spec.n_states <= 120 else 64
         more = greedy_clique(spec.inc, tries=tries, target=best.n_classes)
         clique = more if len(more) > len(clique) else clique
     return best, clique

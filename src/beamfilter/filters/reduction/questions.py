@@ -251,7 +251,8 @@ def reduce_filter(
     want_exact = method == "exact" or (
         method == "auto" and spec.n_states <= AUTO_EXACT_MAX_STATES
     )
-    best, clique = first_bounds(spec, deadline)
+    # the exact search needs the bound less than a good start: one greedy order will do
+    best, clique = first_bounds(spec, deadline, orders=1 if want_exact else 3)
     lower = max(len(clique), 1)
     minimal = best.n_classes <= lower
     used: Literal["exact", "heuristic"] = "heuristic"

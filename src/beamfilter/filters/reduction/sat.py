@@ -116,6 +116,11 @@ class CoverSolver:
         self._pairs = (ii, jj)
         self._src = [np.nonzero(row >= 0)[0] for row in spec.delta]
         self._dst = [row[src] for row, src in zip(spec.delta, self._src, strict=True)]
+        self._all_src = np.concatenate(self._src)
+        self._all_dst = np.concatenate(self._dst)
+        self._all_y = np.repeat(np.arange(len(self._src)), [len(v) for v in self._src])
+        self._all_t = np.arange(len(self._all_src))
+        self._pending: dict[int, list[int]] = {}
         # per input: t[c, d], the literal "class c goes to d" of each added group (0: none),
         # and which groups (classes) have their closure clauses
         self.t = [np.zeros((m, m), dtype=np.int64) for _ in spec.delta]
@@ -274,26 +279,30 @@ class CoverSolver:
         Returns the successor table and whether some group was violated (and is now added).
         """
         k = inside.shape[1]
-        succ = np.full((k, self.spec.n_symbols), -1, dtype=np.intp)
+        n_y = self.spec.n_symbols
+        # every input at once: per input, class x member times member x "successor not in d"
+        by_input = np.zeros((n_y, len(self._all_src), k), dtype=np.float32)
+        by_input[self._all_y, self._all_t] = inside[self._all_src]
+        miss = by_input.transpose(0, 2, 1) @ ~inside[self._all_dst]  # (input, c, d)
+        has = by_input.any(axis=1)
+        ok = miss == 0
+        fine = ok.any(axis=2)
+        succ = np.where(has & fine, np.argmax(ok, axis=2), -1).T.astype(np.intp)
         violated = False
-        for y, (src, dst) in enumerate(zip(self._src, self._dst, strict=True)):
-            a = inside[src].T.astype(np.int32)  # class x member
-            miss = a @ (~inside[dst]).astype(np.int32)  # members of c whose successor is not in d
-            has = a.any(axis=1)
-            ok = miss == 0
-            fine = ok.any(axis=1)
-            good = has & fine
-            succ[good, y] = np.argmax(ok[good], axis=1)
-            bad = np.nonzero(has & ~fine)[0]
-            if len(bad):
-                # Lazily: the group gets its successor literals, and the members it has in this
-                # model their clauses; a later model may bring other members.
-                violated = True
-                fresh = bad[~self.grouped[y][bad]]
-                if len(fresh):
-                    self._open(y, fresh)
-                ms, cs = np.nonzero(inside[src][:, bad] & ~self.linked[y][src][:, bad])
-                self._link(y, src[ms], bad[cs])
+        for y, c in zip(*np.nonzero(has & ~fine), strict=True):
+            violated = True
+            self._pending.setdefault(int(y), []).append(int(c))
+        for y, bad_list in self._pending.items():
+            # Lazily: the group gets its successor literals, and the members it has in this
+            # model their clauses; a later model may bring other members.
+            bad = np.asarray(bad_list, dtype=np.intp)
+            src = self._src[y]
+            fresh = bad[~self.grouped[y][bad]]
+            if len(fresh):
+                self._open(y, fresh)
+            ms, cs = np.nonzero(inside[src][:, bad] & ~self.linked[y][src][:, bad])
+            self._link(y, src[ms], bad[cs])
+        self._pending.clear()
         return succ, violated
 
     def solve(self, k: int, *, partition: bool = False) -> Cover | None:
@@ -310,6 +319,7 @@ class CoverSolver:
         while True:
             if not self._run(assumptions):
                 return None
+            before = self.n_clauses
             inside = self._model(k)
             succ, violated = self._closure(inside)
             if partition:
@@ -318,6 +328,8 @@ class CoverSolver:
                     self._one_class(s, k, q)
                 violated = violated or bool(twice)
             if violated:
+                # every round adds clauses the model breaks, so the loop ends
+                assert self.n_clauses > before, "a closure check added nothing"
                 continue
             members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
             initial = int(np.nonzero(inside[self.spec.initial])[0][0])
