@@ -20,12 +20,13 @@ import json
 import math
 import operator
 from collections import deque
-from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Final, SupportsIndex, TypeVar
 
 from beamfilter.errors import InconsistentWordError, InvalidFilterError, ParseError
+from beamfilter.filters.pairs import StatePair, search_pairs
 from beamfilter.observation import Observation
 from beamfilter.words import tokenize
 
@@ -64,29 +65,6 @@ class _Impossible:
 
 IMPOSSIBLE: Final = _Impossible()
 """Output of the dead state that completes a partial machine (see ``hopcroft_minimize``)."""
-
-
-StatePair = tuple[int, int]
-
-
-def traced_word(parent: Mapping[StatePair, tuple[StatePair, Symbol] | None],
-                pair: StatePair) -> tuple[Symbol, ...]:
-    """The word that led a breadth-first search over pairs of states from its start to ``pair``;
-    ``parent`` maps each pair reached to the pair and symbol it was reached from (``None`` for
-    the start).
-
-    Examples
-    --------
-    >>> traced_word({(0, 0): None, (1, 0): ((0, 0), "a"), (1, 1): ((1, 0), "b")}, (1, 1))
-    ('a', 'b')
-    """
-    word: list[Symbol] = []
-    link = parent[pair]
-    while link is not None:
-        pair, y = link
-        word.append(y)
-        link = parent[pair]
-    return tuple(reversed(word))
 
 
 def _as_state(value: object, n: int, where: str) -> int:
@@ -548,33 +526,23 @@ class QuestionFilter:
         (('b',), None)
         """
         symbols = tuple(dict.fromkeys(self.alphabet + other.alphabet))
-        start = (self.initial, other.initial)
-        parent: dict[StatePair, tuple[StatePair, Symbol] | None] = {start: None}
-        if self.outputs[start[0]] != other.outputs[start[1]]:
-            return ()
-        queue = deque([start])
-        while queue:
-            pair = queue.popleft()
-            p, q = pair
-            sp = self._succ[p]
-            sq = other._succ[q]
+        mine, theirs = self._succ, other._succ
+
+        def moves(pair: StatePair) -> Iterator[tuple[Symbol, StatePair | str]]:
+            sp, sq = mine[pair[0]], theirs[pair[1]]
             for y in symbols:
-                tp = sp.get(y)
-                tq = sq.get(y)
+                tp, tq = sp.get(y), sq.get(y)
                 if tp is None and (not strict or tq is None):
                     continue
                 if tp is None or tq is None:
-                    return (*traced_word(parent, pair), y)
-                nxt = (tp, tq)
-                if nxt not in parent:
-                    parent[nxt] = (pair, y)
-                    # outputs are compared when a pair is found, not when it is expanded: a
-                    # missing transition found while expanding this layer is one letter longer
-                    # than a wrong output one layer down that is still queued
-                    if self.outputs[tp] != other.outputs[tq]:
-                        return traced_word(parent, nxt)
-                    queue.append(nxt)
-        return None
+                    yield y, "one filter cannot follow the other"
+                else:
+                    yield y, (tp, tq)
+
+        def check(pair: StatePair) -> str | None:
+            return "outputs differ" if self.outputs[pair[0]] != other.outputs[pair[1]] else None
+
+        return search_pairs((self.initial, other.initial), moves, check=check).word
 
     def is_equivalent(self, other: QuestionFilter, *, strict: bool = True) -> bool:
         """Whether ``other`` behaves like this filter; see :meth:`counterexample` for ``strict``.

@@ -9,13 +9,13 @@ the minimum (Paull & Unger), and then an original state stands for several reduc
 
 from __future__ import annotations
 
-from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from beamfilter.filters.pairs import StatePair, search_pairs
 from beamfilter.filters.reduction.compatibility import Spec
 
 __all__ = ["Cover", "partition_cover", "shrink"]
@@ -81,22 +81,22 @@ def shrink(spec: Spec, cover: Cover) -> tuple[Cover, dict[int, set[int]]]:
     """
     delta = spec.delta.T.tolist()
     succ = cover.succ.tolist()
-    start = (spec.initial, cover.initial)
-    seen = {start}
-    queue = deque([start])
-    order = {cover.initial: 0}
-    while queue:
-        s, c = queue.popleft()
+
+    def moves(pair: StatePair) -> Iterator[tuple[int, StatePair | str]]:
+        s, c = pair
         for y, s2 in enumerate(delta[s]):
-            if s2 < 0:
-                continue
-            c2 = succ[c][y]
-            if c2 < 0:
-                raise ValueError(f"cover is not closed: class {c} has no successor on input {y}")
-            order.setdefault(c2, len(order))
-            if (s2, c2) not in seen:
-                seen.add((s2, c2))
-                queue.append((s2, c2))
+            if s2 >= 0:
+                c2 = succ[c][y]
+                yield y, ((s2, c2) if c2 >= 0 else
+                          f"cover is not closed: class {c} has no successor on input {y}")
+
+    found = search_pairs((spec.initial, cover.initial), moves)
+    if found.problem is not None:
+        raise ValueError(found.problem)
+    seen = found.pairs
+    order: dict[int, int] = {}
+    for _, c in seen:  # classes in the order the pairs reach them
+        order.setdefault(c, len(order))
     members: list[list[int]] = [[] for _ in order]
     related: dict[int, set[int]] = {}
     for s, c in seen:

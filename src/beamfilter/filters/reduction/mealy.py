@@ -12,8 +12,7 @@ both machines. See docs/bodies.md, "KISS2".
 from __future__ import annotations
 
 import time
-from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -21,8 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beamfilter.errors import Kiss2Error, ReductionError
-from beamfilter.filters.automaton import traced_word
 from beamfilter.filters.mealy import MealyMachine, Row, cube_intersection, cube_minus
+from beamfilter.filters.pairs import StatePair, search_pairs
 from beamfilter.filters.reduction.compatibility import Spec, propagate
 from beamfilter.filters.reduction.cover import Cover, shrink
 from beamfilter.filters.reduction.greedy import first_bounds, heuristic
@@ -281,15 +280,8 @@ def verify_mealy(original: MealyMachine, reduced: MealyMachine) -> None:
     atoms = input_atoms([r.inputs for r in (*original.rows, *reduced.rows)], original.n_inputs)
     n1, o1 = _table(original, atoms)
     n2, o2 = _table(reduced, atoms)
-    start = (original.initial, reduced.initial)
-    parent: dict[tuple[int, int], tuple[tuple[int, int], str] | None] = {start: None}
-    queue = deque([start])
 
-    def word(pair: tuple[int, int], last: str) -> tuple[str, ...]:
-        return (*traced_word(parent, pair), last)
-
-    while queue:
-        pair = queue.popleft()
+    def moves(pair: StatePair) -> Iterator[tuple[str, StatePair | str]]:
         s, c = pair
         for a, atom in enumerate(atoms):
             want = o1[a][s]
@@ -297,20 +289,23 @@ def verify_mealy(original: MealyMachine, reduced: MealyMachine) -> None:
                 continue
             got = o2[a][c]
             if got is None:
-                raise ReductionError(
-                    f"the reduced machine has no transition from {reduced.states[c]} on "
-                    f"{atom[0]}, which {original.states[s]} has", word(pair, atom[0]))
+                yield atom[0], (f"the reduced machine has no transition from "
+                                f"{reduced.states[c]} on {atom[0]}, which "
+                                f"{original.states[s]} has")
+                return
             if any(w != "-" and w != g for w, g in zip(want, got, strict=True)):
-                raise ReductionError(
-                    f"outputs differ: original {want}, reduced {got}", word(pair, atom[0]))
+                yield atom[0], f"outputs differ: original {want}, reduced {got}"
+                return
             t = int(n1[a, s])
             if t < 0:
                 continue
             d = int(n2[a, c])
             if d < 0:
-                raise ReductionError(
-                    f"the reduced machine leaves the next state of {reduced.states[c]} on "
-                    f"{atom[0]} unspecified", word(pair, atom[0]))
-            if (t, d) not in parent:
-                parent[(t, d)] = (pair, atom[0])
-                queue.append((t, d))
+                yield atom[0], (f"the reduced machine leaves the next state of "
+                                f"{reduced.states[c]} on {atom[0]} unspecified")
+                return
+            yield atom[0], (t, d)
+
+    found = search_pairs((original.initial, reduced.initial), moves)
+    if found.problem is not None:
+        raise ReductionError(found.problem, found.word)

@@ -8,10 +8,11 @@ covers every word the original accepts without enumerating the words. Every resu
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 
 from beamfilter.errors import ReductionError
-from beamfilter.filters.automaton import QuestionFilter, StatePair, Symbol, traced_word
+from beamfilter.filters.automaton import QuestionFilter, Symbol
+from beamfilter.filters.pairs import StatePair, search_pairs
 
 __all__ = ["verify_reduction"]
 
@@ -136,34 +137,20 @@ def _check_behaviour(
     original: QuestionFilter, reduced: QuestionFilter, max_length: int | None
 ) -> None:
     # Deliberately ignores the mapping, so that a wrong mapping cannot hide a wrong machine.
-    start = (original.initial, reduced.initial)
-    parent: dict[StatePair, tuple[StatePair, Symbol] | None] = {start: None}
-    frontier = [start]
-    depth = 0
+    def moves(pair: StatePair) -> Iterator[tuple[Symbol, StatePair | str]]:
+        rc = reduced.successors(pair[1])
+        for y, s2 in original.successors(pair[0]).items():
+            c2 = rc.get(y)
+            if c2 is None:
+                yield y, f"the reduced filter rejects an observation {y!r} the original accepts"
+            else:
+                yield y, (s2, c2)
 
-    while frontier:
-        next_frontier: list[tuple[int, int]] = []
-        for pair in frontier:
-            s, c = pair
-            if original.outputs[s] != reduced.outputs[c]:
-                raise ReductionError(
-                    f"outputs differ: original {original.outputs[s]!r}, reduced "
-                    f"{reduced.outputs[c]!r}",
-                    traced_word(parent, pair),
-                )
-            if max_length is not None and depth >= max_length:
-                continue
-            rc = reduced.successors(c)
-            for y, s2 in original.successors(s).items():
-                c2 = rc.get(y)
-                if c2 is None:
-                    raise ReductionError(
-                        f"the reduced filter rejects an observation {y!r} the original accepts",
-                        (*traced_word(parent, pair), y),
-                    )
-                nxt = (s2, c2)
-                if nxt not in parent:
-                    parent[nxt] = (pair, y)
-                    next_frontier.append(nxt)
-        frontier = next_frontier
-        depth += 1
+    def check(pair: StatePair) -> str | None:
+        want, got = original.outputs[pair[0]], reduced.outputs[pair[1]]
+        return None if want == got else f"outputs differ: original {want!r}, reduced {got!r}"
+
+    found = search_pairs((original.initial, reduced.initial), moves, check=check,
+                         max_depth=max_length)
+    if found.problem is not None:
+        raise ReductionError(found.problem, found.word)
