@@ -489,6 +489,106 @@ class QuestionFilter:
             state_labels=labels,
         )
 
+    def quotient(
+        self,
+        classes: Sequence[Iterable[int]],
+        successors: Mapping[tuple[int, Symbol], int] | None = None,
+        *,
+        initial: int | None = None,
+    ) -> QuestionFilter:
+        """The machine whose states are ``classes`` of this filter's states.
+
+        Every reduced or minimised machine is one of these: Hopcroft's blocks, the classes of a
+        cover (which may overlap). Class ``i`` outputs what its members output and moves on
+        ``y`` to ``successors[(i, y)]``, which must hold the ``y``-successor of every member
+        that has one; with ``successors=None`` the classes must not overlap and each class
+        moves to the class of its members' successors. A class keeps the label of its first
+        member, with ``(+k)`` for ``k`` more.
+
+        Parameters
+        ----------
+        classes
+            The states of each class (non-empty).
+        successors
+            ``(class, symbol) -> class``; ``None``: derived, for a partition.
+        initial
+            The class of the new initial state; ``None``: the class holding this filter's.
+
+        Raises
+        ------
+        InvalidFilterError
+            When the members of a class disagree on their output, a successor is missing or
+            does not hold a member's successor, a state is in two classes without
+            ``successors``, or ``initial`` is ambiguous.
+
+        Examples
+        --------
+        >>> f = QuestionFilter(initial=0, alphabet=("a",),
+        ...                    transitions={(0, "a"): 1, (1, "a"): 2, (2, "a"): 3},
+        ...                    outputs=("x", "y", "x", "y"))
+        >>> g = f.quotient([[0, 2], [1, 3]])
+        >>> g.outputs, dict(g.transitions)
+        (('x', 'y'), {(0, 'a'): 1, (1, 'a'): 0})
+        """
+        members = [list(dict.fromkeys(_as_state(s, self.n_states, "classes") for s in c))
+                   for c in classes]
+        n = len(members)
+        home: dict[int, int] = {}
+        for i, ms in enumerate(members):
+            if not ms:
+                raise InvalidFilterError("classes", f"class {i} is empty")
+            for s in ms:
+                if successors is None and home.setdefault(s, i) != i:
+                    raise InvalidFilterError(
+                        "classes", f"state {s} is in classes {home[s]} and {i}; give successors")
+                home.setdefault(s, i)
+            out = self.outputs[ms[0]]
+            for s in ms[1:]:
+                if self.outputs[s] != out:
+                    raise InvalidFilterError(
+                        "classes", f"class {i} holds states {ms[0]} and {s} with different "
+                        f"outputs {out!r} and {self.outputs[s]!r}")
+        if initial is None:
+            holding = [i for i, ms in enumerate(members) if self.initial in ms]
+            if len(holding) != 1:
+                raise InvalidFilterError(
+                    "initial", f"the initial state {self.initial} is in classes {holding}")
+            initial = holding[0]
+        transitions: dict[tuple[int, Symbol], int] = {}
+        for i, ms in enumerate(members):
+            for y in self.alphabet:
+                targets = [t for s in ms if (t := self._succ[s].get(y)) is not None]
+                if not targets:
+                    continue
+                if successors is None:
+                    d = home.get(targets[0])
+                    if d is None:
+                        raise InvalidFilterError(
+                            "classes", f"state {targets[0]} is in no class")
+                else:
+                    d = successors.get((i, y))
+                    if d is None or not 0 <= d < n:
+                        raise InvalidFilterError(
+                            "successors", f"class {i} needs a successor on {y!r}, got {d!r}")
+                held = set(members[d])
+                for t in targets:
+                    if t not in held:
+                        raise InvalidFilterError(
+                            "successors", f"class {i} moves to class {d} on {y!r}, which "
+                            f"does not hold state {t}")
+                transitions[(i, y)] = d
+        labels = None
+        if self.state_labels is not None:
+            labels = tuple(self.state_labels[ms[0]] + (f" (+{len(ms) - 1})" if len(ms) > 1 else "")
+                           for ms in members)
+        return QuestionFilter(
+            initial=initial,
+            alphabet=self.alphabet,
+            transitions=transitions,
+            outputs=tuple(self.outputs[ms[0]] for ms in members),
+            state_labels=labels,
+        )
+
     def distinct_outputs(self) -> tuple[Hashable, ...]:
         """The distinct output values, in order of first appearance by state number.
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Hashable
 from typing import NamedTuple
 
-from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter, Symbol
+from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter
 
 __all__ = ["HopcroftResult", "hopcroft_minimize"]
 
@@ -152,22 +152,24 @@ def hopcroft_minimize(f: QuestionFilter) -> HopcroftResult:
     """
     trimmed = f.reachable()
     block_of, n_blocks, needs_dead = _hopcroft_partition(trimmed)
-    n = trimmed.n_states
-    total = n + 1 if needs_dead else n
-    rep: dict[int, int] = {}
-    for s in range(total):
-        rep.setdefault(block_of[s], s)
-    transitions: dict[tuple[int, Symbol], int] = {}
-    outputs: list[Hashable] = [None] * n_blocks
-    for b, s in rep.items():
-        outputs[b] = trimmed.outputs[s] if s < n else IMPOSSIBLE
-        for y in trimmed.alphabet:
-            t = trimmed.successors(s).get(y) if s < n else None
-            transitions[(b, y)] = block_of[t] if t is not None else block_of[n]
-    machine = QuestionFilter(
-        initial=block_of[trimmed.initial],
-        alphabet=trimmed.alphabet,
-        transitions=transitions,
-        outputs=tuple(outputs),
-    ).reachable()
+    complete = _completed(trimmed, needs_dead)
+    blocks: list[list[int]] = [[] for _ in range(n_blocks)]
+    for s, b in enumerate(block_of):
+        blocks[b].append(s)
+    machine = complete.quotient(blocks).reachable()
     return HopcroftResult(machine.n_states, machine)
+
+
+def _completed(f: QuestionFilter, dead_state: bool) -> QuestionFilter:
+    """``f`` without labels and, with ``dead_state``, one more state where impossible moves go.
+
+    The dead state outputs ``IMPOSSIBLE`` and loops on every observation.
+    """
+    if not dead_state:
+        return QuestionFilter(initial=f.initial, alphabet=f.alphabet,
+                              transitions=f.transitions, outputs=f.outputs)
+    dead = f.n_states
+    transitions = {(s, y): f.successors(s).get(y, dead) for s in range(dead) for y in f.alphabet}
+    transitions.update({(dead, y): dead for y in f.alphabet})
+    return QuestionFilter(initial=f.initial, alphabet=f.alphabet, transitions=transitions,
+                          outputs=(*f.outputs, IMPOSSIBLE))

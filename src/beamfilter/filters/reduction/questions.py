@@ -18,7 +18,7 @@ from typing import Final, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from beamfilter.filters.automaton import QuestionFilter, Symbol
+from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.reduction.compatibility import Spec, propagate
 from beamfilter.filters.reduction.cover import Cover, shrink
 from beamfilter.filters.reduction.greedy import first_bounds, heuristic
@@ -113,21 +113,10 @@ def _reduced_filter(
     for s, cs in enumerate(relation):
         for c in cs:
             stands[c].append(s)
-    transitions: dict[tuple[int, Symbol], int] = {}
     succ = cover.succ.tolist()
-    for c_old, c in new.items():
-        for y, d in enumerate(succ[c_old]):
-            if d >= 0:
-                transitions[(c, f.alphabet[y])] = new[d]
-    labels = None
-    if f.state_labels is not None:
-        labels = tuple(
-            f.state_labels[ss[0]] + (f" (+{len(ss) - 1})" if len(ss) > 1 else "") for ss in stands
-        )
-    machine = QuestionFilter(
-        initial=0, alphabet=f.alphabet, transitions=transitions,
-        outputs=tuple(f.outputs[ss[0]] for ss in stands), state_labels=labels,
-    )
+    successors = {(c, f.alphabet[y]): new[d]
+                  for c_old, c in new.items() for y, d in enumerate(succ[c_old]) if d >= 0}
+    machine = f.quotient(stands, successors, initial=0)
     return machine, relation
 
 
