@@ -12,21 +12,35 @@ allows. Nothing here knows about geometry: a :class:`QuestionFilter` is only
 
 Output sequences follow the Moore convention: :meth:`QuestionFilter.run` returns the output of the
 initial state followed by one output per observation.
+
+The module holds the model and its small queries; what has a purpose of its own lives beside it:
+:mod:`~beamfilter.filters.pairs` (comparing two machines, word by word at once),
+:mod:`~beamfilter.filters.quotient` (the machine of classes of states) and
+:mod:`~beamfilter.filters.filter_formats` (JSON, ``dot``, :data:`IMPOSSIBLE`). It is longer than
+the house's ~500 lines because :class:`QuestionFilter` is one value with some thirty public
+methods, each with a runnable example; their bodies are short.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import operator
 from collections import deque
 from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Final, SupportsIndex, TypeVar
+from typing import Any, SupportsIndex, TypeVar
 
 from beamfilter.errors import InconsistentWordError, InvalidFilterError, ParseError
+from beamfilter.filters.filter_formats import (
+    IMPOSSIBLE,
+    filter_fields_from_json,
+    filter_to_dict,
+    filter_to_dot,
+    format_output,
+)
 from beamfilter.filters.pairs import StatePair, search_pairs
+from beamfilter.filters.quotient import quotient_fields
 from beamfilter.observation import Observation
 from beamfilter.words import tokenize
 
@@ -42,29 +56,6 @@ Symbol = str
 
 T = TypeVar("T", bound=Hashable)
 
-_JSON_FORMAT: Final = "beamfilter.question-filter"
-_JSON_VERSION: Final = 1
-
-
-class _Impossible:
-    """Type of :data:`IMPOSSIBLE`; a singleton so that it survives pickling and copying."""
-
-    _instance: _Impossible | None = None
-
-    def __new__(cls) -> _Impossible:
-        if cls._instance is None:
-            cls._instance = super().__new__(cls)
-        return cls._instance
-
-    def __repr__(self) -> str:
-        return "IMPOSSIBLE"
-
-    def __reduce__(self) -> str:
-        return "IMPOSSIBLE"
-
-
-IMPOSSIBLE: Final = _Impossible()
-"""Output of the dead state that completes a partial machine (see ``hopcroft_minimize``)."""
 
 
 def _as_state(value: object, n: int, where: str) -> int:
@@ -530,64 +521,7 @@ class QuestionFilter:
         >>> g.outputs, dict(g.transitions)
         (('x', 'y'), {(0, 'a'): 1, (1, 'a'): 0})
         """
-        members = [list(dict.fromkeys(_as_state(s, self.n_states, "classes") for s in c))
-                   for c in classes]
-        n = len(members)
-        home: dict[int, int] = {}
-        for i, ms in enumerate(members):
-            if not ms:
-                raise InvalidFilterError("classes", f"class {i} is empty")
-            for s in ms:
-                if successors is None and home.setdefault(s, i) != i:
-                    raise InvalidFilterError(
-                        "classes", f"state {s} is in classes {home[s]} and {i}; give successors")
-                home.setdefault(s, i)
-            out = self.outputs[ms[0]]
-            for s in ms[1:]:
-                if self.outputs[s] != out:
-                    raise InvalidFilterError(
-                        "classes", f"class {i} holds states {ms[0]} and {s} with different "
-                        f"outputs {out!r} and {self.outputs[s]!r}")
-        if initial is None:
-            holding = [i for i, ms in enumerate(members) if self.initial in ms]
-            if len(holding) != 1:
-                raise InvalidFilterError(
-                    "initial", f"the initial state {self.initial} is in classes {holding}")
-            initial = holding[0]
-        transitions: dict[tuple[int, Symbol], int] = {}
-        for i, ms in enumerate(members):
-            for y in self.alphabet:
-                targets = [t for s in ms if (t := self._succ[s].get(y)) is not None]
-                if not targets:
-                    continue
-                if successors is None:
-                    d = home.get(targets[0])
-                    if d is None:
-                        raise InvalidFilterError(
-                            "classes", f"state {targets[0]} is in no class")
-                else:
-                    d = successors.get((i, y))
-                    if d is None or not 0 <= d < n:
-                        raise InvalidFilterError(
-                            "successors", f"class {i} needs a successor on {y!r}, got {d!r}")
-                held = set(members[d])
-                for t in targets:
-                    if t not in held:
-                        raise InvalidFilterError(
-                            "successors", f"class {i} moves to class {d} on {y!r}, which "
-                            f"does not hold state {t}")
-                transitions[(i, y)] = d
-        labels = None
-        if self.state_labels is not None:
-            labels = tuple(self.state_labels[ms[0]] + (f" (+{len(ms) - 1})" if len(ms) > 1 else "")
-                           for ms in members)
-        return QuestionFilter(
-            initial=initial,
-            alphabet=self.alphabet,
-            transitions=transitions,
-            outputs=tuple(self.outputs[ms[0]] for ms in members),
-            state_labels=labels,
-        )
+        return QuestionFilter(**quotient_fields(self, classes, successors, initial))
 
     def distinct_outputs(self) -> tuple[Hashable, ...]:
         """The distinct output values, in order of first appearance by state number.
@@ -751,17 +685,7 @@ class QuestionFilter:
         >>> f.to_dict()["outputs"]
         [{'frozenset': [True]}]
         """
-        doc: dict[str, Any] = {
-            "format": _JSON_FORMAT,
-            "version": _JSON_VERSION,
-            "initial": self.initial,
-            "alphabet": list(self.alphabet),
-            "outputs": [_encode_value(v, f"outputs[{i}]") for i, v in enumerate(self.outputs)],
-            "transitions": [[s, y, t] for (s, y), t in self.transitions.items()],
-        }
-        if self.state_labels is not None:
-            doc["state_labels"] = list(self.state_labels)
-        return doc
+        return filter_to_dict(self)
 
     def to_json(self, *, indent: int | None = None) -> str:
         """Serialise to JSON text.
@@ -783,7 +707,7 @@ class QuestionFilter:
         >>> QuestionFilter.from_json(f.to_json()) == f
         True
         """
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+        return json.dumps(filter_to_dict(self), indent=indent, allow_nan=False)
 
     @classmethod
     def from_json(cls, doc: str | bytes | Mapping[str, Any]) -> QuestionFilter:
@@ -800,47 +724,7 @@ class QuestionFilter:
         ...                          ' "outputs": [1]}').outputs
         (1,)
         """
-        if isinstance(doc, str | bytes):
-            try:
-                doc = json.loads(doc)
-            except json.JSONDecodeError as exc:
-                raise InvalidFilterError("json", f"not valid JSON: {exc}") from None
-        if not isinstance(doc, Mapping):
-            raise InvalidFilterError("json", f"expected an object, got {type(doc).__name__}")
-        if "format" in doc and doc["format"] != _JSON_FORMAT:
-            raise InvalidFilterError("format", f"{doc['format']!r} is not {_JSON_FORMAT!r}")
-        if "version" in doc and doc["version"] != _JSON_VERSION:
-            raise InvalidFilterError("version", f"unsupported version {doc['version']!r}")
-        for key in ("initial", "alphabet", "transitions", "outputs"):
-            if key not in doc:
-                raise InvalidFilterError(key, "missing")
-        transitions: dict[tuple[int, Symbol], int] = {}
-        raw = doc["transitions"]
-        if not isinstance(raw, list):
-            raise InvalidFilterError("transitions", "expected a list of [state, symbol, target]")
-        for i, item in enumerate(raw):
-            if not isinstance(item, list) or len(item) != 3:
-                raise InvalidFilterError(
-                    f"transitions[{i}]", f"{item!r} is not a [state, symbol, target] triple"
-                )
-            s, y, t = item
-            if (s, y) in transitions:
-                raise InvalidFilterError(f"transitions[{i}]", f"duplicate key ({s!r}, {y!r})")
-            transitions[(s, y)] = t
-        if not isinstance(doc["outputs"], list):
-            raise InvalidFilterError("outputs", "expected a list")
-        if not isinstance(doc["alphabet"], list):
-            raise InvalidFilterError("alphabet", "expected a list")
-        labels = doc.get("state_labels")
-        return cls(
-            initial=doc["initial"],
-            alphabet=tuple(doc["alphabet"]),
-            transitions=transitions,
-            outputs=tuple(
-                _decode_value(v, f"outputs[{i}]") for i, v in enumerate(doc["outputs"])
-            ),
-            state_labels=tuple(labels) if labels is not None else None,
-        )
+        return cls(**filter_fields_from_json(doc))
 
     def to_dot(self, *, name: str = "question_filter") -> str:
         """Graphviz ``dot`` text: one node per state (label and output), parallel edges merged.
@@ -859,23 +743,7 @@ class QuestionFilter:
           "0" -> "0" [label="a, b"];
         }
         """
-        lines = [
-            f"digraph {_dot_id(name)} {{",
-            "  rankdir=LR;",
-            "  node [shape=circle];",
-            '  "__start" [shape=point, label=""];',
-            f'  "__start" -> "{self.initial}";',
-        ]
-        for s in range(self.n_states):
-            text = f"{self.label(s)}\n{format_output(self.outputs[s])}"
-            lines.append(f'  "{s}" [label={_dot_id(text)}];')
-        edges: dict[tuple[int, int], list[Symbol]] = {}
-        for (s, y), t in self.transitions.items():
-            edges.setdefault((s, t), []).append(y)
-        for (s, t), ys in edges.items():
-            lines.append(f'  "{s}" -> "{t}" [label={_dot_id(", ".join(ys))}];')
-        lines.append("}")
-        return "\n".join(lines)
+        return filter_to_dot(self, name)
 
 
 def _rebuild(
@@ -892,57 +760,3 @@ def _rebuild(
         outputs=outputs,
         state_labels=state_labels,
     )
-
-
-def format_output(value: Hashable) -> str:
-    """Short human-readable text for an output value (sets in braces, sorted).
-
-    Examples
-    --------
-    >>> format_output(frozenset({False, True}))
-    '{False, True}'
-    """
-    if isinstance(value, frozenset):
-        return "{" + ", ".join(sorted(format_output(v) for v in value)) + "}"
-    if isinstance(value, tuple):
-        return "(" + ", ".join(format_output(v) for v in value) + ")"
-    return str(value)
-
-
-def _dot_id(text: str) -> str:
-    escaped = text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
-    return f'"{escaped}"'
-
-
-def _encode_value(value: Hashable, where: str) -> Any:
-    if value is None or isinstance(value, bool | int | str):
-        return value
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            raise InvalidFilterError(where, f"{value!r} cannot be written as JSON")
-        return value
-    if value is IMPOSSIBLE:
-        return {"impossible": True}
-    if isinstance(value, tuple):
-        return {"tuple": [_encode_value(v, where) for v in value]}
-    if isinstance(value, frozenset):
-        items = [_encode_value(v, where) for v in value]
-        items.sort(key=lambda v: json.dumps(v, sort_keys=True))
-        return {"frozenset": items}
-    raise InvalidFilterError(
-        where, f"{value!r} ({type(value).__name__}) cannot be written as JSON"
-    )
-
-
-def _decode_value(value: Any, where: str) -> Hashable:
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    if isinstance(value, dict) and len(value) == 1:
-        ((kind, body),) = value.items()
-        if kind == "impossible" and body is True:
-            return IMPOSSIBLE
-        if kind == "tuple" and isinstance(body, list):
-            return tuple(_decode_value(v, where) for v in body)
-        if kind == "frozenset" and isinstance(body, list):
-            return frozenset(_decode_value(v, where) for v in body)
-    raise InvalidFilterError(where, f"cannot read output value {value!r}")
