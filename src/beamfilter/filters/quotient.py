@@ -74,15 +74,16 @@ def quotient_fields(
             if not targets:
                 continue
             if successors is None:
-                d = home.get(targets[0])
-                if d is None:
-                    raise InvalidFilterError(
-                        "classes", f"state {targets[0]} is in no class")
+                lost = [t for t in targets if t not in home]
+                if lost:
+                    raise InvalidFilterError("classes", f"state {lost[0]} is in no class")
+                d = home[targets[0]]
             else:
-                d = successors.get((i, y))
-                if d is None or not 0 <= d < n:
+                given = successors.get((i, y))
+                if given is None or not 0 <= given < n:
                     raise InvalidFilterError(
-                        "successors", f"class {i} needs a successor on {y!r}, got {d!r}")
+                        "successors", f"class {i} needs a successor on {y!r}, got {given!r}")
+                d = given
             held = set(members[d])
             for t in targets:
                 if t not in held:
