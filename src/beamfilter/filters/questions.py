@@ -61,12 +61,10 @@ class Question:
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment
-    >>> bf = BodiesFilter(region_graph(decompose(ring_environment(3))), 2)
-    >>> q = parse_question("count:r2", bf)
-    >>> q.name, sorted(q(bf.initial("r1,r2;r2,r2;r3,r1")))
+    >>> import beamfilter as bf
+    >>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 2)
+    >>> q = parse_question("count:r2", bodies)
+    >>> q.name, sorted(q(bodies.initial("r1,r2;r2,r2;r3,r1")))
     ('count:r2', [0, 1, 2])
     """
 
@@ -123,15 +121,13 @@ def parse_question(text: str, bodies_filter: BodiesFilter) -> Question:
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment
-    >>> bf = BodiesFilter(region_graph(decompose(ring_environment(3))), 2)
-    >>> s = bf.initial("r1,r1;r1,r2")
-    >>> [sorted(parse_question(q, bf)(s), key=str) for q in ("together", "parity")]
+    >>> import beamfilter as bf
+    >>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 2)
+    >>> s = bodies.initial("r1,r1;r1,r2")
+    >>> [sorted(parse_question(q, bodies)(s), key=str) for q in ("together", "parity")]
     [[False, True], [(0, 0, 0), (1, 1, 0)]]
     >>> try:
-    ...     parse_question("count:r9", bf)
+    ...     parse_question("count:r9", bodies)
     ... except QuestionError as exc:
     ...     print(exc)
     question 'count:r9': unknown region 'r9' (regions are r1..r3)
@@ -165,12 +161,10 @@ def per_configuration(fn: Callable[[tuple[str, ...]], Hashable],
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment
-    >>> bf = BodiesFilter(region_graph(decompose(ring_environment(3))), 2, labelled=True)
+    >>> import beamfilter as bf
+    >>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 2, labelled=True)
     >>> first = per_configuration(lambda a: a[0], "where is body 0")
-    >>> sorted(first(bf.initial("r1,r2;r3,r3")))
+    >>> sorted(first(bodies.initial("r1,r2;r3,r3")))
     ['r1', 'r3']
     """
     label = name or str(getattr(fn, "__name__", "question"))
@@ -214,11 +208,9 @@ def explore_question(bodies_filter: BodiesFilter, initial: InitialSpec,
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment
-    >>> bf = BodiesFilter(region_graph(decompose(ring_environment(3))), 2)
-    >>> ex = explore_question(bf, "r1,r1", "together")
+    >>> import beamfilter as bf
+    >>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 2)
+    >>> ex = explore_question(bodies, "r1,r1", "together")
     >>> [str(s) for s in ex.states[:3]]
     ['{r1*2}', '{r1+r2}', '{r1+r3}']
     """
@@ -276,11 +268,9 @@ def question_filter(bodies_filter: BodiesFilter, initial: InitialSpec,
     --------
     The paper's Fig. 11: two bodies start together in room ``r1``; are they together?
 
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment
-    >>> bf = BodiesFilter(region_graph(decompose(ring_environment(3))), 2)
-    >>> f = question_filter(bf, "r1,r1", "together")
+    >>> import beamfilter as bf
+    >>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 2)
+    >>> f = question_filter(bodies, "r1,r1", "together")
     >>> f.n_states, [sorted(o) for o in f.run("b b c")]
     (7, [[True], [False], [True], [False]])
     """
@@ -300,11 +290,9 @@ def answer(bodies_filter: BodiesFilter, word: str, initial: InitialSpec = ANY,
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment
-    >>> bf = BodiesFilter(region_graph(decompose(ring_environment(3))), 3)
-    >>> [sorted(regions) for regions in answer(bf, "b", "r1,r1,r1", "occupied")]
+    >>> import beamfilter as bf
+    >>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 3)
+    >>> [sorted(regions) for regions in answer(bodies, "b", "r1,r1,r1", "occupied")]
     [['r1', 'r2']]
     """
     q = _as_question(question, bodies_filter)
