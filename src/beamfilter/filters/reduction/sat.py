@@ -47,6 +47,9 @@ _SOLVER: Final = "glucose4"  # supports conflict budgets, which the time limit r
 _BUDGET: Final = 5_000
 """Conflicts per solver call between two looks at the clock."""
 
+_EAGER_AFTER: Final = 0.05
+"""CPU seconds of lazy rounds for one ``k`` before all its closure clauses are added at once."""
+
 Clauses = NDArray[np.int64] | list[list[int]]
 
 
@@ -129,6 +132,7 @@ class CoverSolver:
         self.linked = [np.zeros((m, m), dtype=bool) for _ in spec.delta]
         self._activation: dict[int, int] = {}
         self._part: dict[int, int] = {}
+        self._complete = False  # every closure clause of the classes so far is in
 
     def _new(self, count: int) -> NDArray[np.int64]:
         first = self.n_vars + 1
@@ -152,6 +156,7 @@ class CoverSolver:
         col = self.x[:, c]
         col[allowed] = self._new(int(allowed.sum()))
         self.n_classes = c + 1
+        self._complete = False
         if pinned:
             self._add([[int(col[self.pins[c]])]])
         ii, jj = self._pairs
@@ -251,15 +256,19 @@ class CoverSolver:
         """Free the solver."""
         self.solver.delete()
 
-    def _run(self, assumptions: list[int]) -> bool:
-        """Solve in slices of :data:`_BUDGET` conflicts, checking the clock between slices.
+    def _run(self, assumptions: list[int], started: float) -> bool:
+        """Solve in slices of conflicts, checking the clock between slices.
 
         Slices rather than a timer thread that interrupts the solver: starting and joining a
-        thread per search costs more than the whole search on small machines.
+        thread per search costs more than the whole search on small machines. While the
+        closure clauses are lazy, slices are short, and once this ``k`` has taken
+        :data:`_EAGER_AFTER` seconds all of them go in (:meth:`complete`).
         """
         while True:
             _check_time(self.deadline)
-            self.solver.conf_budget(_BUDGET)
+            if not self._complete and time.process_time() - started > _EAGER_AFTER:
+                self.complete()
+            self.solver.conf_budget(_BUDGET if self._complete else _BUDGET // 10)
             status = self.solver.solve_limited(assumptions=assumptions)
             if status is not None:
                 return bool(status)
@@ -305,6 +314,23 @@ class CoverSolver:
         self._pending.clear()
         return succ, violated
 
+    def complete(self) -> None:
+        """Every closure clause for the classes encoded so far (the encoding MeMin builds).
+
+        Lazy clauses win while models are quick to find; a hard unsatisfiable size needs all of
+        them to propagate (on the hardest machines of the benchmark, a proof that takes seconds
+        with them is not found in minutes without).
+        """
+        self._complete = True
+        k = self.n_classes
+        for y, src in enumerate(self._src):
+            fresh = np.nonzero(~self.grouped[y][:k])[0]
+            if len(fresh):
+                self._open(y, fresh)
+            ms, cs = np.nonzero((self.x[src, :k] != 0) & ~self.linked[y][src, :k])
+            if len(ms):
+                self._link(y, src[ms], cs)
+
     def solve(self, k: int, *, partition: bool = False) -> Cover | None:
         """A cover with at most ``k`` classes, or ``None`` if there is none.
 
@@ -316,8 +342,9 @@ class CoverSolver:
         if partition:
             q = self._part.setdefault(k, int(self._new(1)[0]))
             assumptions.append(q)
+        started = time.process_time()
         while True:
-            if not self._run(assumptions):
+            if not self._run(assumptions, started):
                 return None
             before = self.n_clauses
             inside = self._model(k)
