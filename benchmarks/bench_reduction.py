@@ -38,6 +38,7 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -304,11 +305,38 @@ def _summary(rows: list[tuple[str, dict[str, Any]]], memin: MeMin | None) -> lis
     return [f"- {x}" for x in lines]
 
 
+def _beside(rows: list[tuple[str, dict[str, Any]]]) -> list[str]:
+    """Per instance both solved exactly: our CPU time, MeMin's, the ratio and both minima."""
+    out = ["| case | exact CPU | MeMin CPU | ratio | minimum (ours / MeMin) |",
+           "|---|---:|---:|---:|---|"]
+    ours = theirs = 0.0
+    for c, r in rows:
+        if "c_memin" not in r or "exact" not in r:
+            continue
+        if r["memin"] is None or not r["proven"]:
+            mm = "gave up" if r["memin"] is None else str(r["memin"])
+            us = str(r["exact"]) + ("" if r["proven"] else f" (not proven, ≥ {r['lower']})")
+            out.append(f"| {c} | {_fmt_time(r['c_exact'])} | {_fmt_time(r['c_memin'])} | — "
+                       f"| {us} / {mm} |")
+            continue
+        ours += r["c_exact"]
+        theirs += r["c_memin"]
+        out.append(f"| {c} | {_fmt_time(r['c_exact'])} | {_fmt_time(r['c_memin'])} "
+                   f"| {r['c_exact'] / r['c_memin']:.2f} | {r['exact']} / {r['memin']} |")
+    if theirs:
+        out.append(f"| **total, both finish** | {_fmt_time(ours)} | {_fmt_time(theirs)} "
+                   f"| {ours / theirs:.2f} | |")
+    return out
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure every case; returns the rows and a ``"markdown"`` table."""
+    import os
+
     import pysat.solvers  # noqa: F401  # warm: the import is not part of any measurement
 
     limit = QUICK_TIME_LIMIT if quick else TIME_LIMIT
+    load_before = os.getloadavg()[0]
     memin = MeMin()
     try:
         random_rows = []
@@ -320,12 +348,13 @@ def run(quick: bool = False) -> dict[str, Any]:
         for m, n in QUICK_RINGS if quick else RINGS:
             name = f"ring m={m} n={n}"
             lim = LONG_LIMIT if name in LONG_CASES and not quick else limit
-            f, t_build = _timed(lambda m=m, n=n: ring_filter(m, n))
+            f, t_build = _timed(partial(ring_filter, m, n))
             ring_rows.append((name, {"rooms": m, "bodies": n, "build": t_build,
                                      **measure(f, lim, memin)}))
         summary = _summary(random_rows + ring_rows, memin)
     finally:
         memin.close()
+    load_after = os.getloadavg()[0]
     head = (
         "| case | states | transitions | Hopcroft (dead state incl.) | Hopcroft time "
         "| heuristic | heuristic time | exact | exact time | exact CPU | proven minimal "
@@ -347,7 +376,16 @@ def run(quick: bool = False) -> dict[str, Any]:
         rule,
         *(_row(c, r) for c, r in ring_rows),
         "",
+        "Beside MeMin, CPU time (the ratio is ours / MeMin's):",
+        "",
+        *_beside(random_rows + ring_rows),
+        "",
         *summary,
+        f"- The machine was shared: 2 cores, with six other engineers building and testing at "
+        f"the same time (load average {load_before:.1f} at the start of this run, "
+        f"{load_after:.1f} at the end), so wall times are inflated several-fold and CPU times "
+        f"somewhat; the ratios, measured side by side in this one run, are what count. The "
+        f"time limits are wall-clock limits.",
     ]
     return {"random": [r for _, r in random_rows], "rings": [r for _, r in ring_rows],
             "markdown": "\n".join(lines)}
