@@ -517,3 +517,22 @@ def test_exact_is_minimal_by_exhaustive_search(f: QuestionFilter) -> None:
     assert exists_smaller(f, r.states_after)  # sanity: the search finds the one we have
     if r.states_after > 1:
         assert not exists_smaller(f, r.states_after - 1)
+
+
+@pytest.mark.slow
+def test_exact_is_minimal_by_exhaustive_search_on_larger_machines() -> None:
+    # Seeded machines a little larger than hypothesis draws, with three observations, where the
+    # lazy closure clauses of the SAT search take several rounds: the plain search above (which
+    # shares no code with the solver) agrees on every minimum.
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(40):
+        n = int(rng.integers(5, 8))
+        f = random_filter(rng, n, ("a", "b", "c"), 0.25, 2)
+        r = reduce_filter(f, "exact", time_limit=None)
+        assert r.minimal
+        assert exists_smaller(f, r.states_after)
+        if r.states_after > 1:
+            assert not exists_smaller(f, r.states_after - 1)
+        checked += r.states_after > 2
+    assert checked >= 10

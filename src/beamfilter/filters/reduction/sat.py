@@ -98,13 +98,19 @@ class CoverSolver:
         Pairwise incompatible states, pinned to classes ``0, 1, …``.
     deadline
         ``time.monotonic()`` value after which solving gives up with :class:`Timeout`.
+    eager_after
+        CPU seconds one ``k`` may take in lazy rounds before every closure clause goes in
+        (:meth:`complete`); ``None``: stay lazy (for sizes far above the minimum, where models
+        are easy and the whole encoding is huge).
     """
 
-    def __init__(self, spec: Spec, clique: Sequence[int], *, deadline: float | None) -> None:
+    def __init__(self, spec: Spec, clique: Sequence[int], *, deadline: float | None,
+                 eager_after: float | None = _EAGER_AFTER) -> None:
         from pysat.solvers import Solver
 
         self.spec = spec
         self.deadline = deadline
+        self.eager_after = eager_after
         self.pins = np.asarray(clique, dtype=np.intp)
         self.solver = Solver(name=_SOLVER)
         self._add_raw = _fast_adder(self.solver)
@@ -266,7 +272,8 @@ class CoverSolver:
         """
         while True:
             _check_time(self.deadline)
-            if not self._complete and time.process_time() - started > _EAGER_AFTER:
+            if (not self._complete and self.eager_after is not None
+                    and time.process_time() - started > self.eager_after):
                 self.complete()
             self.solver.conf_budget(_BUDGET if self._complete else _BUDGET // 10)
             status = self.solver.solve_limited(assumptions=assumptions)
@@ -406,27 +413,30 @@ def exact_search(
         if deadline is not None:
             now = time.monotonic()
             solver.deadline = now + UPWARD_SHARE * max(0.0, deadline - now)
-        try:
-            k = lower
-            while k < best.n_classes:
-                found = solver.solve(k)
-                if found is None:
-                    lower = k = k + 1
-                    continue
-                return _prefer_partition(solver, spec, found, k), k, True
-            return best, best.n_classes, True
-        except Timeout:
-            pass
-        solver.deadline = deadline
-        try:
-            while best.n_classes > lower:
-                found = solver.solve(best.n_classes - 1)
-                if found is None:
-                    return best, best.n_classes, True
-                best = shrink(spec, found)[0]
-            return best, best.n_classes, True
-        except Timeout:
-            return best, lower, False
+        k = lower
+        while k < best.n_classes:
+            found = solver.solve(k)
+            if found is None:
+                lower = k = k + 1
+                continue
+            return _prefer_partition(solver, spec, found, k), k, True
+        return best, best.n_classes, True
+    except Timeout:
+        pass
+    finally:
+        solver.close()
+    # Down from the best: a fresh solver that stays lazy, since the sizes it asks for are easy
+    # and their whole encoding would be large.
+    solver = CoverSolver(spec, clique, deadline=deadline, eager_after=None)
+    try:
+        while best.n_classes > lower:
+            found = solver.solve(best.n_classes - 1)
+            if found is None:
+                return best, best.n_classes, True
+            best = shrink(spec, found)[0]
+        return best, best.n_classes, True
+    except Timeout:
+        return best, lower, False
     finally:
         solver.close()
 
