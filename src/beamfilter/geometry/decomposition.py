@@ -13,16 +13,20 @@ frame and rounded to the resolution, so that scaling or moving a plan keeps its 
 from __future__ import annotations
 
 import math
+import operator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import SupportsIndex, overload
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import Point, Polygon
 
 from beamfilter.environment import (
     RESOLUTION,
     UNBOUNDED_MARGIN,
+    Beam,
     Environment,
     Point2,
     noding_source,
@@ -30,9 +34,9 @@ from beamfilter.environment import (
 )
 from beamfilter.errors import LocationError
 from beamfilter.geometry.noding import Noding
-from beamfilter.geometry.sample_points import clearances, roomier_samples
+from beamfilter.geometry.sample_points import Boundaries, clearances, roomier_samples
 
-__all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Region", "decompose"]
+__all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Intervals", "Region", "decompose"]
 
 #: Sample points keep at least this far (times the diameter) from every beam, wall and obstacle —
 #: or, in a region too narrow for that, half the radius of the largest disc inside it.
@@ -86,13 +90,93 @@ class Interval:
         return ((self.start[0] + self.end[0]) / 2, (self.start[1] + self.end[1]) / 2)
 
 
+class Intervals(Sequence[Interval]):
+    """The intervals of a decomposition, held as arrays; an :class:`Interval` is built when one
+    is asked for.
+
+    A plan of 20,000 beams has some 200,000 intervals, and most uses (``G``, sample points,
+    the simulator) want their arrays, not an object per interval. The arrays are read-only and
+    parallel: ``beam_index`` (into the environment's beams), ``start`` and ``end`` (``(n, 2)``),
+    ``right`` and ``left`` (region indices), ``rank`` (position along the beam).
+    """
+
+    __slots__ = ("_beams", "_built", "beam_index", "end", "left", "rank", "right", "start")
+
+    def __init__(self, beams: tuple[Beam, ...], beam_index: np.ndarray, start: np.ndarray,
+                 end: np.ndarray, right: np.ndarray, left: np.ndarray, rank: np.ndarray) -> None:
+        self._beams = beams
+        self._built: tuple[Interval, ...] | None = None
+        self.beam_index = _frozen(beam_index, np.int64)
+        self.start = _frozen(start, np.float64).reshape(-1, 2)
+        self.end = _frozen(end, np.float64).reshape(-1, 2)
+        self.right = _frozen(right, np.int64)
+        self.left = _frozen(left, np.int64)
+        self.rank = _frozen(rank, np.int64)
+
+    def __len__(self) -> int:
+        return len(self.beam_index)
+
+    @overload
+    def __getitem__(self, k: SupportsIndex) -> Interval: ...
+
+    @overload
+    def __getitem__(self, k: slice) -> tuple[Interval, ...]: ...
+
+    def __getitem__(self, k: SupportsIndex | slice) -> Interval | tuple[Interval, ...]:
+        if isinstance(k, slice):
+            return self._all()[k]
+        i = operator.index(k)
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"interval index {i} out of range ({n} intervals)")
+        i %= n
+        if self._built is not None:
+            return self._built[i]
+        b = self._beams[int(self.beam_index[i])]
+        (x0, y0), (x1, y1) = self.start[i].tolist(), self.end[i].tolist()
+        return Interval(id=f"{b.id}.{int(self.rank[i])}", beam=b.id, label=b.label,
+                        directed=b.directed, start=(x0, y0), end=(x1, y1),
+                        right=int(self.right[i]), left=int(self.left[i]))
+
+    def __iter__(self) -> Iterator[Interval]:
+        return iter(self._all())
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Intervals | tuple | list):
+            return self._all() == tuple(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"<{len(self)} intervals>"
+
+    def _all(self) -> tuple[Interval, ...]:
+        """Every interval as an object, built once, on the first walk over them all."""
+        if self._built is None:
+            beams = [self._beams[i] for i in self.beam_index.tolist()]
+            self._built = tuple(
+                Interval(id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
+                         start=(x0, y0), end=(x1, y1), right=r, left=lft)
+                for b, (x0, y0), (x1, y1), r, lft, kk in zip(
+                    beams, self.start.tolist(), self.end.tolist(), self.right.tolist(),
+                    self.left.tolist(), self.rank.tolist(), strict=True))
+        return self._built
+
+
+def _frozen(a: np.ndarray, dtype: type) -> np.ndarray:
+    out: np.ndarray = np.array(a, dtype=dtype)
+    out.flags.writeable = False
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Decomposition:
     """Regions and intervals of an environment, with point location."""
 
     environment: Environment
     regions: tuple[Region, ...]
-    intervals: tuple[Interval, ...]
+    intervals: Intervals
 
     @cached_property
     def _region_tree(self) -> shapely.STRtree:
@@ -100,7 +184,10 @@ class Decomposition:
 
     @cached_property
     def _interval_lines(self) -> np.ndarray:
-        return np.array([LineString([iv.start, iv.end]) for iv in self.intervals], dtype=object)
+        ivs = self.intervals
+        if not len(ivs):
+            return np.array([], dtype=object)
+        return shapely.linestrings(np.stack([ivs.start, ivs.end], axis=1))
 
     @cached_property
     def interval_tree(self) -> shapely.STRtree:
@@ -110,8 +197,8 @@ class Decomposition:
     @cached_property
     def vertices(self) -> np.ndarray:
         """All beam crossing points and beam ends, as an ``(k, 2)`` array."""
-        pts = {iv.start for iv in self.intervals} | {iv.end for iv in self.intervals}
-        return np.array(sorted(pts), dtype=float).reshape(-1, 2)
+        pts = np.concatenate([self.intervals.start, self.intervals.end])
+        return np.unique(pts, axis=0).reshape(-1, 2) + 0.0  # + 0.0: no -0.0
 
     def region(self, region_id: str) -> Region:
         """The region with the given id (``r1`` …)."""
@@ -267,14 +354,14 @@ def decompose(env: Environment) -> Decomposition:
     ('r2', 'r1')
     """
     env = validate(env)
-    tol = env.tolerance
     noding = noding_of(env)
     obstacles = [o.shape for o in env.obstacles]
     faces = shapely.get_parts(shapely.polygonize(noding.pieces))
     faces, samples = _faces_in_free_space(env, faces, obstacles)
     faces, samples, bounded = _ordered_regions(env, faces, samples)
-    intervals = _intervals(env, noding, faces, tol)
-    regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples)
+    rings = _ring_segments(faces)
+    intervals = _intervals(env, noding, faces, rings)
+    regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples, rings)
     return Decomposition(env, regions, intervals)
 
 
@@ -340,8 +427,8 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
 
 
 def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
-                    intervals: tuple[Interval, ...], obstacles: list[Polygon],
-                    quick: np.ndarray) -> tuple[Region, ...]:
+                    intervals: Intervals, obstacles: list[Polygon], quick: np.ndarray,
+                    rings: Boundaries) -> tuple[Region, ...]:
     """The regions of the ordered faces ``polys``: sample points clear of every beam, and the
     obstacles each region really encloses.
 
@@ -350,10 +437,12 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
     the outside, which makes the region simply connected after all. Those pieces are collected
     here per region and taken into account.
     """
-    inner: dict[int, list[Interval]] = {}
-    for iv in intervals:
-        if iv.right == iv.left:
-            inner.setdefault(iv.right, []).append(iv)
+    cut = np.flatnonzero(intervals.right == intervals.left)
+    cut_face = intervals.right[cut]
+    cut_a, cut_b = intervals.start[cut], intervals.end[cut]
+    # what a sample point keeps clear of: the face's rings and the cuts inside it
+    walls = Boundaries.of(np.concatenate([rings.a, cut_a]), np.concatenate([rings.b, cut_b]),
+                          np.concatenate([rings.face, cut_face]), len(polys))
     view = _content_box(env)
     want = SAMPLE_CLEARANCE * env.diameter
     shapes = polys.copy()
@@ -363,29 +452,31 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
         shapes[~bounded] = np.where(shapely.is_empty(clipped), polys[~bounded], clipped)
         quick = quick.copy()
         quick[~bounded] = shapely.point_on_surface(shapes[~bounded])
-    edges = shapely.boundary(polys)
-    clear = clearances(edges, quick, inner)
     samples = shapely.get_coordinates(quick)
+    clear = clearances(walls, samples)
     crowded = np.flatnonzero(clear < want)
+    cuts_of: dict[int, list[int]] = {}
+    for k, f in zip(cut.tolist(), cut_face.tolist(), strict=True):
+        cuts_of.setdefault(f, []).append(k)
     if len(crowded):
-        roomier_samples(shapes, edges, inner, want, crowded, samples, clear)
+        slits = {f: np.stack([intervals.start[ks], intervals.end[ks]], axis=1)
+                 for f, ks in cuts_of.items()}
+        roomier_samples(shapes, walls, slits, want, crowded, samples, clear)
     obstacle_points = (shapely.STRtree(shapely.point_on_surface(np.array(obstacles, dtype=object)))
                        if obstacles else None)
     # most faces have no holes: ask GEOS once rather than each polygon for its interiors
-    holey = (shapely.get_num_interior_rings(polys) > 0).tolist()
-    out = []
-    for k, (poly, (x, y), room, is_bounded, has_holes) in enumerate(zip(
-            polys.tolist(), samples.tolist(), clear.tolist(), bounded.tolist(), holey,
-            strict=True)):
-        encloses: tuple[str, ...] = ()
-        hole_count = 0
-        if has_holes:
-            holes, hole_count = _enclosing_holes(poly, inner.get(k, []))
-            encloses = _obstacles_in(env, holes, obstacle_points)
-        out.append(Region(id=f"r{k + 1}", index=k, polygon=poly, sample=(x, y),
-                          bounded=is_bounded, encloses=encloses, hole_count=hole_count,
-                          clearance=room))
-    return tuple(out)
+    holey = np.flatnonzero(shapely.get_num_interior_rings(polys) > 0).tolist()
+    encloses: dict[int, tuple[str, ...]] = {}
+    hole_count: dict[int, int] = {}
+    for k in holey:
+        ks = cuts_of.get(k, [])
+        holes, hole_count[k] = _enclosing_holes(polys[k], intervals.start[ks], intervals.end[ks])
+        encloses[k] = _obstacles_in(env, holes, obstacle_points)
+    return tuple(
+        Region(id=f"r{k + 1}", index=k, polygon=poly, sample=(x, y), bounded=is_bounded,
+               encloses=encloses.get(k, ()), hole_count=hole_count.get(k, 0), clearance=room)
+        for k, (poly, (x, y), room, is_bounded) in enumerate(zip(
+            polys.tolist(), samples.tolist(), clear.tolist(), bounded.tolist(), strict=True)))
 
 
 def _content_box(env: Environment) -> Polygon:
@@ -397,7 +488,15 @@ def _content_box(env: Environment) -> Polygon:
     return shapely.box(xmin + shrink, ymin + shrink, xmax - shrink, ymax - shrink)
 
 
-def _sides(polys: np.ndarray, a0: np.ndarray,
+def _ring_segments(polys: np.ndarray) -> Boundaries:
+    """Every segment of the faces' rings, with the face it bounds (faces in order)."""
+    rings, owner = shapely.get_rings(polys, return_index=True)
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    same = ring_of[:-1] == ring_of[1:]
+    return Boundaries(coords[:-1][same], coords[1:][same], owner[ring_of[:-1][same]], len(polys))
+
+
+def _sides(polys: np.ndarray, rings: Boundaries, a0: np.ndarray,
            a1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The regions right and left of each interval ``a0 → a1``.
 
@@ -408,11 +507,7 @@ def _sides(polys: np.ndarray, a0: np.ndarray,
     both sides. It lies inside that region's polygon, and so does its middle.
     """
     n = len(a0)
-    rings, owner = shapely.get_rings(polys, return_index=True)
-    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
-    same = ring_of[:-1] == ring_of[1:]
-    seg_a, seg_b = coords[:-1][same], coords[1:][same]
-    seg_face = owner[ring_of[:-1][same]]
+    seg_a, seg_b, seg_face = rings.a, rings.b, rings.face
     points = np.ascontiguousarray(np.concatenate([a0, a1, seg_a, seg_b]), dtype=np.float64)
     # one complex number per point: a 1-d unique is much faster than unique(axis=0)
     _, vid = np.unique(points.view(np.complex128).ravel(), return_inverse=True)
@@ -458,7 +553,8 @@ def _points_in(tree: shapely.STRtree, polys: np.ndarray,
     return p_idx[inside], r_idx[inside]
 
 
-def _enclosing_holes(face: Polygon, cuts: list[Interval]) -> tuple[list[Polygon], int]:
+def _enclosing_holes(face: Polygon, cut_a: np.ndarray,
+                     cut_b: np.ndarray) -> tuple[list[Polygon], int]:
     """The face's holes that nothing joins to its outer ring, and how many holes the region has
     (those holes, counted once per group joined to each other).
 
@@ -469,7 +565,7 @@ def _enclosing_holes(face: Polygon, cuts: list[Interval]) -> tuple[list[Polygon]
     if not face.interiors:
         return [], 0
     rings = [face.exterior, *face.interiors]
-    parent = list(range(len(rings) + len(cuts)))
+    parent = list(range(len(rings) + len(cut_a)))
 
     def find(i: int) -> int:
         while parent[i] != i:
@@ -487,9 +583,9 @@ def _enclosing_holes(face: Polygon, cuts: list[Interval]) -> tuple[list[Polygon]
     for n, ring in enumerate(rings):
         for x, y in ring.coords:
             join((x, y), n)
-    for k, iv in enumerate(cuts):
-        join(iv.start, len(rings) + k)
-        join(iv.end, len(rings) + k)
+    for k, ((x0, y0), (x1, y1)) in enumerate(zip(cut_a.tolist(), cut_b.tolist(), strict=True)):
+        join((x0, y0), len(rings) + k)
+        join((x1, y1), len(rings) + k)
     outside = find(0)
     inner = [n for n in range(1, len(rings)) if find(n) != outside]
     return [Polygon(rings[n]) for n in inner], len({find(n) for n in inner})
@@ -505,13 +601,12 @@ def _obstacles_in(env: Environment, holes: list[Polygon],
 
 
 def _intervals(env: Environment, noding: Noding, polys: np.ndarray,
-               tol: float) -> tuple[Interval, ...]:
+               rings: Boundaries) -> Intervals:
     """The beams' noded pieces, oriented and counted along their beams, with their sides."""
-    if not env.beams:
-        return ()
-    coords, bi = noding.beam_pieces()
+    coords, bi = noding.beam_pieces() if env.beams else (np.zeros((0, 2, 2)), np.zeros(0, int))
     if len(bi) == 0:
-        return ()
+        empty = np.zeros(0, dtype=np.int64)
+        return Intervals(env.beams, empty, np.zeros((0, 2)), np.zeros((0, 2)), empty, empty, empty)
     beams = env.beams
     bp = np.array([b.p for b in beams], dtype=float)
     bq = np.array([b.q for b in beams], dtype=float)
@@ -522,15 +617,8 @@ def _intervals(env: Environment, noding: Noding, polys: np.ndarray,
     a1 = np.where(flip[:, None], coords[:, 0], coords[:, 1])
     order = np.lexsort((t.min(axis=1), bi))
     bi, a0, a1 = bi[order], a0[order], a1[order]
-    right, left = _sides(polys, a0, a1)
+    right, left = _sides(polys, rings, a0, a1)
     n = len(bi)
     first = np.r_[True, bi[1:] != bi[:-1]]
     rank = np.arange(n) - np.maximum.accumulate(np.where(first, np.arange(n), 0))
-    starts = [(x, y) for x, y in a0.tolist()]
-    ends = [(x, y) for x, y in a1.tolist()]
-    return tuple(
-        Interval(id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
-                 start=start, end=end, right=r, left=lft)
-        for b, start, end, r, lft, kk in zip(
-            [beams[i] for i in bi.tolist()], starts, ends, right.tolist(), left.tolist(),
-            rank.tolist(), strict=True))
+    return Intervals(beams, bi, a0, a1, right, left, rank)

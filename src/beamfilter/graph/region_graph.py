@@ -41,11 +41,18 @@ class Edge:
 
 @dataclass(frozen=True, eq=False)
 class RegionGraph:
-    """``G``: vertices are region indices ``0 … m-1`` (ids ``r1 … rm``), edges as above."""
+    """``G``: vertices are region indices ``0 … m-1`` (ids ``r1 … rm``), edges as above.
+
+    The edges are held as arrays — ``src``, ``dst``, ``obs`` (codes into :attr:`alphabet`), edge
+    ``2k`` crossing interval ``k`` forwards and edge ``2k + 1`` back — and :attr:`edges` builds
+    the :class:`Edge` objects from them the first time it is asked for.
+    """
 
     decomposition: Decomposition
-    edges: tuple[Edge, ...]
     alphabet: tuple[Observation, ...]
+    src: np.ndarray
+    dst: np.ndarray
+    obs: np.ndarray
 
     @property
     def region_ids(self) -> tuple[str, ...]:
@@ -61,16 +68,16 @@ class RegionGraph:
         return {o: i for i, o in enumerate(self.alphabet)}
 
     @cached_property
-    def src(self) -> np.ndarray:
-        return np.array([e.source for e in self.edges], dtype=np.int64)
-
-    @cached_property
-    def dst(self) -> np.ndarray:
-        return np.array([e.target for e in self.edges], dtype=np.int64)
-
-    @cached_property
-    def obs(self) -> np.ndarray:
-        return np.array([self.code[e.observation] for e in self.edges], dtype=np.int64)
+    def edges(self) -> tuple[Edge, ...]:
+        """Every edge, in the order of :attr:`src`: interval ``k`` forwards, then back."""
+        out: list[Edge] = []
+        alphabet = self.alphabet
+        for iv, (u, v), (there, back) in zip(
+                self.decomposition.intervals, self.src.reshape(-1, 2).tolist(),
+                self.obs.reshape(-1, 2).tolist(), strict=True):
+            out.append(Edge(u, v, alphabet[there], iv.beam, iv.id, True))
+            out.append(Edge(v, u, alphabet[back], iv.beam, iv.id, False))
+        return tuple(out)
 
     @cached_property
     def _successors(self) -> dict[tuple[int, int], tuple[int, ...]]:
@@ -156,18 +163,20 @@ def region_graph(decomposition: Decomposition) -> RegionGraph:
     >>> [(g.region_ids[e.source], str(e.observation), g.region_ids[e.target]) for e in g.edges]
     [('r2', 'a', 'r1'), ('r1', "a'", 'r2')]
     """
-    directed = {b.label: b.directed for b in decomposition.environment.beams}
-    alphabet = [Observation(label, negative)
-                for label, is_directed in directed.items()
-                for negative in ((False, True) if is_directed else (False,))]
-    # one observation object per label and way, shared by all its edges
-    ways = {label: (Observation(label), Observation(label, negative=d))
-            for label, d in directed.items()}
-    edges: list[Edge] = []
-    for iv in decomposition.intervals:
-        u, v = iv.right, iv.left
-        there, back = ways[iv.label]
-        edges.append(Edge(u, v, there, iv.beam, iv.id, True))
-        edges.append(Edge(v, u, back, iv.beam, iv.id, False))
-    return RegionGraph(decomposition, tuple(edges), tuple(sorted(alphabet)))
-
+    beams = decomposition.environment.beams
+    directed = {b.label: b.directed for b in beams}
+    alphabet = tuple(sorted(Observation(label, negative)
+                            for label, is_directed in directed.items()
+                            for negative in ((False, True) if is_directed else (False,))))
+    code = {o: i for i, o in enumerate(alphabet)}
+    # per beam, the codes of crossing it forwards (right to left) and back
+    ways = np.array([[code[Observation(b.label)], code[Observation(b.label, negative=b.directed)]]
+                     for b in beams], dtype=np.int64).reshape(-1, 2)
+    ivs = decomposition.intervals
+    u, v = np.asarray(ivs.right), np.asarray(ivs.left)
+    src = np.stack([u, v], axis=1).ravel()
+    dst = np.stack([v, u], axis=1).ravel()
+    obs = ways[np.asarray(ivs.beam_index)].ravel()
+    for a in (src, dst, obs):
+        a.flags.writeable = False
+    return RegionGraph(decomposition, alphabet, src, dst, obs)
