@@ -33,7 +33,7 @@ from beamfilter.environment import (
     validate,
 )
 from beamfilter.errors import LocationError
-from beamfilter.geometry.noding import Noding
+from beamfilter.geometry.noding import Noding, vertex_ids
 from beamfilter.geometry.sample_points import Boundaries, clearances, roomier_samples
 
 __all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Intervals", "Region", "decompose"]
@@ -408,7 +408,8 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
     # the closing vertex repeats the first one: never pick it
     last = np.r_[owner[1:] != owner[:-1], True]
     by_vertex = np.lexsort((norm[:, 1], norm[:, 0], cell[:, 1], cell[:, 0], last, owner))
-    first = by_vertex[np.unique(owner[by_vertex], return_index=True)[1]]
+    grouped = owner[by_vertex]  # sorted: the face is the primary key
+    first = by_vertex[np.r_[True, grouped[1:] != grouped[:-1]]]
     # regions sharing that vertex: the smaller first (areas rounded, as the coordinates are);
     # equal ones lie in disjoint angular sectors around it, told apart by the direction of the
     # edge leaving it counterclockwise
@@ -459,8 +460,8 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
     for k, f in zip(cut.tolist(), cut_face.tolist(), strict=True):
         cuts_of.setdefault(f, []).append(k)
     if len(crowded):
-        slits = {f: np.stack([intervals.start[ks], intervals.end[ks]], axis=1)
-                 for f, ks in cuts_of.items()}
+        slits = {f: np.stack([intervals.start[cuts_of[f]], intervals.end[cuts_of[f]]], axis=1)
+                 for f in crowded.tolist() if f in cuts_of}
         roomier_samples(shapes, walls, slits, want, crowded, samples, clear)
     obstacle_points = (shapely.STRtree(shapely.point_on_surface(np.array(obstacles, dtype=object)))
                        if obstacles else None)
@@ -508,10 +509,7 @@ def _sides(polys: np.ndarray, rings: Boundaries, a0: np.ndarray,
     """
     n = len(a0)
     seg_a, seg_b, seg_face = rings.a, rings.b, rings.face
-    points = np.ascontiguousarray(np.concatenate([a0, a1, seg_a, seg_b]), dtype=np.float64)
-    # one complex number per point: a 1-d unique is much faster than unique(axis=0)
-    _, vid = np.unique(points.view(np.complex128).ravel(), return_inverse=True)
-    vid = vid.ravel().astype(np.int64)
+    _, vid = vertex_ids(np.concatenate([a0, a1, seg_a, seg_b]))
     big = int(vid.max()) + 1
     ia, ib = vid[:n], vid[n:2 * n]
     sa, sb = vid[2 * n:2 * n + len(seg_a)], vid[2 * n + len(seg_a):]

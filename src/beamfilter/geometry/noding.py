@@ -45,7 +45,7 @@ import shapely
 
 from beamfilter.errors import InvalidEnvironmentError
 
-__all__ = ["Noding", "node_linework", "polylines"]
+__all__ = ["Noding", "node_linework", "polylines", "unique_values", "vertex_ids"]
 
 Point2 = tuple[float, float]
 
@@ -141,6 +141,32 @@ def polylines(arrays: Sequence[np.ndarray]) -> np.ndarray:
     return shapely.linestrings(coords, indices=index)
 
 
+def unique_values(a: np.ndarray) -> np.ndarray:
+    """The distinct values of ``a``, sorted.
+
+    ``np.unique`` without indices goes through a hash table, which on arrays of a million
+    values is tens of times slower here than sorting.
+    """
+    s = np.sort(np.ravel(a))
+    return s[np.r_[True, s[1:] != s[:-1]]] if len(s) else s
+
+
+def vertex_ids(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For points ``(k, 2)``: an index of one row of each distinct point, in the order of the
+    points (``x``, then ``y``), and each row's number among them.
+
+    Equal coordinates are equal points (``-0.0`` is ``0.0``); one complex number per point makes
+    the sort one-dimensional, much faster than ``np.unique(axis=0)``.
+    """
+    keys = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+    order = np.argsort(keys)
+    ordered = keys[order]
+    new = np.r_[True, ordered[1:] != ordered[:-1]] if len(keys) else np.zeros(0, dtype=bool)
+    ids = np.empty(len(keys), dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return order[new], ids
+
+
 def segments(lines: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every segment of the lines: start and end coordinates and the index of its line."""
     coords, owner = shapely.get_coordinates(lines, return_index=True)
@@ -182,7 +208,7 @@ def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Name
     mid_xy = (first[offsets] + first[offsets + 1]) / 2
     seg_a, seg_b, owner = segments(lines)
     pi, si, _ = close_pairs(mid_xy, seg_a, seg_b, tiny)
-    pairs = np.unique(pi.astype(np.int64) * len(lines) + owner[si])
+    pairs = unique_values(pi.astype(np.int64) * len(lines) + owner[si])
     pi, fi = pairs // len(lines), pairs % len(lines)
     mids = shapely.points(mid_xy)
     feature = np.full(len(pieces), -1, dtype=np.int64)
@@ -224,10 +250,8 @@ def _check_ring_contacts(start: np.ndarray, end: np.ndarray, feature: np.ndarray
     """Beams may meet rings only where validation put a beam end on the ring."""
     pts = np.concatenate([start, end])
     feat = np.concatenate([feature, feature])
-    _, node = np.unique(np.ascontiguousarray(pts).view(np.complex128).ravel(),
-                        return_inverse=True)
-    node = node.ravel()
-    ring_nodes = np.unique(node[feat < n_rings])
+    _, node = vertex_ids(pts)
+    ring_nodes = unique_values(node[feat < n_rings])
     on_ring = np.isin(node, ring_nodes)
     beam_rows = np.flatnonzero(on_ring & (feat >= n_rings))
     if not len(beam_rows):
@@ -254,17 +278,15 @@ def _check_separation(pieces: np.ndarray, feature: np.ndarray, eps: float,
                       names: _Names) -> None:
     """Every vertex is an end of each piece within ``eps`` of it, or at least ``eps`` away."""
     coords, owner = shapely.get_coordinates(pieces, return_index=True)
-    keys = np.ascontiguousarray(coords).view(np.complex128).ravel()
-    uniq, first, vid = np.unique(keys, return_index=True, return_inverse=True)
-    vid = vid.ravel()
+    first, vid = vertex_ids(coords)
     a, b, seg_piece = segments(pieces)
     pv, ps, dist = close_pairs(coords[first], a, b, eps)
     pp = seg_piece[ps]
     if not len(pv):
         return
     # a vertex of the piece itself (its ends, or a ring's own corner) is incident to it
-    n_vertices = len(uniq)
-    incident = np.unique(owner.astype(np.int64) * n_vertices + vid)
+    n_vertices = len(first)
+    incident = unique_values(owner.astype(np.int64) * n_vertices + vid)
     pair = pp.astype(np.int64) * n_vertices + pv
     pos = np.clip(np.searchsorted(incident, pair), 0, len(incident) - 1)
     near = np.flatnonzero(incident[pos] != pair)

@@ -71,11 +71,31 @@ def roomier_samples(shapes: np.ndarray, walls: Boundaries, slits: dict[int, np.n
 
     ``slits[k]``: the ``(m, 2, 2)`` beam pieces inside face ``k``, which its polygon lacks.
     GEOS's interior point is the middle of the widest horizontal chord, which can lie close to a
-    beam crossing the region or ending inside it; GEOS's maximum inscribed circle is vectorised,
-    so all crowded regions are done in one call.
+    beam crossing the region or ending inside it. Two cheap tries come first: the centroid
+    (most faces of a beam arrangement are convex, and a convex face's centroid keeps a third of
+    the largest disc's radius from its sides) and, for a triangle, its incentre (the centre of
+    the largest disc itself). The rest get GEOS's maximum inscribed circle, vectorised, so all
+    of them are done in one call, with a tolerance fitted to each face's width.
     """
-    shape = shapes[crowded].copy()
-    for k, r in enumerate(crowded.tolist()):
+    shape = shapes[crowded]
+    centres = shapely.get_coordinates(shapely.centroid(shape))
+    _keep_better(walls, crowded, centres,
+                 shapely.contains_xy(shape, centres[:, 0], centres[:, 1]), samples, clear)
+    plain = np.array([r not in slits for r in crowded.tolist()], dtype=bool)
+    triangle = (plain & (shapely.get_num_coordinates(shape) == 4)
+                & (shapely.get_num_interior_rings(shape) == 0))
+    if triangle.any():
+        corners = shapely.get_coordinates(shape[triangle]).reshape(-1, 4, 2)[:, :3]
+        side = np.hypot(*(np.roll(corners, -1, axis=1) - np.roll(corners, 1, axis=1)).T).T
+        incentres = (side[:, :, None] * corners).sum(axis=1) / side.sum(axis=1)[:, None]
+        inside = shapely.contains_xy(shape[triangle], incentres[:, 0], incentres[:, 1])
+        _keep_better(walls, crowded[triangle], incentres, inside, samples, clear)
+    # a triangle's incentre is as roomy as its region allows
+    rest = np.flatnonzero(~triangle & (clear[crowded] < want))
+    if not len(rest):
+        return
+    shape = shape[rest].copy()
+    for k, r in enumerate(crowded[rest].tolist()):
         part = shape[k]
         if r in slits:
             # the beams inside the region are slits: keep away from them as from its boundary
@@ -84,17 +104,27 @@ def roomier_samples(shapes: np.ndarray, walls: Boundaries, slits: dict[int, np.n
         if part.geom_type != "Polygon":  # a clipped or slit region in pieces: its largest
             part = max(shapely.get_parts(part), key=lambda g: g.area)
         shape[k] = part
-    todo = np.arange(len(crowded))
-    for attempt in range(2):
-        # a second, finer try only where the first found no disc of radius ``want``
-        which = crowded[todo]
-        tolerance = want / 8 if attempt == 0 else np.maximum(clear[which], want * 1e-6) / 8
-        circles = shapely.maximum_inscribed_circle(shape[todo], tolerance)
+    # a polygon of area A and perimeter P holding a disc of radius r has r <= 2 A / P, and a
+    # convex one r >= A / P: that, an eighth of it, is the tolerance of the first try
+    tolerance = np.clip(shapely.area(shape) / shapely.length(shape), want * 1e-6, want) / 8
+    todo = np.arange(len(rest))
+    for _ in range(2):
+        which = crowded[rest[todo]]
+        circles = shapely.maximum_inscribed_circle(shape[todo], tolerance[todo])
         centres = shapely.get_coordinates(shapely.get_point(circles, 0))
-        room = clearances(walls.subset(which), centres)
-        better = room > clear[which]
-        samples[which[better]] = centres[better]
-        clear[which[better]] = room[better]
-        todo = todo[clear[which] < want]
+        _keep_better(walls, which, centres, np.ones(len(which), dtype=bool), samples, clear)
+        # within the tolerance of the best radius: once that is at most half the clearance
+        # found, the clearance is at least two thirds of the largest disc's radius
+        todo = todo[(clear[which] < want) & (tolerance[todo] > clear[which] / 2)]
         if not len(todo):
             break
+        tolerance[todo] = np.maximum(clear[crowded[rest[todo]]], want * 1e-6) / 8
+
+
+def _keep_better(walls: Boundaries, which: np.ndarray, points: np.ndarray, valid: np.ndarray,
+                 samples: np.ndarray, clear: np.ndarray) -> None:
+    """Take ``points[k]`` as the sample of face ``which[k]`` where it is valid and roomier."""
+    room = clearances(walls.subset(which), points)
+    better = valid & (room > clear[which])
+    samples[which[better]] = points[better]
+    clear[which[better]] = room[better]

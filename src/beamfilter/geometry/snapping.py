@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from beamfilter.geometry.noding import close_pairs
+from beamfilter.geometry.noding import close_pairs, unique_values
 
 if TYPE_CHECKING:
     from beamfilter.environment import Beam
@@ -59,7 +59,7 @@ def place_ends(beams: tuple[Beam, ...], corners: Tree, edges: Tree, tol: float) 
     seg_b = np.concatenate([e_xy[:, 1], ends[1::2]])
     hit, seg, _ = close_pairs(ends, seg_a, seg_b, tol)
     own = seg - len(e_xy) == hit // 2
-    near = np.unique(hit[~own])
+    near = unique_values(hit[~own])
     if not len(near):
         return Placed(beams, contacts, on_rings, on_beams)
     sub = ends[near]

@@ -5,10 +5,13 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
+import shapely
 
+from beamfilter.environment import Beam, Environment
 from beamfilter.errors import LocationError
-from beamfilter.geometry.decomposition import Decomposition, decompose
+from beamfilter.geometry.decomposition import SAMPLE_CLEARANCE, Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 
@@ -165,3 +168,65 @@ def test_far_point_of_an_unbounded_plane_is_located() -> None:
     # going out diagonally from the plan's upper right crosses no ray of this plan
     xmin, ymin, xmax, ymax = d.environment.wall.bounds
     assert far.id == d.locate(xmax - 1e-3 * (xmax - xmin), ymax - 1e-3 * (ymax - ymin)).id
+
+
+def _dense_plan(seed: int, n_beams: int = 120) -> Environment:
+    """Random chords of a 10 x 10 room, crossing each other a lot: many thin triangles."""
+    rng = np.random.default_rng(seed)
+    beams = []
+    for k in range(n_beams):
+        p, q = rng.uniform(0.5, 9.5, size=(2, 2))
+        beams.append(Beam(f"b{k}", (float(p[0]), float(p[1])), (float(q[0]), float(q[1])),
+                          label=f"l{k % 7}", directed=k % 7 < 3))
+    return Environment(boundary=_box(10), beams=tuple(beams))
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_sample_points_of_crowded_regions_keep_half_the_largest_disc(seed: int) -> None:
+    # issue 11: the sample search is cheaper (centroid, triangle incentre, then a fitted largest
+    # disc search); the promise is unchanged: at least the clearance, or half the radius of the
+    # largest disc in the region where that is thinner — measured here against the beams
+    # themselves and a fine largest-disc search of the region minus its beams
+    env = _dense_plan(seed)
+    d = decompose(env)
+    want = SAMPLE_CLEARANCE * d.environment.diameter
+    beams = shapely.linestrings([[b.p, b.q] for b in d.environment.beams])
+    cuts = shapely.union_all(shapely.buffer(beams, want * 1e-4))
+    walls = shapely.union_all([*beams, d.environment.wall.exterior])
+    crowded = 0
+    for r in d.regions:
+        room = float(shapely.distance(shapely.points(r.sample), walls))
+        assert room == pytest.approx(r.clearance, rel=1e-9), r.id
+        assert d.locate(*r.sample).index == r.index
+        if room >= want:
+            continue
+        crowded += 1
+        free = r.polygon.difference(cuts)
+        disc = max(float(shapely.length(shapely.maximum_inscribed_circle(part, want * 1e-4)))
+                   for part in shapely.get_parts(free))
+        assert room >= 0.5 * disc, (r.id, room, disc)
+    assert crowded > 10  # the plan does test crowded regions
+
+
+def test_interval_and_edge_arrays_agree_with_their_objects() -> None:
+    d = decompose(_dense_plan(4, n_beams=25))
+    g = region_graph(d)
+    ivs = d.intervals
+    assert len(ivs) == len(list(ivs)) and len(g.edges) == 2 * len(ivs)
+    beams = d.environment.beams
+    for k, iv in enumerate(ivs):
+        assert ivs[k] == iv and ivs[k - len(ivs)] == iv
+        assert (beams[int(ivs.beam_index[k])].id, tuple(ivs.start[k]), tuple(ivs.end[k]),
+                int(ivs.right[k]), int(ivs.left[k])) == (iv.beam, iv.start, iv.end, iv.right,
+                                                         iv.left)
+        assert iv.id == f"{iv.beam}.{int(ivs.rank[k])}"
+    assert ivs[2:5] == tuple(ivs)[2:5]
+    with pytest.raises(IndexError):
+        ivs[len(ivs)]
+    for k, e in enumerate(g.edges):
+        assert (int(g.src[k]), int(g.dst[k]), g.alphabet[int(g.obs[k])]) == (
+            e.source, e.target, e.observation)
+        iv = ivs[k // 2]
+        assert e.interval == iv.id and e.forward == (k % 2 == 0)
+        assert (e.source, e.target) == ((iv.right, iv.left) if e.forward else (iv.left, iv.right))
+        assert e.observation.negative == (iv.directed and not e.forward)
