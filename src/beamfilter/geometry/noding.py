@@ -122,13 +122,24 @@ def node_linework(rings: Sequence[np.ndarray], ring_names: Sequence[str],
     big = max(float(np.abs(shapely.get_coordinates(lines)).max(initial=1.0)), 1.0)
     # matching a piece to its feature must absorb the rounding of computed crossing points
     tiny = max(1e-3 * eps, 64 * math.ulp(big))
-    _check_short(pieces, lines, eps, names)
-    feature = _provenance(pieces, lines, tiny, names)
+    lengths = _check_short(pieces, lines, eps, names)
     coords = shapely.get_coordinates(pieces)
-    offsets = np.r_[0, np.cumsum(shapely.get_num_coordinates(pieces))]
+    counts = shapely.get_num_coordinates(pieces)
+    offsets = np.r_[0, np.cumsum(counts)]
     start, end = coords[offsets[:-1]], coords[offsets[1:] - 1]
-    _check_ring_contacts(start, end, feature, n_rings, contacts or {}, names)
-    _check_separation(pieces, feature, eps, names)
+    _, node = vertex_ids(np.concatenate([start, end]))
+    inputs = [*rings, *beams]
+    feature = _provenance_in_order(inputs, n_rings, coords, offsets, lengths, node, tiny)
+    quick = feature is not None
+    if feature is None:
+        feature = _provenance(pieces, lines, tiny, names)
+    try:
+        _check_ring_contacts(start, end, node, feature, n_rings, contacts or {}, names)
+        _check_separation(pieces, feature, eps, names)
+    except InvalidEnvironmentError:
+        if quick:  # the geometric match would have found its own fault first: report that one
+            _provenance(pieces, lines, tiny, names)
+        raise
     return Noding(source=source, pieces=pieces, feature=feature, n_rings=n_rings)
 
 
@@ -200,6 +211,76 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.hypot(*(a + t[:, None] * d - p).T)
 
 
+def _provenance_in_order(inputs: Sequence[np.ndarray], n_rings: int, coords: np.ndarray,
+                         offsets: np.ndarray, lengths: np.ndarray, node: np.ndarray,
+                         tiny: float) -> np.ndarray | None:
+    """The feature of each piece, read off the order GEOS gives them, or ``None`` where that
+    order is not the one checked here.
+
+    GEOS (OverlayNG) hands the noded pieces back feature by feature in input order, each
+    feature's pieces in order along it. That is not a documented promise, so it is only used
+    as a guess, which is then checked in full: each feature's pieces form one chain from its
+    first to its last vertex, a ring's pieces are its very coordinates in order, a beam's are
+    straight, on the beam and in order from ``p`` to ``q``, and no two straight pieces join the
+    same two points. A guess that passes is the geometric match of :func:`_provenance`; one
+    that fails (or a plan refused later) goes to that match, which also names what overlaps.
+    """
+    n, n_features = len(lengths), len(inputs)
+    if n < n_features:
+        return None
+    firsts_xy = np.array([a[0] for a in inputs], dtype=float).reshape(-1, 2)
+    lasts_xy = np.array([a[-1] for a in inputs], dtype=float).reshape(-1, 2)
+    sizes = np.array([len(a) for a in inputs])
+    flat = np.concatenate(inputs).reshape(-1, 2)
+    step = np.hypot(*np.diff(flat, axis=0).T)
+    step[np.cumsum(sizes)[:-1] - 1] = 0.0  # from one feature's last vertex to the next's first
+    along = np.r_[0.0, np.cumsum(step)]
+    ends = along[np.cumsum(sizes) - 1]
+    # the feature whose stretch of the running length holds each piece's middle
+    middle = np.cumsum(lengths) - lengths / 2
+    feature = np.minimum(np.searchsorted(ends, middle), n_features - 1).astype(np.int64)
+    first = np.flatnonzero(np.r_[True, feature[1:] != feature[:-1]])
+    if len(first) != n_features or (feature[first] != np.arange(n_features)).any():
+        return None
+    last = np.r_[first[1:] - 1, n - 1]
+    start, end = coords[offsets[:-1]], coords[offsets[1:] - 1]
+    if not ((start[first] == firsts_xy).all() and (end[last] == lasts_xy).all()):
+        return None
+    joined = np.ones(n - 1, dtype=bool)
+    joined[first[1:] - 1] = False
+    if not (end[:-1][joined] == start[1:][joined]).all():
+        return None
+    # two straight pieces between the same two points would be one piece on two features (the
+    # rings, checked apart from each other before, have no other pieces in common)
+    straight = np.flatnonzero(np.diff(offsets) == 2)
+    ns, ne = node[:n][straight], node[n:][straight]
+    pair = np.minimum(ns, ne) * (int(node.max()) + 1) + np.maximum(ns, ne)
+    if len(unique_values(pair)) != len(straight):
+        return None
+    # rings: the pieces' coordinates, each joint once, are the rings' own
+    r_end = int(offsets[first[n_rings]]) if n_rings < n_features else len(coords)
+    ring_rows = np.ones(r_end, dtype=bool)
+    ring_rows[offsets[1:first[n_rings] if n_rings < n_features else n]] = False
+    ring_rows[offsets[first[:n_rings]]] = True
+    ring_xy = coords[:r_end][ring_rows]
+    if ring_xy.shape != flat[:int(sizes[:n_rings].sum())].shape or not (
+            ring_xy == flat[:len(ring_xy)]).all():
+        return None
+    # beams: straight pieces on the beam, in order from p to q
+    beam = np.flatnonzero(feature >= n_rings)
+    if (np.diff(offsets)[beam] != 2).any():
+        return None
+    p, q = firsts_xy[feature[beam]], lasts_xy[feature[beam]]
+    if (point_segment_distance((start[beam] + end[beam]) / 2, p, q) >= tiny).any():
+        return None
+    u = q - p
+    t0 = ((start[beam] - p) * u).sum(axis=1)
+    t1 = ((end[beam] - p) * u).sum(axis=1)
+    if (t1 <= t0).any():
+        return None
+    return feature
+
+
 def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Names) -> np.ndarray:
     """The feature each piece lies on, from the middle of its first segment."""
     first = shapely.get_coordinates(pieces, return_index=False)
@@ -229,11 +310,14 @@ def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Name
     return feature
 
 
-def _check_short(pieces: np.ndarray, lines: np.ndarray, eps: float, names: _Names) -> None:
-    """No piece shorter than the resolution: its ends would be distinct points closer than it."""
-    short = np.flatnonzero(shapely.length(pieces) < eps)
+def _check_short(pieces: np.ndarray, lines: np.ndarray, eps: float,
+                 names: _Names) -> np.ndarray:
+    """No piece shorter than the resolution: its ends would be distinct points closer than it.
+    Returns the pieces' lengths."""
+    lengths = np.asarray(shapely.length(pieces), dtype=float)
+    short = np.flatnonzero(lengths < eps)
     if not len(short):
-        return
+        return lengths
     k = int(short[0])
     near = shapely.STRtree(lines).query(pieces[k], predicate="dwithin", distance=eps)
     parts = [names.of(int(f)) for f in sorted(near.tolist())]
@@ -245,12 +329,13 @@ def _check_short(pieces: np.ndarray, lines: np.ndarray, eps: float, names: _Name
                       f"meet at one point or move them apart")
 
 
-def _check_ring_contacts(start: np.ndarray, end: np.ndarray, feature: np.ndarray, n_rings: int,
+def _check_ring_contacts(start: np.ndarray, end: np.ndarray, node: np.ndarray,
+                         feature: np.ndarray, n_rings: int,
                          contacts: dict[tuple[int, int], set[Point2]], names: _Names) -> None:
-    """Beams may meet rings only where validation put a beam end on the ring."""
+    """Beams may meet rings only where validation put a beam end on the ring (``node``: the
+    vertex numbers of the pieces' starts, then of their ends)."""
     pts = np.concatenate([start, end])
     feat = np.concatenate([feature, feature])
-    _, node = vertex_ids(pts)
     ring_nodes = unique_values(node[feat < n_rings])
     on_ring = np.isin(node, ring_nodes)
     beam_rows = np.flatnonzero(on_ring & (feat >= n_rings))
