@@ -36,7 +36,8 @@ from beamfilter.errors import LocationError
 from beamfilter.geometry.noding import Noding, vertex_ids
 from beamfilter.geometry.sample_points import Boundaries, clearances, roomier_samples
 
-__all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Intervals", "Region", "decompose"]
+__all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Intervals", "Region", "Regions",
+           "decompose"]
 
 #: Sample points keep at least this far (times the diameter) from every beam, wall and obstacle —
 #: or, in a region too narrow for that, half the radius of the largest disc inside it.
@@ -88,6 +89,70 @@ class Interval:
     @property
     def midpoint(self) -> Point2:
         return ((self.start[0] + self.end[0]) / 2, (self.start[1] + self.end[1]) / 2)
+
+
+class Regions(Sequence[Region]):
+    """The regions of a decomposition, held as arrays; a :class:`Region` is built the first time
+    it is asked for (and then kept, so that each region is one object).
+
+    Arrays, parallel and read-only: ``polygon`` (shapely polygons), ``sample`` (``(n, 2)``),
+    ``bounded``, ``clearance``; ``encloses`` and ``hole_count`` map the indices of the few
+    regions with holes to their values.
+    """
+
+    __slots__ = ("_built", "bounded", "clearance", "encloses", "hole_count", "polygon", "sample")
+
+    def __init__(self, polygon: np.ndarray, sample: np.ndarray, bounded: np.ndarray,
+                 clearance: np.ndarray, encloses: dict[int, tuple[str, ...]],
+                 hole_count: dict[int, int]) -> None:
+        self.polygon = polygon
+        self.polygon.flags.writeable = False
+        self.sample = _frozen(sample, np.float64).reshape(-1, 2)
+        self.bounded = _frozen(bounded, np.bool_)
+        self.clearance = _frozen(clearance, np.float64)
+        self.encloses = encloses
+        self.hole_count = hole_count
+        self._built: list[Region | None] = [None] * len(polygon)
+
+    def __len__(self) -> int:
+        return len(self.polygon)
+
+    @overload
+    def __getitem__(self, k: SupportsIndex) -> Region: ...
+
+    @overload
+    def __getitem__(self, k: slice) -> tuple[Region, ...]: ...
+
+    def __getitem__(self, k: SupportsIndex | slice) -> Region | tuple[Region, ...]:
+        if isinstance(k, slice):
+            return tuple(self[i] for i in range(*k.indices(len(self))))
+        i = operator.index(k)
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"region index {i} out of range ({n} regions)")
+        i %= n
+        region = self._built[i]
+        if region is None:
+            x, y = self.sample[i].tolist()
+            region = Region(id=f"r{i + 1}", index=i, polygon=self.polygon[i], sample=(x, y),
+                            bounded=bool(self.bounded[i]), encloses=self.encloses.get(i, ()),
+                            hole_count=self.hole_count.get(i, 0),
+                            clearance=float(self.clearance[i]))
+            self._built[i] = region
+        return region
+
+    def __iter__(self) -> Iterator[Region]:
+        return (self[i] for i in range(len(self)))
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Regions | tuple | list):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"<{len(self)} regions>"
 
 
 class Intervals(Sequence[Interval]):
@@ -175,12 +240,12 @@ class Decomposition:
     """Regions and intervals of an environment, with point location."""
 
     environment: Environment
-    regions: tuple[Region, ...]
+    regions: Regions
     intervals: Intervals
 
     @cached_property
     def _region_tree(self) -> shapely.STRtree:
-        return shapely.STRtree([r.polygon for r in self.regions])
+        return shapely.STRtree(self.regions.polygon)
 
     @cached_property
     def _interval_lines(self) -> np.ndarray:
@@ -310,7 +375,7 @@ class Decomposition:
         """Region indices of many points (``-1`` where a point is in no region), vectorised."""
         pts = shapely.points(np.asarray(points, dtype=float).reshape(-1, 2))
         out = np.full(len(pts), -1, dtype=np.int64)
-        polys = np.array([r.polygon for r in self.regions], dtype=object)
+        polys = self.regions.polygon
         p_idx, r_idx = _points_in(self._region_tree, polys, pts)
         out[p_idx] = r_idx
         return out
@@ -319,7 +384,7 @@ class Decomposition:
     def sufficient(self) -> bool:
         """True when no region encloses an obstacle, so words determine homotopy
         (docs/homotopy-basis.md)."""
-        return all(not r.encloses for r in self.regions)
+        return not any(self.regions.encloses.values())
 
 
 def _crossing(p: Point2, u: Point2, a: Point2, b: Point2) -> tuple[float, float] | None:
@@ -358,8 +423,7 @@ def decompose(env: Environment) -> Decomposition:
     obstacles = [o.shape for o in env.obstacles]
     faces = shapely.get_parts(shapely.polygonize(noding.pieces))
     faces, samples = _faces_in_free_space(env, faces, obstacles)
-    faces, samples, bounded = _ordered_regions(env, faces, samples)
-    rings = _ring_segments(faces)
+    faces, samples, bounded, rings = _ordered_regions(env, faces, samples)
     intervals = _intervals(env, noding, faces, rings)
     regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples, rings)
     return Decomposition(env, regions, intervals)
@@ -388,28 +452,37 @@ def _faces_in_free_space(env: Environment, faces: np.ndarray,
     return faces[keep], samples[keep]
 
 
-def _ordered_regions(env: Environment, faces: np.ndarray,
-                     samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Boundaries]:
     """The regions' faces in the documented order, oriented (outer ring counterclockwise), with
-    their GEOS interior points in the same order and whether each region is bounded.
+    their GEOS interior points in the same order, whether each region is bounded, and the
+    segments of their rings.
 
     The order is computed on coordinates normalised to the plan's frame (its lower-left corner
     and diameter) and rounded to the resolution, so that a scaled or moved plan, whose crossing
     points round differently in the last digits, numbers its regions the same way.
     """
     if len(faces) == 0:
-        return faces, samples, np.ones(0, dtype=bool)
+        empty = np.zeros((0, 2))
+        return faces, samples, np.ones(0, dtype=bool), Boundaries(
+            empty, empty, np.zeros(0, dtype=np.int64), 0)
     faces = shapely.orient_polygons(faces, exterior_cw=False)
-    coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(faces), return_index=True)
+    coords, ring_of, ring_face, outer = _ring_coordinates(faces)
     xmin, ymin = env.wall.bounds[:2]
     unit = env.diameter
-    norm = (coords - (xmin, ymin)) / unit
+    on_outer = outer[ring_of]
+    owner = ring_face[ring_of[on_outer]]
+    norm = (coords[on_outer] - (xmin, ymin)) / unit
     cell = np.round(norm / RESOLUTION)
-    # the closing vertex repeats the first one: never pick it
-    last = np.r_[owner[1:] != owner[:-1], True]
-    by_vertex = np.lexsort((norm[:, 1], norm[:, 0], cell[:, 1], cell[:, 0], last, owner))
-    grouped = owner[by_vertex]  # sorted: the face is the primary key
-    first = by_vertex[np.r_[True, grouped[1:] != grouped[:-1]]]
+    # per face, the lowest-leftmost vertex: the least cell x, then cell y, then x, then y, the
+    # first such vertex; the closing vertex repeats the first one: never pick it
+    pick = np.r_[owner[1:] == owner[:-1], False]
+    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    for key in (cell[:, 0], cell[:, 1], norm[:, 0], norm[:, 1]):
+        masked = np.where(pick, key, np.inf)
+        pick &= masked == np.minimum.reduceat(masked, starts)[owner]
+    chosen = np.flatnonzero(pick)
+    first = chosen[np.r_[True, owner[chosen][1:] != owner[chosen][:-1]]]
     # regions sharing that vertex: the smaller first (areas rounded, as the coordinates are);
     # equal ones lie in disjoint angular sectors around it, told apart by the direction of the
     # edge leaving it counterclockwise
@@ -417,6 +490,8 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
     step = norm[first + 1] - norm[first]
     angle = np.arctan2(step[:, 1], step[:, 0])
     order = np.lexsort((angle, area, cell[first, 1], cell[first, 0]))
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
     faces = faces[order]
     samples = samples[order]
     if env.bounded:
@@ -424,12 +499,42 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
     else:
         bounded = shapely.distance(shapely.get_exterior_ring(faces),
                                    env.wall.exterior) > env.tolerance
-    return faces, samples, np.asarray(bounded, dtype=bool)
+    same = ring_of[:-1] == ring_of[1:]
+    rings = Boundaries(coords[:-1][same], coords[1:][same], rank[ring_face[ring_of[:-1][same]]],
+                       len(faces))
+    return faces, samples, np.asarray(bounded, dtype=bool), rings
+
+
+def _ring_coordinates(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The coordinates of every ring of the faces, in order: ``(coords, ring of each row, face of
+    each ring, whether each ring is an outer one)``.
+
+    Taken from the faces at once, without a geometry per ring: only the few faces with holes
+    are asked for their rings' lengths.
+    """
+    coords = shapely.get_coordinates(faces)
+    per_face = shapely.get_num_coordinates(faces)
+    holes = shapely.get_num_interior_rings(faces)
+    ring_len = per_face.copy()
+    n_rings = holes + 1
+    first_ring = np.cumsum(n_rings) - n_rings
+    lengths = np.repeat(-1, int(n_rings.sum()))
+    lengths[first_ring] = ring_len
+    holey = np.flatnonzero(holes > 0)
+    if len(holey):
+        parts, which = shapely.get_rings(faces[holey], return_index=True)
+        slot = first_ring[holey][which] + (np.arange(len(which))
+                                           - np.searchsorted(which, which))
+        lengths[slot] = shapely.get_num_coordinates(parts)
+    ring_face = np.repeat(np.arange(len(faces)), n_rings)
+    outer = np.zeros(len(lengths), dtype=bool)
+    outer[first_ring] = True
+    return coords, np.repeat(np.arange(len(lengths)), lengths), ring_face, outer
 
 
 def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
                     intervals: Intervals, obstacles: list[Polygon], quick: np.ndarray,
-                    rings: Boundaries) -> tuple[Region, ...]:
+                    rings: Boundaries) -> Regions:
     """The regions of the ordered faces ``polys``: sample points clear of every beam, and the
     obstacles each region really encloses.
 
@@ -473,11 +578,7 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
         ks = cuts_of.get(k, [])
         holes, hole_count[k] = _enclosing_holes(polys[k], intervals.start[ks], intervals.end[ks])
         encloses[k] = _obstacles_in(env, holes, obstacle_points)
-    return tuple(
-        Region(id=f"r{k + 1}", index=k, polygon=poly, sample=(x, y), bounded=is_bounded,
-               encloses=encloses.get(k, ()), hole_count=hole_count.get(k, 0), clearance=room)
-        for k, (poly, (x, y), room, is_bounded) in enumerate(zip(
-            polys.tolist(), samples.tolist(), clear.tolist(), bounded.tolist(), strict=True)))
+    return Regions(polys, samples, bounded, clear, encloses, hole_count)
 
 
 def _content_box(env: Environment) -> Polygon:
@@ -487,14 +588,6 @@ def _content_box(env: Environment) -> Polygon:
         return env.wall
     shrink = UNBOUNDED_MARGIN * env.diameter - 0.5 * env.diameter
     return shapely.box(xmin + shrink, ymin + shrink, xmax - shrink, ymax - shrink)
-
-
-def _ring_segments(polys: np.ndarray) -> Boundaries:
-    """Every segment of the faces' rings, with the face it bounds (faces in order)."""
-    rings, owner = shapely.get_rings(polys, return_index=True)
-    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
-    same = ring_of[:-1] == ring_of[1:]
-    return Boundaries(coords[:-1][same], coords[1:][same], owner[ring_of[:-1][same]], len(polys))
 
 
 def _sides(polys: np.ndarray, rings: Boundaries, a0: np.ndarray,

@@ -56,7 +56,7 @@ class RegionGraph:
 
     @property
     def region_ids(self) -> tuple[str, ...]:
-        return tuple(r.id for r in self.decomposition.regions)
+        return tuple(f"r{k + 1}" for k in range(len(self.decomposition.regions)))
 
     @property
     def n_regions(self) -> int:
