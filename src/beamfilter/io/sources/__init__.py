@@ -25,15 +25,9 @@ from __future__ import annotations
 from typing import Any
 from urllib.parse import parse_qs
 
-from beamfilter.io.sources.base import (
-    Debouncer,
-    Item,
-    Received,
-    Rejected,
-    Source,
-    SourceError,
-)
-from beamfilter.io.words import Alphabet
+from beamfilter.errors import SourceError
+from beamfilter.io.sources.base import Debouncer, Item, Received, Rejected, Source
+from beamfilter.words import Alphabet
 
 __all__ = [
     "Debouncer",
