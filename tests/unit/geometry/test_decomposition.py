@@ -3,24 +3,21 @@
 from __future__ import annotations
 
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 import shapely
 
+import beamfilter as bf
 from beamfilter.environment import Beam, Environment
 from beamfilter.errors import LocationError
 from beamfilter.geometry.decomposition import SAMPLE_CLEARANCE, Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def load(name: str) -> tuple[Decomposition, RegionGraph]:
-    d = decompose(load_environment(EXAMPLES / f"{name}.geojson"))
-    return d, region_graph(d)
+    plan = bf.examples.plan(name)
+    return plan.decomposition, plan.graph
 
 
 def edges_between(g: RegionGraph, a: str, b: str) -> list[str]:

@@ -8,17 +8,16 @@ segment, an annulus cut once), never from the code under test.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
+import beamfilter as bf
 from beamfilter.environment import RESOLUTION, Beam, Environment, Obstacle, validate
 from beamfilter.errors import InvalidEnvironmentError, LocationError
 from beamfilter.geometry.decomposition import SAMPLE_CLEARANCE, decompose
 from beamfilter.io.geojson import load_environment
 from beamfilter.testing import random_environment, transformed
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 Point2 = tuple[float, float]
 
 
@@ -220,7 +219,7 @@ def test_sample_point_of_a_corner_region_is_not_the_vertex() -> None:
 @pytest.mark.parametrize("name", ["fig3b", "fig1", "ambiguous_grid", "sufficient_tree"])
 def test_region_ids_survive_scaling_and_translation(name: str, scale: float,
                                                     shift: tuple[float, float]) -> None:
-    env = load_environment(EXAMPLES / f"{name}.geojson")
+    env = load_environment(bf.examples.path(name))
     d = decompose(env)
     moved = decompose(transformed(env, scale=scale, shift=shift))
     assert len(moved.regions) == len(d.regions)
@@ -232,7 +231,7 @@ def test_region_ids_survive_scaling_and_translation(name: str, scale: float,
 # --- 7. far points of the unbounded plane --------------------------------------------------------
 
 def test_far_points_of_an_unbounded_plane_are_located() -> None:
-    d = decompose(load_environment(EXAMPLES / "unbounded_rays.geojson"))
+    d = bf.examples.plan("unbounded_rays").decomposition
     near = {d.locate(*r.sample).id for r in d.regions}
     assert near == {r.id for r in d.regions}
     for x, y in [(1e6, 1e6), (-1e9, 3.0), (0.5, -1e7), (1e12, -1e12)]:
