@@ -20,7 +20,9 @@ from functools import cached_property
 from typing import SupportsIndex, overload
 
 import numpy as np
+import scipy.sparse as sp
 import shapely
+from scipy.sparse.csgraph import connected_components
 from shapely.geometry import Point, Polygon
 
 from beamfilter.environment import (
@@ -33,7 +35,7 @@ from beamfilter.environment import (
     validate,
 )
 from beamfilter.errors import LocationError, UnknownNameError
-from beamfilter.geometry.noding import Noding, vertex_ids
+from beamfilter.geometry.noding import Noding, unique_values, vertex_ids
 from beamfilter.geometry.sample_points import Boundaries, clearances, roomier_samples
 
 __all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Intervals", "Region", "Regions",
@@ -424,8 +426,9 @@ def decompose(env: Environment) -> Decomposition:
     faces = shapely.get_parts(shapely.polygonize(noding.pieces))
     faces, samples = _faces_in_free_space(env, faces, obstacles)
     faces, samples, bounded, rings = _ordered_regions(env, faces, samples)
-    intervals = _intervals(env, noding, faces, rings)
-    regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples, rings)
+    segments = rings.segments(len(faces))
+    intervals = _intervals(env, noding, faces, segments)
+    regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples, segments, rings)
     return Decomposition(env, regions, intervals)
 
 
@@ -452,8 +455,24 @@ def _faces_in_free_space(env: Environment, faces: np.ndarray,
     return faces[keep], samples[keep]
 
 
+@dataclass(frozen=True)
+class _FaceRings:
+    """The coordinates of every ring of the faces, in one array: the ring of each row, the face
+    of each ring and whether each ring is a face's outer one."""
+
+    coords: np.ndarray
+    ring_of: np.ndarray
+    face: np.ndarray
+    outer: np.ndarray
+
+    def segments(self, n_faces: int) -> Boundaries:
+        same = self.ring_of[:-1] == self.ring_of[1:]
+        return Boundaries(self.coords[:-1][same], self.coords[1:][same],
+                          self.face[self.ring_of[:-1][same]], n_faces)
+
+
 def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Boundaries]:
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, _FaceRings]:
     """The regions' faces in the documented order, oriented (outer ring counterclockwise), with
     their GEOS interior points in the same order, whether each region is bounded, and the
     segments of their rings.
@@ -463,9 +482,9 @@ def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
     points round differently in the last digits, numbers its regions the same way.
     """
     if len(faces) == 0:
-        empty = np.zeros((0, 2))
-        return faces, samples, np.ones(0, dtype=bool), Boundaries(
-            empty, empty, np.zeros(0, dtype=np.int64), 0)
+        none = np.zeros(0, dtype=np.int64)
+        return faces, samples, np.ones(0, dtype=bool), _FaceRings(
+            np.zeros((0, 2)), none, none, np.zeros(0, dtype=bool))
     faces = shapely.orient_polygons(faces, exterior_cw=False)
     coords, ring_of, ring_face, outer = _ring_coordinates(faces)
     xmin, ymin = env.wall.bounds[:2]
@@ -499,10 +518,8 @@ def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
     else:
         bounded = shapely.distance(shapely.get_exterior_ring(faces),
                                    env.wall.exterior) > env.tolerance
-    same = ring_of[:-1] == ring_of[1:]
-    rings = Boundaries(coords[:-1][same], coords[1:][same], rank[ring_face[ring_of[:-1][same]]],
-                       len(faces))
-    return faces, samples, np.asarray(bounded, dtype=bool), rings
+    return faces, samples, np.asarray(bounded, dtype=bool), _FaceRings(
+        coords, ring_of, rank[ring_face], outer)
 
 
 def _ring_coordinates(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -534,7 +551,7 @@ def _ring_coordinates(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
 
 def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
                     intervals: Intervals, obstacles: list[Polygon], quick: np.ndarray,
-                    rings: Boundaries) -> Regions:
+                    rings: Boundaries, face_rings: _FaceRings) -> Regions:
     """The regions of the ordered faces ``polys``: sample points clear of every beam, and the
     obstacles each region really encloses.
 
@@ -568,16 +585,7 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
         slits = {f: np.stack([intervals.start[cuts_of[f]], intervals.end[cuts_of[f]]], axis=1)
                  for f in crowded.tolist() if f in cuts_of}
         roomier_samples(shapes, walls, slits, want, crowded, samples, clear)
-    obstacle_points = (shapely.STRtree(shapely.point_on_surface(np.array(obstacles, dtype=object)))
-                       if obstacles else None)
-    # most faces have no holes: ask GEOS once rather than each polygon for its interiors
-    holey = np.flatnonzero(shapely.get_num_interior_rings(polys) > 0).tolist()
-    encloses: dict[int, tuple[str, ...]] = {}
-    hole_count: dict[int, int] = {}
-    for k in holey:
-        ks = cuts_of.get(k, [])
-        holes, hole_count[k] = _enclosing_holes(polys[k], intervals.start[ks], intervals.end[ks])
-        encloses[k] = _obstacles_in(env, holes, obstacle_points)
+    encloses, hole_count = _enclosures(env, face_rings, cut_face, cut_a, cut_b, obstacles)
     return Regions(polys, samples, bounded, clear, encloses, hole_count)
 
 
@@ -639,56 +647,66 @@ def _points_in(tree: shapely.STRtree, polys: np.ndarray,
     thousands of vertices; prepared polygons make each test logarithmic instead of linear.
     """
     p_idx, r_idx = tree.query(points)
-    shapely.prepare(polys)
+    shapely.prepare(polys[unique_values(r_idx)])  # only the candidates: preparing takes time
     inside = shapely.contains(polys[r_idx], points[p_idx])
     return p_idx[inside], r_idx[inside]
 
 
-def _enclosing_holes(face: Polygon, cut_a: np.ndarray,
-                     cut_b: np.ndarray) -> tuple[list[Polygon], int]:
-    """The face's holes that nothing joins to its outer ring, and how many holes the region has
-    (those holes, counted once per group joined to each other).
+def _enclosures(env: Environment, rings: _FaceRings, cut_face: np.ndarray, cut_a: np.ndarray,
+                cut_b: np.ndarray, obstacles: list[Polygon]
+                ) -> tuple[dict[int, tuple[str, ...]], dict[int, int]]:
+    """For each face with holes: the obstacles in the holes that nothing joins to its outer
+    ring, and how many holes the region has (those holes, counted once per group joined to each
+    other).
 
-    A hole is joined to a ring by a chain of beam pieces inside the region, or by touching it at
-    a point (a node where beams cross): a loop around it would have to pass through that node,
-    which is not in the region. The noding is exact, so joins are shared coordinates.
+    A hole is joined to a ring by a chain of beam pieces inside the region (``cut_*``: the pieces
+    polygonize dropped), or by touching it at a point (a node where beams cross): a loop around
+    it would have to pass through that node, which is not in the region. The noding is exact, so
+    joins are shared coordinates: rings, cuts and the points of each face are the nodes of one
+    graph for all faces, and its connected components tell what is joined.
     """
-    if not face.interiors:
-        return [], 0
-    rings = [face.exterior, *face.interiors]
-    parent = list(range(len(rings) + len(cut_a)))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    owner: dict[Point2, int] = {}
-
-    def join(pt: Point2, node: int) -> None:
-        other = owner.setdefault(pt, node)
-        if other != node:
-            parent[find(node)] = find(other)
-
-    for n, ring in enumerate(rings):
-        for x, y in ring.coords:
-            join((x, y), n)
-    for k, ((x0, y0), (x1, y1)) in enumerate(zip(cut_a.tolist(), cut_b.tolist(), strict=True)):
-        join((x0, y0), len(rings) + k)
-        join((x1, y1), len(rings) + k)
-    outside = find(0)
-    inner = [n for n in range(1, len(rings)) if find(n) != outside]
-    return [Polygon(rings[n]) for n in inner], len({find(n) for n in inner})
-
-
-def _obstacles_in(env: Environment, holes: list[Polygon],
-                  obstacle_points: shapely.STRtree | None) -> tuple[str, ...]:
-    """The obstacles inside the holes (``obstacle_points``: a tree of a point inside each)."""
-    if not holes or obstacle_points is None:
-        return ()
-    _, inside = obstacle_points.query(np.array(holes, dtype=object), predicate="contains")
-    return tuple(env.obstacles[k].id for k in sorted(set(inside.tolist())))
+    holey = np.zeros(int(rings.face.max(initial=-1)) + 1, dtype=bool)
+    holey[rings.face[~rings.outer]] = True
+    rows = np.flatnonzero(holey[rings.face[rings.ring_of]])
+    if not len(rows):
+        return {}, {}
+    cuts = np.flatnonzero(holey[cut_face])
+    row_ring = rings.ring_of[rows]
+    n_rings = len(rings.face)
+    # graph nodes: every ring, then every cut, then every (face, point)
+    points = np.concatenate([rings.coords[rows], cut_a[cuts], cut_b[cuts]])
+    point_face = np.concatenate([rings.face[row_ring], cut_face[cuts], cut_face[cuts]])
+    _, vid = vertex_ids(points)
+    _, spot = np.unique(point_face * (int(vid.max()) + 1) + vid, return_inverse=True)
+    spot = spot.ravel() + n_rings + len(cuts)
+    owners = np.concatenate([row_ring, n_rings + np.arange(len(cuts)),
+                             n_rings + np.arange(len(cuts))])
+    size = int(spot.max()) + 1
+    graph = sp.coo_matrix((np.ones(len(spot), dtype=np.int8), (owners, spot)), shape=(size, size))
+    _, label = connected_components(graph, directed=False)
+    outer_of = np.full(len(holey), -1, dtype=np.int64)
+    outer_of[rings.face[rings.outer]] = label[np.flatnonzero(rings.outer)]
+    inner = np.flatnonzero(~rings.outer & holey[rings.face])
+    free = inner[label[inner] != outer_of[rings.face[inner]]]
+    hole_count = {int(f): 0 for f in np.flatnonzero(holey)}
+    encloses: dict[int, tuple[str, ...]] = dict.fromkeys(hole_count, ())
+    for f, _ in {(int(rings.face[r]), int(label[r])) for r in free.tolist()}:
+        hole_count[f] += 1  # once per group of holes joined to each other
+    if not len(free) or not obstacles:
+        return encloses, hole_count
+    on_free = np.isin(rings.ring_of, free)
+    ring = rings.ring_of[on_free]  # sorted: rows run ring by ring
+    holes = shapely.polygons(shapely.linearrings(
+        rings.coords[on_free], indices=np.cumsum(np.r_[False, ring[1:] != ring[:-1]])))
+    inside = shapely.point_on_surface(np.array(obstacles, dtype=object))
+    hole, obstacle = shapely.STRtree(inside).query(holes, predicate="contains")
+    hole_face = rings.face[unique_values(ring)]
+    found: dict[int, set[int]] = {}
+    for h, k in zip(hole.tolist(), obstacle.tolist(), strict=True):
+        found.setdefault(int(hole_face[h]), set()).add(k)
+    for f, ks in found.items():
+        encloses[f] = tuple(env.obstacles[k].id for k in sorted(ks))
+    return encloses, hole_count
 
 
 def _intervals(env: Environment, noding: Noding, polys: np.ndarray,
