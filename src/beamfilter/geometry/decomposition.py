@@ -315,7 +315,7 @@ class Decomposition:
 
     @cached_property
     def _obstacle_tree(self) -> shapely.STRtree:
-        return shapely.STRtree([o.shape for o in self.environment.obstacles])
+        return shapely.STRtree(_obstacle_shapes(self.environment))
 
     def _locate_far(self, x: float, y: float) -> Region:
         """Locate a point beyond the virtual wall of an unbounded plane.
@@ -422,7 +422,7 @@ def decompose(env: Environment) -> Decomposition:
     """
     env = validate(env)
     noding = noding_of(env)
-    obstacles = [o.shape for o in env.obstacles]
+    obstacles = _obstacle_shapes(env)
     faces = shapely.get_parts(shapely.polygonize(noding.pieces))
     faces, samples = _faces_in_free_space(env, faces, obstacles)
     faces, samples, bounded, rings = _ordered_regions(env, faces, samples)
@@ -430,6 +430,15 @@ def decompose(env: Environment) -> Decomposition:
     intervals = _intervals(env, noding, faces, segments)
     regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples, segments, rings)
     return Decomposition(env, regions, intervals)
+
+
+def _obstacle_shapes(env: Environment) -> np.ndarray:
+    """The obstacles' polygons, built in one call (a plan may have thousands)."""
+    if not env.obstacles:
+        return np.array([], dtype=object)
+    coords = np.concatenate([np.asarray(o.polygon, dtype=float) for o in env.obstacles])
+    owner = np.repeat(np.arange(len(env.obstacles)), [len(o.polygon) for o in env.obstacles])
+    return shapely.polygons(shapely.linearrings(coords, indices=owner))
 
 
 def noding_of(env: Environment) -> Noding:
@@ -442,13 +451,13 @@ def noding_of(env: Environment) -> Noding:
 
 
 def _faces_in_free_space(env: Environment, faces: np.ndarray,
-                         obstacles: list[Polygon]) -> tuple[np.ndarray, np.ndarray]:
+                         obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The faces inside ``X`` (not in an obstacle), with a GEOS interior point of each."""
     if len(faces) == 0:
         return np.array([], dtype=object), np.array([], dtype=object)
     samples = shapely.point_on_surface(faces)
     keep = shapely.within(samples, env.wall)
-    if obstacles:
+    if len(obstacles):
         tree = shapely.STRtree(obstacles)
         inside, _ = tree.query(samples, predicate="within")
         keep[inside] = False
@@ -550,7 +559,7 @@ def _ring_coordinates(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
-                    intervals: Intervals, obstacles: list[Polygon], quick: np.ndarray,
+                    intervals: Intervals, obstacles: np.ndarray, quick: np.ndarray,
                     rings: Boundaries, face_rings: _FaceRings) -> Regions:
     """The regions of the ordered faces ``polys``: sample points clear of every beam, and the
     obstacles each region really encloses.
@@ -609,14 +618,18 @@ def _sides(polys: np.ndarray, rings: Boundaries, a0: np.ndarray,
     both sides. It lies inside that region's polygon, and so does its middle.
     """
     n = len(a0)
-    seg_a, seg_b, seg_face = rings.a, rings.b, rings.face
-    _, vid = vertex_ids(np.concatenate([a0, a1, seg_a, seg_b]))
+    ends = np.ascontiguousarray(np.concatenate([a0, a1]), dtype=np.float64)
+    first, vid = vertex_ids(ends)
     big = int(vid.max()) + 1
-    ia, ib = vid[:n], vid[n:2 * n]
-    sa, sb = vid[2 * n:2 * n + len(seg_a)], vid[2 * n + len(seg_a):]
-    keys = sa * big + sb
+    ia, ib = vid[:n], vid[n:]
+    # ring segments as pairs of interval ends (a ring segment between other points, an
+    # obstacle's side, is no interval's)
+    known = ends.view(np.complex128).ravel()[first]  # sorted, as vertex_ids numbers them
+    sa, sb = _number_of(known, rings.a), _number_of(known, rings.b)
+    on = (sa >= 0) & (sb >= 0)
+    keys = sa[on] * big + sb[on]
     order = np.argsort(keys)
-    keys, faces = keys[order], seg_face[order]
+    keys, faces = keys[order], rings.face[on][order]
 
     def face_of(k: np.ndarray) -> np.ndarray:
         pos = np.clip(np.searchsorted(keys, k), 0, max(len(keys) - 1, 0))
@@ -639,6 +652,13 @@ def _sides(polys: np.ndarray, rings: Boundaries, a0: np.ndarray,
     return right, left
 
 
+def _number_of(known: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """The index of each point in the sorted complex numbers ``known``, or -1."""
+    keys = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+    pos = np.minimum(np.searchsorted(known, keys), len(known) - 1)
+    return np.where(known[pos] == keys, pos, -1)
+
+
 def _points_in(tree: shapely.STRtree, polys: np.ndarray,
                points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs (point, polygon) with the point inside, testing bounding-box candidates exactly.
@@ -653,7 +673,7 @@ def _points_in(tree: shapely.STRtree, polys: np.ndarray,
 
 
 def _enclosures(env: Environment, rings: _FaceRings, cut_face: np.ndarray, cut_a: np.ndarray,
-                cut_b: np.ndarray, obstacles: list[Polygon]
+                cut_b: np.ndarray, obstacles: np.ndarray
                 ) -> tuple[dict[int, tuple[str, ...]], dict[int, int]]:
     """For each face with holes: the obstacles in the holes that nothing joins to its outer
     ring, and how many holes the region has (those holes, counted once per group joined to each
@@ -692,13 +712,13 @@ def _enclosures(env: Environment, rings: _FaceRings, cut_face: np.ndarray, cut_a
     encloses: dict[int, tuple[str, ...]] = dict.fromkeys(hole_count, ())
     for f, _ in {(int(rings.face[r]), int(label[r])) for r in free.tolist()}:
         hole_count[f] += 1  # once per group of holes joined to each other
-    if not len(free) or not obstacles:
+    if not len(free) or not len(obstacles):
         return encloses, hole_count
     on_free = np.isin(rings.ring_of, free)
     ring = rings.ring_of[on_free]  # sorted: rows run ring by ring
     holes = shapely.polygons(shapely.linearrings(
         rings.coords[on_free], indices=np.cumsum(np.r_[False, ring[1:] != ring[:-1]])))
-    inside = shapely.point_on_surface(np.array(obstacles, dtype=object))
+    inside = shapely.point_on_surface(obstacles)
     hole, obstacle = shapely.STRtree(inside).query(holes, predicate="contains")
     hole_face = rings.face[unique_values(ring)]
     found: dict[int, set[int]] = {}

@@ -116,7 +116,10 @@ def node_linework(rings: Sequence[np.ndarray], ring_names: Sequence[str],
     """
     names = _Names(ring_names, ring_kinds, beam_names)
     n_rings = len(rings)
-    lines = polylines([*rings, *beams])
+    inputs = [*rings, *beams]
+    sizes = np.array([len(a) for a in inputs], dtype=np.int64)
+    flat = _stacked(inputs)
+    lines = shapely.linestrings(flat, indices=np.repeat(np.arange(len(inputs)), sizes))
     noded = shapely.unary_union(lines)
     pieces = shapely.get_parts(noded)
     big = max(float(np.abs(shapely.get_coordinates(lines)).max(initial=1.0)), 1.0)
@@ -128,8 +131,7 @@ def node_linework(rings: Sequence[np.ndarray], ring_names: Sequence[str],
     offsets = np.r_[0, np.cumsum(counts)]
     start, end = coords[offsets[:-1]], coords[offsets[1:] - 1]
     _, node = vertex_ids(np.concatenate([start, end]))
-    inputs = [*rings, *beams]
-    feature = _provenance_in_order(inputs, n_rings, coords, offsets, lengths, node, tiny)
+    feature = _provenance_in_order(flat, sizes, n_rings, coords, offsets, lengths, node, tiny)
     quick = feature is not None
     if feature is None:
         feature = _provenance(pieces, lines, tiny, names)
@@ -147,9 +149,15 @@ def polylines(arrays: Sequence[np.ndarray]) -> np.ndarray:
     """LineStrings from coordinate arrays of any lengths, built in one call."""
     if not len(arrays):
         return np.array([], dtype=object)
-    coords = np.concatenate([np.asarray(a, dtype=float).reshape(-1, 2) for a in arrays])
     index = np.repeat(np.arange(len(arrays)), [len(a) for a in arrays])
-    return shapely.linestrings(coords, indices=index)
+    return shapely.linestrings(_stacked(arrays), indices=index)
+
+
+def _stacked(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    """The coordinate arrays one after the other, as one ``(n, 2)`` float array."""
+    if not len(arrays):
+        return np.zeros((0, 2))
+    return np.asarray(np.concatenate(arrays), dtype=float).reshape(-1, 2)
 
 
 def unique_values(a: np.ndarray) -> np.ndarray:
@@ -211,7 +219,7 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.hypot(*(a + t[:, None] * d - p).T)
 
 
-def _provenance_in_order(inputs: Sequence[np.ndarray], n_rings: int, coords: np.ndarray,
+def _provenance_in_order(flat: np.ndarray, sizes: np.ndarray, n_rings: int, coords: np.ndarray,
                          offsets: np.ndarray, lengths: np.ndarray, node: np.ndarray,
                          tiny: float) -> np.ndarray | None:
     """The feature of each piece, read off the order GEOS gives them, or ``None`` where that
@@ -225,13 +233,11 @@ def _provenance_in_order(inputs: Sequence[np.ndarray], n_rings: int, coords: np.
     same two points. A guess that passes is the geometric match of :func:`_provenance`; one
     that fails (or a plan refused later) goes to that match, which also names what overlaps.
     """
-    n, n_features = len(lengths), len(inputs)
-    if n < n_features:
+    n, n_features = len(lengths), len(sizes)
+    if n < n_features or (sizes < 2).any():
         return None
-    firsts_xy = np.array([a[0] for a in inputs], dtype=float).reshape(-1, 2)
-    lasts_xy = np.array([a[-1] for a in inputs], dtype=float).reshape(-1, 2)
-    sizes = np.array([len(a) for a in inputs])
-    flat = np.concatenate(inputs).reshape(-1, 2)
+    firsts_xy = flat[np.cumsum(sizes) - sizes]
+    lasts_xy = flat[np.cumsum(sizes) - 1]
     step = np.hypot(*np.diff(flat, axis=0).T)
     step[np.cumsum(sizes)[:-1] - 1] = 0.0  # from one feature's last vertex to the next's first
     along = np.r_[0.0, np.cumsum(step)]

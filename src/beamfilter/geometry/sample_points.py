@@ -100,7 +100,9 @@ def roomier_samples(shapes: np.ndarray, walls: Boundaries, slits: dict[int, np.n
         if r in slits:
             # the beams inside the region are slits: keep away from them as from its boundary
             lines = shapely.linestrings(slits[r])
-            part = part.difference(shapely.union_all(shapely.buffer(lines, want * 1e-3)))
+            # (a thin slit's round caps do not matter: one segment per quarter circle)
+            part = part.difference(shapely.union_all(shapely.buffer(lines, want * 1e-3,
+                                                                    quad_segs=1)))
         if part.geom_type != "Polygon":  # a clipped or slit region in pieces: its largest
             part = max(shapely.get_parts(part), key=lambda g: g.area)
         shape[k] = part

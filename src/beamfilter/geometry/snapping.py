@@ -184,5 +184,7 @@ def inserted_ring(ring: np.ndarray, points: list[tuple[int, Point2]]) -> np.ndar
 
 def beam_polyline(b: Beam, points: set[Point2] | tuple[Point2, ...]) -> np.ndarray:
     """``p``, the other beams' ends lying on this beam in order, ``q``."""
+    if not points:  # most beams: nothing ends on them
+        return np.array((b.p, b.q), dtype=float)
     inner = sorted(set(points) - {b.p, b.q}, key=lambda pt: math.dist(b.p, pt))
     return np.array([b.p, *inner, b.q], dtype=float)
