@@ -11,6 +11,14 @@ subprocess of the same benchmark run; they are left out when git or that commit 
 Where the counts differ, the code before was wrong: it pushed snapped beam ends a fixed length
 past what they touch, and at 20,000 beams one such stub (of beam b17390) crossed beam b7693
 0.004 away, adding a node, an interval and a sliver region that are not in the plan.
+
+Times are the process's CPU time (``time.process_time``), best of a few runs: on a machine
+shared with other work a process gets a varying share of a core, which wall-clock times (also
+given, as a ratio) count as if it were our code's. Both sides are single-threaded (GEOS, numpy,
+scipy as used here), so CPU time is the work each side does.
+
+Goals (issues 9 and 11), read off the 20,000-beam row: beamfilter at most 2.5× bare polygonize
+(issue 9) and at most 2× (issue 11), and its ratio at most 1.2× the code before's.
 """
 
 from __future__ import annotations
@@ -82,30 +90,33 @@ def _linework(env: Environment) -> list[Any]:
 
 
 def measure(n_beams: int, n_obstacles: int, repeat: int = 1) -> dict[str, Any]:
+    """Best CPU times of beamfilter (validate, decompose, ``G``) and of the peer on one plan,
+    and their best wall-clock times."""
     env = grid_environment(n_beams, n_obstacles)
-    best_ours = best_peer = math.inf
+    best_ours = best_peer = wall_ours = wall_peer = math.inf
     stats: dict[str, Any] = {}
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        w0, t0 = time.perf_counter(), time.process_time()
         resolved = validate(env)
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         d = decompose(resolved)
-        t2 = time.perf_counter()
+        t2 = time.process_time()
         g = region_graph(d)
-        t3 = time.perf_counter()
+        t3, w3 = time.process_time(), time.perf_counter()
         lines = _linework(env)
-        t4 = time.perf_counter()
+        w4, t4 = time.perf_counter(), time.process_time()
         faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(
             shapely.unary_union(np.array(lines, dtype=object)))))
-        t5 = time.perf_counter()
+        t5, w5 = time.process_time(), time.perf_counter()
         if t3 - t0 < best_ours:
             best_ours = t3 - t0
             stats = {"validate": t1 - t0, "decompose": t2 - t1, "graph": t3 - t2,
                      "regions": len(d.regions), "intervals": len(d.intervals),
                      "edges": len(g.edges), "faces": len(faces)}
         best_peer = min(best_peer, t5 - t4)
+        wall_ours, wall_peer = min(wall_ours, w3 - w0), min(wall_peer, w5 - w4)
     return {"beams": n_beams, "obstacles": n_obstacles, "ours": best_ours, "peer": best_peer,
-            "ratio": best_ours / best_peer, **stats}
+            "ratio": best_ours / best_peer, "wall_ratio": wall_ours / wall_peer, **stats}
 
 
 def measure_before(sizes: list[tuple[int, int]], repeats: list[int]) -> list[dict[str, Any]] | None:
@@ -139,9 +150,9 @@ def run(quick: bool = False) -> dict[str, Any]:
     before = measure_before(sizes, repeats)
     lines = [
         "| beams | obstacles | regions | intervals | edges of G | validate s | decompose s "
-        "| graph s | beamfilter total s | shapely polygonize s | ratio | before total s "
-        "| before ratio | now / before |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| graph s | beamfilter total s | shapely polygonize s | ratio | wall-clock ratio "
+        "| before total s | before ratio | now / before |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for k, r in enumerate(rows):
         b = before[k] if before else None
@@ -150,23 +161,53 @@ def run(quick: bool = False) -> dict[str, Any]:
         lines.append(
             f"| {r['beams']:,} | {r['obstacles']:,} | {r['regions']:,} | {r['intervals']:,} "
             f"| {r['edges']:,} | {r['validate']:.3f} | {r['decompose']:.3f} | {r['graph']:.3f} "
-            f"| {r['ours']:.3f} | {r['peer']:.3f} | {r['ratio']:.2f}× " + tail)
+            f"| {r['ours']:.3f} | {r['peer']:.3f} | {r['ratio']:.2f}× "
+            f"| {r['wall_ratio']:.2f}× " + tail)
     lines.append("")
     for k, r in enumerate(rows):
         b = before[k] if before else None
         if b and (b["regions"], b["intervals"]) != (r["regions"], r["intervals"]):
             lines.append(f"At {r['beams']:,} beams the code before counts {b['regions']:,} "
                          f"regions and {b['intervals']:,} intervals (see above).")
+    lines.append("")
+    lines += _goals(rows[-1], before[-1] if before else None)
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    lines.append("")
     lines.append(f"Load average (1, 5, 15 min) at the end of the run: {load} on "
-                 f"{os.cpu_count()} cores (the other engineers' work).")
+                 f"{os.cpu_count()} cores: the machine was shared with other work (several "
+                 "engineers' test runs), hence CPU times; the wall-clock ratio is given for "
+                 "comparison.")
     lines.append("")
     lines.append(
-        "Ratio: beamfilter's total over bare polygonize in the same process. \"Before\": the "
+        "Times: CPU seconds of the process, best of the runs. Ratio: beamfilter's total "
+        "(validate, decompose, G) over bare polygonize in the same process. \"Before\": the "
         f"code of commit {BEFORE} (before issue 9) on the same plans, in a subprocess of the same "
-        "run, with its own polygonize ratio; \"now / before\" compares the two ratios, so the "
-        "machine's load, which differs between the two processes, cancels out.")
+        "run, with its own polygonize ratio; \"now / before\" compares the two ratios.")
     return {"rows": rows, "before": before, "markdown": "\n".join(lines)}
+
+
+def _goals(row: dict[str, Any], before: dict[str, Any] | None) -> list[str]:
+    """The goals of issues 9 and 11 on the largest plan, and whether each is met."""
+    size = f"{row['beams']:,} beams and {row['obstacles']:,} obstacles"
+    if row["beams"] != SIZES[-1][0]:
+        return [f"Goals are stated for 20,000 beams; this quick run stops at {size}."]
+
+    def verdict(value: float, goal: float) -> str:
+        return "met" if value <= goal else "not met"
+
+    out = [f"Goals at {size}:", "",
+           f"- at most 2.5× bare polygonize (issue 9): {row['ratio']:.2f}×, "
+           f"{verdict(row['ratio'], 2.5)};",
+           f"- at most 2× bare polygonize (issue 11, part 4): {row['ratio']:.2f}×, "
+           f"{verdict(row['ratio'], 2.0)};"]
+    if before:
+        now = row["ratio"] / before["ratio"]
+        out.append(f"- no slower than the code before issue 9 by more than 1.2× (issue 9): "
+                   f"{now:.2f}× its ratio, {verdict(now, 1.2)}.")
+    else:
+        out.append("- no slower than the code before by more than 1.2× (issue 9): not measured "
+                   f"(commit {BEFORE} unavailable).")
+    return out
 
 
 if __name__ == "__main__":
