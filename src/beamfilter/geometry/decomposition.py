@@ -13,26 +13,33 @@ frame and rounded to the resolution, so that scaling or moving a plan keeps its 
 from __future__ import annotations
 
 import math
+import operator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import SupportsIndex, overload
 
 import numpy as np
+import scipy.sparse as sp
 import shapely
-from shapely.geometry import LineString, Point, Polygon
+from scipy.sparse.csgraph import connected_components
+from shapely.geometry import Point, Polygon
 
 from beamfilter.environment import (
     RESOLUTION,
     UNBOUNDED_MARGIN,
+    Beam,
     Environment,
     Point2,
     noding_source,
     validate,
 )
 from beamfilter.errors import LocationError, UnknownNameError
-from beamfilter.geometry.noding import Noding
-from beamfilter.geometry.sample_points import clearances, roomier_samples
+from beamfilter.geometry.noding import Noding, unique_values, vertex_ids
+from beamfilter.geometry.sample_points import Boundaries, clearances, roomier_samples
 
-__all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Region", "decompose"]
+__all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Intervals", "Region", "Regions",
+           "decompose"]
 
 #: Sample points keep at least this far (times the diameter) from every beam, wall and obstacle —
 #: or, in a region too narrow for that, half the radius of the largest disc inside it.
@@ -86,21 +93,168 @@ class Interval:
         return ((self.start[0] + self.end[0]) / 2, (self.start[1] + self.end[1]) / 2)
 
 
+class Regions(Sequence[Region]):
+    """The regions of a decomposition, held as arrays; a :class:`Region` is built the first time
+    it is asked for (and then kept, so that each region is one object).
+
+    Arrays, parallel and read-only: ``polygon`` (shapely polygons), ``sample`` (``(n, 2)``),
+    ``bounded``, ``clearance``; ``encloses`` and ``hole_count`` map the indices of the few
+    regions with holes to their values.
+    """
+
+    __slots__ = ("_built", "bounded", "clearance", "encloses", "hole_count", "polygon", "sample")
+
+    def __init__(self, polygon: np.ndarray, sample: np.ndarray, bounded: np.ndarray,
+                 clearance: np.ndarray, encloses: dict[int, tuple[str, ...]],
+                 hole_count: dict[int, int]) -> None:
+        self.polygon = polygon
+        self.polygon.flags.writeable = False
+        self.sample = _frozen(sample, np.float64).reshape(-1, 2)
+        self.bounded = _frozen(bounded, np.bool_)
+        self.clearance = _frozen(clearance, np.float64)
+        self.encloses = encloses
+        self.hole_count = hole_count
+        self._built: list[Region | None] = [None] * len(polygon)
+
+    def __len__(self) -> int:
+        return len(self.polygon)
+
+    @overload
+    def __getitem__(self, k: SupportsIndex) -> Region: ...
+
+    @overload
+    def __getitem__(self, k: slice) -> tuple[Region, ...]: ...
+
+    def __getitem__(self, k: SupportsIndex | slice) -> Region | tuple[Region, ...]:
+        if isinstance(k, slice):
+            return tuple(self[i] for i in range(*k.indices(len(self))))
+        i = operator.index(k)
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"region index {i} out of range ({n} regions)")
+        i %= n
+        region = self._built[i]
+        if region is None:
+            x, y = self.sample[i].tolist()
+            region = Region(id=f"r{i + 1}", index=i, polygon=self.polygon[i], sample=(x, y),
+                            bounded=bool(self.bounded[i]), encloses=self.encloses.get(i, ()),
+                            hole_count=self.hole_count.get(i, 0),
+                            clearance=float(self.clearance[i]))
+            self._built[i] = region
+        return region
+
+    def __iter__(self) -> Iterator[Region]:
+        return (self[i] for i in range(len(self)))
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Regions | tuple | list):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"<{len(self)} regions>"
+
+
+class Intervals(Sequence[Interval]):
+    """The intervals of a decomposition, held as arrays; an :class:`Interval` is built when one
+    is asked for.
+
+    A plan of 20,000 beams has some 200,000 intervals, and most uses (``G``, sample points,
+    the simulator) want their arrays, not an object per interval. The arrays are read-only and
+    parallel: ``beam_index`` (into the environment's beams), ``start`` and ``end`` (``(n, 2)``),
+    ``right`` and ``left`` (region indices), ``rank`` (position along the beam).
+    """
+
+    __slots__ = ("_beams", "_built", "beam_index", "end", "left", "rank", "right", "start")
+
+    def __init__(self, beams: tuple[Beam, ...], beam_index: np.ndarray, start: np.ndarray,
+                 end: np.ndarray, right: np.ndarray, left: np.ndarray, rank: np.ndarray) -> None:
+        self._beams = beams
+        self._built: tuple[Interval, ...] | None = None
+        self.beam_index = _frozen(beam_index, np.int64)
+        self.start = _frozen(start, np.float64).reshape(-1, 2)
+        self.end = _frozen(end, np.float64).reshape(-1, 2)
+        self.right = _frozen(right, np.int64)
+        self.left = _frozen(left, np.int64)
+        self.rank = _frozen(rank, np.int64)
+
+    def __len__(self) -> int:
+        return len(self.beam_index)
+
+    @overload
+    def __getitem__(self, k: SupportsIndex) -> Interval: ...
+
+    @overload
+    def __getitem__(self, k: slice) -> tuple[Interval, ...]: ...
+
+    def __getitem__(self, k: SupportsIndex | slice) -> Interval | tuple[Interval, ...]:
+        if isinstance(k, slice):
+            return self._all()[k]
+        i = operator.index(k)
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"interval index {i} out of range ({n} intervals)")
+        i %= n
+        if self._built is not None:
+            return self._built[i]
+        b = self._beams[int(self.beam_index[i])]
+        (x0, y0), (x1, y1) = self.start[i].tolist(), self.end[i].tolist()
+        return Interval(id=f"{b.id}.{int(self.rank[i])}", beam=b.id, label=b.label,
+                        directed=b.directed, start=(x0, y0), end=(x1, y1),
+                        right=int(self.right[i]), left=int(self.left[i]))
+
+    def __iter__(self) -> Iterator[Interval]:
+        return iter(self._all())
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Intervals | tuple | list):
+            return self._all() == tuple(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"<{len(self)} intervals>"
+
+    def _all(self) -> tuple[Interval, ...]:
+        """Every interval as an object, built once, on the first walk over them all."""
+        if self._built is None:
+            beams = [self._beams[i] for i in self.beam_index.tolist()]
+            self._built = tuple(
+                Interval(id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
+                         start=(x0, y0), end=(x1, y1), right=r, left=lft)
+                for b, (x0, y0), (x1, y1), r, lft, kk in zip(
+                    beams, self.start.tolist(), self.end.tolist(), self.right.tolist(),
+                    self.left.tolist(), self.rank.tolist(), strict=True))
+        return self._built
+
+
+def _frozen(a: np.ndarray, dtype: type) -> np.ndarray:
+    out: np.ndarray = np.array(a, dtype=dtype)
+    out.flags.writeable = False
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Decomposition:
     """Regions and intervals of an environment, with point location."""
 
     environment: Environment
-    regions: tuple[Region, ...]
-    intervals: tuple[Interval, ...]
+    regions: Regions
+    intervals: Intervals
 
     @cached_property
     def _region_tree(self) -> shapely.STRtree:
-        return shapely.STRtree([r.polygon for r in self.regions])
+        return shapely.STRtree(self.regions.polygon)
 
     @cached_property
     def _interval_lines(self) -> np.ndarray:
-        return np.array([LineString([iv.start, iv.end]) for iv in self.intervals], dtype=object)
+        ivs = self.intervals
+        if not len(ivs):
+            return np.array([], dtype=object)
+        return shapely.linestrings(np.stack([ivs.start, ivs.end], axis=1))
 
     @cached_property
     def interval_tree(self) -> shapely.STRtree:
@@ -110,8 +264,8 @@ class Decomposition:
     @cached_property
     def vertices(self) -> np.ndarray:
         """All beam crossing points and beam ends, as an ``(k, 2)`` array."""
-        pts = {iv.start for iv in self.intervals} | {iv.end for iv in self.intervals}
-        return np.array(sorted(pts), dtype=float).reshape(-1, 2)
+        pts = np.concatenate([self.intervals.start, self.intervals.end])
+        return np.unique(pts, axis=0).reshape(-1, 2) + 0.0  # + 0.0: no -0.0
 
     def region(self, region_id: str) -> Region:
         """The region with the given id (``r1`` …)."""
@@ -161,7 +315,7 @@ class Decomposition:
 
     @cached_property
     def _obstacle_tree(self) -> shapely.STRtree:
-        return shapely.STRtree([o.shape for o in self.environment.obstacles])
+        return shapely.STRtree(_obstacle_shapes(self.environment))
 
     def _locate_far(self, x: float, y: float) -> Region:
         """Locate a point beyond the virtual wall of an unbounded plane.
@@ -223,7 +377,7 @@ class Decomposition:
         """Region indices of many points (``-1`` where a point is in no region), vectorised."""
         pts = shapely.points(np.asarray(points, dtype=float).reshape(-1, 2))
         out = np.full(len(pts), -1, dtype=np.int64)
-        polys = np.array([r.polygon for r in self.regions], dtype=object)
+        polys = self.regions.polygon
         p_idx, r_idx = _points_in(self._region_tree, polys, pts)
         out[p_idx] = r_idx
         return out
@@ -232,7 +386,7 @@ class Decomposition:
     def sufficient(self) -> bool:
         """True when no region encloses an obstacle, so words determine homotopy
         (docs/homotopy-basis.md)."""
-        return all(not r.encloses for r in self.regions)
+        return not any(self.regions.encloses.values())
 
 
 def _crossing(p: Point2, u: Point2, a: Point2, b: Point2) -> tuple[float, float] | None:
@@ -267,15 +421,24 @@ def decompose(env: Environment) -> Decomposition:
     ('r2', 'r1')
     """
     env = validate(env)
-    tol = env.tolerance
     noding = noding_of(env)
-    obstacles = [o.shape for o in env.obstacles]
+    obstacles = _obstacle_shapes(env)
     faces = shapely.get_parts(shapely.polygonize(noding.pieces))
     faces, samples = _faces_in_free_space(env, faces, obstacles)
-    faces, samples, bounded = _ordered_regions(env, faces, samples)
-    intervals = _intervals(env, noding, faces, tol)
-    regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples)
+    faces, samples, bounded, rings = _ordered_regions(env, faces, samples)
+    segments = rings.segments(len(faces))
+    intervals = _intervals(env, noding, faces, segments)
+    regions = _finish_regions(env, faces, bounded, intervals, obstacles, samples, segments, rings)
     return Decomposition(env, regions, intervals)
+
+
+def _obstacle_shapes(env: Environment) -> np.ndarray:
+    """The obstacles' polygons, built in one call (a plan may have thousands)."""
+    if not env.obstacles:
+        return np.array([], dtype=object)
+    coords = np.concatenate([np.asarray(o.polygon, dtype=float) for o in env.obstacles])
+    owner = np.repeat(np.arange(len(env.obstacles)), [len(o.polygon) for o in env.obstacles])
+    return shapely.polygons(shapely.linearrings(coords, indices=owner))
 
 
 def noding_of(env: Environment) -> Noding:
@@ -288,40 +451,66 @@ def noding_of(env: Environment) -> Noding:
 
 
 def _faces_in_free_space(env: Environment, faces: np.ndarray,
-                         obstacles: list[Polygon]) -> tuple[np.ndarray, np.ndarray]:
+                         obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The faces inside ``X`` (not in an obstacle), with a GEOS interior point of each."""
     if len(faces) == 0:
         return np.array([], dtype=object), np.array([], dtype=object)
     samples = shapely.point_on_surface(faces)
     keep = shapely.within(samples, env.wall)
-    if obstacles:
+    if len(obstacles):
         tree = shapely.STRtree(obstacles)
         inside, _ = tree.query(samples, predicate="within")
         keep[inside] = False
     return faces[keep], samples[keep]
 
 
-def _ordered_regions(env: Environment, faces: np.ndarray,
-                     samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class _FaceRings:
+    """The coordinates of every ring of the faces, in one array: the ring of each row, the face
+    of each ring and whether each ring is a face's outer one."""
+
+    coords: np.ndarray
+    ring_of: np.ndarray
+    face: np.ndarray
+    outer: np.ndarray
+
+    def segments(self, n_faces: int) -> Boundaries:
+        same = self.ring_of[:-1] == self.ring_of[1:]
+        return Boundaries(self.coords[:-1][same], self.coords[1:][same],
+                          self.face[self.ring_of[:-1][same]], n_faces)
+
+
+def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, _FaceRings]:
     """The regions' faces in the documented order, oriented (outer ring counterclockwise), with
-    their GEOS interior points in the same order and whether each region is bounded.
+    their GEOS interior points in the same order, whether each region is bounded, and the
+    segments of their rings.
 
     The order is computed on coordinates normalised to the plan's frame (its lower-left corner
     and diameter) and rounded to the resolution, so that a scaled or moved plan, whose crossing
     points round differently in the last digits, numbers its regions the same way.
     """
     if len(faces) == 0:
-        return faces, samples, np.ones(0, dtype=bool)
+        none = np.zeros(0, dtype=np.int64)
+        return faces, samples, np.ones(0, dtype=bool), _FaceRings(
+            np.zeros((0, 2)), none, none, np.zeros(0, dtype=bool))
     faces = shapely.orient_polygons(faces, exterior_cw=False)
-    coords, owner = shapely.get_coordinates(shapely.get_exterior_ring(faces), return_index=True)
+    coords, ring_of, ring_face, outer = _ring_coordinates(faces)
     xmin, ymin = env.wall.bounds[:2]
     unit = env.diameter
-    norm = (coords - (xmin, ymin)) / unit
+    on_outer = outer[ring_of]
+    owner = ring_face[ring_of[on_outer]]
+    norm = (coords[on_outer] - (xmin, ymin)) / unit
     cell = np.round(norm / RESOLUTION)
-    # the closing vertex repeats the first one: never pick it
-    last = np.r_[owner[1:] != owner[:-1], True]
-    by_vertex = np.lexsort((norm[:, 1], norm[:, 0], cell[:, 1], cell[:, 0], last, owner))
-    first = by_vertex[np.unique(owner[by_vertex], return_index=True)[1]]
+    # per face, the lowest-leftmost vertex: the least cell x, then cell y, then x, then y, the
+    # first such vertex; the closing vertex repeats the first one: never pick it
+    pick = np.r_[owner[1:] == owner[:-1], False]
+    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    for key in (cell[:, 0], cell[:, 1], norm[:, 0], norm[:, 1]):
+        masked = np.where(pick, key, np.inf)
+        pick &= masked == np.minimum.reduceat(masked, starts)[owner]
+    chosen = np.flatnonzero(pick)
+    first = chosen[np.r_[True, owner[chosen][1:] != owner[chosen][:-1]]]
     # regions sharing that vertex: the smaller first (areas rounded, as the coordinates are);
     # equal ones lie in disjoint angular sectors around it, told apart by the direction of the
     # edge leaving it counterclockwise
@@ -329,6 +518,8 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
     step = norm[first + 1] - norm[first]
     angle = np.arctan2(step[:, 1], step[:, 0])
     order = np.lexsort((angle, area, cell[first, 1], cell[first, 0]))
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
     faces = faces[order]
     samples = samples[order]
     if env.bounded:
@@ -336,12 +527,40 @@ def _ordered_regions(env: Environment, faces: np.ndarray,
     else:
         bounded = shapely.distance(shapely.get_exterior_ring(faces),
                                    env.wall.exterior) > env.tolerance
-    return faces, samples, np.asarray(bounded, dtype=bool)
+    return faces, samples, np.asarray(bounded, dtype=bool), _FaceRings(
+        coords, ring_of, rank[ring_face], outer)
+
+
+def _ring_coordinates(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The coordinates of every ring of the faces, in order: ``(coords, ring of each row, face of
+    each ring, whether each ring is an outer one)``.
+
+    Taken from the faces at once, without a geometry per ring: only the few faces with holes
+    are asked for their rings' lengths.
+    """
+    coords = shapely.get_coordinates(faces)
+    per_face = shapely.get_num_coordinates(faces)
+    holes = shapely.get_num_interior_rings(faces)
+    ring_len = per_face.copy()
+    n_rings = holes + 1
+    first_ring = np.cumsum(n_rings) - n_rings
+    lengths = np.repeat(-1, int(n_rings.sum()))
+    lengths[first_ring] = ring_len
+    holey = np.flatnonzero(holes > 0)
+    if len(holey):
+        parts, which = shapely.get_rings(faces[holey], return_index=True)
+        slot = first_ring[holey][which] + (np.arange(len(which))
+                                           - np.searchsorted(which, which))
+        lengths[slot] = shapely.get_num_coordinates(parts)
+    ring_face = np.repeat(np.arange(len(faces)), n_rings)
+    outer = np.zeros(len(lengths), dtype=bool)
+    outer[first_ring] = True
+    return coords, np.repeat(np.arange(len(lengths)), lengths), ring_face, outer
 
 
 def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
-                    intervals: tuple[Interval, ...], obstacles: list[Polygon],
-                    quick: np.ndarray) -> tuple[Region, ...]:
+                    intervals: Intervals, obstacles: np.ndarray, quick: np.ndarray,
+                    rings: Boundaries, face_rings: _FaceRings) -> Regions:
     """The regions of the ordered faces ``polys``: sample points clear of every beam, and the
     obstacles each region really encloses.
 
@@ -350,10 +569,12 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
     the outside, which makes the region simply connected after all. Those pieces are collected
     here per region and taken into account.
     """
-    inner: dict[int, list[Interval]] = {}
-    for iv in intervals:
-        if iv.right == iv.left:
-            inner.setdefault(iv.right, []).append(iv)
+    cut = np.flatnonzero(intervals.right == intervals.left)
+    cut_face = intervals.right[cut]
+    cut_a, cut_b = intervals.start[cut], intervals.end[cut]
+    # what a sample point keeps clear of: the face's rings and the cuts inside it
+    walls = Boundaries.of(np.concatenate([rings.a, cut_a]), np.concatenate([rings.b, cut_b]),
+                          np.concatenate([rings.face, cut_face]), len(polys))
     view = _content_box(env)
     want = SAMPLE_CLEARANCE * env.diameter
     shapes = polys.copy()
@@ -363,29 +584,18 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
         shapes[~bounded] = np.where(shapely.is_empty(clipped), polys[~bounded], clipped)
         quick = quick.copy()
         quick[~bounded] = shapely.point_on_surface(shapes[~bounded])
-    edges = shapely.boundary(polys)
-    clear = clearances(edges, quick, inner)
     samples = shapely.get_coordinates(quick)
+    clear = clearances(walls, samples)
     crowded = np.flatnonzero(clear < want)
+    cuts_of: dict[int, list[int]] = {}
+    for k, f in zip(cut.tolist(), cut_face.tolist(), strict=True):
+        cuts_of.setdefault(f, []).append(k)
     if len(crowded):
-        roomier_samples(shapes, edges, inner, want, crowded, samples, clear)
-    obstacle_points = (shapely.STRtree(shapely.point_on_surface(np.array(obstacles, dtype=object)))
-                       if obstacles else None)
-    # most faces have no holes: ask GEOS once rather than each polygon for its interiors
-    holey = (shapely.get_num_interior_rings(polys) > 0).tolist()
-    out = []
-    for k, (poly, (x, y), room, is_bounded, has_holes) in enumerate(zip(
-            polys.tolist(), samples.tolist(), clear.tolist(), bounded.tolist(), holey,
-            strict=True)):
-        encloses: tuple[str, ...] = ()
-        hole_count = 0
-        if has_holes:
-            holes, hole_count = _enclosing_holes(poly, inner.get(k, []))
-            encloses = _obstacles_in(env, holes, obstacle_points)
-        out.append(Region(id=f"r{k + 1}", index=k, polygon=poly, sample=(x, y),
-                          bounded=is_bounded, encloses=encloses, hole_count=hole_count,
-                          clearance=room))
-    return tuple(out)
+        slits = {f: np.stack([intervals.start[cuts_of[f]], intervals.end[cuts_of[f]]], axis=1)
+                 for f in crowded.tolist() if f in cuts_of}
+        roomier_samples(shapes, walls, slits, want, crowded, samples, clear)
+    encloses, hole_count = _enclosures(env, face_rings, cut_face, cut_a, cut_b, obstacles)
+    return Regions(polys, samples, bounded, clear, encloses, hole_count)
 
 
 def _content_box(env: Environment) -> Polygon:
@@ -397,7 +607,7 @@ def _content_box(env: Environment) -> Polygon:
     return shapely.box(xmin + shrink, ymin + shrink, xmax - shrink, ymax - shrink)
 
 
-def _sides(polys: np.ndarray, a0: np.ndarray,
+def _sides(polys: np.ndarray, rings: Boundaries, a0: np.ndarray,
            a1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The regions right and left of each interval ``a0 → a1``.
 
@@ -408,21 +618,18 @@ def _sides(polys: np.ndarray, a0: np.ndarray,
     both sides. It lies inside that region's polygon, and so does its middle.
     """
     n = len(a0)
-    rings, owner = shapely.get_rings(polys, return_index=True)
-    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
-    same = ring_of[:-1] == ring_of[1:]
-    seg_a, seg_b = coords[:-1][same], coords[1:][same]
-    seg_face = owner[ring_of[:-1][same]]
-    points = np.ascontiguousarray(np.concatenate([a0, a1, seg_a, seg_b]), dtype=np.float64)
-    # one complex number per point: a 1-d unique is much faster than unique(axis=0)
-    _, vid = np.unique(points.view(np.complex128).ravel(), return_inverse=True)
-    vid = vid.ravel().astype(np.int64)
+    ends = np.ascontiguousarray(np.concatenate([a0, a1]), dtype=np.float64)
+    first, vid = vertex_ids(ends)
     big = int(vid.max()) + 1
-    ia, ib = vid[:n], vid[n:2 * n]
-    sa, sb = vid[2 * n:2 * n + len(seg_a)], vid[2 * n + len(seg_a):]
-    keys = sa * big + sb
+    ia, ib = vid[:n], vid[n:]
+    # ring segments as pairs of interval ends (a ring segment between other points, an
+    # obstacle's side, is no interval's)
+    known = ends.view(np.complex128).ravel()[first]  # sorted, as vertex_ids numbers them
+    sa, sb = _number_of(known, rings.a), _number_of(known, rings.b)
+    on = (sa >= 0) & (sb >= 0)
+    keys = sa[on] * big + sb[on]
     order = np.argsort(keys)
-    keys, faces = keys[order], seg_face[order]
+    keys, faces = keys[order], rings.face[on][order]
 
     def face_of(k: np.ndarray) -> np.ndarray:
         pos = np.clip(np.searchsorted(keys, k), 0, max(len(keys) - 1, 0))
@@ -445,6 +652,13 @@ def _sides(polys: np.ndarray, a0: np.ndarray,
     return right, left
 
 
+def _number_of(known: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """The index of each point in the sorted complex numbers ``known``, or -1."""
+    keys = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+    pos = np.minimum(np.searchsorted(known, keys), len(known) - 1)
+    return np.where(known[pos] == keys, pos, -1)
+
+
 def _points_in(tree: shapely.STRtree, polys: np.ndarray,
                points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs (point, polygon) with the point inside, testing bounding-box candidates exactly.
@@ -453,65 +667,75 @@ def _points_in(tree: shapely.STRtree, polys: np.ndarray,
     thousands of vertices; prepared polygons make each test logarithmic instead of linear.
     """
     p_idx, r_idx = tree.query(points)
-    shapely.prepare(polys)
+    shapely.prepare(polys[unique_values(r_idx)])  # only the candidates: preparing takes time
     inside = shapely.contains(polys[r_idx], points[p_idx])
     return p_idx[inside], r_idx[inside]
 
 
-def _enclosing_holes(face: Polygon, cuts: list[Interval]) -> tuple[list[Polygon], int]:
-    """The face's holes that nothing joins to its outer ring, and how many holes the region has
-    (those holes, counted once per group joined to each other).
+def _enclosures(env: Environment, rings: _FaceRings, cut_face: np.ndarray, cut_a: np.ndarray,
+                cut_b: np.ndarray, obstacles: np.ndarray
+                ) -> tuple[dict[int, tuple[str, ...]], dict[int, int]]:
+    """For each face with holes: the obstacles in the holes that nothing joins to its outer
+    ring, and how many holes the region has (those holes, counted once per group joined to each
+    other).
 
-    A hole is joined to a ring by a chain of beam pieces inside the region, or by touching it at
-    a point (a node where beams cross): a loop around it would have to pass through that node,
-    which is not in the region. The noding is exact, so joins are shared coordinates.
+    A hole is joined to a ring by a chain of beam pieces inside the region (``cut_*``: the pieces
+    polygonize dropped), or by touching it at a point (a node where beams cross): a loop around
+    it would have to pass through that node, which is not in the region. The noding is exact, so
+    joins are shared coordinates: rings, cuts and the points of each face are the nodes of one
+    graph for all faces, and its connected components tell what is joined.
     """
-    if not face.interiors:
-        return [], 0
-    rings = [face.exterior, *face.interiors]
-    parent = list(range(len(rings) + len(cuts)))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    owner: dict[Point2, int] = {}
-
-    def join(pt: Point2, node: int) -> None:
-        other = owner.setdefault(pt, node)
-        if other != node:
-            parent[find(node)] = find(other)
-
-    for n, ring in enumerate(rings):
-        for x, y in ring.coords:
-            join((x, y), n)
-    for k, iv in enumerate(cuts):
-        join(iv.start, len(rings) + k)
-        join(iv.end, len(rings) + k)
-    outside = find(0)
-    inner = [n for n in range(1, len(rings)) if find(n) != outside]
-    return [Polygon(rings[n]) for n in inner], len({find(n) for n in inner})
-
-
-def _obstacles_in(env: Environment, holes: list[Polygon],
-                  obstacle_points: shapely.STRtree | None) -> tuple[str, ...]:
-    """The obstacles inside the holes (``obstacle_points``: a tree of a point inside each)."""
-    if not holes or obstacle_points is None:
-        return ()
-    _, inside = obstacle_points.query(np.array(holes, dtype=object), predicate="contains")
-    return tuple(env.obstacles[k].id for k in sorted(set(inside.tolist())))
+    holey = np.zeros(int(rings.face.max(initial=-1)) + 1, dtype=bool)
+    holey[rings.face[~rings.outer]] = True
+    rows = np.flatnonzero(holey[rings.face[rings.ring_of]])
+    if not len(rows):
+        return {}, {}
+    cuts = np.flatnonzero(holey[cut_face])
+    row_ring = rings.ring_of[rows]
+    n_rings = len(rings.face)
+    # graph nodes: every ring, then every cut, then every (face, point)
+    points = np.concatenate([rings.coords[rows], cut_a[cuts], cut_b[cuts]])
+    point_face = np.concatenate([rings.face[row_ring], cut_face[cuts], cut_face[cuts]])
+    _, vid = vertex_ids(points)
+    _, spot = np.unique(point_face * (int(vid.max()) + 1) + vid, return_inverse=True)
+    spot = spot.ravel() + n_rings + len(cuts)
+    owners = np.concatenate([row_ring, n_rings + np.arange(len(cuts)),
+                             n_rings + np.arange(len(cuts))])
+    size = int(spot.max()) + 1
+    graph = sp.coo_matrix((np.ones(len(spot), dtype=np.int8), (owners, spot)), shape=(size, size))
+    _, label = connected_components(graph, directed=False)
+    outer_of = np.full(len(holey), -1, dtype=np.int64)
+    outer_of[rings.face[rings.outer]] = label[np.flatnonzero(rings.outer)]
+    inner = np.flatnonzero(~rings.outer & holey[rings.face])
+    free = inner[label[inner] != outer_of[rings.face[inner]]]
+    hole_count = {int(f): 0 for f in np.flatnonzero(holey)}
+    encloses: dict[int, tuple[str, ...]] = dict.fromkeys(hole_count, ())
+    for f, _ in {(int(rings.face[r]), int(label[r])) for r in free.tolist()}:
+        hole_count[f] += 1  # once per group of holes joined to each other
+    if not len(free) or not len(obstacles):
+        return encloses, hole_count
+    on_free = np.isin(rings.ring_of, free)
+    ring = rings.ring_of[on_free]  # sorted: rows run ring by ring
+    holes = shapely.polygons(shapely.linearrings(
+        rings.coords[on_free], indices=np.cumsum(np.r_[False, ring[1:] != ring[:-1]])))
+    inside = shapely.point_on_surface(obstacles)
+    hole, obstacle = shapely.STRtree(inside).query(holes, predicate="contains")
+    hole_face = rings.face[unique_values(ring)]
+    found: dict[int, set[int]] = {}
+    for h, k in zip(hole.tolist(), obstacle.tolist(), strict=True):
+        found.setdefault(int(hole_face[h]), set()).add(k)
+    for f, ks in found.items():
+        encloses[f] = tuple(env.obstacles[k].id for k in sorted(ks))
+    return encloses, hole_count
 
 
 def _intervals(env: Environment, noding: Noding, polys: np.ndarray,
-               tol: float) -> tuple[Interval, ...]:
+               rings: Boundaries) -> Intervals:
     """The beams' noded pieces, oriented and counted along their beams, with their sides."""
-    if not env.beams:
-        return ()
-    coords, bi = noding.beam_pieces()
+    coords, bi = noding.beam_pieces() if env.beams else (np.zeros((0, 2, 2)), np.zeros(0, int))
     if len(bi) == 0:
-        return ()
+        empty = np.zeros(0, dtype=np.int64)
+        return Intervals(env.beams, empty, np.zeros((0, 2)), np.zeros((0, 2)), empty, empty, empty)
     beams = env.beams
     bp = np.array([b.p for b in beams], dtype=float)
     bq = np.array([b.q for b in beams], dtype=float)
@@ -522,15 +746,8 @@ def _intervals(env: Environment, noding: Noding, polys: np.ndarray,
     a1 = np.where(flip[:, None], coords[:, 0], coords[:, 1])
     order = np.lexsort((t.min(axis=1), bi))
     bi, a0, a1 = bi[order], a0[order], a1[order]
-    right, left = _sides(polys, a0, a1)
+    right, left = _sides(polys, rings, a0, a1)
     n = len(bi)
     first = np.r_[True, bi[1:] != bi[:-1]]
     rank = np.arange(n) - np.maximum.accumulate(np.where(first, np.arange(n), 0))
-    starts = [(x, y) for x, y in a0.tolist()]
-    ends = [(x, y) for x, y in a1.tolist()]
-    return tuple(
-        Interval(id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
-                 start=start, end=end, right=r, left=lft)
-        for b, start, end, r, lft, kk in zip(
-            [beams[i] for i in bi.tolist()], starts, ends, right.tolist(), left.tolist(),
-            rank.tolist(), strict=True))
+    return Intervals(beams, bi, a0, a1, right, left, rank)

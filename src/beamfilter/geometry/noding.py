@@ -45,7 +45,7 @@ import shapely
 
 from beamfilter.errors import InvalidEnvironmentError
 
-__all__ = ["Noding", "node_linework", "polylines"]
+__all__ = ["Noding", "node_linework", "polylines", "unique_values", "vertex_ids"]
 
 Point2 = tuple[float, float]
 
@@ -116,19 +116,32 @@ def node_linework(rings: Sequence[np.ndarray], ring_names: Sequence[str],
     """
     names = _Names(ring_names, ring_kinds, beam_names)
     n_rings = len(rings)
-    lines = polylines([*rings, *beams])
+    inputs = [*rings, *beams]
+    sizes = np.array([len(a) for a in inputs], dtype=np.int64)
+    flat = _stacked(inputs)
+    lines = shapely.linestrings(flat, indices=np.repeat(np.arange(len(inputs)), sizes))
     noded = shapely.unary_union(lines)
     pieces = shapely.get_parts(noded)
     big = max(float(np.abs(shapely.get_coordinates(lines)).max(initial=1.0)), 1.0)
     # matching a piece to its feature must absorb the rounding of computed crossing points
     tiny = max(1e-3 * eps, 64 * math.ulp(big))
-    _check_short(pieces, lines, eps, names)
-    feature = _provenance(pieces, lines, tiny, names)
+    lengths = _check_short(pieces, lines, eps, names)
     coords = shapely.get_coordinates(pieces)
-    offsets = np.r_[0, np.cumsum(shapely.get_num_coordinates(pieces))]
+    counts = shapely.get_num_coordinates(pieces)
+    offsets = np.r_[0, np.cumsum(counts)]
     start, end = coords[offsets[:-1]], coords[offsets[1:] - 1]
-    _check_ring_contacts(start, end, feature, n_rings, contacts or {}, names)
-    _check_separation(pieces, feature, eps, names)
+    _, node = vertex_ids(np.concatenate([start, end]))
+    feature = _provenance_in_order(flat, sizes, n_rings, coords, offsets, lengths, node, tiny)
+    quick = feature is not None
+    if feature is None:
+        feature = _provenance(pieces, lines, tiny, names)
+    try:
+        _check_ring_contacts(start, end, node, feature, n_rings, contacts or {}, names)
+        _check_separation(pieces, feature, eps, names)
+    except InvalidEnvironmentError:
+        if quick:  # the geometric match would have found its own fault first: report that one
+            _provenance(pieces, lines, tiny, names)
+        raise
     return Noding(source=source, pieces=pieces, feature=feature, n_rings=n_rings)
 
 
@@ -136,9 +149,41 @@ def polylines(arrays: Sequence[np.ndarray]) -> np.ndarray:
     """LineStrings from coordinate arrays of any lengths, built in one call."""
     if not len(arrays):
         return np.array([], dtype=object)
-    coords = np.concatenate([np.asarray(a, dtype=float).reshape(-1, 2) for a in arrays])
     index = np.repeat(np.arange(len(arrays)), [len(a) for a in arrays])
-    return shapely.linestrings(coords, indices=index)
+    return shapely.linestrings(_stacked(arrays), indices=index)
+
+
+def _stacked(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    """The coordinate arrays one after the other, as one ``(n, 2)`` float array."""
+    if not len(arrays):
+        return np.zeros((0, 2))
+    return np.asarray(np.concatenate(arrays), dtype=float).reshape(-1, 2)
+
+
+def unique_values(a: np.ndarray) -> np.ndarray:
+    """The distinct values of ``a``, sorted.
+
+    ``np.unique`` without indices goes through a hash table, which on arrays of a million
+    values is tens of times slower here than sorting.
+    """
+    s = np.sort(np.ravel(a))
+    return s[np.r_[True, s[1:] != s[:-1]]] if len(s) else s
+
+
+def vertex_ids(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For points ``(k, 2)``: an index of one row of each distinct point, in the order of the
+    points (``x``, then ``y``), and each row's number among them.
+
+    Equal coordinates are equal points (``-0.0`` is ``0.0``); one complex number per point makes
+    the sort one-dimensional, much faster than ``np.unique(axis=0)``.
+    """
+    keys = np.ascontiguousarray(xy, dtype=np.float64).view(np.complex128).ravel()
+    order = np.argsort(keys)
+    ordered = keys[order]
+    new = np.r_[True, ordered[1:] != ordered[:-1]] if len(keys) else np.zeros(0, dtype=bool)
+    ids = np.empty(len(keys), dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return order[new], ids
 
 
 def segments(lines: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -174,6 +219,74 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.hypot(*(a + t[:, None] * d - p).T)
 
 
+def _provenance_in_order(flat: np.ndarray, sizes: np.ndarray, n_rings: int, coords: np.ndarray,
+                         offsets: np.ndarray, lengths: np.ndarray, node: np.ndarray,
+                         tiny: float) -> np.ndarray | None:
+    """The feature of each piece, read off the order GEOS gives them, or ``None`` where that
+    order is not the one checked here.
+
+    GEOS (OverlayNG) hands the noded pieces back feature by feature in input order, each
+    feature's pieces in order along it. That is not a documented promise, so it is only used
+    as a guess, which is then checked in full: each feature's pieces form one chain from its
+    first to its last vertex, a ring's pieces are its very coordinates in order, a beam's are
+    straight, on the beam and in order from ``p`` to ``q``, and no two straight pieces join the
+    same two points. A guess that passes is the geometric match of :func:`_provenance`; one
+    that fails (or a plan refused later) goes to that match, which also names what overlaps.
+    """
+    n, n_features = len(lengths), len(sizes)
+    if n < n_features or (sizes < 2).any():
+        return None
+    firsts_xy = flat[np.cumsum(sizes) - sizes]
+    lasts_xy = flat[np.cumsum(sizes) - 1]
+    step = np.hypot(*np.diff(flat, axis=0).T)
+    step[np.cumsum(sizes)[:-1] - 1] = 0.0  # from one feature's last vertex to the next's first
+    along = np.r_[0.0, np.cumsum(step)]
+    ends = along[np.cumsum(sizes) - 1]
+    # the feature whose stretch of the running length holds each piece's middle
+    middle = np.cumsum(lengths) - lengths / 2
+    feature = np.minimum(np.searchsorted(ends, middle), n_features - 1).astype(np.int64)
+    first = np.flatnonzero(np.r_[True, feature[1:] != feature[:-1]])
+    if len(first) != n_features or (feature[first] != np.arange(n_features)).any():
+        return None
+    last = np.r_[first[1:] - 1, n - 1]
+    start, end = coords[offsets[:-1]], coords[offsets[1:] - 1]
+    if not ((start[first] == firsts_xy).all() and (end[last] == lasts_xy).all()):
+        return None
+    joined = np.ones(n - 1, dtype=bool)
+    joined[first[1:] - 1] = False
+    if not (end[:-1][joined] == start[1:][joined]).all():
+        return None
+    # two straight pieces between the same two points would be one piece on two features (the
+    # rings, checked apart from each other before, have no other pieces in common)
+    straight = np.flatnonzero(np.diff(offsets) == 2)
+    ns, ne = node[:n][straight], node[n:][straight]
+    pair = np.minimum(ns, ne) * (int(node.max()) + 1) + np.maximum(ns, ne)
+    if len(unique_values(pair)) != len(straight):
+        return None
+    # rings: the pieces' coordinates, each joint once, are the rings' own
+    r_end = int(offsets[first[n_rings]]) if n_rings < n_features else len(coords)
+    ring_rows = np.ones(r_end, dtype=bool)
+    ring_rows[offsets[1:first[n_rings] if n_rings < n_features else n]] = False
+    ring_rows[offsets[first[:n_rings]]] = True
+    ring_xy = coords[:r_end][ring_rows]
+    if ring_xy.shape != flat[:int(sizes[:n_rings].sum())].shape or not (
+            ring_xy == flat[:len(ring_xy)]).all():
+        return None
+    # beams: straight pieces on the beam, in order from p to q
+    beam = np.flatnonzero(feature >= n_rings)
+    if (np.diff(offsets)[beam] != 2).any():
+        return None
+    p, q = firsts_xy[feature[beam]], lasts_xy[feature[beam]]
+    if (point_segment_distance((start[beam] + end[beam]) / 2, p, q) >= tiny).any():
+        return None
+    u = q - p
+    t0 = ((start[beam] - p) * u).sum(axis=1)
+    t1 = ((end[beam] - p) * u).sum(axis=1)
+    if (t1 <= t0).any():
+        return None
+    return feature
+
+
 def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Names) -> np.ndarray:
     """The feature each piece lies on, from the middle of its first segment."""
     first = shapely.get_coordinates(pieces, return_index=False)
@@ -182,7 +295,7 @@ def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Name
     mid_xy = (first[offsets] + first[offsets + 1]) / 2
     seg_a, seg_b, owner = segments(lines)
     pi, si, _ = close_pairs(mid_xy, seg_a, seg_b, tiny)
-    pairs = np.unique(pi.astype(np.int64) * len(lines) + owner[si])
+    pairs = unique_values(pi.astype(np.int64) * len(lines) + owner[si])
     pi, fi = pairs // len(lines), pairs % len(lines)
     mids = shapely.points(mid_xy)
     feature = np.full(len(pieces), -1, dtype=np.int64)
@@ -203,11 +316,14 @@ def _provenance(pieces: np.ndarray, lines: np.ndarray, tiny: float, names: _Name
     return feature
 
 
-def _check_short(pieces: np.ndarray, lines: np.ndarray, eps: float, names: _Names) -> None:
-    """No piece shorter than the resolution: its ends would be distinct points closer than it."""
-    short = np.flatnonzero(shapely.length(pieces) < eps)
+def _check_short(pieces: np.ndarray, lines: np.ndarray, eps: float,
+                 names: _Names) -> np.ndarray:
+    """No piece shorter than the resolution: its ends would be distinct points closer than it.
+    Returns the pieces' lengths."""
+    lengths = np.asarray(shapely.length(pieces), dtype=float)
+    short = np.flatnonzero(lengths < eps)
     if not len(short):
-        return
+        return lengths
     k = int(short[0])
     near = shapely.STRtree(lines).query(pieces[k], predicate="dwithin", distance=eps)
     parts = [names.of(int(f)) for f in sorted(near.tolist())]
@@ -219,15 +335,14 @@ def _check_short(pieces: np.ndarray, lines: np.ndarray, eps: float, names: _Name
                       f"meet at one point or move them apart")
 
 
-def _check_ring_contacts(start: np.ndarray, end: np.ndarray, feature: np.ndarray, n_rings: int,
+def _check_ring_contacts(start: np.ndarray, end: np.ndarray, node: np.ndarray,
+                         feature: np.ndarray, n_rings: int,
                          contacts: dict[tuple[int, int], set[Point2]], names: _Names) -> None:
-    """Beams may meet rings only where validation put a beam end on the ring."""
+    """Beams may meet rings only where validation put a beam end on the ring (``node``: the
+    vertex numbers of the pieces' starts, then of their ends)."""
     pts = np.concatenate([start, end])
     feat = np.concatenate([feature, feature])
-    _, node = np.unique(np.ascontiguousarray(pts).view(np.complex128).ravel(),
-                        return_inverse=True)
-    node = node.ravel()
-    ring_nodes = np.unique(node[feat < n_rings])
+    ring_nodes = unique_values(node[feat < n_rings])
     on_ring = np.isin(node, ring_nodes)
     beam_rows = np.flatnonzero(on_ring & (feat >= n_rings))
     if not len(beam_rows):
@@ -254,17 +369,15 @@ def _check_separation(pieces: np.ndarray, feature: np.ndarray, eps: float,
                       names: _Names) -> None:
     """Every vertex is an end of each piece within ``eps`` of it, or at least ``eps`` away."""
     coords, owner = shapely.get_coordinates(pieces, return_index=True)
-    keys = np.ascontiguousarray(coords).view(np.complex128).ravel()
-    uniq, first, vid = np.unique(keys, return_index=True, return_inverse=True)
-    vid = vid.ravel()
+    first, vid = vertex_ids(coords)
     a, b, seg_piece = segments(pieces)
     pv, ps, dist = close_pairs(coords[first], a, b, eps)
     pp = seg_piece[ps]
     if not len(pv):
         return
     # a vertex of the piece itself (its ends, or a ring's own corner) is incident to it
-    n_vertices = len(uniq)
-    incident = np.unique(owner.astype(np.int64) * n_vertices + vid)
+    n_vertices = len(first)
+    incident = unique_values(owner.astype(np.int64) * n_vertices + vid)
     pair = pp.astype(np.int64) * n_vertices + pv
     pos = np.clip(np.searchsorted(incident, pair), 0, len(incident) - 1)
     near = np.flatnonzero(incident[pos] != pair)

@@ -29,6 +29,7 @@ from beamfilter.filters.region_filter import RegionFilter, RegionSet
 from beamfilter.filters.sequences import SequenceCounter
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.live.counts import decimal_text
+from beamfilter.live.snapshot import ImpossibleEvent
 from beamfilter.observation import Observation
 
 __all__ = ["POLICIES", "Step", "Tracker"]
@@ -81,12 +82,11 @@ class Tracker:
     Examples
     --------
     >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> from beamfilter.plan import Plan
     >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
     ...                          Beam("b", (4, 0), (4, 2), label="b")))
-    >>> t = Tracker(region_graph(decompose(env)), ["r1"])
+    >>> t = Tracker(Plan(env).graph, ["r1"])
     >>> t.apply(Observation("a")).possible.ids, t.sequences
     (('r2',), 1)
     >>> step = t.apply(Observation("a"))       # fine: back to r1
@@ -109,7 +109,7 @@ class Tracker:
         self.state: RegionSet = self.filter.initial
         self.applied = 0
         self.impossible = 0
-        self.impossible_events: deque[dict[str, Any]] = deque(maxlen=_KEEP_IMPOSSIBLE)
+        self.impossible_events: deque[ImpossibleEvent] = deque(maxlen=_KEEP_IMPOSSIBLE)
         self.segment_start = 0
         self.count = count
         self._counter = _counter(graph, self.state, bounce) if count else None
@@ -137,9 +137,9 @@ class Tracker:
                 self._counter.update(code)
             return Step(nxt, False)
         self.impossible += 1
-        self.impossible_events.append({"index": index, "id": event_id,
-                                       "observation": str(observation),
-                                       "before": list(self.state.ids)})
+        self.impossible_events.append(ImpossibleEvent(index=index, id=event_id,
+                                                      observation=str(observation),
+                                                      before=self.state.ids))
         if self.policy == "reset":
             self.state = self.anywhere.update(self.anywhere.initial, code)
             self.segment_start = self.applied
@@ -153,7 +153,7 @@ class Tracker:
             "possible": list(self.state.ids),
             "applied": self.applied,
             "impossible": self.impossible,
-            "impossible_events": list(self.impossible_events),
+            "impossible_events": [e.to_json() for e in self.impossible_events],
             "segment_start": self.segment_start,
             # hex: exact at any size, where decimal str() stops at 4300 digits
             "counts": None if self._counter is None else [
@@ -169,8 +169,9 @@ class Tracker:
             self.state = state
             self.applied = int(data["applied"])
             self.impossible = int(data["impossible"])
-            self.impossible_events = deque(data.get("impossible_events", ()),
-                                           maxlen=_KEEP_IMPOSSIBLE)
+            self.impossible_events = deque(
+                map(_impossible_event, data.get("impossible_events", ())),
+                maxlen=_KEEP_IMPOSSIBLE)
             self.segment_start = int(data.get("segment_start", 0))
             counts = data.get("counts")
             if self.count:
@@ -195,3 +196,14 @@ class Tracker:
             "applied": self.applied,
             "segment_start": self.segment_start,
         }
+
+
+def _impossible_event(data: dict[str, Any]) -> ImpossibleEvent:
+    """An :class:`ImpossibleEvent` read back from a checkpoint (``KeyError``, ``TypeError`` or
+    ``ValueError``, which :meth:`Tracker.restore` reports, when it is not one)."""
+    event_id, before = data["id"], data["before"]
+    if not isinstance(before, list) or not all(isinstance(r, str) for r in before):
+        raise TypeError(f"'before' must be a list of region ids, got {before!r:.40}")
+    return ImpossibleEvent(index=int(data["index"]),
+                           id=None if event_id is None else int(event_id),
+                           observation=str(data["observation"]), before=tuple(before))
