@@ -2,13 +2,24 @@
 (docs/homotopy-basis.md and docs/homotopy.md).
 
 The names below are the layer's user-facing API, re-exported from its modules:
-:mod:`~beamfilter.topology.freegroup` (reduced words), :mod:`~beamfilter.topology.basis` (the
-docs/homotopy-basis.md basis and the ground truth read off the imaginary rays),
-:mod:`~beamfilter.topology.homotopy` (the front door: classes and winding numbers of a sensor
-word, by the paper's three methods), :mod:`~beamfilter.topology.homotopy_set` (the set of classes
-as an automaton), :mod:`~beamfilter.topology.beam_basis` (perfect and sufficient DDD collections,
-constant-time winding counters), :mod:`~beamfilter.topology.general` (the general method) and
-:mod:`~beamfilter.topology.magnus` (higher-order invariants of one word).
+
+- :mod:`~beamfilter.topology.freegroup` reduced words; :mod:`~beamfilter.topology.frozen`
+  immutable dicts for the values inside results;
+- :mod:`~beamfilter.topology.basis` the docs/homotopy-basis.md basis and the ground truth read
+  off the imaginary rays;
+- :mod:`~beamfilter.topology.homotopy` the front door: classes and winding numbers of a sensor
+  word by the paper's three methods, returning the values of :mod:`~beamfilter.topology.results`;
+- :mod:`~beamfilter.topology.beam_collections`, :mod:`~beamfilter.topology.beam_basis` and
+  :mod:`~beamfilter.topology.beam_winding` the perfect and sufficient DDD methods: which
+  collections, the forest and its classes, constant-time winding counters;
+- :mod:`~beamfilter.topology.general` the general method: the layered walk graph of
+  :mod:`~beamfilter.topology.walks`, its classes as a :mod:`~beamfilter.topology.homotopy_set`
+  (an automaton over the DAG of :mod:`~beamfilter.topology.word_dag`), winding vectors and
+  invariants by :mod:`~beamfilter.topology.winding`;
+- :mod:`~beamfilter.topology.magnus` higher-order invariants of one word;
+- :mod:`~beamfilter.topology.loops` a loop of a given class, for pictures.
+
+Its errors are in :mod:`beamfilter.errors` (docs/errors.md).
 
 Examples
 --------
