@@ -9,32 +9,32 @@ Region ids ``r1, r2, …`` follow a deterministic rule: regions are ordered by t
 vertex of their outer ring (smallest ``x``, then smallest ``y``), then by area, then by the
 direction of the ring's edge leaving that vertex — all on coordinates normalised to the plan's
 frame and rounded to the resolution, so that scaling or moving a plan keeps its ids.
+
+The cells themselves (:class:`Region`, :class:`Interval` and the arrays holding them) live in
+:mod:`beamfilter.geometry.cells`, the faces' rings and the obstacles regions enclose in
+:mod:`beamfilter.geometry.faces`, and sample points in :mod:`beamfilter.geometry.sample_points`.
 """
 from __future__ import annotations
 
 import math
-import operator
-from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import SupportsIndex, overload
 
 import numpy as np
-import scipy.sparse as sp
 import shapely
-from scipy.sparse.csgraph import connected_components
 from shapely.geometry import Point, Polygon
 
 from beamfilter.environment import (
     RESOLUTION,
     UNBOUNDED_MARGIN,
-    Beam,
     Environment,
     Point2,
     noding_source,
     validate,
 )
 from beamfilter.errors import LocationError, UnknownNameError
+from beamfilter.geometry.cells import Interval, Intervals, Region, Regions
+from beamfilter.geometry.faces import FaceRings, enclosures, ring_coordinates
 from beamfilter.geometry.noding import Noding, unique_values, vertex_ids
 from beamfilter.geometry.sample_points import Boundaries, clearances, roomier_samples
 
@@ -44,197 +44,6 @@ __all__ = ["SAMPLE_CLEARANCE", "Decomposition", "Interval", "Intervals", "Region
 #: Sample points keep at least this far (times the diameter) from every beam, wall and obstacle —
 #: or, in a region too narrow for that, half the radius of the largest disc inside it.
 SAMPLE_CLEARANCE = 1e-4
-
-
-@dataclass(frozen=True, eq=False)
-class Region:
-    """A region: a connected open 2-cell of ``X`` minus the beams."""
-
-    id: str
-    index: int
-    polygon: Polygon
-    sample: Point2
-    bounded: bool
-    encloses: tuple[str, ...]
-    hole_count: int = 0
-    #: Distance from ``sample`` to the nearest beam, wall or obstacle.
-    clearance: float = 0.0
-
-    @property
-    def area(self) -> float:
-        """Area of the region (``inf`` for a region reaching infinity)."""
-        return float(self.polygon.area) if self.bounded else math.inf
-
-    @property
-    def simply_connected(self) -> bool:
-        """Whether every loop in the region can be shrunk to a point within it."""
-        return self.hole_count == 0
-
-
-@dataclass(frozen=True, slots=True)
-class Interval:
-    """A 1-cell: a maximal piece of one beam between crossing points and ends.
-
-    ``start → end`` runs the same way as the beam's ``p → q``; ``right`` and ``left`` are the
-    indices of the regions on either side.
-    """
-
-    id: str
-    beam: str
-    label: str
-    directed: bool
-    start: Point2
-    end: Point2
-    right: int
-    left: int
-
-    @property
-    def midpoint(self) -> Point2:
-        return ((self.start[0] + self.end[0]) / 2, (self.start[1] + self.end[1]) / 2)
-
-
-class Regions(Sequence[Region]):
-    """The regions of a decomposition, held as arrays; a :class:`Region` is built the first time
-    it is asked for (and then kept, so that each region is one object).
-
-    Arrays, parallel and read-only: ``polygon`` (shapely polygons), ``sample`` (``(n, 2)``),
-    ``bounded``, ``clearance``; ``encloses`` and ``hole_count`` map the indices of the few
-    regions with holes to their values.
-    """
-
-    __slots__ = ("_built", "bounded", "clearance", "encloses", "hole_count", "polygon", "sample")
-
-    def __init__(self, polygon: np.ndarray, sample: np.ndarray, bounded: np.ndarray,
-                 clearance: np.ndarray, encloses: dict[int, tuple[str, ...]],
-                 hole_count: dict[int, int]) -> None:
-        self.polygon = polygon
-        self.polygon.flags.writeable = False
-        self.sample = _frozen(sample, np.float64).reshape(-1, 2)
-        self.bounded = _frozen(bounded, np.bool_)
-        self.clearance = _frozen(clearance, np.float64)
-        self.encloses = encloses
-        self.hole_count = hole_count
-        self._built: list[Region | None] = [None] * len(polygon)
-
-    def __len__(self) -> int:
-        return len(self.polygon)
-
-    @overload
-    def __getitem__(self, k: SupportsIndex) -> Region: ...
-
-    @overload
-    def __getitem__(self, k: slice) -> tuple[Region, ...]: ...
-
-    def __getitem__(self, k: SupportsIndex | slice) -> Region | tuple[Region, ...]:
-        if isinstance(k, slice):
-            return tuple(self[i] for i in range(*k.indices(len(self))))
-        i = operator.index(k)
-        n = len(self)
-        if not -n <= i < n:
-            raise IndexError(f"region index {i} out of range ({n} regions)")
-        i %= n
-        region = self._built[i]
-        if region is None:
-            x, y = self.sample[i].tolist()
-            region = Region(id=f"r{i + 1}", index=i, polygon=self.polygon[i], sample=(x, y),
-                            bounded=bool(self.bounded[i]), encloses=self.encloses.get(i, ()),
-                            hole_count=self.hole_count.get(i, 0),
-                            clearance=float(self.clearance[i]))
-            self._built[i] = region
-        return region
-
-    def __iter__(self) -> Iterator[Region]:
-        return (self[i] for i in range(len(self)))
-
-    def __eq__(self, other: object) -> bool:
-        if isinstance(other, Regions | tuple | list):
-            return tuple(self) == tuple(other)
-        return NotImplemented
-
-    __hash__ = None  # type: ignore[assignment]
-
-    def __repr__(self) -> str:
-        return f"<{len(self)} regions>"
-
-
-class Intervals(Sequence[Interval]):
-    """The intervals of a decomposition, held as arrays; an :class:`Interval` is built when one
-    is asked for.
-
-    A plan of 20,000 beams has some 200,000 intervals, and most uses (``G``, sample points,
-    the simulator) want their arrays, not an object per interval. The arrays are read-only and
-    parallel: ``beam_index`` (into the environment's beams), ``start`` and ``end`` (``(n, 2)``),
-    ``right`` and ``left`` (region indices), ``rank`` (position along the beam).
-    """
-
-    __slots__ = ("_beams", "_built", "beam_index", "end", "left", "rank", "right", "start")
-
-    def __init__(self, beams: tuple[Beam, ...], beam_index: np.ndarray, start: np.ndarray,
-                 end: np.ndarray, right: np.ndarray, left: np.ndarray, rank: np.ndarray) -> None:
-        self._beams = beams
-        self._built: tuple[Interval, ...] | None = None
-        self.beam_index = _frozen(beam_index, np.int64)
-        self.start = _frozen(start, np.float64).reshape(-1, 2)
-        self.end = _frozen(end, np.float64).reshape(-1, 2)
-        self.right = _frozen(right, np.int64)
-        self.left = _frozen(left, np.int64)
-        self.rank = _frozen(rank, np.int64)
-
-    def __len__(self) -> int:
-        return len(self.beam_index)
-
-    @overload
-    def __getitem__(self, k: SupportsIndex) -> Interval: ...
-
-    @overload
-    def __getitem__(self, k: slice) -> tuple[Interval, ...]: ...
-
-    def __getitem__(self, k: SupportsIndex | slice) -> Interval | tuple[Interval, ...]:
-        if isinstance(k, slice):
-            return self._all()[k]
-        i = operator.index(k)
-        n = len(self)
-        if not -n <= i < n:
-            raise IndexError(f"interval index {i} out of range ({n} intervals)")
-        i %= n
-        if self._built is not None:
-            return self._built[i]
-        b = self._beams[int(self.beam_index[i])]
-        (x0, y0), (x1, y1) = self.start[i].tolist(), self.end[i].tolist()
-        return Interval(id=f"{b.id}.{int(self.rank[i])}", beam=b.id, label=b.label,
-                        directed=b.directed, start=(x0, y0), end=(x1, y1),
-                        right=int(self.right[i]), left=int(self.left[i]))
-
-    def __iter__(self) -> Iterator[Interval]:
-        return iter(self._all())
-
-    def __eq__(self, other: object) -> bool:
-        if isinstance(other, Intervals | tuple | list):
-            return self._all() == tuple(other)
-        return NotImplemented
-
-    __hash__ = None  # type: ignore[assignment]
-
-    def __repr__(self) -> str:
-        return f"<{len(self)} intervals>"
-
-    def _all(self) -> tuple[Interval, ...]:
-        """Every interval as an object, built once, on the first walk over them all."""
-        if self._built is None:
-            beams = [self._beams[i] for i in self.beam_index.tolist()]
-            self._built = tuple(
-                Interval(id=f"{b.id}.{kk}", beam=b.id, label=b.label, directed=b.directed,
-                         start=(x0, y0), end=(x1, y1), right=r, left=lft)
-                for b, (x0, y0), (x1, y1), r, lft, kk in zip(
-                    beams, self.start.tolist(), self.end.tolist(), self.right.tolist(),
-                    self.left.tolist(), self.rank.tolist(), strict=True))
-        return self._built
-
-
-def _frozen(a: np.ndarray, dtype: type) -> np.ndarray:
-    out: np.ndarray = np.array(a, dtype=dtype)
-    out.flags.writeable = False
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -464,24 +273,8 @@ def _faces_in_free_space(env: Environment, faces: np.ndarray,
     return faces[keep], samples[keep]
 
 
-@dataclass(frozen=True)
-class _FaceRings:
-    """The coordinates of every ring of the faces, in one array: the ring of each row, the face
-    of each ring and whether each ring is a face's outer one."""
-
-    coords: np.ndarray
-    ring_of: np.ndarray
-    face: np.ndarray
-    outer: np.ndarray
-
-    def segments(self, n_faces: int) -> Boundaries:
-        same = self.ring_of[:-1] == self.ring_of[1:]
-        return Boundaries(self.coords[:-1][same], self.coords[1:][same],
-                          self.face[self.ring_of[:-1][same]], n_faces)
-
-
 def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, _FaceRings]:
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, FaceRings]:
     """The regions' faces in the documented order, oriented (outer ring counterclockwise), with
     their GEOS interior points in the same order, whether each region is bounded, and the
     segments of their rings.
@@ -492,10 +285,10 @@ def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
     """
     if len(faces) == 0:
         none = np.zeros(0, dtype=np.int64)
-        return faces, samples, np.ones(0, dtype=bool), _FaceRings(
+        return faces, samples, np.ones(0, dtype=bool), FaceRings(
             np.zeros((0, 2)), none, none, np.zeros(0, dtype=bool))
     faces = shapely.orient_polygons(faces, exterior_cw=False)
-    coords, ring_of, ring_face, outer = _ring_coordinates(faces)
+    coords, ring_of, ring_face, outer = ring_coordinates(faces)
     xmin, ymin = env.wall.bounds[:2]
     unit = env.diameter
     on_outer = outer[ring_of]
@@ -527,40 +320,13 @@ def _ordered_regions(env: Environment, faces: np.ndarray, samples: np.ndarray
     else:
         bounded = shapely.distance(shapely.get_exterior_ring(faces),
                                    env.wall.exterior) > env.tolerance
-    return faces, samples, np.asarray(bounded, dtype=bool), _FaceRings(
+    return faces, samples, np.asarray(bounded, dtype=bool), FaceRings(
         coords, ring_of, rank[ring_face], outer)
-
-
-def _ring_coordinates(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The coordinates of every ring of the faces, in order: ``(coords, ring of each row, face of
-    each ring, whether each ring is an outer one)``.
-
-    Taken from the faces at once, without a geometry per ring: only the few faces with holes
-    are asked for their rings' lengths.
-    """
-    coords = shapely.get_coordinates(faces)
-    per_face = shapely.get_num_coordinates(faces)
-    holes = shapely.get_num_interior_rings(faces)
-    ring_len = per_face.copy()
-    n_rings = holes + 1
-    first_ring = np.cumsum(n_rings) - n_rings
-    lengths = np.repeat(-1, int(n_rings.sum()))
-    lengths[first_ring] = ring_len
-    holey = np.flatnonzero(holes > 0)
-    if len(holey):
-        parts, which = shapely.get_rings(faces[holey], return_index=True)
-        slot = first_ring[holey][which] + (np.arange(len(which))
-                                           - np.searchsorted(which, which))
-        lengths[slot] = shapely.get_num_coordinates(parts)
-    ring_face = np.repeat(np.arange(len(faces)), n_rings)
-    outer = np.zeros(len(lengths), dtype=bool)
-    outer[first_ring] = True
-    return coords, np.repeat(np.arange(len(lengths)), lengths), ring_face, outer
 
 
 def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
                     intervals: Intervals, obstacles: np.ndarray, quick: np.ndarray,
-                    rings: Boundaries, face_rings: _FaceRings) -> Regions:
+                    rings: Boundaries, face_rings: FaceRings) -> Regions:
     """The regions of the ordered faces ``polys``: sample points clear of every beam, and the
     obstacles each region really encloses.
 
@@ -594,7 +360,7 @@ def _finish_regions(env: Environment, polys: np.ndarray, bounded: np.ndarray,
         slits = {f: np.stack([intervals.start[cuts_of[f]], intervals.end[cuts_of[f]]], axis=1)
                  for f in crowded.tolist() if f in cuts_of}
         roomier_samples(shapes, walls, slits, want, crowded, samples, clear)
-    encloses, hole_count = _enclosures(env, face_rings, cut_face, cut_a, cut_b, obstacles)
+    encloses, hole_count = enclosures(env, face_rings, cut_face, cut_a, cut_b, obstacles)
     return Regions(polys, samples, bounded, clear, encloses, hole_count)
 
 
@@ -670,63 +436,6 @@ def _points_in(tree: shapely.STRtree, polys: np.ndarray,
     shapely.prepare(polys[unique_values(r_idx)])  # only the candidates: preparing takes time
     inside = shapely.contains(polys[r_idx], points[p_idx])
     return p_idx[inside], r_idx[inside]
-
-
-def _enclosures(env: Environment, rings: _FaceRings, cut_face: np.ndarray, cut_a: np.ndarray,
-                cut_b: np.ndarray, obstacles: np.ndarray
-                ) -> tuple[dict[int, tuple[str, ...]], dict[int, int]]:
-    """For each face with holes: the obstacles in the holes that nothing joins to its outer
-    ring, and how many holes the region has (those holes, counted once per group joined to each
-    other).
-
-    A hole is joined to a ring by a chain of beam pieces inside the region (``cut_*``: the pieces
-    polygonize dropped), or by touching it at a point (a node where beams cross): a loop around
-    it would have to pass through that node, which is not in the region. The noding is exact, so
-    joins are shared coordinates: rings, cuts and the points of each face are the nodes of one
-    graph for all faces, and its connected components tell what is joined.
-    """
-    holey = np.zeros(int(rings.face.max(initial=-1)) + 1, dtype=bool)
-    holey[rings.face[~rings.outer]] = True
-    rows = np.flatnonzero(holey[rings.face[rings.ring_of]])
-    if not len(rows):
-        return {}, {}
-    cuts = np.flatnonzero(holey[cut_face])
-    row_ring = rings.ring_of[rows]
-    n_rings = len(rings.face)
-    # graph nodes: every ring, then every cut, then every (face, point)
-    points = np.concatenate([rings.coords[rows], cut_a[cuts], cut_b[cuts]])
-    point_face = np.concatenate([rings.face[row_ring], cut_face[cuts], cut_face[cuts]])
-    _, vid = vertex_ids(points)
-    _, spot = np.unique(point_face * (int(vid.max()) + 1) + vid, return_inverse=True)
-    spot = spot.ravel() + n_rings + len(cuts)
-    owners = np.concatenate([row_ring, n_rings + np.arange(len(cuts)),
-                             n_rings + np.arange(len(cuts))])
-    size = int(spot.max()) + 1
-    graph = sp.coo_matrix((np.ones(len(spot), dtype=np.int8), (owners, spot)), shape=(size, size))
-    _, label = connected_components(graph, directed=False)
-    outer_of = np.full(len(holey), -1, dtype=np.int64)
-    outer_of[rings.face[rings.outer]] = label[np.flatnonzero(rings.outer)]
-    inner = np.flatnonzero(~rings.outer & holey[rings.face])
-    free = inner[label[inner] != outer_of[rings.face[inner]]]
-    hole_count = {int(f): 0 for f in np.flatnonzero(holey)}
-    encloses: dict[int, tuple[str, ...]] = dict.fromkeys(hole_count, ())
-    for f, _ in {(int(rings.face[r]), int(label[r])) for r in free.tolist()}:
-        hole_count[f] += 1  # once per group of holes joined to each other
-    if not len(free) or not len(obstacles):
-        return encloses, hole_count
-    on_free = np.isin(rings.ring_of, free)
-    ring = rings.ring_of[on_free]  # sorted: rows run ring by ring
-    holes = shapely.polygons(shapely.linearrings(
-        rings.coords[on_free], indices=np.cumsum(np.r_[False, ring[1:] != ring[:-1]])))
-    inside = shapely.point_on_surface(obstacles)
-    hole, obstacle = shapely.STRtree(inside).query(holes, predicate="contains")
-    hole_face = rings.face[unique_values(ring)]
-    found: dict[int, set[int]] = {}
-    for h, k in zip(hole.tolist(), obstacle.tolist(), strict=True):
-        found.setdefault(int(hole_face[h]), set()).add(k)
-    for f, ks in found.items():
-        encloses[f] = tuple(env.obstacles[k].id for k in sorted(ks))
-    return encloses, hole_count
 
 
 def _intervals(env: Environment, noding: Noding, polys: np.ndarray,
