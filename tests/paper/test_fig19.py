@@ -17,7 +17,8 @@ from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
-from beamfilter.topology.homotopy import class_loop, homotopy_classes, invariants, winding_vectors
+from beamfilter.topology.homotopy import homotopy_classes, invariants, winding_vectors
+from beamfilter.topology.loops import class_loop
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 COMMUTATOR = "o1 o2 o1^-1 o2^-1"
@@ -41,7 +42,7 @@ def test_fig19_word_gives_the_commutator(method: str) -> None:
     r = homotopy_classes(g, "a b a' b'", x0, method=method)
     assert r.method == method and r.determined
     assert [str(w) for w in r.classes] == [COMMUTATOR]
-    assert winding_vectors(g, "a b a' b'", x0, method=method).vectors == [{"o1": 0, "o2": 0}]
+    assert winding_vectors(g, "a b a' b'", x0, method=method).vectors == ({"o1": 0, "o2": 0},)
     assert invariants(g, "a b a' b'", x0, method=method, order=2) == [
         {"winding": {"o1": 0, "o2": 0}, "order2": {"o1 o2": 1}}]
 
