@@ -17,8 +17,9 @@ from hypothesis import assume, given
 
 from beamfilter.environment import Environment
 from beamfilter.geometry.decomposition import Decomposition, decompose
-from beamfilter.geometry.sample_paths import region_path, walk_path
+from beamfilter.geometry.region_paths import region_path
 from beamfilter.graph.region_graph import region_graph
+from beamfilter.graph.sample_paths import walk_path
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import SimulatedPath, simulate
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles

@@ -326,7 +326,7 @@ class PossibleSequences:
         """One concrete polyline through a possible region sequence (the paper's Fig. 22b).
 
         The sequence is drawn uniformly (:meth:`sample`); the path joins region sample points
-        through the midpoints of crossed intervals (:func:`beamfilter.geometry.sample_paths.
+        through the midpoints of crossed intervals (:func:`beamfilter.graph.sample_paths.
         walk_path`), so its crossings spell the word. With ``start`` it begins at that point.
 
         Raises
@@ -337,7 +337,7 @@ class PossibleSequences:
             With bounce tolerance, for a sequence that stays in a region on a bounce (no path of
             the model produces a bounce).
         """
-        from beamfilter.geometry.sample_paths import walk_path
+        from beamfilter.graph.sample_paths import walk_path
 
         self.check()
         if start is not None:

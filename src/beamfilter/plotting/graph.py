@@ -1,6 +1,6 @@
 """``G`` drawn on the floor plan: each edge through the crossing point of its beam interval.
 
-The curve of an edge is its sample path (:func:`beamfilter.geometry.sample_paths.edge_paths`):
+The curve of an edge is its sample path (:func:`beamfilter.graph.sample_paths.edge_paths`):
 from the source region's sample point to the middle of the edge's interval, across it, on to the
 target's sample point, inside those two regions, so it never crosses an obstacle or another beam.
 The two edges over one interval share that curve (one reversed); each edge's label sits on the
@@ -57,7 +57,7 @@ def plot_graph(g: RegionGraph, *, ax: Any = None, title: str | None = None) -> A
     """
     from matplotlib.lines import Line2D
 
-    from beamfilter.geometry.sample_paths import edge_paths
+    from beamfilter.graph.sample_paths import edge_paths
 
     d = g.decomposition
     ax = ax if ax is not None else new_axes()

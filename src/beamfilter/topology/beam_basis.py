@@ -67,8 +67,9 @@ from beamfilter.environment import Environment, Point2
 from beamfilter.errors import MethodError, NoLoopError, NotALoopError, UnknownNameError
 from beamfilter.filters.region_filter import encode_word
 from beamfilter.geometry.decomposition import Decomposition, Interval, decompose
-from beamfilter.geometry.sample_paths import sample_connector, walk_path
+from beamfilter.geometry.region_paths import sample_connector
 from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.graph.sample_paths import walk_path
 from beamfilter.observation import Observation
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_around
 from beamfilter.topology.freegroup import FreeWord

@@ -2,7 +2,7 @@
 (docs/homotopy-basis.md).
 
 Every region has a sample point and every edge of ``G`` a sample path that crosses only its own
-interval (:mod:`beamfilter.geometry.sample_paths`); the crossing word of each sample path with the
+interval (:mod:`beamfilter.graph.sample_paths`); the crossing word of each sample path with the
 imaginary rays of docs/homotopy-basis.md is the free-group word of the edge. A walk of ``H`` (a walk
 of ``G`` from the basepoint's region that spells the sensor word and ends in the end region) is
 mapped to
@@ -10,7 +10,7 @@ mapped to
     connector(x_0 → first sample point) · w_{e_1} ⋯ w_{e_k} · connector(last sample → x_1) · closing
 
 where a connector is the crossing word of a path inside one region through its sample point
-(:func:`~beamfilter.geometry.sample_paths.sample_connector`, also used to draw the paths) and
+(:func:`~beamfilter.geometry.region_paths.sample_connector`, also used to draw the paths) and
 ``closing`` is the crossing word of the fixed path back from ``x_1`` to ``x_0`` (none for a loop).
 :class:`~beamfilter.topology.homotopy_set.HomotopySet` turns the walks into the set of distinct
 reduced words without listing walks or region sequences.
@@ -103,7 +103,7 @@ def edge_words(graph: RegionGraph, basis: HomotopyBasis | None = None) -> tuple[
     >>> all(words[2 * k + 1] == words[2 * k].inverse() for k in range(len(words) // 2))
     True
     """
-    from beamfilter.geometry.sample_paths import edge_paths
+    from beamfilter.graph.sample_paths import edge_paths
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     cached = _EDGE_WORDS.get(graph)
@@ -190,7 +190,7 @@ def closing_path(graph: RegionGraph, start: Point2, end: Point2) -> tuple[Point2
     d = graph.decomposition
     if d.environment.free_space.covers(LineString([t, s])):
         return (t, s)
-    from beamfilter.geometry.sample_paths import walk_path
+    from beamfilter.graph.sample_paths import walk_path
 
     src, dst = d.locate(*t).index, d.locate(*s).index
     edges = _shortest_walk(graph, src, dst)
@@ -262,7 +262,7 @@ def general_walks(graph: RegionGraph, word: Any, basepoint: Point2, *,
     LocationError
         If a point is on a beam, in an obstacle or outside ``W``.
     """
-    from beamfilter.geometry.sample_paths import sample_connector
+    from beamfilter.geometry.region_paths import sample_connector
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     d = graph.decomposition

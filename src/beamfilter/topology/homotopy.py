@@ -576,7 +576,7 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     first, over pieces and reduced words); its loop is drawn through the pieces (shortest paths
     inside each), and the loop of a word is the concatenation of its letters' loops (reversed for
     an inverse letter). ``c`` starts at the sample paths' clearance
-    (:data:`beamfilter.geometry.sample_paths.TOP_CLEARANCE` times the environment's diameter, and
+    (:data:`beamfilter.geometry.region_paths.TOP_CLEARANCE` times the environment's diameter, and
     at most half the basepoint's distance to the boundary of ``X``) and is halved, down to the
     simulator's :data:`beamfilter.simulate.CLEARANCE` tolerances, while shrinking would close a
     passage between obstacles (the shrunk space must have one hole per obstacle) or no loop is
@@ -606,7 +606,7 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     from shapely.geometry import LineString, Point
 
     from beamfilter.errors import PathError
-    from beamfilter.geometry.sample_paths import TOP_CLEARANCE
+    from beamfilter.geometry.region_paths import TOP_CLEARANCE
     from beamfilter.simulate import CLEARANCE, polyline_crossings
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
@@ -804,7 +804,7 @@ class _CutSpace:
         """A shortest path from ``a`` to ``b`` inside one piece."""
         from shapely.geometry import LineString
 
-        from beamfilter.geometry.sample_paths import TriangulatedPolygon
+        from beamfilter.geometry.triangulation import TriangulatedPolygon
 
         polygon = self.pieces[piece]
         if polygon.covers(LineString([a, b])):

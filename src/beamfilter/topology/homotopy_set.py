@@ -733,7 +733,7 @@ class HomotopySet:
         HomotopySetError
             If ``klass`` is not in the set, or the set has no geometry.
         """
-        from beamfilter.geometry.sample_paths import walk_path
+        from beamfilter.graph.sample_paths import walk_path
 
         ctx = self._need_context()
         edges = self.representative_walk(klass)

@@ -10,7 +10,7 @@ from shapely.geometry import LineString, Point
 
 from beamfilter.environment import Environment, Obstacle
 from beamfilter.geometry.decomposition import decompose
-from beamfilter.geometry.sample_paths import TOP_CLEARANCE
+from beamfilter.geometry.region_paths import TOP_CLEARANCE
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings

@@ -11,10 +11,11 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString
 
 from beamfilter.environment import Beam, Environment, Obstacle
-from beamfilter.errors import LocationError
+from beamfilter.errors import LocationError, PathError
 from beamfilter.geometry.decomposition import Decomposition, decompose
-from beamfilter.geometry.sample_paths import crossing_stub, edge_paths, region_path, walk_path
+from beamfilter.geometry.region_paths import crossing_stub, region_path
 from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.graph.sample_paths import edge_paths, walk_path
 from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings, random_free_point
 from strategies import environments, seeds
@@ -184,10 +185,10 @@ def _point_in(d: Decomposition, region: int, rng: np.random.Generator) -> tuple[
 def test_walk_path_checks_that_edges_meet() -> None:
     _, g = _graph(load_environment(EXAMPLES / "fig7.geojson"))
     bad = next(k for k, e in enumerate(g.edges) if e.source != g.edges[0].target)
-    with pytest.raises(ValueError, match="starts in"):
+    with pytest.raises(PathError, match="starts in"):
         walk_path(g, [0, bad])
     assert walk_path(g, []) == ()
-    with pytest.raises(ValueError, match="different regions"):
+    with pytest.raises(PathError, match="different regions"):
         walk_path(g, [], (1.5, 1.5), (4.5, 4.5))
 
 
