@@ -40,8 +40,9 @@ from beamfilter.batch.fleet import make_fleet, random_walk, write_log
 from beamfilter.batch.manifest import read_manifest
 from beamfilter.batch.reading import file_digest
 from beamfilter.batch.site import Options, compute_site
-from beamfilter.filters.region_filter import RegionFilter, encode_word
+from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.filters.tables import encode_word
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import load_environment

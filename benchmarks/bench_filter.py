@@ -38,8 +38,9 @@ from typing import Any
 import numpy as np
 
 from beamfilter.environment import Beam, Environment
-from beamfilter.filters.region_filter import RegionFilter, _Tables, encode_word
+from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.filters.tables import TransitionTables, encode_word
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
@@ -299,7 +300,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     sizes = [len(s) for s in run2.states]
     t_b = _best(lambda: RegionFilter(g2).run(codes2.tolist()), repeat)
     bare = RegionFilter(g2)
-    bare._tables = _Tables(g2, False)
+    bare._tables = TransitionTables(g2, False)
     bare._tables.memoise = False
     bare.run(codes2[:200].tolist())  # build its lookup tables outside the timing, as for memo
     t_bare = _best(lambda: bare.run(codes2.tolist()), 1)

@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 from beamfilter.batch.chunks import compose, summarise
 from beamfilter.batch.fleet import random_walk
 from beamfilter.environment import Environment
-from beamfilter.filters.region_filter import RegionSet, encode_word
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.filters.tables import encode_word
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from beamfilter.environment import Environment
 from beamfilter.filters import PossibleSequences, RegionFilter, RegionSet, SequenceCounter
-from beamfilter.filters.region_filter import encode_word
+from beamfilter.filters.tables import encode_word
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.observation import Observation

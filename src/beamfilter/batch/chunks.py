@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beamfilter.filters.region_filter import RegionFilter, RegionSet
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.filters.sequences import _reduce_blocks
 from beamfilter.graph.region_graph import RegionGraph
 
@@ -103,7 +104,7 @@ def summarise(graph: RegionGraph, codes: Sequence[int] | np.ndarray,
     graph
         The region graph.
     codes
-        The chunk's observation codes (:func:`~beamfilter.filters.region_filter.encode_word`).
+        The chunk's observation codes (:func:`~beamfilter.filters.tables.encode_word`).
     buckets
         Per observation, the time bucket its event falls in (``None`` / negative: no time);
         ``None`` for no occupancy at all.

@@ -34,8 +34,9 @@ from beamfilter.batch.reading import (
 from beamfilter.environment import Environment
 from beamfilter.errors import BeamfilterError, InconsistentWordError
 from beamfilter.filters.paired import beam_pairs, pair_word, paired_environment
-from beamfilter.filters.region_filter import RegionSet, encode_word
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.filters.tables import encode_word
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment

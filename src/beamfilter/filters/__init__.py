@@ -63,14 +63,10 @@ from beamfilter.filters.reduction import (
     reduce_filter,
     verify_reduction,
 )
-from beamfilter.filters.region_filter import (
-    CodeRun,
-    FilterRun,
-    RegionFilter,
-    RegionSet,
-    encode_word,
-)
+from beamfilter.filters.region_filter import CodeRun, FilterRun, RegionFilter
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.filters.sequences import PossibleSequences, SequenceCounter
+from beamfilter.filters.tables import encode_word
 
 __all__ = [
     "ANY",

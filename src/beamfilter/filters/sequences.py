@@ -38,13 +38,9 @@ from typing import TYPE_CHECKING, Final
 import numpy as np
 
 from beamfilter.errors import FilterError, InconsistentWordError
-from beamfilter.filters.region_filter import (
-    RegionFilter,
-    RegionSet,
-    _bits,
-    _check_region,
-    encode_word,
-)
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.filters.region_set import RegionSet, check_region, mask_bits
+from beamfilter.filters.tables import encode_word
 from beamfilter.observation import Observation, Word
 
 if TYPE_CHECKING:
@@ -119,7 +115,7 @@ class PossibleSequences:
         alive = [0] * (k + 1)
         if failed is None:
             step = tables.step
-            # the memo consulted inline, as in _Tables.forward
+            # the memo consulted inline, as in TransitionTables.forward
             memo = tables._memo if tables.memoise else {}
             mask = alive[k] = forward[k]
             codes = self._codes
@@ -166,11 +162,11 @@ class PossibleSequences:
         if not self._alive[i] >> region & 1:
             return ()
         succ = self._tables.succ[self._codes[i]][region] & self._alive[i + 1]
-        return tuple(_bits(succ))
+        return tuple(mask_bits(succ))
 
     def edges(self, i: int) -> tuple[tuple[int, int], ...]:
         """The edges of ``H`` between layers ``i`` and ``i + 1`` as ``(u, v)`` index pairs."""
-        return tuple((u, v) for u in _bits(self._alive[i]) for v in self.successors(i, u))
+        return tuple((u, v) for u in mask_bits(self._alive[i]) for v in self.successors(i, u))
 
     # ---------------------------------------------------------------------------------------
     # membership
@@ -179,7 +175,7 @@ class PossibleSequences:
         if len(seq) != len(self._codes) + 1:
             raise FilterError(f"a sequence for a {len(self._codes)}-letter word has "
                               f"{len(self._codes) + 1} regions, got {len(seq)}")
-        return [_check_region(self.graph, r, i) for i, r in enumerate(seq)]
+        return [check_region(self.graph, r, i) for i, r in enumerate(seq)]
 
     def first_break(self, seq: Sequence[str | int]) -> int | None:
         """The first step at which ``seq`` stops being possible, or ``None`` if it is possible.
@@ -236,7 +232,7 @@ class PossibleSequences:
         ids = self.graph.region_ids
         produced = 0
         path: list[int] = []
-        stack: list[Iterator[int]] = [iter(tuple(_bits(self._alive[0])))]
+        stack: list[Iterator[int]] = [iter(tuple(mask_bits(self._alive[0])))]
         while stack:
             nxt = next(stack[-1], None)
             if nxt is None:
@@ -262,9 +258,9 @@ class PossibleSequences:
         """Completion counts at layer ``i`` from those at layer ``i + 1``."""
         succ = self._tables.succ[self._codes[i]]
         out: dict[int, int] = {}
-        for u in _bits(self._alive[i]):
+        for u in mask_bits(self._alive[i]):
             total = 0
-            for v in _bits(succ[u] & self._alive[i + 1]):
+            for v in mask_bits(succ[u] & self._alive[i + 1]):
                 total += after[v]
             out[u] = total
         return out
@@ -285,7 +281,7 @@ class PossibleSequences:
         rng = random.Random(seed)
         k = len(self._codes)
         span = max(1, math.isqrt(k))
-        checkpoints: dict[int, dict[int, int]] = {k: {u: 1 for u in _bits(self._alive[k])}}
+        checkpoints: dict[int, dict[int, int]] = {k: {u: 1 for u in mask_bits(self._alive[k])}}
         after = checkpoints[k]
         for i in range(k - 1, -1, -1):
             after = self._backward_layer(i, after)
@@ -314,7 +310,7 @@ class PossibleSequences:
                 nxt_counts = layer_counts[i + 1]
                 succ = self._tables.succ[self._codes[i]]
                 for s, u in enumerate(current):
-                    options = [(v, nxt_counts[v]) for v in _bits(succ[u] & self._alive[i + 1])]
+                    options = [(v, nxt_counts[v]) for v in mask_bits(succ[u] & self._alive[i + 1])]
                     v = pick(options, sum(w for _, w in options))
                     current[s] = v
                     paths[s].append(v)
@@ -386,13 +382,13 @@ class PossibleSequences:
         """The plain forward pass over Python integers, restricted to the layers."""
         alive = self._alive
         succ = self._tables.succ
-        counts = {u: 1 for u in _bits(alive[0])}
+        counts = {u: 1 for u in mask_bits(alive[0])}
         for i, c in enumerate(self._codes):
             rows = succ[c]
             keep = alive[i + 1]
             nxt: dict[int, int] = {}
             for u, x in counts.items():
-                for v in _bits(rows[u] & keep):
+                for v in mask_bits(rows[u] & keep):
                     nxt[v] = nxt.get(v, 0) + x
             counts = nxt
         return sum(counts.values())
@@ -523,7 +519,7 @@ class SequenceCounter:
         >>> c.count, c.update(Observation("x")), c.counts
         (7, 7, {'r1': 2, 'r2': 5})
         """
-        kept = {_check_region(graph, r, i): int(n)
+        kept = {check_region(graph, r, i): int(n)
                 for i, (r, n) in enumerate(counts.items()) if n}
         if any(n < 0 for n in kept.values()):
             raise FilterError("sequence counts cannot be negative")
@@ -566,7 +562,7 @@ class SequenceCounter:
         rows = self._succ[c]
         nxt: dict[int, int] = {}
         for u, x in self._counts.items():
-            for v in _bits(rows[u]):
+            for v in mask_bits(rows[u]):
                 nxt[v] = nxt.get(v, 0) + x
         if not nxt:
             self.failed_at = index

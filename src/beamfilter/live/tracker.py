@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from beamfilter.errors import TrackerError
-from beamfilter.filters.region_filter import RegionFilter, RegionSet
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.filters.sequences import SequenceCounter
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.live.counts import decimal_text

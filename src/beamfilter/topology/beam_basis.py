@@ -65,7 +65,7 @@ from shapely.geometry import Point
 
 from beamfilter.environment import Environment, Point2
 from beamfilter.errors import MethodError, NoLoopError, NotALoopError, UnknownNameError
-from beamfilter.filters.region_filter import encode_word
+from beamfilter.filters.tables import encode_word
 from beamfilter.geometry.decomposition import Decomposition, Interval, decompose
 from beamfilter.geometry.region_paths import sample_connector
 from beamfilter.graph.region_graph import RegionGraph, region_graph

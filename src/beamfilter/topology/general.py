@@ -60,7 +60,7 @@ from shapely.geometry import LineString
 
 from beamfilter.environment import Point2
 from beamfilter.errors import InconsistentWordError, NoLoopError
-from beamfilter.filters.region_filter import encode_word
+from beamfilter.filters.tables import encode_word
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord
 from beamfilter.topology.homotopy_set import HomotopySet, PathContext, WalkLayers

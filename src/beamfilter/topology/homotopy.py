@@ -58,7 +58,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from beamfilter.environment import Point2
 from beamfilter.errors import HomotopySetError, MethodError
-from beamfilter.filters.region_filter import encode_word
+from beamfilter.filters.tables import encode_word
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord, abelianize, substitute
 from beamfilter.topology.general import (
