@@ -31,7 +31,8 @@ from beamfilter.cli.common import (
     stdout,
 )
 from beamfilter.filters.automaton import QuestionFilter, format_output
-from beamfilter.filters.bodies import BodiesFilter, BodiesRun
+from beamfilter.filters.bodies import BodiesFilter
+from beamfilter.filters.bodies_state import BodiesRun
 from beamfilter.filters.questions import (
     DEFAULT_MAX_STATES,
     explore_question,

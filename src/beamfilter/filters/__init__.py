@@ -14,10 +14,8 @@ imported only when an exact reduction runs.
 Examples
 --------
 >>> from beamfilter.filters import BodiesFilter, question_filter, reduce_filter
->>> from beamfilter.geometry.decomposition import decompose
->>> from beamfilter.graph.region_graph import region_graph
->>> from beamfilter.simulate_bodies import ring_environment
->>> bodies = BodiesFilter(region_graph(decompose(ring_environment(3))), 2)
+>>> import beamfilter as bf
+>>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 2)
 >>> reduce_filter(question_filter(bodies, "r1,r1", "together")).filter.n_states  # Fig. 11
 4
 """
@@ -33,14 +31,8 @@ from beamfilter.errors import (
     VerilogExportError,
 )
 from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter
-from beamfilter.filters.bodies import (
-    ANY,
-    TOGETHER,
-    BodiesFilter,
-    BodiesRun,
-    BodiesState,
-    BodiesTracker,
-)
+from beamfilter.filters.bodies import BodiesFilter, BodiesTracker
+from beamfilter.filters.bodies_state import ANY, TOGETHER, BodiesRun, BodiesState
 from beamfilter.filters.export import to_verilog
 from beamfilter.filters.paired import (
     BeamPair,

@@ -13,7 +13,7 @@ answers the state allows (a frozenset: ``{True}``, ``{False}`` or ``{False, True
 ========================  =====================================================================
 
 Any other question is a callable: ``question_filter(..., question=fn)`` with ``fn`` taking the
-:class:`~beamfilter.filters.bodies.BodiesState` and returning any hashable answer (used as the
+:class:`~beamfilter.filters.bodies_state.BodiesState` and returning any hashable answer (used as the
 output as it is), or :func:`per_configuration` for a function of one configuration whose
 answers are collected into a frozenset like the built-ins.
 
@@ -33,7 +33,8 @@ import numpy as np
 
 from beamfilter.errors import InvalidFilterError, QuestionError, TooLargeError
 from beamfilter.filters.automaton import QuestionFilter
-from beamfilter.filters.bodies import ANY, BodiesFilter, BodiesState, InitialSpec
+from beamfilter.filters.bodies import BodiesFilter
+from beamfilter.filters.bodies_state import ANY, BodiesState, InitialSpec
 
 __all__ = [
     "BUILTIN_QUESTIONS",

@@ -100,6 +100,7 @@ class FilterRun:
             "last_state": {"after": len(self.states) - 1, "possible": list(self.last_state.ids)},
         }
 
+
 @dataclass(frozen=True, eq=False)
 class CodeRun:
     """What :meth:`RegionFilter.run_codes` found, without one object per step.
@@ -322,6 +323,7 @@ class RegionFilter:
     def is_fixing(self, observation: Observation | int) -> bool:
         """Whether every edge observing ``observation`` ends in one region (it fixes the state)."""
         return bool(self._tables.fixing_target[self.code(observation)] >= 0)
+
 
 def _first_unfollowed_u8(arr: np.ndarray, table: np.ndarray) -> int | None:
     """The first ``i ≥ 1`` with ``table[arr[i-1] + 256 * arr[i]]`` false, or ``None``.

@@ -103,6 +103,7 @@ class RegionSet:
     def __str__(self) -> str:
         return "{" + ", ".join(self.ids) + "}"
 
+
 def region_index(region: int | str) -> int:
     """The index of a region given by index or id (``"r3"`` is 2), or :class:`FilterError`."""
     if isinstance(region, str):
@@ -112,6 +113,7 @@ def region_index(region: int | str) -> int:
     if isinstance(region, int | np.integer) and not isinstance(region, bool) and region >= 0:
         return int(region)
     raise FilterError(f"{region!r} is not a region index")
+
 
 def check_region(graph: RegionGraph, region: str | int, position: int) -> int:
     """The index of a region of ``graph``, or :class:`ParseError` naming ``position``."""

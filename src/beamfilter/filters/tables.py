@@ -37,6 +37,7 @@ def graph_alphabet(graph: RegionGraph) -> Alphabet:
     """The :class:`~beamfilter.words.Alphabet` of a region graph's environment."""
     return Alphabet.of(graph.decomposition.environment)
 
+
 def encode_word(graph: RegionGraph, word: str | Iterable[Observation | int | str]) -> np.ndarray:
     """A word as an array of observation codes (indices into ``graph.alphabet``).
 
@@ -92,6 +93,7 @@ def encode_word(graph: RegionGraph, word: str | Iterable[Observation | int | str
             raise ParseError(i, str(o), "not an observation of this environment")
         out[i] = c
     return out
+
 
 class TransitionTables:
     """Per observation code: successor and predecessor bitmasks, with bounce loops if asked."""
@@ -255,6 +257,7 @@ class TransitionTables:
     def dense_float(self) -> np.ndarray:
         """:attr:`dense` as float64, the dtype the counting kernel multiplies in."""
         return self.dense.astype(np.float64)
+
 
 def transition_tables(graph: RegionGraph, bounce: Bounce) -> TransitionTables:
     """The tables of ``graph`` (shared by every filter over the same graph object)."""

@@ -106,6 +106,7 @@ def region_path(d: Decomposition, region_index: int, a: Point2, b: Point2) -> tu
     """
     return _sampler(d).path(region_index, _point(a), _point(b))
 
+
 def sample_connector(d: Decomposition, region_index: int, point: Point2, *,
                      leaving: bool = False) -> tuple[Point2, ...]:
     """The connector between a point and its region's sample point (docs/homotopy-basis.md).
@@ -143,6 +144,7 @@ def sample_connector(d: Decomposition, region_index: int, point: Point2, *,
     if leaving:
         return region_path(d, region_index, sample, point)
     return region_path(d, region_index, point, sample)
+
 
 def crossing_stub(d: Decomposition, interval: Interval) -> tuple[Point2, Point2]:
     """The two ends of the straight stub that crosses ``interval`` at its midpoint.
@@ -189,8 +191,10 @@ def interval_path(d: Decomposition, interval: Interval) -> tuple[Point2, ...]:
 def _point(p: Sequence[float]) -> Point2:
     return (float(p[0]), float(p[1]))
 
+
 def _sampler(d: Decomposition) -> _Sampler:
     return cached_on(d, _Sampler)
+
 
 @dataclass
 class _Corridor:
@@ -199,6 +203,7 @@ class _Corridor:
     shape: shapely.Geometry
     parts: list[Polygon]
     triangulated: list[TriangulatedPolygon] | None = None
+
 
 class _Sampler:
     """Everything about sample paths of one decomposition, computed lazily and kept."""

@@ -65,6 +65,7 @@ class TriangulatedPolygon:
         mids = tuple([a, *[((lp[0] + rp[0]) / 2, (lp[1] + rp[1]) / 2) for lp, rp in portals], b])
         return [_funnel(a, b, portals), mids]
 
+
 def _dual_graph(tris: np.ndarray) -> nx.Graph:
     """Triangles as nodes, joined when they share an edge, weighted by centroid distance."""
     g = nx.Graph()
@@ -84,6 +85,7 @@ def _dual_graph(tris: np.ndarray) -> nx.Graph:
                 g.add_edge(t, other, weight=w)
     return g
 
+
 def _triangle_of(tree: shapely.STRtree, polys: np.ndarray, p: Point2) -> int:
     pt = Point(p)
     hits = tree.query(pt, predicate="intersects")
@@ -94,8 +96,10 @@ def _triangle_of(tree: shapely.STRtree, polys: np.ndarray, p: Point2) -> int:
             return int(h)
     return int(hits[0])
 
+
 def _cross(o: Point2, a: Point2, b: Point2) -> float:
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
 
 def _portal(t0: np.ndarray, t1: np.ndarray) -> tuple[Point2, Point2]:
     """The shared edge of triangles ``t0 → t1`` as (left, right) seen when walking into ``t1``."""
@@ -106,6 +110,7 @@ def _portal(t0: np.ndarray, t1: np.ndarray) -> tuple[Point2, Point2]:
     u, v = shared[0], shared[1]
     # seen from the third vertex of t0, the counterclockwise end of the edge is on the left
     return (v, u) if _cross(w, u, v) > 0 else (u, v)
+
 
 def _funnel(a: Point2, b: Point2, portals: list[tuple[Point2, Point2]]) -> tuple[Point2, ...]:
     """The shortest path from ``a`` to ``b`` through a chain of portals (the funnel algorithm)."""

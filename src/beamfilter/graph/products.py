@@ -148,10 +148,8 @@ class BodyProduct:
 
         Examples
         --------
-        >>> from beamfilter.geometry.decomposition import decompose
-        >>> from beamfilter.graph.region_graph import region_graph
-        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> import beamfilter as bf
+        >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
         >>> body_product(g, 2).observation_code("b")
         1
         """
@@ -190,10 +188,8 @@ class BodyProduct:
 
         Examples
         --------
-        >>> from beamfilter.geometry.decomposition import decompose
-        >>> from beamfilter.graph.region_graph import region_graph
-        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> import beamfilter as bf
+        >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
         >>> LabelledProduct(g, 2).unique(np.array([5, 1, 5, 0])).tolist()
         [0, 1, 5]
         """
@@ -219,10 +215,8 @@ class BodyProduct:
 
         Examples
         --------
-        >>> from beamfilter.geometry.decomposition import decompose
-        >>> from beamfilter.graph.region_graph import region_graph
-        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> import beamfilter as bf
+        >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
         >>> len(LabelledProduct(g, 2).all_codes()), len(OccupancyProduct(g, 2).all_codes())
         (9, 6)
         """
@@ -237,10 +231,8 @@ class BodyProduct:
 
         Examples
         --------
-        >>> from beamfilter.geometry.decomposition import decompose
-        >>> from beamfilter.graph.region_graph import region_graph
-        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> import beamfilter as bf
+        >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
         >>> p = LabelledProduct(g, 2)
         >>> p.counts(p.encode([[0, 2]])).tolist()
         [[1, 0, 1]]
@@ -293,10 +285,8 @@ class BodyProduct:
         Two bodies in room ``r1`` of the paper's Fig. 11; a crossing of ``b`` (between ``r1`` and
         ``r2``) separates them:
 
-        >>> from beamfilter.geometry.decomposition import decompose
-        >>> from beamfilter.graph.region_graph import region_graph
-        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> import beamfilter as bf
+        >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
         >>> p = LabelledProduct(g, 2)
         >>> p.decode(p.step(p.encode([[0, 0]]), "b")).tolist()
         [[0, 1], [1, 0]]
@@ -318,10 +308,8 @@ class BodyProduct:
 
         Examples
         --------
-        >>> from beamfilter.geometry.decomposition import decompose
-        >>> from beamfilter.graph.region_graph import region_graph
-        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> import beamfilter as bf
+        >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
         >>> src, dst, obs = LabelledProduct(g, 2).edges()
         >>> len(src)  # 9 assignments, each with 2 bodies × 2 beams around its room
         36
@@ -362,10 +350,8 @@ class LabelledProduct(BodyProduct):
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-    >>> g = region_graph(decompose(ring_environment(3)))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
     >>> p = LabelledProduct(g, 2)
     >>> p.size, p.encode([[1, 2]]).tolist(), p.decode(np.array([5, 7])).tolist()
     (9, [5], [[1, 2], [2, 1]])
@@ -399,10 +385,8 @@ class OccupancyProduct(BodyProduct):
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-    >>> g = region_graph(decompose(ring_environment(3)))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
     >>> q = OccupancyProduct(g, 2)
     >>> q.size, q.counts(q.all_codes()).tolist()
     (6, [[2, 0, 0], [1, 1, 0], [0, 2, 0], [1, 0, 1], [0, 1, 1], [0, 0, 2]])
@@ -434,10 +418,8 @@ class OccupancyProduct(BodyProduct):
 
         Examples
         --------
-        >>> from beamfilter.geometry.decomposition import decompose
-        >>> from beamfilter.graph.region_graph import region_graph
-        >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-        >>> g = region_graph(decompose(ring_environment(3)))
+        >>> import beamfilter as bf
+        >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
         >>> OccupancyProduct(g, 2).encode_counts([[0, 1, 1]]).tolist()
         [4]
         """
@@ -494,10 +476,8 @@ def body_product(graph: RegionGraph, n_bodies: int, *, labelled: bool = False,
 
     Examples
     --------
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate_bodies import ring_environment  # the paper's Fig. 11
-    >>> g = region_graph(decompose(ring_environment(3)))
+    >>> import beamfilter as bf
+    >>> g = bf.examples.plan("fig11").graph  # the paper's Fig. 11
     >>> body_product(g, 2, labelled=True).size, body_product(g, 2).size
     (9, 6)
     """

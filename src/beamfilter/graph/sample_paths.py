@@ -69,6 +69,7 @@ def edge_paths(graph: RegionGraph) -> tuple[tuple[Point2, ...], ...]:
     """
     return cached_on(graph, _edge_paths)
 
+
 def _edge_paths(graph: RegionGraph) -> tuple[tuple[Point2, ...], ...]:
     d = graph.decomposition
     by_interval = {iv.id: iv for iv in d.intervals}
@@ -77,6 +78,7 @@ def _edge_paths(graph: RegionGraph) -> tuple[tuple[Point2, ...], ...]:
         right_to_left = interval_path(d, by_interval[e.interval])
         out.append(right_to_left if e.forward else right_to_left[::-1])
     return tuple(out)
+
 
 def walk_path(graph: RegionGraph, edge_indices: Sequence[int], start: Point2 | None = None,
               end: Point2 | None = None) -> tuple[Point2, ...]:
@@ -151,11 +153,13 @@ def walk_path(graph: RegionGraph, edge_indices: Sequence[int], start: Point2 | N
         pieces.append(sample_connector(d, edges[-1].target, _point(end), leaving=True))
     return _join(pieces)
 
+
 def _join(pieces: Sequence[Sequence[Point2]]) -> tuple[Point2, ...]:
     out: list[Point2] = list(pieces[0]) if pieces else []
     for piece in pieces[1:]:
         out.extend(piece[1:] if out and piece and piece[0] == out[-1] else piece)
     return tuple(out)
+
 
 def _point(p: Sequence[float]) -> Point2:
     return (float(p[0]), float(p[1]))

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from beamfilter.errors import BodiesSpecError, InconsistentWordError, ParseError, TooLargeError
-from beamfilter.filters.bodies import BodiesFilter, BodiesState
+from beamfilter.filters.bodies import BodiesFilter
+from beamfilter.filters.bodies_state import BodiesState
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph

@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamfilter.errors import QuestionError, TooLargeError
-from beamfilter.filters.bodies import BodiesFilter, BodiesState
+from beamfilter.filters.bodies import BodiesFilter
+from beamfilter.filters.bodies_state import BodiesState
 from beamfilter.filters.questions import (
     Question,
     answer,
