@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beamfilter.filters.counting import reduce_blocks
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.region_set import RegionSet
-from beamfilter.filters.sequences import _reduce_blocks
 from beamfilter.graph.region_graph import RegionGraph
 
 __all__ = ["ChunkSummary", "Composed", "compose", "summarise"]
@@ -209,7 +209,7 @@ def _count_matrix(graph: RegionGraph, codes: list[int]) -> tuple[tuple[int, ...]
         product[u, u] = 1
     arr = np.asarray(codes, dtype=np.int64)
     for lo in range(0, len(arr), _BATCH):
-        for block in _reduce_blocks(dense[arr[lo:lo + _BATCH]]):
+        for block in reduce_blocks(dense[arr[lo:lo + _BATCH]]):
             product = product.dot(block.astype(object))
     return tuple(tuple(int(x) for x in row) for row in product)
 

@@ -33,6 +33,7 @@ from beamfilter.errors import (
 from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter
 from beamfilter.filters.bodies import BodiesFilter, BodiesTracker
 from beamfilter.filters.bodies_state import ANY, TOGETHER, BodiesRun, BodiesState
+from beamfilter.filters.counting import SequenceCounter
 from beamfilter.filters.export import to_verilog
 from beamfilter.filters.paired import (
     BeamPair,
@@ -57,7 +58,7 @@ from beamfilter.filters.reduction import (
 )
 from beamfilter.filters.region_filter import CodeRun, FilterRun, RegionFilter
 from beamfilter.filters.region_set import RegionSet
-from beamfilter.filters.sequences import PossibleSequences, SequenceCounter
+from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.filters.tables import encode_word
 
 __all__ = [

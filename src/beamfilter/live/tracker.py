@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from beamfilter.errors import TrackerError
+from beamfilter.filters.counting import SequenceCounter
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.region_set import RegionSet
-from beamfilter.filters.sequences import SequenceCounter
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.live.counts import decimal_text
 from beamfilter.observation import Observation
@@ -48,7 +48,7 @@ class Step:
 
 def _counter(graph: RegionGraph, start: RegionSet, bounce: bool,
              counts: list[int] | None = None) -> SequenceCounter:
-    """A :class:`~beamfilter.filters.sequences.SequenceCounter` from ``start``, or resumed from
+    """A :class:`~beamfilter.filters.counting.SequenceCounter` from ``start``, or resumed from
     per-region ``counts`` saved in a checkpoint."""
     if counts is not None:
         return SequenceCounter.from_counts(graph, {u: c for u, c in enumerate(counts) if c},

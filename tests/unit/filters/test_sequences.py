@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from beamfilter.environment import Beam, Environment
 from beamfilter.errors import InconsistentWordError, ParseError
 from beamfilter.filters import FilterError, PossibleSequences, RegionSet, SequenceCounter
-from beamfilter.filters.sequences import _reduce_blocks
+from beamfilter.filters.counting import reduce_blocks
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
@@ -140,7 +140,7 @@ def test_block_count_equals_forward_count_on_long_ambiguous_words() -> None:
 def test_reduce_blocks_keeps_the_product_exact() -> None:
     rng = np.random.default_rng(0)
     mats = rng.integers(0, 2, size=(257, 4, 4))
-    blocks = _reduce_blocks(mats.astype(np.float64))
+    blocks = reduce_blocks(mats.astype(np.float64))
     assert 1 < len(blocks) < 257
     expected = np.eye(4, dtype=object)
     for m in mats:
