@@ -115,7 +115,8 @@ def pair_rays(env: Environment, mode: Literal["pairs", "front-behind", "left-rig
     [('b>a', 'ba', True), ('c>a', 'ca', True)]
     """
     if mode not in ("pairs", "front-behind", "left-right"):
-        raise ValueError(f"unknown pair-ray mode {mode!r}")
+        raise InvalidEnvironmentError(
+            None, f"unknown pair-ray mode {mode!r} (known: pairs, front-behind, left-right)")
     landmarks = _landmarks(env)
     _check_not_collinear(landmarks, env.diameter)
     sep = _sep(landmarks)
@@ -165,7 +166,8 @@ def landmark_environment(env: Environment, mode: Mode = "pairs", *,
         return south_rays(env, directed=directed)
     if mode in ("pairs", "front-behind", "left-right"):
         return pair_rays(env, mode)
-    raise ValueError(f"unknown landmark mode {mode!r} (known: {', '.join(MODES)})")
+    raise InvalidEnvironmentError(None,
+                                  f"unknown landmark mode {mode!r} (known: {', '.join(MODES)})")
 
 
 # --------------------------------------------------------------------------------------------

@@ -3,6 +3,10 @@
 Results go to stdout, diagnostics to stderr; ``--json`` prints exactly one JSON document; ``-``
 means standard input. Exit codes: 0 success, 1 bad input, 2 bad usage, 3 an "impossible" answer of
 a check. Each command group lives in its own module and registers itself on :data:`app`.
+
+The layer owns the command line and nothing else: a command parses its options, asks the library
+(a :class:`~beamfilter.Plan`, the filters, the live service) and formats the answer. It is the top
+layer: it may import every other one, and nothing in the library imports it (CONTRIBUTING.md).
 """
 
 from __future__ import annotations

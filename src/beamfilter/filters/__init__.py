@@ -1,15 +1,21 @@
 """Filters over the region graph (docs/filters.md and docs/bodies.md): where the bodies may be, and
 what that tells.
 
-The names below are the layer's user-facing API, re-exported from its modules:
-:mod:`~beamfilter.filters.region_filter` (one body: the possible regions after each
-observation), :mod:`~beamfilter.filters.sequences` (the possible region sequences ``H``: count,
-membership, enumeration, sampling, smoothing), :mod:`~beamfilter.filters.paired` (paired beams
-acting as one directed beam), :mod:`~beamfilter.filters.bodies` (several bodies, labelled or not),
-:mod:`~beamfilter.filters.questions` and :mod:`~beamfilter.filters.automaton` (the filter of a
-question, a partial Moore machine), :mod:`~beamfilter.filters.reduction` (its smallest
-equivalent) and :mod:`~beamfilter.filters.export` (Verilog for hardware). The SAT solver is
-imported only when an exact reduction runs.
+The layer owns the information states and the machines that update them. The names below are
+its user-facing API, re-exported from its modules: :mod:`~beamfilter.filters.region_filter` (one
+body: the possible regions after each observation, over the :mod:`~beamfilter.filters.region_set`
+bitmasks and the per-graph :mod:`~beamfilter.filters.tables`),
+:mod:`~beamfilter.filters.sequences` (the possible region sequences ``H``: membership,
+enumeration, sampling, smoothing) with :mod:`~beamfilter.filters.counting` (exact counts, and the
+incremental counter), :mod:`~beamfilter.filters.paired` (paired beams acting as one directed
+beam), :mod:`~beamfilter.filters.bodies` and :mod:`~beamfilter.filters.bodies_state` (several
+bodies, labelled or not), :mod:`~beamfilter.filters.questions` and
+:mod:`~beamfilter.filters.automaton` (the filter of a question, a partial Moore machine),
+:mod:`~beamfilter.filters.reduction` (its smallest equivalent), and
+:mod:`~beamfilter.filters.export` with :mod:`~beamfilter.filters.mealy` (Verilog, and Mealy
+machines as KISS2 files describe them, for hardware). It imports the graph and geometry below it,
+never the topology, io or anything above. The SAT solver is imported only when an exact
+reduction runs.
 
 Examples
 --------

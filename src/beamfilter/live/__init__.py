@@ -1,6 +1,10 @@
 """Live runs (docs/live.md): watching a source with a crash-safe state file, the web dashboard, the
 hardware emulator and self-contained HTML reports.
 
+The layer owns everything that runs for a long time or serves a browser: it takes a
+:class:`~beamfilter.Plan` and a source from :mod:`beamfilter.io.sources`, and is read only by the
+batch runner and the CLI above it (CONTRIBUTING.md).
+
 - :mod:`beamfilter.live.store`: the SQLite state file (write-ahead event log + checkpoints).
 - :mod:`beamfilter.live.tracker`: the region filter with a policy for impossible events.
 - :mod:`beamfilter.live.watcher`: the loop source → store → filter, and the terminal view.

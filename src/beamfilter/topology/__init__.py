@@ -10,15 +10,18 @@ as an automaton), :mod:`~beamfilter.topology.beam_basis` (perfect and sufficient
 constant-time winding counters), :mod:`~beamfilter.topology.general` (the general method) and
 :mod:`~beamfilter.topology.magnus` (higher-order invariants of one word).
 
+The layer owns everything about loops and their classes in the free group of the obstacles. It
+reads the region graph, its sample paths and the region filter below it (and the simulator's
+polyline crossings, ground truth computed from the geometry alone), never io, the plan or
+anything above (CONTRIBUTING.md).
+
 Examples
 --------
 >>> from beamfilter.topology import FreeWord, homotopy_classes, order2_invariants
 >>> order2_invariants(FreeWord.parse("o1 o2 o1^-1 o2^-1"), ["o1", "o2"])
 {('o1', 'o2'): 1}
->>> from beamfilter.io.geojson import load_environment
->>> from beamfilter.geometry.decomposition import decompose
->>> from beamfilter.graph.region_graph import region_graph
->>> g = region_graph(decompose(load_environment("examples/perfect.geojson")))
+>>> import beamfilter as bf
+>>> g = bf.examples.plan("perfect").graph
 >>> [str(w) for w in homotopy_classes(g, "a b a' b'", (0.5, 0.5)).classes]
 ['o1 o2 o1^-1 o2^-1']
 """
