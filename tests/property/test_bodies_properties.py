@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+import beamfilter as bf
 from beamfilter.environment import Environment
 from beamfilter.errors import TooLargeError
 from beamfilter.filters.automaton import QuestionFilter
@@ -18,12 +18,10 @@ from beamfilter.filters.questions import parse_question, question_filter
 from beamfilter.filters.reduction import reduce_filter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate_bodies import MultiBodyPath, ring_environment, simulate_bodies
 from strategies import environments, seeds
 from truth.compare import truth_regions
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 EXAMPLE_NAMES = ["fig1", "fig3b", "fig7", "fig11", "insufficient", "perfect", "sufficient_tree",
                  "unbounded_rays"]
 QUESTIONS = ["together", "parity", "occupied", "count:r1"]
@@ -68,7 +66,7 @@ def test_states_contain_the_truth(env: Environment, n: int, labelled: bool, seed
 
 @pytest.mark.parametrize("name", EXAMPLE_NAMES)
 def test_states_contain_the_truth_on_examples(name: str) -> None:
-    env = load_environment(EXAMPLES / f"{name}.geojson")
+    env = bf.examples.plan(name).environment
     crossings = 0
     for seed in range(3):
         for n, labelled in ((2, True), (3, False)):

@@ -11,21 +11,18 @@ model or puts features closer than the documented resolution, a clear refusal.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 from hypothesis import assume, given, settings
 
+import beamfilter as bf
 from beamfilter.environment import Environment
 from beamfilter.errors import InvalidEnvironmentError
 from beamfilter.geometry.decomposition import SAMPLE_CLEARANCE, Decomposition, decompose
-from beamfilter.io.geojson import load_environment
 from strategies import TRANSFORMS, environments, near_pairs, shallow_plans, vertex_plans
 from truth.arrangement import Arrangement, InvalidPlan, arrange
 from truth.compare import disagreements, face_of_regions
 from truth.plan import ExactPlan, plan_from_environment
-
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def truth_or_none(plan: ExactPlan) -> Arrangement | None:
@@ -69,9 +66,9 @@ def check_every_rendering(plan: ExactPlan, truth: Arrangement | None) -> list[De
     return out
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.geojson")))
+@pytest.mark.parametrize("name", bf.examples.names())
 def test_shipped_examples_agree_with_the_truth(name: str) -> None:
-    env = load_environment(EXAMPLES / name)
+    env = bf.examples.plan(name).environment
     truth = arrange(plan_from_environment(env))
     assert disagreements(decompose(env), truth) == []
 

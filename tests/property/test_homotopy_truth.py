@@ -10,17 +10,15 @@ an independent truth.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from hypothesis import assume, given
 
+import beamfilter as bf
 from beamfilter.environment import Environment
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.geometry.region_paths import region_path
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.graph.sample_paths import walk_path
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import SimulatedPath, simulate
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.beam_basis import edge_words
@@ -28,8 +26,7 @@ from beamfilter.topology.freegroup import FreeWord, abelianize
 from strategies import environments, seeds
 from truth.compare import truth_regions
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-NAMES = sorted(p.stem for p in EXAMPLES.glob("*.geojson"))
+NAMES = bf.examples.names()
 
 
 def check_truth(env: Environment, seed: int, n: int) -> None:
@@ -61,7 +58,7 @@ def rebuilt(d: Decomposition, basis: HomotopyBasis, words: tuple[FreeWord, ...],
 
 @pytest.mark.parametrize("name", NAMES)
 def test_truth_on_examples(name: str) -> None:
-    check_truth(load_environment(EXAMPLES / f"{name}.geojson"), seed=7, n=8)
+    check_truth(bf.examples.plan(name).environment, seed=7, n=8)
 
 
 @given(environments(), seeds)

@@ -4,30 +4,27 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 
 import pytest
 
+import beamfilter as bf
 from beamfilter.errors import BodiesSpecError, InconsistentWordError, ParseError, TooLargeError
 from beamfilter.filters.bodies import BodiesFilter
 from beamfilter.filters.bodies_state import BodiesState
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.observation import Observation
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 @pytest.fixture(scope="module")
 def fig11() -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / "fig11.geojson")))
+    return bf.examples.plan("fig11").graph
 
 
 @pytest.fixture(scope="module")
 def fig1() -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / "fig1.geojson")))
+    return bf.examples.plan("fig1").graph
 
 
 # -- initial specs --------------------------------------------------------------------------------
@@ -90,10 +87,10 @@ def test_spec_errors(fig11: RegionGraph, spec: object, match: str) -> None:
 
 
 def test_initial_too_large() -> None:
-    g = region_graph(decompose(load_environment(EXAMPLES / "fig3b.geojson")))
-    bf = BodiesFilter(g, 6, labelled=True, max_configurations=1000)
+    g = bf.examples.plan("fig3b").graph
+    bodies = BodiesFilter(g, 6, labelled=True, max_configurations=1000)
     with pytest.raises(TooLargeError, match="cap of 1000"):
-        bf.initial("any")
+        bodies.initial("any")
     small = BodiesFilter(g, 6, labelled=True, max_configurations=math.comb(6, 3) - 1)
     with pytest.raises(TooLargeError, match="occupancy"):
         small.initial({"r1": 3, "r2": 3})  # 20 assignments
@@ -127,10 +124,10 @@ def test_one_body_agrees_with_region_filter(fig1: RegionGraph) -> None:
 
 
 def test_inconsistent_word_reports_index_and_last_state(fig11: RegionGraph) -> None:
-    bf = BodiesFilter(fig11, 2)
-    run = bf.run("b c a", "r2,r2")  # r2*2 -b-> r1+r2 -c-> r2+r3 -a-> {r2*2, r3*2}
+    bodies = BodiesFilter(fig11, 2)
+    run = bodies.run("b c a", "r2,r2")  # r2*2 -b-> r1+r2 -c-> r2+r3 -a-> {r2*2, r3*2}
     assert run.consistent and run.final.occupancies() == [{"r2": 2}, {"r3": 2}]
-    bad = bf.run("a", "r1,r1")  # a separates r2 from r3, where no body is
+    bad = bodies.run("a", "r1,r1")  # a separates r2 from r3, where no body is
     assert not bad.consistent and bad.failed_at == 0 and len(bad.final) == 0
     assert str(bad.last_state) == "{r1*2}"
     three = BodiesFilter(fig11, 3)
@@ -149,15 +146,15 @@ def test_inconsistent_after_some_steps() -> None:
     g = region_graph(decompose(env))
     left = g.decomposition.locate(1, 1).id
     right = g.decomposition.locate(3, 1).id
-    bf = BodiesFilter(g, 2, labelled=True)
+    bodies = BodiesFilter(g, 2, labelled=True)
     start = f"{left},{left}"
-    assert sorted(bf.final("a'", start).assignments()) == [(left, right), (right, left)]
-    run = bf.run("a' a a a'", start)
+    assert sorted(bodies.final("a'", start).assignments()) == [(left, right), (right, left)]
+    run = bodies.run("a' a a a'", start)
     # a' sends one body right, a brings it back: nobody is right of the beam for the second a
     assert not run.consistent and run.failed_at == 2 and len(run.states) == 3
     assert run.last_state.assignments() == [(left, left)]
-    assert run.states[1] == bf.final("a'", start)
-    tracker = bf.tracker(start)
+    assert run.states[1] == bodies.final("a'", start)
+    tracker = bodies.tracker(start)
     for y in ("a'", "a"):
         tracker.update(y)
     with pytest.raises(InconsistentWordError) as info:
@@ -169,15 +166,15 @@ def test_inconsistent_after_some_steps() -> None:
 
 
 def test_words_in_every_form(fig11: RegionGraph) -> None:
-    bf = BodiesFilter(fig11, 2)
-    a = bf.final("bac", "r1,r1")
-    assert bf.final(["b", "a", "c"], "r1,r1") == a
-    assert bf.final([Observation("b"), Observation("a"), Observation("c")], "r1,r1") == a
+    bodies = BodiesFilter(fig11, 2)
+    a = bodies.final("bac", "r1,r1")
+    assert bodies.final(["b", "a", "c"], "r1,r1") == a
+    assert bodies.final([Observation("b"), Observation("a"), Observation("c")], "r1,r1") == a
     with pytest.raises(ParseError, match="position 2") as bad:  # 'z', the second token
-        bf.run("b z", "r1,r1")
+        bodies.run("b z", "r1,r1")
     assert bad.value.index == 1
     with pytest.raises(ParseError):
-        bf.run([1, 2], "r1,r1")  # type: ignore[list-item]
+        bodies.run([1, 2], "r1,r1")  # type: ignore[list-item]
 
 
 # -- states ---------------------------------------------------------------------------------------
@@ -224,7 +221,7 @@ def test_state_json_and_text(fig11: RegionGraph) -> None:
 
 
 def test_state_from_codes(fig11: RegionGraph) -> None:
-    bf = BodiesFilter(fig11, 2, labelled=True)
-    assert bf.state([8, 0, 8]).assignments() == [("r1", "r1"), ("r3", "r3")]
-    assert isinstance(bf.step(bf.state([0]), "b"), BodiesState)
-    assert "2 labelled bodies" in repr(bf)
+    bodies = BodiesFilter(fig11, 2, labelled=True)
+    assert bodies.state([8, 0, 8]).assignments() == [("r1", "r1"), ("r3", "r3")]
+    assert isinstance(bodies.step(bodies.state([0]), "b"), BodiesState)
+    assert "2 labelled bodies" in repr(bodies)

@@ -16,13 +16,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import beamfilter as bf
 from beamfilter.errors import Kiss2Error, ReductionError
 from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.mealy import MealyMachine, Row, mealy_from_filter
 from beamfilter.filters.reduction import reduce_filter, reduce_mealy, verify_mealy
 from beamfilter.io.kiss2 import dump_kiss2, load_kiss2, parse_kiss2
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 # -- an independent brute force ------------------------------------------------------------------
 
@@ -301,7 +300,7 @@ def test_exact_beats_the_heuristic_and_matches_the_brute_force() -> None:
 
 
 def test_overlap_example_needs_a_state_in_two_classes() -> None:
-    m = load_kiss2(EXAMPLES / "overlap.kiss2")
+    m = load_kiss2(bf.examples.path("overlap.kiss2"))
     r = reduce_mealy(m, "exact")
     assert (m.n_states, r.states_after, r.minimal) == (5, 3, True)
     assert smallest_machine(m) == 3
@@ -329,7 +328,7 @@ def closed_compatible_partition(m: MealyMachine, table: dict[tuple[int, str], tu
 
 
 def test_fig11_as_kiss2_has_the_papers_minimum() -> None:
-    m = load_kiss2(EXAMPLES / "fig11_together.kiss2")
+    m = load_kiss2(bf.examples.path("fig11_together.kiss2"))
     r = reduce_mealy(m, "exact")
     assert (m.n_states, r.states_after, r.minimal) == (7, 4, True)
 

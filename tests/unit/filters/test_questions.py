@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import beamfilter as bf
 from beamfilter.errors import QuestionError, TooLargeError
 from beamfilter.filters.bodies import BodiesFilter
 from beamfilter.filters.bodies_state import BodiesState
@@ -23,20 +23,17 @@ from beamfilter.filters.questions import (
 )
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from strategies import environments
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 @pytest.fixture(scope="module")
 def fig11() -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / "fig11.geojson")))
+    return bf.examples.plan("fig11").graph
 
 
 @pytest.fixture(scope="module")
 def fig1() -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / "fig1.geojson")))
+    return bf.examples.plan("fig1").graph
 
 
 def brute_answers(state: BodiesState, name: str) -> frozenset[object]:
@@ -60,37 +57,37 @@ def brute_answers(state: BodiesState, name: str) -> frozenset[object]:
 @settings(max_examples=25)
 def test_builtins_match_brute_force(env, n: int, labelled: bool, seed: int) -> None:
     g = region_graph(decompose(env))
-    bf = BodiesFilter(g, n, labelled=labelled)
+    bodies = BodiesFilter(g, n, labelled=labelled)
     rng = np.random.default_rng(seed)
-    size = bf.product.size
-    state = bf.state(rng.integers(0, size, size=min(size, 7)))
+    size = bodies.product.size
+    state = bodies.state(rng.integers(0, size, size=min(size, 7)))
     names = ["together", "parity", "occupied", *(f"count:{r}" for r in g.region_ids)]
     for name in names:
-        assert parse_question(name, bf)(state) == brute_answers(state, name), name
+        assert parse_question(name, bodies)(state) == brute_answers(state, name), name
 
 
 def test_parse_question(fig11: RegionGraph) -> None:
-    bf = BodiesFilter(fig11, 2)
-    assert parse_question(" Together ", bf).name == "together"
-    assert parse_question("count:r3", bf).name == "count:r3"
+    bodies = BodiesFilter(fig11, 2)
+    assert parse_question(" Together ", bodies).name == "together"
+    assert parse_question("count:r3", bodies).name == "count:r3"
     for bad, match in [("count:r4", "unknown region 'r4'"), ("count:", "unknown region ''"),
                        ("nearby", "unknown question 'nearby'"), ("count:x", "unknown region")]:
         with pytest.raises(QuestionError, match=match):
-            parse_question(bad, bf)
+            parse_question(bad, bodies)
 
 
 def test_filter_is_the_reachable_information_states(fig1: RegionGraph) -> None:
     for labelled in (False, True):
-        bf = BodiesFilter(fig1, 2, labelled=labelled)
-        ex = explore_question(bf, "r1,r2", "occupied")
+        bodies = BodiesFilter(fig1, 2, labelled=labelled)
+        ex = explore_question(bodies, "r1,r2", "occupied")
         f, states = ex.filter, ex.states
-        assert f.initial == 0 and states[0] == bf.initial("r1,r2")
+        assert f.initial == 0 and states[0] == bodies.initial("r1,r2")
         assert len(set(states)) == len(states) == f.n_states
         index = {s: i for i, s in enumerate(states)}
         for i, s in enumerate(states):
             assert f.outputs[i] == ex.question(s)
             for y in f.alphabet:
-                nxt = bf.step(s, y)
+                nxt = bodies.step(s, y)
                 if len(nxt) == 0:
                     assert f.step(i, y) is None
                 else:
@@ -116,35 +113,35 @@ def test_labelled_and_unlabelled_agree_on_symmetric_questions(fig1: RegionGraph)
 
 
 def test_explosion_guard(fig1: RegionGraph) -> None:
-    bf = BodiesFilter(fig1, 2, labelled=True)
+    bodies = BodiesFilter(fig1, 2, labelled=True)
     with pytest.raises(TooLargeError, match="more than 5 reachable") as info:
-        question_filter(bf, "r1,r1", "occupied", max_states=5)
+        question_filter(bodies, "r1,r1", "occupied", max_states=5)
     assert "2 labelled bodies in 5 regions" in str(info.value)
     assert "use unlabelled bodies" in str(info.value)
     assert info.value.cap == 5 and info.value.count is None
-    assert question_filter(bf, "r1,r1", "together", max_states=None).n_states > 5
+    assert question_filter(bodies, "r1,r1", "together", max_states=None).n_states > 5
 
 
 def test_user_questions(fig11: RegionGraph) -> None:
-    bf = BodiesFilter(fig11, 2, labelled=True)
+    bodies = BodiesFilter(fig11, 2, labelled=True)
 
     def possible(state: BodiesState) -> int:
         return len(state)
 
-    f = question_filter(bf, "r1,r1", possible)
+    f = question_filter(bodies, "r1,r1", possible)
     assert f.outputs[0] == 1 and f.run("b") == [1, 2]
     body0 = per_configuration(lambda a: a[0], "where is body 0")
-    ex = explore_question(bf, "r1,r1", body0)
+    ex = explore_question(bodies, "r1,r1", body0)
     assert ex.question.name == "where is body 0"
     assert ex.filter.run("b") == [frozenset({"r1"}), frozenset({"r1", "r2"})]
     custom = Question("first region", lambda s: s.possible_regions()[0])
-    assert question_filter(bf, "r2,r3", custom).outputs[0] == "r2"
+    assert question_filter(bodies, "r2,r3", custom).outputs[0] == "r2"
     with pytest.raises(QuestionError, match="not a question"):
-        question_filter(bf, "r1,r1", 42)  # type: ignore[arg-type]
+        question_filter(bodies, "r1,r1", 42)  # type: ignore[arg-type]
 
 
 def test_answer(fig11: RegionGraph) -> None:
-    bf = BodiesFilter(fig11, 2)
-    assert answer(bf, "b b", "r1,r1", "together") == frozenset({True})
-    assert answer(bf, "b", "r1,r1", "count:r2") == frozenset({1})
-    assert answer(bf, "", "any", "together") == frozenset({True, False})
+    bodies = BodiesFilter(fig11, 2)
+    assert answer(bodies, "b b", "r1,r1", "together") == frozenset({True})
+    assert answer(bodies, "b", "r1,r1", "count:r2") == frozenset({1})
+    assert answer(bodies, "", "any", "together") == frozenset({True, False})

@@ -4,17 +4,16 @@ environments."""
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+import beamfilter as bf
 from beamfilter.environment import Beam, Environment
 from beamfilter.errors import InconsistentWordError, LocationError, ParseError
 from beamfilter.filters import FilterError, RegionFilter, RegionSet, encode_word
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.observation import Observation
 
 BOX = ((0, 0), (6, 0), (6, 2), (0, 2))
@@ -143,8 +142,8 @@ def test_bounce_matches_reference() -> None:
 
 
 @pytest.mark.parametrize("name", ["fig1", "fig3b", "fig7", "fig11", "unbounded_rays"])
-def test_every_short_word_matches_reference(name: str, examples_dir: Path) -> None:
-    g = region_graph(decompose(load_environment(examples_dir / f"{name}.geojson")))
+def test_every_short_word_matches_reference(name: str) -> None:
+    g = region_graph(decompose(bf.examples.plan(name).environment))
     f = RegionFilter(g)
     for word in itertools.islice(itertools.product(g.alphabet, repeat=3), 400):
         ref = reference(g, set(range(g.n_regions)), list(word))

@@ -5,20 +5,19 @@ from __future__ import annotations
 import itertools
 import random
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import beamfilter as bf
 from beamfilter.environment import Beam, Environment
 from beamfilter.errors import InconsistentWordError, ParseError
 from beamfilter.filters import FilterError, PossibleSequences, RegionSet, SequenceCounter
 from beamfilter.filters.counting import reduce_blocks
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.observation import Observation
 
 
@@ -61,8 +60,7 @@ def brute(g: RegionGraph, word: list[Observation], initial: set[int] | None = No
 
 
 def small_graphs() -> list[RegionGraph]:
-    ex = Path(__file__).resolve().parents[3] / "examples"
-    gs = [region_graph(decompose(load_environment(ex / f"{n}.geojson")))
+    gs = [region_graph(decompose(bf.examples.plan(n).environment))
           for n in ("fig3b", "fig7", "fig11", "unbounded_rays")]
     return [*gs, grid(1)]
 

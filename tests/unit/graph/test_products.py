@@ -4,26 +4,23 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import beamfilter as bf
 from beamfilter.errors import BodiesValueError, TooLargeError
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.products import LabelledProduct, OccupancyProduct, body_product
 from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate_bodies import ring_environment
 from strategies import environments
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
-
 
 def graph_of(name: str) -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / f"{name}.geojson")))
+    return region_graph(decompose(bf.examples.plan(name).environment))
 
 
 def brute_moves(g: RegionGraph, config: tuple[int, ...], obs: int) -> set[tuple[int, ...]]:

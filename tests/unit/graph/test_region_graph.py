@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
+import beamfilter as bf
 from beamfilter.environment import Beam, Environment
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
 from beamfilter.observation import Observation
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def test_parallel_edges_are_kept_one_per_interval() -> None:
@@ -37,7 +34,7 @@ def test_dangling_beam_gives_self_loops() -> None:
 
 
 def test_json_export_shape() -> None:
-    g = region_graph(decompose(load_environment(EXAMPLES / "fig7.geojson")))
+    g = bf.examples.plan("fig7").graph
     data = json.loads(json.dumps(g.to_json()))
     assert set(data) == {"regions", "edges"}
     assert set(data["regions"][0]) == {"id", "sample", "area", "simply_connected", "encloses"}
@@ -46,14 +43,14 @@ def test_json_export_shape() -> None:
 
 
 def test_dot_export_has_every_edge() -> None:
-    g = region_graph(decompose(load_environment(EXAMPLES / "fig3b.geojson")))
+    g = bf.examples.plan("fig3b").graph
     dot = g.to_dot()
     assert dot.startswith("digraph G {")
     assert dot.count("->") == len(g.edges)
 
 
 def test_transition_matrices_match_successors() -> None:
-    g = region_graph(decompose(load_environment(EXAMPLES / "fig3b.geojson")))
+    g = bf.examples.plan("fig3b").graph
     for c, obs in enumerate(g.alphabet):
         a = g.matrices[c].toarray()
         for u in range(g.n_regions):

@@ -2,26 +2,23 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from shapely.geometry import LineString
 
+import beamfilter as bf
 from beamfilter.environment import Beam, Environment, Obstacle
 from beamfilter.errors import LocationError, PathError
 from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.geometry.region_paths import crossing_stub, region_path
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.graph.sample_paths import edge_paths, walk_path
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import polyline_crossings, random_free_point
 from strategies import environments, seeds
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
-NAMES = sorted(p.stem for p in EXAMPLES.glob("*.geojson"))
+NAMES = bf.examples.names()
 
 
 def _graph(env: Environment) -> tuple[Decomposition, RegionGraph]:
@@ -54,7 +51,7 @@ def check_edge_paths(d: Decomposition, g: RegionGraph) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_edge_paths_on_examples(name: str) -> None:
-    d, g = _graph(load_environment(EXAMPLES / f"{name}.geojson"))
+    d, g = _graph(bf.examples.plan(name).environment)
     check_edge_paths(d, g)
 
 
@@ -71,7 +68,7 @@ def test_edge_paths_on_random_sufficient_environments(env: Environment) -> None:
 
 
 def test_edge_paths_are_cached_and_reverse_edges_reverse() -> None:
-    _, g = _graph(load_environment(EXAMPLES / "fig3b.geojson"))
+    _, g = _graph(bf.examples.plan("fig3b").environment)
     paths = edge_paths(g)
     assert edge_paths(g) is paths
     for k in range(0, len(g.edges), 2):
@@ -82,7 +79,7 @@ def test_edge_paths_are_cached_and_reverse_edges_reverse() -> None:
 def test_dangling_and_cut_beams_inside_a_region_are_avoided() -> None:
     # fig3b's beam e dangles inside r1; insufficient's beam a has r1 on both sides
     for name, beam in (("fig3b", "e"), ("insufficient", "a")):
-        d = decompose(load_environment(EXAMPLES / f"{name}.geojson"))
+        d = decompose(bf.examples.plan(name).environment)
         iv = next(iv for iv in d.intervals if iv.beam == beam)
         assert iv.right == iv.left
         r = iv.right
@@ -111,7 +108,7 @@ def check_region_paths(d: Decomposition, rng: np.random.Generator, n: int) -> No
 
 @pytest.mark.parametrize("name", NAMES)
 def test_region_paths_on_examples(name: str) -> None:
-    d = decompose(load_environment(EXAMPLES / f"{name}.geojson"))
+    d = decompose(bf.examples.plan(name).environment)
     check_region_paths(d, np.random.default_rng(len(name)), 15)
 
 
@@ -134,7 +131,7 @@ def test_region_path_goes_around_an_obstacle_and_through_a_narrow_gap() -> None:
 
 
 def test_region_path_rejects_points_outside_the_region() -> None:
-    d = decompose(load_environment(EXAMPLES / "fig7.geojson"))
+    d = decompose(bf.examples.plan("fig7").environment)
     with pytest.raises(LocationError, match="r1"):
         region_path(d, 0, (1.5, 1.5), (4.5, 4.5))
     with pytest.raises(LocationError):
@@ -183,7 +180,7 @@ def _point_in(d: Decomposition, region: int, rng: np.random.Generator) -> tuple[
 
 
 def test_walk_path_checks_that_edges_meet() -> None:
-    _, g = _graph(load_environment(EXAMPLES / "fig7.geojson"))
+    _, g = _graph(bf.examples.plan("fig7").environment)
     bad = next(k for k, e in enumerate(g.edges) if e.source != g.edges[0].target)
     with pytest.raises(PathError, match="starts in"):
         walk_path(g, [0, bad])
