@@ -3,6 +3,8 @@ token."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -88,3 +90,14 @@ def test_tokenize_splits_at_any_run_of_whitespace_and_commas(
 def test_tokenize_compact_reads_one_character_labels_with_their_marks() -> None:
     assert tokenize("ab'c, a", compact=True) == ["a", "b'", "c", "a"]
     assert tokenize("c'' a", compact=True) == ["c''", "a"]  # one label: kept whole for the error
+
+
+def test_the_word_separator_is_written_in_one_place() -> None:
+    """Every reader splits words with :func:`tokenize`; nobody else writes the separator."""
+    import beamfilter
+
+    root = Path(next(iter(beamfilter.__path__)))
+    spelled = {p.relative_to(root).as_posix() for p in root.rglob("*.py")
+               if any(s in p.read_text(encoding="utf-8")
+                      for s in (r'r"[\s,]+"', 'replace(",", " ").split()'))}
+    assert spelled == {"words.py"}

@@ -48,7 +48,7 @@ from beamfilter.graph.products import (
 )
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.observation import Observation, Word
-from beamfilter.words import Alphabet, parse_word
+from beamfilter.words import Alphabet, parse_word, tokenize
 
 __all__ = ["BodiesFilter", "BodiesTracker"]
 
@@ -199,7 +199,7 @@ class BodiesFilter:
             return self.together()
         codes = []
         for k, alt in enumerate(text.split(";")):
-            tokens = [t for t in alt.replace(",", " ").split() if t]
+            tokens = tokenize(alt)  # regions are separated as the observations of a word are
             if not tokens:
                 raise BodiesSpecError(spec, f"alternative {k + 1} is empty")
             if len(tokens) != self.n_bodies:
