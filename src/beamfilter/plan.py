@@ -199,12 +199,7 @@ not exist
 
         ``word`` is text (``"a b' c"``), tokens, or observations (taken as they are).
         """
-        if isinstance(word, str):
-            return parse_word(word, self.alphabet)
-        items = list(word)
-        if all(isinstance(o, Observation) for o in items):
-            return tuple(items)  # type: ignore[arg-type]
-        return parse_word([str(t) for t in items], self.alphabet)
+        return parse_word(word, self.alphabet)
 
     def pair(self, raw: Word, *, bounce: bool = False) -> PairedWord:
         """Turn a raw word into a word over :attr:`graph`, recording what pairing did.

@@ -227,7 +227,7 @@ beam 'x' crossed at position 1 and again at 2 without crossing 'y' (use the boun
 drop it)
     """
     env = validate(env)
-    raw: Word = parse_word(word, Alphabet.of(env)) if isinstance(word, str) else tuple(word)
+    raw: Word = parse_word(word, Alphabet.of(env))
     member: dict[str, tuple[BeamPair, bool]] = {}
     for p in beam_pairs(env):
         member[p.first.label] = (p, True)
