@@ -54,15 +54,14 @@ o1 o2 o1^-1 o2^-1
 
 from __future__ import annotations
 
-import weakref
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from shapely.geometry import Point
 
+from beamfilter.caching import cached_on
 from beamfilter.environment import Environment, Point2
 from beamfilter.errors import MethodError, NoLoopError, NotALoopError, UnknownNameError
 from beamfilter.filters.tables import encode_word
@@ -383,15 +382,11 @@ class _Tables:
     images: dict[int, FreeWord]  # observation code -> image (forest letters only)
 
 
-_TABLES: weakref.WeakKeyDictionary[RegionGraph, dict[Any, _Tables]] = weakref.WeakKeyDictionary()
-
-
 def _tables(graph: RegionGraph, basis: HomotopyBasis, forest: Forest) -> _Tables:
-    per_graph = _TABLES.setdefault(graph, {})
-    key = (basis, forest)
-    got = per_graph.get(key)
-    if got is not None:
-        return got
+    return cached_on(graph, _build_tables, basis, forest)
+
+
+def _build_tables(graph: RegionGraph, basis: HomotopyBasis, forest: Forest) -> _Tables:
     loops = {label: crossing_word(basis, path)
              for label, path in beam_loop_paths(graph, forest).items()}
     to_region = []
@@ -402,9 +397,7 @@ def _tables(graph: RegionGraph, basis: HomotopyBasis, forest: Forest) -> _Tables
     for obs, code in graph.code.items():
         if obs.label in loops:
             images[code] = loops[obs.label].inverse() if obs.negative else loops[obs.label]
-    got = _Tables(loops, tuple(to_region), images)
-    per_graph[key] = got
-    return got
+    return _Tables(loops, tuple(to_region), images)
 
 
 def beam_loop_words(graph: RegionGraph, basis: HomotopyBasis,

@@ -50,7 +50,6 @@ Examples
 
 from __future__ import annotations
 
-import weakref
 from collections import deque
 from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING, Any
@@ -58,6 +57,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from shapely.geometry import LineString
 
+from beamfilter.caching import cached_on
 from beamfilter.environment import Point2
 from beamfilter.errors import InconsistentWordError, NoLoopError
 from beamfilter.filters.tables import encode_word
@@ -81,10 +81,6 @@ __all__ = [
     "split_generators",
 ]
 
-_EDGE_WORDS: weakref.WeakKeyDictionary[Any, tuple[HomotopyBasis, tuple[FreeWord, ...]]] = (
-    weakref.WeakKeyDictionary())
-
-
 def edge_words(graph: RegionGraph, basis: HomotopyBasis | None = None) -> tuple[FreeWord, ...]:
     """The crossing word of every edge's sample path with the imaginary rays, per edge of ``G``.
 
@@ -103,15 +99,14 @@ def edge_words(graph: RegionGraph, basis: HomotopyBasis | None = None) -> tuple[
     >>> all(words[2 * k + 1] == words[2 * k].inverse() for k in range(len(words) // 2))
     True
     """
+    b = basis if basis is not None else HomotopyBasis.of(graph)
+    return cached_on(graph, _edge_words, b)
+
+
+def _edge_words(graph: RegionGraph, basis: HomotopyBasis) -> tuple[FreeWord, ...]:
     from beamfilter.graph.sample_paths import edge_paths
 
-    b = basis if basis is not None else HomotopyBasis.of(graph)
-    cached = _EDGE_WORDS.get(graph)
-    if cached is not None and cached[0] == b:
-        return cached[1]
-    words = tuple(crossing_word(b, path) for path in edge_paths(graph))
-    _EDGE_WORDS[graph] = (b, words)
-    return words
+    return tuple(crossing_word(basis, path) for path in edge_paths(graph))
 
 
 def _steps_by_code(graph: RegionGraph) -> dict[int, list[tuple[int, int, int]]]:
