@@ -16,8 +16,7 @@ from beamfilter.environment import Beam, Environment
 from beamfilter.errors import TrackerError
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.filters.sequences import PossibleSequences
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.logs import Event, event_from_observation, format_event
 from beamfilter.io.sources import Received, Source, open_source
 from beamfilter.live.counts import count_digits, decimal_text, format_count
@@ -26,6 +25,7 @@ from beamfilter.live.store import Store
 from beamfilter.live.tracker import Tracker
 from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state
 from beamfilter.observation import Observation
+from beamfilter.plan import Plan
 from beamfilter.simulate import simulate
 from beamfilter.words import Alphabet
 from strategies import environments
@@ -48,26 +48,26 @@ def _watch(graph: RegionGraph, log: Path, state: Path | None, **kw) -> Watcher:
 @given(env=environments(), seed=st.integers(0, 10_000))
 def test_watching_a_log_gives_the_offline_filter_and_contains_the_truth(
         tmp_path_factory: pytest.TempPathFactory, env, seed: int) -> None:
-    d = decompose(env)
-    g = region_graph(d)
+    plan = Plan(env)
+    d, g = plan.decomposition, plan.graph
     sim = simulate(d, 25, seed=seed)
     folder = tmp_path_factory.mktemp("w")
     _write_log(folder / "log.jsonl", sim.word, Alphabet.of(env))
     w = _watch(g, folder / "log.jsonl", folder / "s.sqlite")
     snap = w.snapshot()
     offline = RegionFilter(g).run(sim.word)
-    assert snap["possible"] == list(offline.final.ids)
-    assert sim.regions[-1] in snap["possible"]
-    assert snap["events"] == len(sim.word) and snap["consistent"]
-    assert int(snap["sequences"]) == PossibleSequences(g, sim.word).count()
+    assert snap.possible == offline.final.ids
+    assert sim.regions[-1] in snap.possible
+    assert snap.events == len(sim.word) and snap.consistent
+    assert snap.sequences == str(PossibleSequences(g, sim.word).count())
 
 
 @settings(max_examples=15)
 @given(env=environments(), seed=st.integers(0, 10_000), data=st.data())
 def test_a_crash_anywhere_then_a_restart_loses_and_repeats_nothing(
         tmp_path_factory: pytest.TempPathFactory, env, seed: int, data: st.DataObject) -> None:
-    d = decompose(env)
-    g = region_graph(d)
+    plan = Plan(env)
+    d, g = plan.decomposition, plan.graph
     alphabet = Alphabet.of(env)
     sim = simulate(d, 25, seed=seed)
     n = len(sim.word)
@@ -92,11 +92,11 @@ def test_a_crash_anywhere_then_a_restart_loses_and_repeats_nothing(
     assert again.replayed == cut - saved
     assert again.duplicates == cut
     offline = RegionFilter(g).run(sim.word)
-    assert again.snapshot()["possible"] == list(offline.final.ids)
-    assert again.tracker.applied == n == again.snapshot()["events"]
+    assert again.snapshot().possible == offline.final.ids
+    assert again.tracker.applied == n == again.snapshot().events
     rows = again.store.db.execute("SELECT seq FROM events ORDER BY id").fetchall()
     assert [r[0] for r in rows] == list(range(n))
-    assert int(again.snapshot()["sequences"]) == PossibleSequences(g, sim.word).count()
+    assert again.snapshot().sequences == str(PossibleSequences(g, sim.word).count())
     ro = Store(state, readonly=True)
     assert offline_state(g, ro)["possible"] == list(offline.final.ids)
 
@@ -119,7 +119,7 @@ def _reference(g: RegionGraph, word, policy: str) -> tuple[set[int], int]:
 @settings(max_examples=25)
 @given(env=environments(), data=st.data(), policy=st.sampled_from(["reset", "skip"]))
 def test_impossible_events_follow_the_policy(env, data: st.DataObject, policy: str) -> None:
-    g = region_graph(decompose(env))
+    g = Plan(env).graph
     word = data.draw(st.lists(st.sampled_from(g.alphabet), max_size=30), label="word")
     t = Tracker(g, policy=policy)
     flagged = [t.apply(o).impossible for o in word]
@@ -147,8 +147,8 @@ def test_bad_events_are_rejected_with_position_and_reason(tmp_path: Path) -> Non
     w = _watch(loaded.graph, log, tmp_path / "s.sqlite")
     snap = w.snapshot()
     # line 4 (numbered) and "seq": 4 are two events (issue 6); the second "seq": 4 is a replay
-    assert (snap["events"], snap["rejected"], snap["duplicates"]) == (3, 3, 1)
-    reasons = {r["position"]: r["reason"] for r in snap["latest_rejected"]}
+    assert (snap.events, snap.rejected, snap.duplicates) == (3, 3, 1)
+    reasons = {r.position: r.reason for r in snap.latest_rejected}
     assert "needs dir" in reasons["line 1"]
     assert "undirected" in reasons["line 2"]
     assert "unknown beam label" in reasons["line 3"]
@@ -162,8 +162,8 @@ def test_debounce_in_the_watcher(tmp_path: Path) -> None:
     times = [0.0, 0.01, 0.2, 0.21, 0.5]
     log.write_text("".join(f'{{"label": "a", "t": {t}}}\n' for t in times))
     w = _watch(loaded.graph, log, None, debounce=0.05)
-    assert w.snapshot()["events"] == 3 and w.snapshot()["rejected"] == 2
-    assert all("debounced" in r["reason"] for r in w.snapshot()["latest_rejected"])
+    assert w.snapshot().events == 3 and w.snapshot().rejected == 2
+    assert all("debounced" in r.reason for r in w.snapshot().latest_rejected)
 
 
 def test_settings_start_and_policy(tmp_path: Path) -> None:
@@ -172,7 +172,7 @@ def test_settings_start_and_policy(tmp_path: Path) -> None:
     log = tmp_path / "log.jsonl"
     _write_log(log, [Observation("e"), Observation("e")], loaded.alphabet)
     w = _watch(g, log, tmp_path / "s.sqlite", settings=WatcherSettings(("r1",), False, "skip"))
-    assert w.snapshot()["possible"] == ["r1"]
+    assert w.snapshot().possible == ("r1",)
     w.store.close()
     with pytest.raises(Exception, match="other filter settings"):
         Watcher(g, open_source(f"file:{log}"), Store(tmp_path / "s.sqlite"))
@@ -220,7 +220,7 @@ def test_reordering_restores_seq_order(data: st.DataObject) -> None:
     w.run()
     logged = [e.seq for e in w.store.events_after(0)]
     assert logged == list(range(len(word))) and w.reorderer.gaps == 0
-    assert w.snapshot()["possible"] == list(RegionFilter(loaded.graph).run(word).final.ids)
+    assert w.snapshot().possible == RegionFilter(loaded.graph).run(word).final.ids
 
 
 def test_late_events_and_gaps() -> None:
@@ -234,7 +234,7 @@ def test_late_events_and_gaps() -> None:
     w.run()
     assert [e.seq for e in w.store.events_after(0)] == [0, 1, 3]
     assert w.reorderer.gaps == 1 and w.duplicates == 1
-    assert [r["reason"][:4] for r in w.snapshot()["latest_rejected"]] == ["late"]
+    assert [r.reason[:4] for r in w.snapshot().latest_rejected] == ["late"]
 
 
 def test_huge_counts_survive_checkpoints_and_text() -> None:
@@ -244,7 +244,7 @@ def test_huge_counts_survive_checkpoints_and_text() -> None:
     env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
                       beams=(Beam("p", (2, 0), (2, 2), label="x"),
                              Beam("q", (4, 0), (4, 2), label="x")))
-    g = region_graph(decompose(env))
+    g = Plan(env).graph
     t = Tracker(g)
     for _ in range(30_000):
         t.apply(Observation("x"))
@@ -261,7 +261,7 @@ def test_huge_counts_survive_checkpoints_and_text() -> None:
 def test_terminal_view_shows_state_counters_and_rejections(tmp_path: Path) -> None:
     from rich.console import Console
 
-    from beamfilter.live.watcher import render
+    from beamfilter.live.view import render
 
     loaded = example("fig3b")
     log = tmp_path / "log.jsonl"
@@ -279,7 +279,7 @@ def test_terminal_view_shows_state_counters_and_rejections(tmp_path: Path) -> No
 def test_live_view_runs_the_watcher(tmp_path: Path) -> None:
     from rich.console import Console
 
-    from beamfilter.live.watcher import run_with_view
+    from beamfilter.live.view import run_with_view
 
     loaded = example("fig1")
     log = tmp_path / "log.jsonl"
@@ -301,7 +301,7 @@ def test_a_line_without_seq_and_an_explicit_seq_0_are_two_events(tmp_path: Path)
     assert again.events == 2 and again.store.counts() == {"events": 2, "rejected": 0,
                                                           "duplicates": 2}
     offline = RegionFilter(g).run([Observation("a"), Observation("a", True)])
-    assert again.snapshot()["possible"] == list(offline.final.ids)
+    assert again.snapshot().possible == offline.final.ids
     again.store.close()
 
 
@@ -330,7 +330,7 @@ def test_debounce_keeps_timeless_file_and_stdin_lines(tmp_path: Path) -> None:
     w = _watch(loaded.graph, log, None, debounce=0.05)
     offline = RegionFilter(loaded.graph).run(word)
     assert (w.events, w.rejected) == (3, 0)
-    assert w.snapshot()["possible"] == list(offline.final.ids)
+    assert w.snapshot().possible == offline.final.ids
     stream = io.BytesIO(log.read_bytes())
     w = Watcher(loaded.graph, StdinSource(stream, alphabet=loaded.alphabet), Store(None),
                 debounce=0.05)
@@ -385,4 +385,4 @@ def test_an_unstorable_seq_is_a_rejection_in_the_watcher_not_a_duplicate() -> No
     w = Watcher(g, Once(), Store(None))
     w.run()
     assert (w.events, w.rejected, w.duplicates) == (1, 1, 1)
-    assert w.snapshot()["duplicates"] == w.store.counts()["duplicates"] == 1
+    assert w.snapshot().duplicates == w.store.counts()["duplicates"] == 1

@@ -19,6 +19,7 @@ import beamfilter as bf
 from beamfilter.environment import Environment
 from beamfilter.errors import InvalidEnvironmentError
 from beamfilter.geometry.decomposition import SAMPLE_CLEARANCE, Decomposition, decompose
+from beamfilter.io.geojson import load_environment
 from strategies import TRANSFORMS, environments, near_pairs, shallow_plans, vertex_plans
 from truth.arrangement import Arrangement, InvalidPlan, arrange
 from truth.compare import disagreements, face_of_regions
@@ -66,9 +67,9 @@ def check_every_rendering(plan: ExactPlan, truth: Arrangement | None) -> list[De
     return out
 
 
-@pytest.mark.parametrize("name", bf.examples.names())
+@pytest.mark.parametrize("name", sorted(bf.examples.names()))
 def test_shipped_examples_agree_with_the_truth(name: str) -> None:
-    env = bf.examples.plan(name).environment
+    env = load_environment(bf.examples.path(name))
     truth = arrange(plan_from_environment(env))
     assert disagreements(decompose(env), truth) == []
 

@@ -1,7 +1,7 @@
-"""More answers for the dashboard, when the parts that compute them are installed.
+"""More answers for the dashboard, when a run asks for them.
 
-The region filter is the core of a live run; these are extras, each behind an optional import so
-that the dashboard works without them:
+The region filter is the core of a live run; these are extras, each computed only when asked for
+(their layers are imported then):
 
 - **several bodies** (``--bodies N``, :mod:`beamfilter.filters.bodies`): a
   :class:`~beamfilter.filters.bodies.BodiesTracker` follows the stream event by event (the
@@ -23,7 +23,7 @@ from __future__ import annotations
 import threading
 import time
 from array import array
-from collections.abc import Mapping
+from collections.abc import Collection
 from typing import Any
 
 from beamfilter.errors import BeamfilterError
@@ -51,12 +51,11 @@ class LiveAnswers:
     Examples
     --------
     >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
+    >>> from beamfilter.plan import Plan
     >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
     ...                          Beam("b", (4, 0), (4, 2), label="b")))
-    >>> extra = LiveAnswers(region_graph(decompose(env)), bodies=2, bodies_start="r1,r1")
+    >>> extra = LiveAnswers(Plan(env).graph, bodies=2, bodies_start="r1,r1")
     >>> for o in (Observation("a"), Observation("b")):
     ...     extra.observe(o)
     >>> extra.answers()["bodies"]
@@ -81,20 +80,17 @@ class LiveAnswers:
         self._bodies_note = ""
         self._bodies_spec = bodies_start or "any"
         if bodies is not None:
-            try:
-                from beamfilter.filters.bodies import BodiesFilter
-            except ImportError:  # pragma: no cover - the bodies layer is an optional part
-                self._bodies_note = "not available in this installation"
-            else:
-                self._bodies_filter = BodiesFilter(graph, bodies)
-                self._bodies = self._bodies_filter.tracker(self._bodies_spec)
+            from beamfilter.filters.bodies import BodiesFilter
+
+            self._bodies_filter = BodiesFilter(graph, bodies)
+            self._bodies = self._bodies_filter.tracker(self._bodies_spec)
         self._base_region: str | None = None
         if basepoint is not None:
             self._base_region = graph.decomposition.locate(*basepoint).id
 
     @property
     def enabled(self) -> bool:
-        return self.basepoint is not None or self._bodies is not None or bool(self._bodies_note)
+        return self.basepoint is not None or self._bodies is not None
 
     def observe(self, observation: Observation) -> None:
         """One applied event (called by the watcher, in order)."""
@@ -116,8 +112,12 @@ class LiveAnswers:
         with self._lock:
             self._segment = start
 
-    def answers(self, snapshot: Mapping[str, Any] | None = None) -> dict[str, str]:
-        """The current extras as text (may start a background recomputation)."""
+    def answers(self, possible: Collection[str] | None = None) -> dict[str, str]:
+        """The current extras as text (may start a background recomputation).
+
+        ``possible`` is the set of regions the single-body filter allows now (the homotopy
+        answer needs the body to be able to be back at the basepoint); ``None``: not known.
+        """
         out: dict[str, str] = {}
         with self._lock:
             if self._bodies is not None:
@@ -126,19 +126,20 @@ class LiveAnswers:
                 out["bodies note"] = self._bodies_note
             if self.basepoint is not None:
                 out.update(self._topology)
-                self._maybe_recompute(snapshot)
+                self._maybe_recompute(possible)
         return out
 
-    def _maybe_recompute(self, snapshot: Mapping[str, Any] | None) -> None:
+    def _maybe_recompute(self, possible: Collection[str] | None) -> None:
         n = len(self._codes)
         stale = self._computed_for != n
         busy = self._worker is not None and self._worker.is_alive()
         if not stale or busy or time.monotonic() - self._last_run < self.every:
             return
         word = self._codes[self._segment:].tolist()
-        possible = None if snapshot is None else set(snapshot.get("possible", ()))
         self._last_run = time.monotonic()
-        self._worker = threading.Thread(target=self._compute, args=(n, word, possible),
+        self._worker = threading.Thread(target=self._compute,
+                                        args=(n, word, None if possible is None else
+                                              set(possible)),
                                         name="beamfilter-answers", daemon=True)
         self._worker.start()
 
@@ -154,27 +155,25 @@ class LiveAnswers:
             result["homotopy"] = (f"the body cannot be back in {self._base_region} now, so the "
                                   "path so far is not a loop at the basepoint")
         else:
+            # imported here: the topology layer is only loaded when a basepoint asks for it
+            from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
+
             try:
-                from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
-            except ImportError:  # pragma: no cover - the topology layer is an optional part
-                result["homotopy"] = "not available in this installation"
+                classes = homotopy_classes(self.graph, word, self.basepoint)
+                winding = winding_vectors(self.graph, word, self.basepoint)
+            except BeamfilterError as exc:
+                result["homotopy"] = f"not computed: {exc}"
             else:
-                try:
-                    classes = homotopy_classes(self.graph, word, self.basepoint)
-                    winding = winding_vectors(self.graph, word, self.basepoint)
-                except BeamfilterError as exc:
-                    result["homotopy"] = f"not computed: {exc}"
-                else:
-                    shown = [str(w) for w in classes.classes.enumerate(3)]
-                    count = classes.count()
-                    result[f"homotopy classes ({where})"] = (
-                        f"{count}: {', '.join(shown)}{' …' if count > len(shown) else ''}")
-                    vectors = winding.vectors[:4]
-                    result["winding numbers"] = "; ".join(
-                        ", ".join(f"{k} {v:+d}" for k, v in vec.items()) or "(no obstacles)"
-                        for vec in vectors) + (" …" if len(winding.vectors) > 4 else "")
-                    if classes.undetermined:
-                        result["undetermined obstacles"] = ", ".join(classes.undetermined)
+                shown = [str(w) for w in classes.classes.enumerate(3)]
+                count = classes.count()
+                result[f"homotopy classes ({where})"] = (
+                    f"{count}: {', '.join(shown)}{' …' if count > len(shown) else ''}")
+                vectors = winding.vectors[:4]
+                result["winding numbers"] = "; ".join(
+                    ", ".join(f"{k} {v:+d}" for k, v in vec.items()) or "(no obstacles)"
+                    for vec in vectors) + (" …" if len(winding.vectors) > 4 else "")
+                if classes.undetermined:
+                    result["undetermined obstacles"] = ", ".join(classes.undetermined)
         with self._lock:
             self._topology = result
             self._computed_for = n

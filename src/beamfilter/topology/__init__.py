@@ -36,30 +36,23 @@ from beamfilter.topology.basis import (
     winding_around,
     winding_by_angles,
 )
-from beamfilter.topology.beam_basis import (
-    Forest,
-    WindingCounter,
-    beam_loop_words,
-    is_perfect,
-    is_sufficient_ddd,
-    sufficient_forest,
-    winding_counters,
-)
+from beamfilter.topology.beam_basis import Forest, beam_loop_words, sufficient_forest
+from beamfilter.topology.beam_collections import is_perfect, is_sufficient_ddd
+from beamfilter.topology.beam_winding import WindingCounter, winding_counters
 from beamfilter.topology.freegroup import FreeWord, Letter, abelianize, substitute
 from beamfilter.topology.general import closing_path, edge_words, general_classes
 from beamfilter.topology.homotopy import (
     METHODS,
-    HomotopyResult,
-    WindingResult,
     choose_method,
-    class_loop,
     homotopy_classes,
     homotopy_classes_by_regions,
     invariants,
     winding_vectors,
 )
 from beamfilter.topology.homotopy_set import HomotopySet
+from beamfilter.topology.loops import class_loop
 from beamfilter.topology.magnus import magnus_coefficients, order2_invariants, winding_numbers
+from beamfilter.topology.results import HomotopyResult, WindingResult
 
 __all__ = [
     "METHODS",

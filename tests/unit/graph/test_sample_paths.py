@@ -18,12 +18,17 @@ from beamfilter.graph.sample_paths import edge_paths, walk_path
 from beamfilter.simulate import polyline_crossings, random_free_point
 from strategies import environments, seeds
 
-NAMES = bf.examples.names()
+NAMES = sorted(bf.examples.names())
 
 
 def _graph(env: Environment) -> tuple[Decomposition, RegionGraph]:
     d = decompose(env)
     return d, region_graph(d)
+
+
+def _plan_graph(name: str) -> tuple[Decomposition, RegionGraph]:
+    plan = bf.examples.plan(name)
+    return plan.decomposition, plan.graph
 
 
 def _regions_visited(d: Decomposition, path: tuple) -> set[int]:
@@ -51,7 +56,7 @@ def check_edge_paths(d: Decomposition, g: RegionGraph) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_edge_paths_on_examples(name: str) -> None:
-    d, g = _graph(bf.examples.plan(name).environment)
+    d, g = _plan_graph(name)
     check_edge_paths(d, g)
 
 
@@ -68,7 +73,7 @@ def test_edge_paths_on_random_sufficient_environments(env: Environment) -> None:
 
 
 def test_edge_paths_are_cached_and_reverse_edges_reverse() -> None:
-    _, g = _graph(bf.examples.plan("fig3b").environment)
+    _, g = _plan_graph("fig3b")
     paths = edge_paths(g)
     assert edge_paths(g) is paths
     for k in range(0, len(g.edges), 2):
@@ -79,7 +84,7 @@ def test_edge_paths_are_cached_and_reverse_edges_reverse() -> None:
 def test_dangling_and_cut_beams_inside_a_region_are_avoided() -> None:
     # fig3b's beam e dangles inside r1; insufficient's beam a has r1 on both sides
     for name, beam in (("fig3b", "e"), ("insufficient", "a")):
-        d = decompose(bf.examples.plan(name).environment)
+        d = bf.examples.plan(name).decomposition
         iv = next(iv for iv in d.intervals if iv.beam == beam)
         assert iv.right == iv.left
         r = iv.right
@@ -108,7 +113,7 @@ def check_region_paths(d: Decomposition, rng: np.random.Generator, n: int) -> No
 
 @pytest.mark.parametrize("name", NAMES)
 def test_region_paths_on_examples(name: str) -> None:
-    d = decompose(bf.examples.plan(name).environment)
+    d = bf.examples.plan(name).decomposition
     check_region_paths(d, np.random.default_rng(len(name)), 15)
 
 
@@ -131,7 +136,7 @@ def test_region_path_goes_around_an_obstacle_and_through_a_narrow_gap() -> None:
 
 
 def test_region_path_rejects_points_outside_the_region() -> None:
-    d = decompose(bf.examples.plan("fig7").environment)
+    d = bf.examples.plan("fig7").decomposition
     with pytest.raises(LocationError, match="r1"):
         region_path(d, 0, (1.5, 1.5), (4.5, 4.5))
     with pytest.raises(LocationError):
@@ -180,7 +185,7 @@ def _point_in(d: Decomposition, region: int, rng: np.random.Generator) -> tuple[
 
 
 def test_walk_path_checks_that_edges_meet() -> None:
-    _, g = _graph(bf.examples.plan("fig7").environment)
+    _, g = _plan_graph("fig7")
     bad = next(k for k, e in enumerate(g.edges) if e.source != g.edges[0].target)
     with pytest.raises(PathError, match="starts in"):
         walk_path(g, [0, bad])
