@@ -1,23 +1,27 @@
 """Filters over the region graph (docs/filters.md and docs/bodies.md): where the bodies may be, and
 what that tells.
 
-The names below are the layer's user-facing API, re-exported from its modules:
-:mod:`~beamfilter.filters.region_filter` (one body: the possible regions after each
-observation), :mod:`~beamfilter.filters.sequences` (the possible region sequences ``H``: count,
-membership, enumeration, sampling, smoothing), :mod:`~beamfilter.filters.paired` (paired beams
-acting as one directed beam), :mod:`~beamfilter.filters.bodies` (several bodies, labelled or not),
-:mod:`~beamfilter.filters.questions` and :mod:`~beamfilter.filters.automaton` (the filter of a
-question, a partial Moore machine), :mod:`~beamfilter.filters.reduction` (its smallest
-equivalent) and :mod:`~beamfilter.filters.export` (Verilog for hardware). The SAT solver is
-imported only when an exact reduction runs.
+The layer owns the information states and the machines that update them. The names below are
+its user-facing API, re-exported from its modules: :mod:`~beamfilter.filters.region_filter` (one
+body: the possible regions after each observation, over the :mod:`~beamfilter.filters.region_set`
+bitmasks and the per-graph :mod:`~beamfilter.filters.tables`),
+:mod:`~beamfilter.filters.sequences` (the possible region sequences ``H``: membership,
+enumeration, sampling, smoothing) with :mod:`~beamfilter.filters.counting` (exact counts, and the
+incremental counter), :mod:`~beamfilter.filters.paired` (paired beams acting as one directed
+beam), :mod:`~beamfilter.filters.bodies` and :mod:`~beamfilter.filters.bodies_state` (several
+bodies, labelled or not), :mod:`~beamfilter.filters.questions` and
+:mod:`~beamfilter.filters.automaton` (the filter of a question, a partial Moore machine),
+:mod:`~beamfilter.filters.reduction` (its smallest equivalent), and
+:mod:`~beamfilter.filters.export` with :mod:`~beamfilter.filters.mealy` (Verilog, and Mealy
+machines as KISS2 files describe them, for hardware). It imports the graph and geometry below it,
+never the topology, io or anything above. The SAT solver is imported only when an exact
+reduction runs.
 
 Examples
 --------
 >>> from beamfilter.filters import BodiesFilter, question_filter, reduce_filter
->>> from beamfilter.geometry.decomposition import decompose
->>> from beamfilter.graph.region_graph import region_graph
->>> from beamfilter.simulate_bodies import ring_environment
->>> bodies = BodiesFilter(region_graph(decompose(ring_environment(3))), 2)
+>>> import beamfilter as bf
+>>> bodies = BodiesFilter(bf.examples.plan("fig11").graph, 2)
 >>> reduce_filter(question_filter(bodies, "r1,r1", "together")).filter.n_states  # Fig. 11
 4
 """
@@ -33,14 +37,9 @@ from beamfilter.errors import (
     VerilogExportError,
 )
 from beamfilter.filters.automaton import IMPOSSIBLE, QuestionFilter
-from beamfilter.filters.bodies import (
-    ANY,
-    TOGETHER,
-    BodiesFilter,
-    BodiesRun,
-    BodiesState,
-    BodiesTracker,
-)
+from beamfilter.filters.bodies import BodiesFilter, BodiesTracker
+from beamfilter.filters.bodies_state import ANY, TOGETHER, BodiesRun, BodiesState
+from beamfilter.filters.counting import SequenceCounter
 from beamfilter.filters.export import to_verilog
 from beamfilter.filters.paired import (
     BeamPair,
@@ -63,14 +62,10 @@ from beamfilter.filters.reduction import (
     reduce_filter,
     verify_reduction,
 )
-from beamfilter.filters.region_filter import (
-    CodeRun,
-    FilterRun,
-    RegionFilter,
-    RegionSet,
-    encode_word,
-)
-from beamfilter.filters.sequences import PossibleSequences, SequenceCounter
+from beamfilter.filters.region_filter import CodeRun, FilterRun, RegionFilter
+from beamfilter.filters.region_set import RegionSet
+from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.filters.tables import encode_word
 
 __all__ = [
     "ANY",

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from beamfilter.errors import ParseError
-from beamfilter.filters.region_filter import RegionSet
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.geojson import dump_environment

@@ -1,6 +1,6 @@
 """``G`` drawn on the floor plan: each edge through the crossing point of its beam interval.
 
-The curve of an edge is its sample path (:func:`beamfilter.geometry.sample_paths.edge_paths`):
+The curve of an edge is its sample path (:func:`beamfilter.graph.sample_paths.edge_paths`):
 from the source region's sample point to the middle of the edge's interval, across it, on to the
 target's sample point, inside those two regions, so it never crosses an obstacle or another beam.
 The two edges over one interval share that curve (one reversed); each edge's label sits on the
@@ -50,14 +50,14 @@ def plot_graph(g: RegionGraph, *, ax: Any = None, title: str | None = None) -> A
     Examples
     --------
     >>> import beamfilter as bf
-    >>> g = bf.region_graph(bf.decompose(bf.load_environment("examples/fig7.geojson")))
+    >>> g = bf.examples.plan("fig7").graph
     >>> ax = plot_graph(g, title="fig7: G")
     >>> sum(1 for line in ax.lines if line.get_gid() == "G-edge") == len(g.edges)
     True
     """
     from matplotlib.lines import Line2D
 
-    from beamfilter.geometry.sample_paths import edge_paths
+    from beamfilter.graph.sample_paths import edge_paths
 
     d = g.decomposition
     ax = ax if ax is not None else new_axes()

@@ -21,6 +21,11 @@ The names below are the layer's user-facing API, re-exported from its modules:
 
 Its errors are in :mod:`beamfilter.errors` (docs/errors.md).
 
+The layer owns everything about loops and their classes in the free group of the obstacles. It
+reads the region graph, its sample paths and the region filter below it (and the simulator's
+polyline crossings, ground truth computed from the geometry alone), never io, the plan or
+anything above (CONTRIBUTING.md).
+
 Examples
 --------
 >>> from beamfilter.topology import FreeWord, homotopy_classes, order2_invariants
