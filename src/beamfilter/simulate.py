@@ -83,15 +83,34 @@ class _Crossings:
                                            self.forward.tolist(), strict=True))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulatedPath:
-    """A simulated body path with its sensor word and its true region sequence."""
+    """A simulated body path with its sensor word and its true region sequence.
 
-    path: tuple[Point2, ...]
+    ``xy`` holds the path's points as an ``(n + 1, 2)`` array; :attr:`path` gives them as
+    tuples (made on first use: a long walk's million tuples take longer than the walk).
+    """
+
+    xy: np.ndarray
     word: Word
     regions: tuple[str, ...]
-    crossing_data: tuple[Crossing, ...] | _Crossings = field(default=(), compare=False,
-                                                            repr=False)
+    crossing_data: tuple[Crossing, ...] | _Crossings = field(default=(), repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "xy", np.asarray(self.xy, dtype=float).reshape(-1, 2))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SimulatedPath):
+            return NotImplemented
+        return (self.word == other.word and self.regions == other.regions
+                and np.array_equal(self.xy, other.xy))
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @cached_property
+    def path(self) -> tuple[Point2, ...]:
+        """The points of the path, from its start."""
+        return tuple(map(tuple, self.xy.tolist()))
 
     @cached_property
     def crossings(self) -> tuple[Crossing, ...]:
@@ -105,7 +124,7 @@ class SimulatedPath:
 
     def to_json(self) -> dict[str, object]:
         return {
-            "path": [[x, y] for x, y in self.path],
+            "path": self.xy.tolist(),
             "word": [str(o) for o in self.word],
             "regions": list(self.regions),
         }
@@ -322,28 +341,37 @@ def _playground(d: Decomposition) -> tuple[float, float, float, float]:
 
 
 def simulate(d: Decomposition, steps: int = 20, *, seed: int | None = None,
-             start: Point2 | None = None, step_length: float | None = None,
-             closed: bool = False, truth: RegionTruth | None = None) -> SimulatedPath:
+             start: Point2 | None = None, closed: bool = False,
+             truth: RegionTruth | None = None) -> SimulatedPath:
     """Move a body along a random polyline of ``steps`` segments and report what it produced.
+
+    The walk moves on a triangulation of the free space (docs/simulate.md): each step goes to a
+    random point of the body's triangle or of one of its edges, so every segment is free by
+    construction.
 
     Parameters
     ----------
     d
         The decomposition of the environment.
     steps
-        Number of polyline segments.
+        Number of polyline segments (a closed walk may take a few more to come home).
     seed
         Seed of the random generator; the same seed gives the same path.
     start
         Start point; random (uniform in ``X``, away from beams) when omitted.
-    step_length
-        Mean length of the segments that are not jumps to a uniform point of ``X``; default a
-        fifth of the playground's size.
     closed
         Return to the start point at the end (a loop path).
     truth
         Where the true regions come from; default the decomposition itself
         (:class:`DecompositionRegions`). Tests give an independent truth.
+
+    Raises
+    ------
+    LocationError
+        If ``start`` is not a point of ``X`` off the beams.
+    BeamfilterError
+        If ``start`` is within ``CLEARANCE`` tolerances of a wall, an obstacle, a beam end or a
+        beam crossing.
 
     Examples
     --------
@@ -362,15 +390,12 @@ def simulate(d: Decomposition, steps: int = 20, *, seed: int | None = None,
     else:
         start = (float(start[0]), float(start[1]))
         d.locate(*start)  # raises LocationError for a bad start
-    x0, y0, x1, y1 = playfield.box
-    mean = step_length if step_length is not None else max(x1 - x0, y1 - y0) / 5
-    path, hits = walk(playfield, np.array(start, dtype=float), steps - int(closed and steps > 0),
-                      mean, rng)
+    home = np.array(start, dtype=float)
+    path, tris, hits = walk(playfield, home, steps - int(closed and steps > 0), rng)
     if closed and steps > 0:
-        tail, tail_hits = path_home(playfield, path[-1], path[0], rng, mean, trail=path)
-        offset = len(path) - 1
+        tail, tail_hits = path_home(playfield, path[-1], int(tris[-1]), home, rng)
+        hits = join_hits((hits, 0), (tail_hits, len(path) - 1))
         path = np.concatenate([path, tail])
-        hits = join_hits(hits, tail_hits, offset)
     return _result(d, lookup, truth or lookup, path, hits)
 
 
@@ -401,5 +426,4 @@ def _result(d: Decomposition, lookup: DecompositionRegions, truth: RegionTruth,
                       if len(hits.beam) else np.zeros(0, dtype=object),
                       beam_ids[hits.beam] if len(beams) else np.zeros(0, dtype=object),
                       word, hits.forward)
-    points = tuple(map(tuple, path.tolist()))
-    return SimulatedPath(points, word, regions, data)
+    return SimulatedPath(path, word, regions, data)

@@ -81,7 +81,6 @@ class MultiBodyPath:
 def simulate_bodies(d: Decomposition, n_bodies: int, steps: int = 10, *,
                     seed: int | None = None, starts: Sequence[Point2] | None = None,
                     start_regions: Sequence[str] | None = None,
-                    step_length: float | None = None,
                     truth: RegionTruth | None = None) -> MultiBodyPath:
     """Move ``n_bodies`` bodies on random polylines and interleave their crossings at random.
 
@@ -100,8 +99,6 @@ def simulate_bodies(d: Decomposition, n_bodies: int, steps: int = 10, *,
     start_regions
         Instead of ``starts``: one region id per body; the body starts at that region's sample
         point (so ``["r1", "r1"]`` starts two bodies together in ``r1``).
-    step_length
-        Mean segment length, as for :func:`~beamfilter.simulate.simulate`.
     truth
         Where the true regions come from, as for :func:`~beamfilter.simulate.simulate`.
 
@@ -133,7 +130,7 @@ def simulate_bodies(d: Decomposition, n_bodies: int, steps: int = 10, *,
         points = [None] * n_bodies
     rng = np.random.default_rng(seed)
     seeds = rng.integers(0, 2**31 - 1, size=n_bodies)
-    bodies = tuple(simulate(d, steps, seed=int(s), start=p, step_length=step_length, truth=truth)
+    bodies = tuple(simulate(d, steps, seed=int(s), start=p, truth=truth)
                    for s, p in zip(seeds, points, strict=True))
 
     movers = _interleaving(rng, [len(b.word) for b in bodies])

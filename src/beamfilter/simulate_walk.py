@@ -1,19 +1,30 @@
-"""The walks of the ground-truth simulator: where a random body may go, checked in bulk.
+"""The walks of the ground-truth simulator: free by construction, on triangles of ``X``.
 
 A :class:`Playfield` is built once per environment from the beams, walls and obstacles as the
 environment states them (never from a decomposition): the free space shrunk by the clearance with
-a square cut around every beam end and beam crossing point (segments of a walk must lie inside it),
-the same minus a band around every beam (where a walk's vertices may lie), and a spatial index of
-the beams. :meth:`Playfield.check` then tests many candidate segments in a few vectorised GEOS and
-numpy calls and returns their beam crossings, which is what makes the simulator linear in the
-number of steps. :func:`walk` draws a walk in blocks of such checks, :func:`path_home` closes it.
+a hole around every beam end and beam crossing point (the *segment zone*: segments of a walk lie
+inside it), the same minus a band around every beam (the *point zone*: a walk's vertices lie
+inside it), and the :class:`~beamfilter.simulate_mesh.Mesh` of triangles of the segment zone,
+cut along the beams.
+
+A walk is a Markov chain on the triangles (:func:`walk`). Each step goes to a random point of the
+body's triangle, or of one of its edges inside its cell (the body is then in the triangle
+across), or of a triangle in the neighbouring cell across a beam that a segment from here reaches
+often. The first two kinds of segment lie in one triangle and are free by construction; the third
+is followed through the triangles in numpy, which also yields its beam crossings. The chain is
+drawn from a table of moves, the points of all steps at once, and the few refused segments (too
+short, grazing a beam, or a crossing that left the two cells) get new random points in a few
+vectorised rounds. A walk of ``n`` steps costs time linear in ``n``, with no GEOS call per step.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
+from itertools import accumulate
 
 import numpy as np
 import shapely
@@ -21,6 +32,7 @@ from shapely.geometry import Polygon
 
 from beamfilter.environment import Environment
 from beamfilter.errors import BeamfilterError
+from beamfilter.simulate_mesh import BeamHits, Mesh, crossings_between_cells, join_hits, moves_table
 
 __all__ = ["BeamHits", "Playfield", "beam_vertices", "join_hits", "path_home", "walk"]
 
@@ -29,14 +41,17 @@ __all__ = ["BeamHits", "Playfield", "beam_vertices", "join_hits", "path_home", "
 CLEARANCE = 50.0
 MIN_ANGLE = 1e-3
 
-#: Rounds of dropping unreachable proposals per block before the block is cut short.
-_ROUNDS = 64
-#: Largest block of proposals drawn at once (bounds the memory of a long walk).
-_BLOCK = 1 << 16
-#: Share of proposals that are uniform points of the playground rather than jumps.
-_FRESH = 0.5
-#: Failed tries to leave a point before it is given up (a walk backs out of a corner).
-_TRIES = 6
+#: Largest number of steps drawn at once (bounds the memory of a long walk).
+_BLOCK = 1 << 20
+#: Rounds of redrawing the points of refused segments before a block is cut short.
+_ROUNDS = 40
+#: Entries of the largest table of composed moves (see :func:`_chain`).
+_TABLE = 1 << 20
+#: Random choices per step: stay, three edges, four crossings into a neighbouring cell.
+_SLOTS = 8
+
+#: Draws new points ``pts[idx]`` in place (those it may move) and says which it moved.
+Redraw = Callable[[np.ndarray, np.random.Generator, np.ndarray], np.ndarray]
 
 
 def beam_vertices(env: Environment) -> np.ndarray:
@@ -61,21 +76,9 @@ def beam_vertices(env: Environment) -> np.ndarray:
     return np.concatenate([p, q, crossings])
 
 
-@dataclass(frozen=True)
-class BeamHits:
-    """Crossings of checked segments with beams: segment index, parameter along the segment
-    (0 at its start), beam index, crossing point, and whether it goes right-to-left."""
-
-    segment: np.ndarray
-    t: np.ndarray
-    beam: np.ndarray
-    point: np.ndarray
-    forward: np.ndarray
-
-
 @dataclass(frozen=True, eq=False)
 class Playfield:
-    """Where a simulated body may go in ``env``, and its beam crossings, for many segments at once.
+    """Where a simulated body may go in ``env``.
 
     ``box`` bounds the walk (the wall, or a box around the beams of an unbounded plane).
     """
@@ -88,32 +91,31 @@ class Playfield:
         return CLEARANCE * self.env.tolerance
 
     @cached_property
-    def _beam_ends(self) -> tuple[np.ndarray, np.ndarray]:
+    def beam_ends(self) -> tuple[np.ndarray, np.ndarray]:
         beams = self.env.beams
         p = np.array([b.p for b in beams], dtype=float).reshape(-1, 2)
         q = np.array([b.q for b in beams], dtype=float).reshape(-1, 2)
         return p, q
 
     @cached_property
-    def _beam_lines(self) -> np.ndarray:
-        p, q = self._beam_ends
+    def beam_lines(self) -> np.ndarray:
+        p, q = self.beam_ends
         return shapely.linestrings(np.stack([p, q], axis=1)) if len(p) else np.array([])
 
     @cached_property
     def beam_tree(self) -> shapely.STRtree:
-        return shapely.STRtree(self._beam_lines)
+        return shapely.STRtree(self.beam_lines)
 
     @cached_property
     def segment_zone(self) -> Polygon:
-        """Free space shrunk by the clearance, minus a square around every beam vertex."""
-        c = self.clearance
-        # mitred and square offsets keep at least the clearance with far fewer edges than round
-        # ones, and the cost of each test grows with the edges
-        zone = self.env.free_space.buffer(-c, join_style="mitre")
-        verts = beam_vertices(self.env)
-        if len(verts):
-            squares = shapely.buffer(shapely.points(verts), c, cap_style="square")
-            zone = zone.difference(shapely.union_all(squares))
+        """Free space (within the box) shrunk by the clearance, minus a hole around every beam
+        vertex (see :func:`_holes`)."""
+        # a mitred offset keeps at least the clearance with far fewer edges than a round one
+        zone = self.env.free_space.buffer(-self.clearance, join_style="mitre")
+        zone = zone.intersection(shapely.box(*self.box))
+        holes = _holes(self)
+        if len(holes):
+            zone = zone.difference(shapely.union_all(holes))
         shapely.prepare(zone)
         return zone
 
@@ -121,268 +123,265 @@ class Playfield:
     def point_zone(self) -> Polygon:
         """Where a walk's vertices may lie: :attr:`segment_zone` minus a band around the beams."""
         zone = self.segment_zone
-        if len(self._beam_lines):
-            band = shapely.union_all(shapely.buffer(self._beam_lines, self.clearance, quad_segs=2))
+        if len(self.beam_lines):
+            band = shapely.union_all(shapely.buffer(self.beam_lines, self.clearance, quad_segs=2))
             zone = zone.difference(band)
         shapely.prepare(zone)
         return zone
 
     def points_ok(self, xy: np.ndarray) -> np.ndarray:
         """Which points may be vertices of a walk."""
-        x0, y0, x1, y1 = self.box
-        x, y = xy[:, 0], xy[:, 1]
-        ok = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
-        if ok.any():
-            ok[ok] = shapely.contains_xy(self.point_zone, x[ok], y[ok])
-        return ok
+        return shapely.contains_xy(self.point_zone, xy[:, 0], xy[:, 1])
 
-    def check(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, BeamHits]:
-        """Which segments ``a[k] → b[k]`` a walk may take, and the beam crossings of those.
+    @cached_property
+    def mesh(self) -> Mesh:
+        return Mesh.of(self.segment_zone, self.point_zone, *self.beam_ends, self.env.tolerance)
 
-        A segment may be taken when it is longer than the clearance, lies in
-        :attr:`segment_zone` (so it keeps the clearance from walls, obstacles, beam ends and
-        crossing points) and crosses every beam it meets at an angle of at least
-        ``MIN_ANGLE``, away from its own ends by more than the tolerance.
-        """
-        d = b - a
-        length = np.hypot(d[:, 0], d[:, 1])
-        ok = length > self.clearance
-        idx = np.flatnonzero(ok)
-        empty = np.zeros(0, dtype=np.int64)
-        if len(idx) == 0:
-            return ok, BeamHits(empty, np.zeros(0), empty, np.zeros((0, 2)), empty.astype(bool))
-        segs = shapely.linestrings(np.stack([a[idx], b[idx]], axis=1))
-        ok[idx] = shapely.contains_properly(self.segment_zone, segs)
-        if not len(self._beam_lines):
-            return ok, BeamHits(empty, np.zeros(0), empty, np.zeros((0, 2)), empty.astype(bool))
-        si, bj = self.beam_tree.query(segs)
-        si = idx[si]
-        keep = ok[si]
-        si, bj = si[keep], bj[keep]
-        p, q = self._beam_ends
-        r, s = d[si], q[bj] - p[bj]
-        w = p[bj] - a[si]
-        den = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (w[:, 0] * s[:, 1] - w[:, 1] * s[:, 0]) / den
-            u = (w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]) / den
-        slen = np.hypot(s[:, 0], s[:, 1])
-        grazing = np.abs(den) < MIN_ANGLE * length[si] * slen
-        hit = ~grazing & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
-        tol = self.env.tolerance
-        at_end = hit & (np.minimum(t, 1 - t) * length[si] <= tol)
-        # a nearly parallel beam whose box overlaps may run along the segment: refuse it, which
-        # only ever discards a candidate
-        bad = np.unique(si[grazing | at_end])
-        ok[bad] = False
-        hit &= ok[si]
-        si, bj, t, den = si[hit], bj[hit], t[hit], den[hit]
-        point = a[si] + t[:, None] * d[si]
-        # the beam's direction crosses the path's positively: the path goes from its right to left
-        return ok, BeamHits(si, t, bj, point, den < 0)
+    @cached_property
+    def cross(self) -> np.ndarray:
+        """For each triangle, the triangles across a beam a walk may go to (seeded: the same
+        walk for the same seed)."""
+        return crossings_between_cells(self.mesh, np.random.default_rng(0), self.clearance,
+                                       MIN_ANGLE, _SLOTS - 4)
+
+    @cached_property
+    def moves(self) -> tuple[np.ndarray, np.ndarray]:
+        return moves_table(self.mesh, self.cross, _SLOTS)
+
+    def points(self, tris: np.ndarray, kinds: np.ndarray,
+               rng: np.random.Generator) -> np.ndarray:
+        """The point each move ``kinds[k]`` (see :func:`~beamfilter.simulate_mesh.moves_table`)
+        from triangle ``tris[k]`` goes to."""
+        mesh = self.mesh
+        out = np.empty((len(tris), 2))
+        room = np.where(kinds >= 4, self.cross[tris, np.maximum(kinds - 4, 0)], tris)
+        inside = (kinds == 0) | (kinds >= 4)
+        out[inside] = mesh.room_points(room[inside], rng)
+        edge = ~inside
+        out[edge] = mesh.edge_points(mesh.edge_of[tris[edge], kinds[edge] - 1], rng)
+        return out
+
+    def check(self, a: np.ndarray, b: np.ndarray, within: np.ndarray, goal: np.ndarray,
+              traced: np.ndarray) -> tuple[np.ndarray, BeamHits]:
+        """Which segments ``a[k] → b[k]`` (from triangle ``within[k]`` to ``goal[k]``) are refused,
+        and their beam crossings. Only the ``traced`` ones can leave their triangle."""
+        mesh = self.mesh
+        bad = np.zeros(len(a), dtype=bool)
+        idx = np.flatnonzero(traced)
+        ok, h = mesh.trace(a[idx], b[idx], within[idx], goal[idx])
+        bad[idx] = ~ok
+        rest = np.flatnonzero(~traced)
+        inner = mesh.crossings(a, b, *mesh.inner_pairs(rest, within[rest]))
+        hits = join_hits((BeamHits(idx[h.segment], h.t, h.beam, h.point, h.forward), 0),
+                         (inner, 0))
+        bad |= mesh.refused(a, b, hits, self.clearance, MIN_ANGLE)
+        return bad, hits
 
 
-def join_hits(a: BeamHits, b: BeamHits, offset: int) -> BeamHits:
-    return BeamHits(np.concatenate([a.segment, b.segment + offset]), np.concatenate([a.t, b.t]),
-                    np.concatenate([a.beam, b.beam]), np.concatenate([a.point, b.point]),
-                    np.concatenate([a.forward, b.forward]))
+def _holes(playfield: Playfield) -> np.ndarray:
+    """A polygon around each beam end and beam crossing point that segments keep out of.
 
-
-def _proposals(rng: np.random.Generator, here: np.ndarray, n: int, mean: float,
-               box: tuple[float, float, float, float]) -> np.ndarray:
-    """``n`` proposals: each a uniform point of the box (half the time, so the body roams instead
-    of staying in a corner) or an exponential jump in a random direction from the one before."""
-    fresh = rng.random(n) < _FRESH
-    uniform = rng.uniform(box[:2], box[2:], size=(n, 2))
-    length = rng.exponential(mean, n)
-    theta = rng.uniform(0.0, 2 * math.pi, n)
-    jump = np.column_stack([length * np.cos(theta), length * np.sin(theta)])
-    jump[fresh] = 0.0
-    total = np.cumsum(jump, axis=0)
-    last = np.maximum.accumulate(np.where(fresh, np.arange(n), -1))
-    base = np.where((last >= 0)[:, None], uniform[np.maximum(last, 0)], here)
-    since = total - np.where((last >= 0)[:, None], total[np.maximum(last, 0)], 0.0)
-    return base + since
-
-
-def walk(playfield: Playfield, start: np.ndarray, steps: int, mean: float,
-          rng: np.random.Generator) -> tuple[np.ndarray, BeamHits]:
-    """A walk of up to ``steps`` segments from ``start``, with its beam crossings in order."""
-    pieces = [start[None, :]]
-    found: list[BeamHits] = []
-    done, rate, idle = 0, 0.0, 0
-    here = start
-    while done < steps and idle < 20:
-        want = steps - done
-        # a small first block measures how many proposals survive, so later ones fit the need
-        n = 256 if rate == 0 else int(min(_BLOCK, max(64, 1.1 * want / rate + 16)))
-        block, hits = _block(playfield, here, _proposals(rng, here, n, mean, playfield.box))
-        kept = len(block) - 1
-        rate = max(0.01, kept / n) if kept else max(0.01, rate / 2)
-        idle = 0 if kept else idle + 1
-        got = min(kept, want)
-        if got == 0:
-            continue
-        keep = hits.segment < got
-        found.append(BeamHits(hits.segment[keep] + done, hits.t[keep], hits.beam[keep],
-                              hits.point[keep], hits.forward[keep]))
-        pieces.append(block[1:got + 1])
-        here = block[got]
-        done += got
-    path = np.concatenate(pieces)
-    empty = np.zeros(0, dtype=np.int64)
-    if not found:
-        return path, BeamHits(empty, np.zeros(0), empty, np.zeros((0, 2)), empty.astype(bool))
-    return path, BeamHits(*(np.concatenate([getattr(h, f) for h in found])
-                            for f in ("segment", "t", "beam", "point", "forward")))
-
-
-def _block(playfield: Playfield, here: np.ndarray,
-           proposals: np.ndarray) -> tuple[np.ndarray, BeamHits]:
-    """The proposals a body can walk through in order from ``here``, dropping unreachable ones.
-
-    Each round checks the pair of consecutive kept points at every unchecked position and drops
-    the far end of each pair that fails; a checked pair is never broken again (only far ends of
-    failed pairs are dropped), so the kept points form a walk once no unchecked pair is left.
-    When few positions are left, each tries a window of its next proposals at once, which ends
-    the long tail of a point in a dead end in a few rounds.
+    Its corners lie between the beams through the point, halfway or closer, at most a quarter
+    turn apart, at radius ``4 * clearance``: so it contains the disc of the clearance, its corners
+    stay well outside the band around the beams (the triangles beside a beam then have room for
+    points off the band, which squares, with corners just beside the beam, would not leave), and
+    no corner lies on a beam (where the beam leaves the hole GEOS computes one node, shared by
+    the cells on both sides, rather than a corner a rounding error away from it).
     """
-    chain = np.concatenate([here[None, :], proposals[playfield.points_ok(proposals)]])
-    kept = np.arange(len(chain))
-    checked = np.zeros(max(len(kept) - 1, 0), dtype=bool)
-    tries = np.zeros(len(kept), dtype=np.int64)
-    rows: list[tuple[np.ndarray, ...]] = []
-    for _ in range(_ROUNDS):
-        todo = np.flatnonzero(~checked)
-        if len(todo) == 0:
+    verts = beam_vertices(playfield.env)
+    if not len(verts):
+        return np.zeros(0, dtype=object)
+    tol, radius = playfield.env.tolerance, 4 * playfield.clearance
+    p, q = playfield.beam_ends
+    near_v, near_b = playfield.beam_tree.query(shapely.points(verts), predicate="dwithin",
+                                               distance=tol)
+    out = []
+    for k, v in enumerate(verts):
+        angles = []
+        for b in near_b[near_v == k].tolist():
+            for other in (p[b], q[b]):
+                if math.dist(other, v) > tol:  # the beam goes on from v towards ``other``
+                    angles.append(math.atan2(other[1] - v[1], other[0] - v[0]))
+        rays = sorted({round(a, 12) for a in angles}) or [0.0]
+        corners = []
+        for j, a in enumerate(rays):
+            gap = (rays[(j + 1) % len(rays)] - a) % (2 * math.pi) or 2 * math.pi
+            parts = max(1, math.ceil(gap / (math.pi / 2) - 1e-9))
+            corners += [a + gap * (i + 0.5) / parts for i in range(parts)]
+        out.append(shapely.Polygon([(v[0] + radius * math.cos(a), v[1] + radius * math.sin(a))
+                                    for a in corners]))
+    return np.array(out, dtype=object)
+
+
+def _chain(moves: np.ndarray, start: int, choice: np.ndarray) -> np.ndarray:
+    """The triangles of a walk from ``start`` making moves ``choice`` (``len(choice) + 1``).
+
+    The chain is sequential, and a Python loop over 10^6 steps alone would take most of the time
+    budget, so the moves are composed ``k`` at a time: a table gives the triangle after each of
+    the ``slots**m`` sequences of ``m <= k`` moves from each triangle, the loop runs over groups
+    of ``k`` steps, and the triangles inside each group are read from the tables at once.
+    """
+    n_tri, slots = moves.shape
+    n = len(choice)
+    k = max(1, min(8, int(math.log(_TABLE / max(n_tri, 1), slots))))
+    after = [np.arange(n_tri)[None, :]]  # after[m][code, t]: t after the m moves of code
+    for _ in range(k):
+        after.append(moves[after[-1]].transpose(0, 2, 1).reshape(-1, n_tri))
+    groups = n // k
+    codes = choice[:groups * k].reshape(groups, k) @ (slots ** np.arange(k - 1, -1, -1))
+    get = memoryview(after[k].ravel()).__getitem__  # type: ignore[arg-type]
+    heads = np.fromiter(accumulate((codes * n_tri).tolist(), lambda t, c: get(c + t),
+                                   initial=start), dtype=np.int64, count=groups + 1)
+    out = np.empty(n + 1, dtype=np.int64)
+    out[0:groups * k + 1:k] = heads
+    for m in range(1, k):
+        out[m:groups * k:k] = after[m][codes // slots ** (k - m), heads[:-1]]
+    t = int(heads[-1])
+    for j in range(groups * k, n):
+        t = int(moves[t, choice[j]])
+        out[j + 1] = t
+    return out
+
+
+def _settle(playfield: Playfield, pts: np.ndarray, tris: np.ndarray, traced: np.ndarray,
+            redraw: Redraw, rng: np.random.Generator) -> tuple[int, BeamHits]:
+    """Redraw points of refused segments until every segment may be taken.
+
+    ``pts`` are the points of a path (changed in place), point ``k`` lies in triangle ``tris[k]``,
+    segment ``k`` is traced through the mesh where ``traced[k]``, and ``redraw(idx, rng, pts)``
+    draws new points for the indices ``idx`` it may move (the start, for one, is fixed) and says
+    which those were. Returns the number of segments that may be taken (all, or up to the first
+    that could not be mended) and their crossings in order.
+    """
+    n = len(traced)
+
+    def check(idx: np.ndarray) -> tuple[np.ndarray, BeamHits]:
+        bad, h = playfield.check(pts[idx], pts[idx + 1], tris[idx], tris[idx + 1], traced[idx])
+        return bad, BeamHits(idx[h.segment], h.t, h.beam, h.point, h.forward)
+
+    bad, hits = check(np.arange(n))
+    touched = np.zeros(n, dtype=bool)
+    for rnd in range(_ROUNDS):
+        legs = np.flatnonzero(bad)
+        if len(legs) == 0:
             break
-        width = max(1, min(32, 256 // len(todo)))
-        offsets = np.arange(1, width + 1)
-        first = todo[:, None]
-        ends = np.minimum(first + offsets[None, :], len(kept) - 1)
-        a, b = kept[np.broadcast_to(first, ends.shape)].ravel(), kept[ends].ravel()
-        ok, hits = playfield.check(chain[a], chain[b])
-        rows.append((a[hits.segment], b[hits.segment], hits.t, hits.beam, hits.point,
-                     hits.forward))
-        ok = ok.reshape(ends.shape) & (first + offsets[None, :] < len(kept))
-        drop = np.zeros(len(kept), dtype=bool)
-        if width == 1:
-            checked[todo[ok[:, 0]]] = True
-            bad = np.zeros(len(kept), dtype=bool)
-            bad[todo[~ok[:, 0]]] = True
-            # in a run of failed pairs only every other one counts: once the far end of one goes,
-            # the next pair (which starts there) is moot, and its own far end may well be fine
-            idx = np.arange(len(kept))
-            run = np.maximum.accumulate(np.where(bad & ~np.roll(bad, 1), idx, 0))
-            failed = idx[bad & ((idx - run) % 2 == 0)]
-            tries[failed] += 1
-            # a point that sees none of many proposals is in a corner: it goes itself (the pair
-            # before it is then new), rather than letting it eat the rest of the block
-            stuck = failed[(tries[failed] >= _TRIES) & (failed > 0)]
-            drop[failed + 1] = True
-            drop[stuck + 1] = False
-            drop[stuck] = True
-            checked[stuck - 1] = False
-        else:
-            # in order, so that a position dropped by an earlier one is not resolved itself
-            for i, row in zip(todo.tolist(), ok, strict=True):
-                if drop[i]:
-                    continue
-                hit = np.flatnonzero(row)
-                o = int(hit[0]) + 1 if len(hit) else width + 1
-                checked[i] = len(hit) > 0
-                tries[i] += o - 1
-                if not len(hit) and i > 0 and tries[i] >= _TRIES:
-                    drop[i] = True
-                    before = i - 1
-                    while before > 0 and drop[before]:
-                        before -= 1
-                    checked[before] = False  # its pair ended at the point that goes
-                    continue
-                drop[i + 1:min(i + o, len(kept))] = True
-        # a checked position's next kept point only goes when that position is unmarked above,
-        # so the marks carry over to the points that stay
-        stay = ~drop
-        kept, checked = kept[stay], np.append(checked, False)[stay][:-1]
-        tries = tries[stay]
-    todo = np.flatnonzero(~checked)
-    if len(todo):  # cut the block where the rounds ran out
-        kept = kept[:todo[0] + 1]
-    nxt = np.full(len(chain), -1, dtype=np.int64)
-    nxt[kept[:-1]] = kept[1:]
-    position = np.full(len(chain), -1, dtype=np.int64)
-    position[kept] = np.arange(len(kept))
-    if rows:
-        a, b, t, beam, point, fwd = (np.concatenate(c) for c in zip(*rows, strict=True))
-        real = nxt[a] == b
-        a, t, beam, point, fwd = a[real], t[real], beam[real], point[real], fwd[real]
-        seg = position[a]
-        order = np.lexsort((beam, t, seg))
-        seg, t, beam, point, fwd = seg[order], t[order], beam[order], point[order], fwd[order]
-        # a pair can be checked twice (a window saw it before the point after its start went)
-        first = np.ones(len(seg), dtype=bool)
-        first[1:] = (seg[1:] != seg[:-1]) | (t[1:] != t[:-1]) | (beam[1:] != beam[:-1])
-        hits = BeamHits(seg[first], t[first], beam[first], point[first], fwd[first])
-    else:
-        empty = np.zeros(0, dtype=np.int64)
-        hits = BeamHits(empty, np.zeros(0), empty, np.zeros((0, 2)), empty.astype(bool))
-    return chain[kept], hits
+        # mostly the far end is redrawn; every other round the near end, in case it is the cause;
+        # a leg still refused after a few rounds may be held by the points before it (each
+        # segment into a triangle from another cell only sees part of it), so these follow
+        back = 0 if rnd < 8 else 1 + (rnd - 8) // 4
+        idx = legs + 1 if rnd % 2 == 0 else np.where(legs > 0, legs, legs + 1)
+        idx = np.unique(np.concatenate([idx] + [legs - i for i in range(back)]))
+        idx = idx[idx >= 0]
+        idx = idx[redraw(idx, rng, pts)]
+        again = np.unique(np.concatenate([idx - 1, idx]))
+        again = again[(again >= 0) & (again < n)]
+        touched[again] = True
+        bad[again], _ = check(again)
+    legs = np.flatnonzero(bad)
+    ok = int(legs[0]) if len(legs) else n
+    if touched.any():
+        _, fresh = check(np.flatnonzero(touched))
+        hits = join_hits((hits.take(~touched[hits.segment]), 0), (fresh, 0))
+    return ok, hits.take(hits.segment < ok).ordered()
 
 
-def path_home(playfield: Playfield, here: np.ndarray, home: np.ndarray,
-               rng: np.random.Generator, mean: float,
-               trail: np.ndarray | None = None) -> tuple[np.ndarray, BeamHits]:
-    """Segments back to ``home``: direct if possible, else through random waypoints.
+def _block(playfield: Playfield, here: np.ndarray, tri0: int, n: int,
+           rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, BeamHits]:
+    """Up to ``n`` steps from ``here`` (in triangle ``tri0``): points, triangles, crossings."""
+    moves, kinds_of = playfield.moves
+    choice = rng.integers(0, _SLOTS, n)
+    tris = _chain(moves, tri0, choice)
+    kinds = kinds_of[tris[:-1], choice]
+    stuck = np.flatnonzero(kinds < 0)
+    if len(stuck):  # a triangle the body cannot leave (boxed in): the walk ends there
+        n = int(stuck[0])
+        tris, kinds = tris[:n + 1], kinds[:n]
+    pts = np.empty((n + 1, 2))
+    pts[0] = here
+    pts[1:] = playfield.points(tris[:-1], kinds, rng)
 
-    When random waypoints do not find the way (narrow doorways of a house), the walk's own
-    ``trail`` (its points, ending at ``here``) is retraced to its latest point that sees
-    ``home`` directly: a retraced segment was already taken, so that way home always exists.
+    def redraw(idx: np.ndarray, rng: np.random.Generator, pts: np.ndarray) -> np.ndarray:
+        keep = idx > 0
+        j = idx[keep]
+        pts[j] = playfield.points(tris[j - 1], kinds[j - 1], rng)
+        return keep
+
+    ok, hits = _settle(playfield, pts, tris, kinds >= 4, redraw, rng)
+    return pts[:ok + 1], tris[:ok + 1], hits
+
+
+def walk(playfield: Playfield, start: np.ndarray, steps: int,
+         rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, BeamHits]:
+    """A walk of up to ``steps`` segments from ``start``: its points, the triangle of each, and
+    its beam crossings in order.
+
+    Raises
+    ------
+    BeamfilterError
+        If ``start`` is not in the segment zone (too near a wall, an obstacle or a beam vertex).
     """
-    tail: list[np.ndarray] = []
-    found: list[BeamHits] = []
-    for _ in range(200 if trail is not None else 500):
-        ok, hits = playfield.check(here[None, :], home[None, :])
-        if ok[0]:
-            found.append(BeamHits(hits.segment + len(tail), hits.t, hits.beam, hits.point,
-                                  hits.forward))
-            tail.append(home)
-            hits = BeamHits(*(np.concatenate([getattr(h, f) for h in found])
-                              for f in ("segment", "t", "beam", "point", "forward")))
-            order = np.lexsort((hits.t, hits.segment))
-            return np.array(tail), BeamHits(hits.segment[order], hits.t[order],
-                                            hits.beam[order], hits.point[order],
-                                            hits.forward[order])
-        length = rng.exponential(mean)
-        theta = rng.uniform(0, 2 * math.pi)
-        cand = here + length * np.array([math.cos(theta), math.sin(theta)])
-        if not playfield.points_ok(cand[None, :])[0]:
-            continue
-        ok, hits = playfield.check(here[None, :], cand[None, :])
-        if ok[0]:
-            found.append(BeamHits(hits.segment + len(tail), hits.t, hits.beam, hits.point,
-                                  hits.forward))
-            tail.append(cand)
-            here = cand
-    if trail is not None and len(trail) > 1:
-        return _retrace_home(playfield, trail, home)
-    raise BeamfilterError("could not close the path back to its start")
+    t0 = playfield.mesh.locate(start)
+    if t0 < 0:
+        raise BeamfilterError(
+            f"the start point {tuple(start.tolist())} is within {4 * CLEARANCE:g} tolerances of a "
+            "wall, an obstacle, a beam end or a beam crossing: no walk may start there")
+    pieces, states, found = [start[None, :]], [np.array([t0])], []
+    done, idle, size = 0, 0, _BLOCK
+    while done < steps and idle < 20:
+        want = min(size, steps - done)
+        pts, tris, hits = _block(playfield, pieces[-1][-1], int(states[-1][-1]), want, rng)
+        got = len(pts) - 1
+        # a block cut short wasted the steps after the cut: the next one is only a little longer
+        # than this one got, so that rare cuts cost little and frequent ones do not add up
+        size = _BLOCK if got == want else max(256, 2 * got)
+        idle = 0 if got else idle + 1
+        if got:
+            found.append((hits, done))
+            pieces.append(pts[1:])
+            states.append(tris[1:])
+            done += got
+    return np.concatenate(pieces), np.concatenate(states), join_hits(*found)
 
 
-def _retrace_home(playfield: Playfield, trail: np.ndarray,
-                  home: np.ndarray) -> tuple[np.ndarray, BeamHits]:
-    """Back along ``trail`` to its latest point that sees ``home``, then straight home."""
-    n = len(trail)
-    sees, _ = playfield.check(trail, np.repeat(home[None, :], n, axis=0))
-    sees[0] = False  # trail[0] is home itself
-    seeing = np.flatnonzero(sees)
-    stop = int(seeing[-1]) if len(seeing) else 0
-    back = trail[stop:n - 1][::-1]          # the points retraced, newest first
-    starts = np.vstack([trail[n - 1:n], back])  # each segment's start
-    ends = np.vstack([back, home[None, :]]) if stop > 0 else back
-    starts = starts[:len(ends)]
-    ok, hits = playfield.check(starts, ends)
-    if not ok.all():
+def path_home(playfield: Playfield, here: np.ndarray, tri_here: int, home: np.ndarray,
+              rng: np.random.Generator) -> tuple[np.ndarray, BeamHits]:
+    """Segments from ``here`` (in triangle ``tri_here``) back to ``home``: along a shortest chain
+    of moves (breadth first), then to a point of home's triangle and home. Returns the points
+    after ``here`` and their crossings."""
+    moves, kinds_of = playfield.moves
+    goal = playfield.mesh.locate(home)
+    back: dict[int, tuple[int, int]] = {tri_here: (-1, -1)}
+    queue = deque([tri_here])
+    while queue and goal not in back:
+        k = queue.popleft()
+        for nxt, kind in zip(moves[k].tolist(), kinds_of[k].tolist(), strict=True):
+            if kind > 0 and nxt not in back:
+                back[nxt] = (k, kind)
+                queue.append(nxt)
+    if goal not in back:
         raise BeamfilterError("could not close the path back to its start")
-    order = np.lexsort((hits.t, hits.segment))
-    return ends, BeamHits(hits.segment[order], hits.t[order], hits.beam[order],
-                          hits.point[order], hits.forward[order])
+    way: list[tuple[int, int]] = []  # (triangle the step starts in, kind of move)
+    k = goal
+    while k != tri_here:
+        prev, kind = back[k]
+        way.append((prev, kind))
+        k = prev
+    way.reverse()
+    if playfield.mesh.has_room[goal]:
+        way.append((goal, 0))
+    tris = np.array([w[0] for w in way] + [goal, goal], dtype=np.int64)
+    kinds = np.array([w[1] for w in way], dtype=np.int64)
+    pts = np.empty((len(way) + 2, 2))
+    pts[0], pts[-1] = here, home
+    pts[1:-1] = playfield.points(tris[:len(way)], kinds, rng)
+
+    def redraw(idx: np.ndarray, rng: np.random.Generator, pts: np.ndarray) -> np.ndarray:
+        keep = (idx > 0) & (idx <= len(way))
+        j = idx[keep]
+        pts[j] = playfield.points(tris[j - 1], kinds[j - 1], rng)
+        return keep
+
+    ok, hits = _settle(playfield, pts, tris, np.append(kinds >= 4, False), redraw, rng)
+    if ok < len(way) + 1:
+        raise BeamfilterError("could not close the path back to its start")
+    return pts[1:], hits

@@ -72,8 +72,9 @@ def test_a_truth_that_contradicts_the_crossings_is_an_error(fig1: Decomposition)
             right, left = self.inner.sides(beams, points)
             return left, right
 
+    assert simulate(fig1, 400, seed=3).word  # the walk crosses beams
     with pytest.raises(BeamfilterError, match="inconsistent regions"):
-        simulate(fig1, 40, seed=3, truth=Swapped(fig1, list(range(len(fig1.regions)))))
+        simulate(fig1, 400, seed=3, truth=Swapped(fig1, list(range(len(fig1.regions)))))
 
 
 def test_the_exact_truth_gives_the_same_regions_on_a_long_walk(fig1: Decomposition) -> None:
