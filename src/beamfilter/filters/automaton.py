@@ -19,19 +19,18 @@ from __future__ import annotations
 import json
 import math
 import operator
-import re
 from collections import deque
 from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Final, SupportsIndex, TypeVar
 
-from beamfilter.errors import BeamfilterError, InconsistentWordError, ParseError
+from beamfilter.errors import InconsistentWordError, InvalidFilterError, ParseError
 from beamfilter.observation import Observation
+from beamfilter.words import tokenize
 
 __all__ = [
     "IMPOSSIBLE",
-    "InvalidFilterError",
     "QuestionFilter",
     "Symbol",
     "format_output",
@@ -44,7 +43,6 @@ T = TypeVar("T", bound=Hashable)
 
 _JSON_FORMAT: Final = "beamfilter.question-filter"
 _JSON_VERSION: Final = 1
-_SEPARATORS = re.compile(r"[\s,]+")
 
 
 class _Impossible:
@@ -66,23 +64,6 @@ class _Impossible:
 
 IMPOSSIBLE: Final = _Impossible()
 """Output of the dead state that completes a partial machine (see ``hopcroft_minimize``)."""
-
-
-class InvalidFilterError(BeamfilterError, ValueError):
-    """A :class:`QuestionFilter` (or its JSON form) breaks the automaton model.
-
-    Parameters
-    ----------
-    where
-        The field or JSON key at fault (``"transitions"``, ``"initial"`` …).
-    problem
-        What is wrong, naming the offending values.
-    """
-
-    def __init__(self, where: str, problem: str) -> None:
-        self.where = where
-        self.problem = problem
-        super().__init__(f"{where}: {problem}")
 
 
 StatePair = tuple[int, int]
@@ -367,13 +348,13 @@ class QuestionFilter:
             return tuple(self._symbol(y, i) for i, y in enumerate(word))
         known = self._known
         out: list[Symbol] = []
-        for token in (t for t in _SEPARATORS.split(word) if t):
+        for token in tokenize(word):
             if token in known:
                 out.append(token)
                 continue
             # the compact form is only unambiguous when every label is one character
             # (docs/filters.md)
-            compact = re.findall(r".'?", token)
+            compact = tokenize(token, compact=True)
             if self._compact_ok and all(c in known for c in compact):
                 out.extend(compact)
                 continue

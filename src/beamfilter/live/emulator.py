@@ -39,19 +39,15 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import EmulatorError
 from beamfilter.geometry.decomposition import Decomposition
 from beamfilter.io.sources.mqtt import parse_mqtt_url
 from beamfilter.io.sources.serial import CharMap, split_serial_url
-from beamfilter.io.words import Alphabet
 from beamfilter.observation import Observation, Word
 from beamfilter.simulate import simulate
+from beamfilter.words import Alphabet
 
-__all__ = ["EmulationResult", "EmulatorError", "PtyPair", "emulate", "emulation_path"]
-
-
-class EmulatorError(BeamfilterError, ValueError):
-    """The emulator cannot send where it was asked to."""
+__all__ = ["EmulationResult", "PtyPair", "emulate", "emulation_path"]
 
 
 @dataclass(frozen=True)
