@@ -258,7 +258,9 @@ class Mesh:
             normal, offset = self.normals[here], self.offsets[here]
             side_a = np.einsum("kjd,kd->kj", normal, a[live]) - offset
             side_b = np.einsum("kjd,kd->kj", normal, b[live]) - offset
-            out = (side_b < 0) & (side_a > 0)
+            # where the segment leaves the triangle: first across an edge it moves out of (a
+            # start on an edge, a rounding error outside it, leaves at once if it goes that way)
+            out = (side_b < 0) & (side_b < side_a)
             inside = ~(side_b < 0).any(axis=1)
             ok[live[inside & (cur[live] == goal[live])]] = True
             go = ~inside & out.any(axis=1)
