@@ -32,14 +32,16 @@ from shapely.geometry import Polygon
 
 from beamfilter.environment import Environment
 from beamfilter.errors import BeamfilterError
-from beamfilter.simulate_mesh import BeamHits, Mesh, crossings_between_cells, join_hits, moves_table
+from beamfilter.geometry.cells import (
+    BeamHits,
+    Mesh,
+    crossings_between_cells,
+    join_hits,
+    moves_table,
+)
+from beamfilter.geometry.crossings import CLEARANCE, MIN_ANGLE, beam_vertices
 
-__all__ = ["BeamHits", "Playfield", "beam_vertices", "join_hits", "path_home", "walk"]
-
-#: Paths keep this many environment tolerances away from beam crossing points, beam ends, walls
-#: and obstacles, and never cross a beam at a shallower angle than MIN_ANGLE radians.
-CLEARANCE = 50.0
-MIN_ANGLE = 1e-3
+__all__ = ["Playfield", "path_home", "walk"]
 
 #: Largest number of steps drawn at once (bounds the memory of a long walk).
 _BLOCK = 1 << 20
@@ -52,28 +54,6 @@ _SLOTS = 8
 
 #: Draws new points ``pts[idx]`` in place (those it may move) and says which it moved.
 Redraw = Callable[[np.ndarray, np.random.Generator, np.ndarray], np.ndarray]
-
-
-def beam_vertices(env: Environment) -> np.ndarray:
-    """Every beam end and every crossing point of two beams, as a ``(k, 2)`` array."""
-    beams = env.beams
-    if not beams:
-        return np.zeros((0, 2))
-    p = np.array([b.p for b in beams], dtype=float)
-    q = np.array([b.q for b in beams], dtype=float)
-    tree = shapely.STRtree(shapely.linestrings(np.stack([p, q], axis=1)))
-    i, j = tree.query(shapely.linestrings(np.stack([p, q], axis=1)))
-    keep = i < j
-    i, j = i[keep], j[keep]
-    r, s = q[i] - p[i], q[j] - p[j]
-    den = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
-    w = p[j] - p[i]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (w[:, 0] * s[:, 1] - w[:, 1] * s[:, 0]) / den
-        u = (w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]) / den
-    hit = (den != 0) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
-    crossings = p[i[hit]] + t[hit, None] * r[hit]
-    return np.concatenate([p, q, crossings])
 
 
 @dataclass(frozen=True, eq=False)

@@ -4,24 +4,21 @@ pluggable region truth."""
 from __future__ import annotations
 
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+import beamfilter as bf
 from beamfilter.errors import BeamfilterError, PathError
-from beamfilter.geometry.decomposition import Decomposition, decompose
-from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
-from beamfilter.simulate import DecompositionRegions, polyline_crossings, simulate
+from beamfilter.geometry.crossings import DecompositionRegions, polyline_crossings
+from beamfilter.geometry.decomposition import Decomposition
+from beamfilter.simulate import simulate
 from beamfilter.simulate_bodies import simulate_bodies
 from truth.compare import truth_regions
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-
 
 def test_a_vertex_on_a_beam_is_rejected_not_counted_twice() -> None:
-    d = decompose(load_environment(EXAMPLES / "fig7.geojson"))  # b runs along x = 3
+    d = bf.examples.plan("fig7").decomposition  # b runs along x = 3
     with pytest.raises(PathError, match="vertex"):
         polyline_crossings(d, [(1, 1), (3, 1), (4, 1.5)])
     with pytest.raises(PathError, match="vertex"):
@@ -29,7 +26,7 @@ def test_a_vertex_on_a_beam_is_rejected_not_counted_twice() -> None:
 
 
 def test_crossings_are_read_in_order_with_their_direction() -> None:
-    d = decompose(load_environment(EXAMPLES / "fig7.geojson"))
+    d = bf.examples.plan("fig7").decomposition
     # up across a (directed, positive upwards), right across b, down across a
     crossings = polyline_crossings(d, [(1, 1), (1, 5), (5, 5), (5, 1)])
     assert [str(c.observation) for c in crossings] == ["a", "b", "a'"]
@@ -55,7 +52,7 @@ class _Relabelled:
 
 @pytest.fixture(scope="module")
 def fig1() -> Decomposition:
-    return decompose(load_environment(EXAMPLES / "fig1.geojson"))
+    return bf.examples.plan("fig1").decomposition
 
 
 def test_the_regions_come_from_the_truth_given(fig1: Decomposition) -> None:
@@ -85,7 +82,7 @@ def test_the_exact_truth_gives_the_same_regions_on_a_long_walk(fig1: Decompositi
 @pytest.mark.parametrize("name,steps", [("fig1", 3000), ("fig3b", 2000), ("unbounded_rays", 1500),
                                         ("ambiguous_grid", 1500)])
 def test_bulk_crossings_equal_the_exact_reader_on_long_walks(name: str, steps: int) -> None:
-    d = decompose(load_environment(EXAMPLES / f"{name}.geojson"))
+    d = bf.examples.plan(name).decomposition
     sim = simulate(d, steps, seed=5)
     assert len(sim.path) == steps + 1
     # the exact one-segment-at-a-time reader refuses any path that leaves X or touches a node
@@ -94,7 +91,7 @@ def test_bulk_crossings_equal_the_exact_reader_on_long_walks(name: str, steps: i
         (c.beam, c.interval, c.forward, c.observation) for c in sim.crossings]
     assert tuple(c.observation for c in exact) == sim.word
     # every crossing goes between the two regions of its interval
-    g = region_graph(d)
+    g = bf.examples.plan(name).graph
     assert g.is_walk(sim.region_indices, sim.word)
 
 
@@ -107,7 +104,7 @@ def test_walks_are_reproducible_and_closed_walks_come_home(fig1: Decomposition) 
 
 
 def test_a_plan_without_beams_gives_an_empty_word() -> None:
-    d = decompose(load_environment(EXAMPLES / "landmarks4.geojson"))
+    d = bf.examples.plan("landmarks4").decomposition
     sim = simulate(d, 50, seed=1)
     assert sim.word == () and set(sim.regions) == {"r1"} and len(sim.path) == 51
 
@@ -122,3 +119,33 @@ def test_bodies_interleave_every_crossing_of_every_body_once(fig1: Decomposition
         assert sim.word[k] == body.word[position[i]]
         position[i] += 1
         assert sim.assignments[k + 1][i] == body.regions[position[i]]
+
+
+@pytest.mark.parametrize("name", ["fig1", "fig3b", "home", "unbounded_rays", "ambiguous_grid"])
+def test_a_long_walk_reaches_every_region(name: str) -> None:
+    # beams along sliver triangles once left the walk no way across them (fig1: no crossing at
+    # all); a beam with a free end (fig3b) once went uncounted
+    plan = bf.examples.plan(name)
+    sim = simulate(plan.decomposition, 20_000, seed=1)
+    assert set(sim.regions) == {r.id for r in plan.decomposition.regions}
+    assert len(sim.word) > 100
+
+
+def test_a_start_too_near_a_wall_is_a_clear_error(fig1: Decomposition) -> None:
+    with pytest.raises(BeamfilterError, match="tolerances of a wall"):
+        simulate(fig1, 10, seed=1, start=(1e-6, 1.0))
+
+
+def test_closed_walks_come_home_through_narrow_doorways() -> None:
+    d = bf.examples.plan("home").decomposition
+    for seed in range(5):
+        loop = simulate(d, 200, seed=seed, closed=True)
+        assert loop.path[0] == loop.path[-1] and loop.regions[0] == loop.regions[-1]
+        assert [c.observation for c in polyline_crossings(d, loop.path)] == list(loop.word)
+
+
+def test_the_path_is_kept_as_an_array_and_given_as_tuples(fig1: Decomposition) -> None:
+    sim = simulate(fig1, 50, seed=4)
+    assert sim.xy.shape == (51, 2)
+    assert sim.path == tuple((float(x), float(y)) for x, y in sim.xy)
+    assert sim.to_json()["path"] == [list(p) for p in sim.path]

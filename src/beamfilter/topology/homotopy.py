@@ -442,7 +442,7 @@ def _beam_basis_class(graph: RegionGraph, word: Any, x0: Point2, x1: Point2 | No
         stop = end  # closed by the straight segment, as the beam methods do themselves
     elif closing:
         # closed through the regions instead: that path's own crossings complete the loop's word
-        from beamfilter.simulate import polyline_crossings
+        from beamfilter.geometry.crossings import polyline_crossings
 
         obs += [c.observation for c in polyline_crossings(d, closing)]
     if method == "perfect":
@@ -606,8 +606,8 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     from shapely.geometry import LineString, Point
 
     from beamfilter.errors import PathError
+    from beamfilter.geometry.crossings import CLEARANCE, polyline_crossings
     from beamfilter.geometry.sample_paths import TOP_CLEARANCE
-    from beamfilter.simulate import CLEARANCE, polyline_crossings
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     w = _as_word(klass)
@@ -680,7 +680,7 @@ class _CutSpace:
         import shapely
         from shapely.geometry import LineString
 
-        from beamfilter.simulate import CLEARANCE
+        from beamfilter.geometry.crossings import CLEARANCE
 
         env = d.environment
         self.d = d
@@ -749,7 +749,7 @@ class _CutSpace:
         from shapely.geometry import LineString, Point
 
         from beamfilter.errors import PathError
-        from beamfilter.simulate import polyline_crossings
+        from beamfilter.geometry.crossings import polyline_crossings
 
         east, west = (ax + 3 * self.width, y), (ax - 3 * self.width, y)
         pe = self.tree.query(Point(east), predicate="within")

@@ -1,4 +1,5 @@
-"""The triangles a simulated body walks on (docs/simulate.md), built from the environment alone.
+"""The free space cut along the beams into cells and triangles, for the simulator's walks
+(docs/simulate.md), built from the environment alone.
 
 The segment zone (free space shrunk by the clearance, with a hole around every beam end and
 beam crossing; see :class:`beamfilter.simulate_walk.Playfield`) is cut along the beams into
