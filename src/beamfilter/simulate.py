@@ -245,10 +245,11 @@ def _result(d: Decomposition, lookup: DecompositionRegions, truth: RegionTruth,
             f"was in {d.regions[int(came_from[k])].id}")
     ids = np.array([r.id for r in d.regions], dtype=object)
     regions = tuple(ids[np.concatenate([[here], after]).astype(np.int64)].tolist())
-    table = [(Observation(bm.label), Observation(bm.label, negative=bm.directed))
-             for bm in beams]
-    word = tuple(table[b][0 if f else 1]
-                 for b, f in zip(hits.beam.tolist(), hits.forward.tolist(), strict=True))
+    # observation 2 * beam (forward) or 2 * beam + 1 (backward), shared by every crossing
+    table = np.empty(2 * len(beams), dtype=object)
+    table[0::2] = [Observation(bm.label) for bm in beams]
+    table[1::2] = [Observation(bm.label, negative=bm.directed) for bm in beams]
+    word = tuple(table[2 * hits.beam + 1 - hits.forward.astype(np.int64)].tolist())
     beam_ids = np.array([bm.id for bm in beams], dtype=object)
     data = _Crossings(hits.point, lookup.interval_ids(hits.beam, hits.point)
                       if len(hits.beam) else np.zeros(0, dtype=object),

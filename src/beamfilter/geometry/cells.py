@@ -48,7 +48,9 @@ class BeamHits:
 
     def ordered(self) -> BeamHits:
         """The crossings along the path: by segment, then along the segment."""
-        return self.take(np.lexsort((self.t, self.segment)))
+        # t is in [0, 1] and two crossings of one segment lie far apart (a walk keeps clear of
+        # beam crossings), so one float key orders both at once, faster than a lexsort
+        return self.take(np.argsort(self.segment + np.clip(self.t, 0.0, 0.999999), kind="stable"))
 
 
 def join_hits(*parts: tuple[BeamHits, int]) -> BeamHits:
@@ -196,16 +198,13 @@ class Mesh:
                     shapely.STRtree(polys))
 
     @cached_property
-    def normals(self) -> np.ndarray:
-        """``(n, 3, 2)``: each edge's inward normal (not of unit length)."""
+    def edge_lines(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(nx, ny, offset)``, each ``(n, 3)``: point ``(x, y)`` is on the inner side of edge
+        ``j`` of triangle ``k`` where ``nx[k, j] * x + ny[k, j] * y >= offset[k, j]`` (the
+        inward normal, not of unit length)."""
         e = np.roll(self.corners, -1, axis=1) - self.corners
-        return np.stack([-e[..., 1], e[..., 0]], axis=-1)
-
-    @cached_property
-    def offsets(self) -> np.ndarray:
-        """``(n, 3)``: a point ``x`` is inside edge ``j``'s half-plane where
-        ``normals[k, j] @ x >= offsets[k, j]``."""
-        return np.einsum("kjd,kjd->kj", self.normals, self.corners)
+        nx, ny = -e[..., 1], e[..., 0]
+        return nx, ny, nx * self.corners[..., 0] + ny * self.corners[..., 1]
 
     @property
     def has_room(self) -> np.ndarray:
@@ -250,32 +249,34 @@ class Mesh:
         m = len(a)
         ok = np.zeros(m, dtype=bool)
         live = np.arange(m)
-        cur = start.copy()
+        here, to = start.copy(), goal.copy()
+        ax, ay, bx, by = (c[:, None] for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1]))
+        nx, ny, off = self.edge_lines
         rows: list[tuple[np.ndarray, np.ndarray]] = []
         for _ in range(_MAX_PASSES):
             if not len(live):
                 break
-            here = cur[live]
-            normal, offset = self.normals[here], self.offsets[here]
-            side_a = np.einsum("kjd,kd->kj", normal, a[live]) - offset
-            side_b = np.einsum("kjd,kd->kj", normal, b[live]) - offset
+            ex, ey, eo = nx[here], ny[here], off[here]
+            side_a = ex * ax + ey * ay - eo
+            side_b = ex * bx + ey * by - eo
             # where the segment leaves the triangle: first across an edge it moves out of (a
             # start on an edge, a rounding error outside it, leaves at once if it goes that way)
-            out = (side_b < 0) & (side_b < side_a)
-            inside = ~(side_b < 0).any(axis=1)
-            ok[live[inside & (cur[live] == goal[live])]] = True
-            go = ~inside & out.any(axis=1)
+            leaving = side_b < 0
+            out = leaving & (side_b < side_a)
+            inside = ~leaving.any(axis=1)
+            ok[live[inside & (here == to)]] = True
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = np.where(out, side_a / (side_a - side_b), np.inf)
             j = np.argmin(t, axis=1)
             across = self.neighbour[here, j]
             beam = self.gate_beam[here, j]
-            go &= across >= 0
+            go = ~inside & out.any(axis=1) & (across >= 0)
             crossing = go & (beam >= 0)
             rows.append((live[crossing], beam[crossing]))
-            rows.append(self.inner_pairs(live, here))
-            cur[live[go]] = across[go]
-            live = live[go]
+            if self.inner_beam.size:
+                rows.append(self.inner_pairs(live, here))
+            live, here, to = live[go], across[go], to[go]
+            ax, ay, bx, by = ax[go], ay[go], bx[go], by[go]
         seg = np.concatenate([r[0] for r in rows] + [_EMPTY_I])
         beam = np.concatenate([r[1] for r in rows] + [_EMPTY_I])
         keep = ok[seg]
@@ -294,8 +295,10 @@ class Mesh:
         """The crossings of segments ``a[seg[k]] → b[seg[k]]`` with beams ``beam[k]`` (each pair
         once, where they meet), with the parameters computed from the beams themselves."""
         if len(seg):
-            pair = np.unique(np.stack([seg, beam], axis=1), axis=0)
-            seg, beam = pair[:, 0], pair[:, 1]
+            n_beams = len(self.beam_p)
+            key = np.sort(seg * n_beams + beam)
+            key = key[np.append(True, key[1:] != key[:-1])]
+            seg, beam = key // n_beams, key % n_beams
         r, s = b[seg] - a[seg], self.beam_s[beam]
         w = self.beam_p[beam] - a[seg]
         den = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
