@@ -1,8 +1,9 @@
 """THE SECOND PEER OF benchmarks/bench_simulate.py, NOT PART OF THE LIBRARY: the walks of the
 ground-truth simulator of issue 11's first round (blocks of random proposals checked in bulk by
 GEOS and numpy, unreachable ones dropped in vectorised rounds), kept verbatim from
-``src/beamfilter/simulate_walk.py`` as it was (``beam_vertices``, unchanged, is the library's), plus :func:`simulate`, which turns its walk into a
-:class:`~beamfilter.simulate.SimulatedPath` the way that round's ``simulate`` did.
+``src/beamfilter/simulate_walk.py`` as it was (``beam_vertices``, unchanged, is the library's),
+plus :func:`simulate`, which turns its walk into a :class:`~beamfilter.simulate.SimulatedPath`
+the way that round's ``simulate`` did.
 """
 
 from __future__ import annotations
