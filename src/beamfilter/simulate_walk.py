@@ -32,13 +32,7 @@ from shapely.geometry import Polygon
 
 from beamfilter.environment import Environment
 from beamfilter.errors import BeamfilterError
-from beamfilter.geometry.cells import (
-    BeamHits,
-    Mesh,
-    crossings_between_cells,
-    join_hits,
-    moves_table,
-)
+from beamfilter.geometry.cells import BeamHits, Mesh, join_hits, moves_table, traced_moves
 from beamfilter.geometry.crossings import CLEARANCE, MIN_ANGLE, beam_vertices
 
 __all__ = ["Playfield", "path_home", "walk"]
@@ -49,7 +43,8 @@ _BLOCK = 1 << 20
 _ROUNDS = 40
 #: Entries of the largest table of composed moves (see :func:`_chain`).
 _TABLE = 1 << 20
-#: Random choices per step: stay, three edges, four crossings into a neighbouring cell.
+#: Random choices per step: stay, three edges, two crossings into a neighbouring cell, two jumps
+#: across the body's own cell.
 _SLOTS = 8
 
 #: Draws new points ``pts[idx]`` in place (those it may move) and says which it moved.
@@ -119,10 +114,9 @@ class Playfield:
 
     @cached_property
     def cross(self) -> np.ndarray:
-        """For each triangle, the triangles across a beam a walk may go to (seeded: the same
-        walk for the same seed)."""
-        return crossings_between_cells(self.mesh, np.random.default_rng(0), self.clearance,
-                                       MIN_ANGLE, _SLOTS - 4)
+        """For each triangle, the triangles a walk may go to in one traced segment, across a beam
+        or within its cell (drawn with a fixed seed: the same walk for the same seed)."""
+        return traced_moves(self.mesh, np.random.default_rng(0), self.clearance, MIN_ANGLE)
 
     @cached_property
     def moves(self) -> tuple[np.ndarray, np.ndarray]:

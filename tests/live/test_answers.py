@@ -55,10 +55,10 @@ def test_not_a_loop_and_too_long() -> None:
     g = loaded.graph
     base = loaded.decomposition.region("r1").sample
     answers = LiveAnswers(g, basepoint=base, every=0.0, max_events=3)
-    for o in simulate(loaded.decomposition, 6, seed=2).word[:2]:
+    for o in simulate(loaded.decomposition, 60, seed=2).word[:2]:
         answers.observe(o)
     assert "cannot be back in r1" in _finish(answers, {"possible": ["r5"]})["homotopy"]
-    for o in simulate(loaded.decomposition, 6, seed=2).word[:3]:
+    for o in simulate(loaded.decomposition, 60, seed=2).word[:3]:
         answers.observe(o)
     assert "longer than 3" in _finish(answers, {"possible": ["r1"]})["homotopy"]
 

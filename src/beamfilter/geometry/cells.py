@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 import shapely
 
-__all__ = ["BeamHits", "Mesh", "crossings_between_cells", "join_hits", "moves_table"]
+__all__ = ["BeamHits", "Mesh", "join_hits", "moves_table", "traced_moves"]
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 #: Triangles a traced segment may pass before it is refused (bounds the tracing loop).
@@ -334,8 +334,8 @@ def moves_table(mesh: Mesh, cross: np.ndarray, slots: int) -> tuple[np.ndarray, 
     makes for the random choice ``m`` and ``moves[k, m]`` the triangle it is in after it.
 
     Kinds: ``0`` a point of the triangle's room, ``1 + j`` a point of edge ``j`` (inside the
-    cell), ``4 + i`` a point of the room of triangle ``cross[k, i]`` in a neighbouring cell
-    (``-1``: none). A choice that is not possible from ``k`` becomes one that is (``-1`` when
+    cell), ``4 + i`` a point of the room of triangle ``cross[k, i]`` (see :func:`traced_moves`;
+    ``-1``: none). A choice that is not possible from ``k`` becomes one that is (``-1`` when
     none is: the body cannot move).
     """
     n = len(mesh.corners)
@@ -358,17 +358,19 @@ def moves_table(mesh: Mesh, cross: np.ndarray, slots: int) -> tuple[np.ndarray, 
     return moves, kinds
 
 
-def crossings_between_cells(mesh: Mesh, rng: np.random.Generator, clearance: float,
-                            min_angle: float, per_triangle: int = 2, samples: int = 48,
-                            success: float = 0.3) -> np.ndarray:
-    """For each triangle, up to ``per_triangle`` triangles with room in a neighbouring cell that a
-    straight segment a walk may take reaches often (in at least ``success`` of ``samples`` random
-    tries from
-    points of the triangle's room, and as often from points of each of its usable edges), best
-    first; ``-1`` pads.
+def traced_moves(mesh: Mesh, rng: np.random.Generator, clearance: float, min_angle: float,
+                 crossings: int = 2, jumps: int = 2, samples: int = 24,
+                 success: float = 0.3) -> np.ndarray:
+    """For each triangle, the triangles with room a walk may go to in one straight segment that
+    is traced: ``crossings`` in a neighbouring cell across a beam, then ``jumps`` anywhere in the
+    same cell (so that the walk roams the cell instead of staying by the beam); ``-1`` pads.
 
-    Triangles within three steps of each side of a beam edge are paired, so that a walk can cross
-    beams even where the triangles along the beam are slivers without room.
+    A target is kept when a segment a walk may take gets there often: in at least ``success`` of
+    ``samples`` random tries from points of the triangle's room, and as often from points of each
+    of its usable edges. Among those, targets are drawn at random (the nearest would make the walk
+    cross a beam and come straight back). Across beams, triangles within three steps of each side
+    of a beam edge are paired, so that a walk can cross even where the triangles along the beam are
+    slivers without room.
     """
     n = len(mesh.corners)
     near = [{k} for k in range(n)]
@@ -380,14 +382,58 @@ def crossings_between_cells(mesh: Mesh, rng: np.random.Generator, clearance: flo
                 if same[k, j]:
                     grown[k] |= near[int(mesh.neighbour[k, j])]
         near = grown
-    pairs: set[tuple[int, int]] = set()
+    across: set[tuple[int, int]] = set()
     for k, j in zip(*np.nonzero(mesh.gate_beam >= 0), strict=True):
         other = int(mesh.neighbour[k, j])
-        pairs.update((x, y) for x in near[int(k)] for y in near[other]
-                     if mesh.has_room[y] and mesh.cell[x] != mesh.cell[y])
+        across.update((x, y) for x in near[int(k)] for y in near[other]
+                      if mesh.has_room[y] and mesh.cell[x] != mesh.cell[y])
+    roomy = np.flatnonzero(mesh.has_room)
+    within: set[tuple[int, int]] = set()
+    for k in range(n):
+        mates = roomy[(mesh.cell[roomy] == mesh.cell[k]) & (roomy != k)]
+        if len(mates) > 8:  # a random few of the cell's triangles
+            mates = rng.choice(mates, 8, replace=False)
+        within.update((k, int(y)) for y in mates.tolist())
+    return np.concatenate([_reachable(mesh, across, crossings, rng, clearance, min_angle,
+                                      samples, success),
+                           _reachable(mesh, within, jumps, rng, clearance, min_angle, samples,
+                                      success)], axis=1)
+
+
+def _reachable(mesh: Mesh, pairs: set[tuple[int, int]], per_triangle: int,
+               rng: np.random.Generator, clearance: float, min_angle: float, samples: int,
+               success: float) -> np.ndarray:
+    """Up to ``per_triangle`` targets of each triangle among ``pairs`` (source, target) that a
+    walk's segment reaches often, drawn at random; ``-1`` pads."""
+    n = len(mesh.corners)
     out = np.full((n, per_triangle), -1, dtype=np.int64)
-    if not pairs:
+    if not pairs or not per_triangle:
         return out
+    src, dst = (np.array(v, dtype=np.int64) for v in zip(*sorted(pairs), strict=True))
+    # a body in a triangle is at a point of its room or of one of its edges (it came across
+    # it): the segment must get through often from each of these
+    usable = np.concatenate([mesh.has_room[:, None], mesh.edge_usable()], axis=1)
+    pair, start = np.nonzero(usable[src])
+    s2, d2 = np.repeat(src[pair], samples), np.repeat(dst[pair], samples)
+    kind = np.repeat(start, samples)
+    a = np.empty((len(s2), 2))
+    room = kind == 0
+    a[room] = mesh.room_points(s2[room], rng)
+    # an edge point is in the triangles on both sides; the walk reaches it from either
+    a[~room] = mesh.edge_points(mesh.edge_of[s2[~room], kind[~room] - 1], rng)
+    b = mesh.room_points(d2, rng)
+    ok, hits = mesh.trace(a, b, s2, d2)
+    ok &= ~mesh.refused(a, b, hits, clearance, min_angle)
+    rate = np.ones(len(src))
+    np.minimum.at(rate, pair, ok.reshape(-1, samples).mean(axis=1))
+    order = np.lexsort((rng.random(len(src)), src))
+    taken = np.zeros(n, dtype=np.int64)
+    for i in order.tolist():
+        k = int(src[i])
+        if rate[i] >= success and taken[k] < per_triangle:
+            out[k, taken[k]] = dst[i]
+            taken[k] += 1
+    return out
     src, dst = (np.array(v, dtype=np.int64) for v in zip(*sorted(pairs), strict=True))
     # a body in a triangle is at a point of its room or of one of its edges (it came across
     # it): the segment must get through often from each of these
