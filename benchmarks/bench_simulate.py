@@ -84,9 +84,10 @@ def rows(d: Any, quick: bool) -> list[dict[str, Any]]:
     blocks_simulate.simulate(d, 10, seed=0)
     out = []
     for n in QUICK_STEPS if quick else STEPS:
+        cpu = time.process_time()
         new, sim = _timed(lambda n=n: simulate(d, n, seed=n))
-        row: dict[str, Any] = {"steps": n, "new": new, "crossings": len(sim.word),
-                               "round1": None, "old": None}
+        row: dict[str, Any] = {"steps": n, "new": new, "cpu": time.process_time() - cpu,
+                               "crossings": len(sim.word), "round1": None, "old": None}
         if n <= (QUICK_ROUND1_MAX if quick else ROUND1_MAX):
             row["round1"], peer = _timed(lambda n=n: blocks_simulate.simulate(d, n, seed=n))
             row["round1_crossings"] = len(peer.word)
@@ -99,15 +100,17 @@ def rows(d: Any, quick: bool) -> list[dict[str, Any]]:
 def bodies_rows(d: Any, quick: bool) -> list[dict[str, Any]]:
     out = []
     for bodies, steps in ([(10, 1_000)] if quick else [(10, 1_000), (10, 100_000)]):
+        cpu = time.process_time()
         t, sim = _timed(lambda b=bodies, s=steps: simulate_bodies(d, b, s, seed=1))
-        out.append({"bodies": bodies, "steps": steps, "time": t, "observations": len(sim.word)})
+        out.append({"bodies": bodies, "steps": steps, "time": t, "cpu": time.process_time() - cpu,
+                    "observations": len(sim.word)})
     return out
 
 
 def cli_rows(steps: int) -> list[dict[str, Any]]:
     """``beamfilter simulate`` as a user runs it: text to a terminal-less stdout, JSON to a file."""
     exe = Path(sys.executable).with_name("beamfilter")
-    out = []
+    out: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, extra in (("text", []), ("--json", ["--json"])):
             target = Path(tmp) / f"walk{len(out)}.out"
@@ -153,13 +156,17 @@ def run(quick: bool = False) -> dict[str, Any]:
         f"- the exact one-segment-at-a-time reader (`polyline_crossings`) on the whole walk: "
         f"{same[check['exact']]}.",
         "",
-        "| steps | crossings | new | per step | round 1 | round 1 / new | quadratic "
+        "Times are wall-clock; *CPU* is the new simulator's own processor time in the same run "
+        "(what it costs on a machine nobody else is using).",
+        "",
+        "| steps | crossings | new | CPU | per step | round 1 | round 1 / new | quadratic "
         "| quadratic / new |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in table:
         lines.append(f"| {r['steps']:,} | {r['crossings']:,} | {_fmt(r['new'])} "
-                     f"| {r['new'] / r['steps'] * 1e6:.2f} µs | {_fmt(r['round1'])} "
+                     f"| {_fmt(r['cpu'])} | {r['new'] / r['steps'] * 1e6:.2f} µs "
+                     f"| {_fmt(r['round1'])} "
                      f"| {_ratio(r['round1'], r['new'])} | {_fmt(r['old'])} "
                      f"| {_ratio(r['old'], r['new'])} |")
     per_step = [r["new"] / r["steps"] for r in table if r["steps"] >= 10_000]
@@ -176,7 +183,9 @@ def run(quick: bool = False) -> dict[str, Any]:
     big = next((r for r in table if r["steps"] == 1_000_000), None)
     if big is not None:
         met = "**met**" if big["new"] < GOAL else "**not met** on this machine under this load"
-        lines += ["", f"Goal: 10^6 steps in under {GOAL:.0f} s — {_fmt(big['new'])}: {met}."]
+        cpu_met = "met" if big["cpu"] < GOAL else "not met"
+        lines += ["", f"Goal: 10^6 steps in under {GOAL:.0f} s — {_fmt(big['new'])} wall-clock: "
+                      f"{met}; {_fmt(big['cpu'])} of CPU time: {cpu_met}."]
     lines += ["", "`simulate_bodies` (each body simulated as above, crossings interleaved by one "
                   "random permutation):", "",
               "| bodies | steps each | observations | time | per step |",
@@ -185,7 +194,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     for r in bodies:
         per = r["time"] / (r["bodies"] * r["steps"]) * 1e6
         lines.append(f"| {r['bodies']} | {r['steps']:,} | {r['observations']:,} "
-                     f"| {_fmt(r['time'])} | {per:.2f} µs |")
+                     f"| {_fmt(r['time'])} (CPU {_fmt(r['cpu'])}) | {per:.2f} µs |")
     cli_steps = 10_000 if quick else CLI_STEPS
     lines += ["", f"`beamfilter simulate examples/fig1.geojson --steps {cli_steps:,} --seed 1` as "
                   "a user runs it (a new process; output to a file):", "",

@@ -232,8 +232,9 @@ def simulate(d: Decomposition, steps: int = 20, *, seed: int | None = None,
         path.append(nxt)
     crossings = polyline_crossings(d, path)
     regions = true_regions(d, path, crossings)
-    return SimulatedPath(tuple(path), tuple(c.observation for c in crossings), regions,
-                         crossings)
+    # legacy: the path is given as the array SimulatedPath now keeps
+    return SimulatedPath(np.array(path, dtype=float), tuple(c.observation for c in crossings),
+                         regions, crossings)
 
 
 def _path_home(d: Decomposition, path: list[Point2], home: Point2, rng: np.random.Generator,

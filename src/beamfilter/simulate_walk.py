@@ -4,17 +4,18 @@ A :class:`Playfield` is built once per environment from the beams, walls and obs
 environment states them (never from a decomposition): the free space shrunk by the clearance with
 a hole around every beam end and beam crossing point (the *segment zone*: segments of a walk lie
 inside it), the same minus a band around every beam (the *point zone*: a walk's vertices lie
-inside it), and the :class:`~beamfilter.simulate_mesh.Mesh` of triangles of the segment zone,
+inside it), and the :class:`~beamfilter.geometry.cells.Mesh` of triangles of the segment zone,
 cut along the beams.
 
 A walk is a Markov chain on the triangles (:func:`walk`). Each step goes to a random point of the
 body's triangle, or of one of its edges inside its cell (the body is then in the triangle
-across), or of a triangle in the neighbouring cell across a beam that a segment from here reaches
-often. The first two kinds of segment lie in one triangle and are free by construction; the third
-is followed through the triangles in numpy, which also yields its beam crossings. The chain is
-drawn from a table of moves, the points of all steps at once, and the few refused segments (too
-short, grazing a beam, or a crossing that left the two cells) get new random points in a few
-vectorised rounds. A walk of ``n`` steps costs time linear in ``n``, with no GEOS call per step.
+across), or of a triangle that a straight segment from here reaches often: in the neighbouring
+cell across a beam, or elsewhere in its own cell. The first two kinds of segment lie in one
+triangle and are free by construction; the third is followed through the triangles in numpy,
+which also yields its beam crossings. The chain is drawn from a table of moves, the points of all
+steps at once, and the few refused segments (too short, grazing a beam, or leaving the triangles
+it was drawn for) get new random points in a few vectorised rounds. A walk of ``n`` steps costs
+time linear in ``n``, with no GEOS call per step.
 """
 
 from __future__ import annotations
@@ -124,7 +125,7 @@ class Playfield:
 
     def points(self, tris: np.ndarray, kinds: np.ndarray,
                rng: np.random.Generator) -> np.ndarray:
-        """The point each move ``kinds[k]`` (see :func:`~beamfilter.simulate_mesh.moves_table`)
+        """The point each move ``kinds[k]`` (see :func:`~beamfilter.geometry.cells.moves_table`)
         from triangle ``tris[k]`` goes to."""
         mesh = self.mesh
         out = np.empty((len(tris), 2))
