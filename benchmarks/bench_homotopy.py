@@ -48,7 +48,7 @@ from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.freegroup import FreeWord
 from beamfilter.topology.general import edge_words, general_walks
 from beamfilter.topology.homotopy import homotopy_classes
-from beamfilter.topology.homotopy_set import WalkLayers
+from beamfilter.topology.walks import WalkLayers
 
 
 def _timed(fn: Any, repeat: int = 1) -> tuple[float, Any]:

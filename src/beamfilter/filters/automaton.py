@@ -12,20 +12,35 @@ allows. Nothing here knows about geometry: a :class:`QuestionFilter` is only
 
 Output sequences follow the Moore convention: :meth:`QuestionFilter.run` returns the output of the
 initial state followed by one output per observation.
+
+The module holds the model and its small queries; what has a purpose of its own lives beside it:
+:mod:`~beamfilter.filters.pairs` (comparing two machines, word by word at once),
+:mod:`~beamfilter.filters.quotient` (the machine of classes of states) and
+:mod:`~beamfilter.filters.filter_formats` (JSON, ``dot``, :data:`IMPOSSIBLE`). It is longer than
+the house's ~500 lines because :class:`QuestionFilter` is one value with some thirty public
+methods, each with a runnable example; their bodies are short.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import operator
 from collections import deque
-from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Final, SupportsIndex, TypeVar
+from typing import Any, SupportsIndex, TypeVar
 
 from beamfilter.errors import InconsistentWordError, InvalidFilterError, ParseError
+from beamfilter.filters.filter_formats import (
+    IMPOSSIBLE,
+    filter_fields_from_json,
+    filter_to_dict,
+    filter_to_dot,
+    format_output,
+)
+from beamfilter.filters.pairs import StatePair, search_pairs
+from beamfilter.filters.quotient import quotient_fields
 from beamfilter.observation import Observation
 from beamfilter.words import tokenize
 
@@ -41,52 +56,6 @@ Symbol = str
 
 T = TypeVar("T", bound=Hashable)
 
-_JSON_FORMAT: Final = "beamfilter.question-filter"
-_JSON_VERSION: Final = 1
-
-
-class _Impossible:
-    """Type of :data:`IMPOSSIBLE`; a singleton so that it survives pickling and copying."""
-
-    _instance: _Impossible | None = None
-
-    def __new__(cls) -> _Impossible:
-        if cls._instance is None:
-            cls._instance = super().__new__(cls)
-        return cls._instance
-
-    def __repr__(self) -> str:
-        return "IMPOSSIBLE"
-
-    def __reduce__(self) -> str:
-        return "IMPOSSIBLE"
-
-
-IMPOSSIBLE: Final = _Impossible()
-"""Output of the dead state that completes a partial machine (see ``hopcroft_minimize``)."""
-
-
-StatePair = tuple[int, int]
-
-
-def traced_word(parent: Mapping[StatePair, tuple[StatePair, Symbol] | None],
-                pair: StatePair) -> tuple[Symbol, ...]:
-    """The word that led a breadth-first search over pairs of states from its start to ``pair``;
-    ``parent`` maps each pair reached to the pair and symbol it was reached from (``None`` for
-    the start).
-
-    Examples
-    --------
-    >>> traced_word({(0, 0): None, (1, 0): ((0, 0), "a"), (1, 1): ((1, 0), "b")}, (1, 1))
-    ('a', 'b')
-    """
-    word: list[Symbol] = []
-    link = parent[pair]
-    while link is not None:
-        pair, y = link
-        word.append(y)
-        link = parent[pair]
-    return tuple(reversed(word))
 
 
 def _as_state(value: object, n: int, where: str) -> int:
@@ -511,6 +480,49 @@ class QuestionFilter:
             state_labels=labels,
         )
 
+    def quotient(
+        self,
+        classes: Sequence[Iterable[int]],
+        successors: Mapping[tuple[int, Symbol], int] | None = None,
+        *,
+        initial: int | None = None,
+    ) -> QuestionFilter:
+        """The machine whose states are ``classes`` of this filter's states.
+
+        Every reduced or minimised machine is one of these: Hopcroft's blocks, the classes of a
+        cover (which may overlap). Class ``i`` outputs what its members output and moves on
+        ``y`` to ``successors[(i, y)]``, which must hold the ``y``-successor of every member
+        that has one; with ``successors=None`` the classes must not overlap and each class
+        moves to the class of its members' successors. A class keeps the label of its first
+        member, with ``(+k)`` for ``k`` more.
+
+        Parameters
+        ----------
+        classes
+            The states of each class (non-empty).
+        successors
+            ``(class, symbol) -> class``; ``None``: derived, for a partition.
+        initial
+            The class of the new initial state; ``None``: the class holding this filter's.
+
+        Raises
+        ------
+        InvalidFilterError
+            When the members of a class disagree on their output, a successor is missing or
+            does not hold a member's successor, a state is in two classes without
+            ``successors``, or ``initial`` is ambiguous.
+
+        Examples
+        --------
+        >>> f = QuestionFilter(initial=0, alphabet=("a",),
+        ...                    transitions={(0, "a"): 1, (1, "a"): 2, (2, "a"): 3},
+        ...                    outputs=("x", "y", "x", "y"))
+        >>> g = f.quotient([[0, 2], [1, 3]])
+        >>> g.outputs, dict(g.transitions)
+        (('x', 'y'), {(0, 'a'): 1, (1, 'a'): 0})
+        """
+        return QuestionFilter(**quotient_fields(self, classes, successors, initial))
+
     def distinct_outputs(self) -> tuple[Hashable, ...]:
         """The distinct output values, in order of first appearance by state number.
 
@@ -548,33 +560,23 @@ class QuestionFilter:
         (('b',), None)
         """
         symbols = tuple(dict.fromkeys(self.alphabet + other.alphabet))
-        start = (self.initial, other.initial)
-        parent: dict[StatePair, tuple[StatePair, Symbol] | None] = {start: None}
-        if self.outputs[start[0]] != other.outputs[start[1]]:
-            return ()
-        queue = deque([start])
-        while queue:
-            pair = queue.popleft()
-            p, q = pair
-            sp = self._succ[p]
-            sq = other._succ[q]
+        mine, theirs = self._succ, other._succ
+
+        def moves(pair: StatePair) -> Iterator[tuple[Symbol, StatePair | str]]:
+            sp, sq = mine[pair[0]], theirs[pair[1]]
             for y in symbols:
-                tp = sp.get(y)
-                tq = sq.get(y)
+                tp, tq = sp.get(y), sq.get(y)
                 if tp is None and (not strict or tq is None):
                     continue
                 if tp is None or tq is None:
-                    return (*traced_word(parent, pair), y)
-                nxt = (tp, tq)
-                if nxt not in parent:
-                    parent[nxt] = (pair, y)
-                    # outputs are compared when a pair is found, not when it is expanded: a
-                    # missing transition found while expanding this layer is one letter longer
-                    # than a wrong output one layer down that is still queued
-                    if self.outputs[tp] != other.outputs[tq]:
-                        return traced_word(parent, nxt)
-                    queue.append(nxt)
-        return None
+                    yield y, "one filter cannot follow the other"
+                else:
+                    yield y, (tp, tq)
+
+        def check(pair: StatePair) -> str | None:
+            return "outputs differ" if self.outputs[pair[0]] != other.outputs[pair[1]] else None
+
+        return search_pairs((self.initial, other.initial), moves, check=check).word
 
     def is_equivalent(self, other: QuestionFilter, *, strict: bool = True) -> bool:
         """Whether ``other`` behaves like this filter; see :meth:`counterexample` for ``strict``.
@@ -683,17 +685,7 @@ class QuestionFilter:
         >>> f.to_dict()["outputs"]
         [{'frozenset': [True]}]
         """
-        doc: dict[str, Any] = {
-            "format": _JSON_FORMAT,
-            "version": _JSON_VERSION,
-            "initial": self.initial,
-            "alphabet": list(self.alphabet),
-            "outputs": [_encode_value(v, f"outputs[{i}]") for i, v in enumerate(self.outputs)],
-            "transitions": [[s, y, t] for (s, y), t in self.transitions.items()],
-        }
-        if self.state_labels is not None:
-            doc["state_labels"] = list(self.state_labels)
-        return doc
+        return filter_to_dict(self)
 
     def to_json(self, *, indent: int | None = None) -> str:
         """Serialise to JSON text.
@@ -715,7 +707,7 @@ class QuestionFilter:
         >>> QuestionFilter.from_json(f.to_json()) == f
         True
         """
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+        return json.dumps(filter_to_dict(self), indent=indent, allow_nan=False)
 
     @classmethod
     def from_json(cls, doc: str | bytes | Mapping[str, Any]) -> QuestionFilter:
@@ -732,47 +724,7 @@ class QuestionFilter:
         ...                          ' "outputs": [1]}').outputs
         (1,)
         """
-        if isinstance(doc, str | bytes):
-            try:
-                doc = json.loads(doc)
-            except json.JSONDecodeError as exc:
-                raise InvalidFilterError("json", f"not valid JSON: {exc}") from None
-        if not isinstance(doc, Mapping):
-            raise InvalidFilterError("json", f"expected an object, got {type(doc).__name__}")
-        if "format" in doc and doc["format"] != _JSON_FORMAT:
-            raise InvalidFilterError("format", f"{doc['format']!r} is not {_JSON_FORMAT!r}")
-        if "version" in doc and doc["version"] != _JSON_VERSION:
-            raise InvalidFilterError("version", f"unsupported version {doc['version']!r}")
-        for key in ("initial", "alphabet", "transitions", "outputs"):
-            if key not in doc:
-                raise InvalidFilterError(key, "missing")
-        transitions: dict[tuple[int, Symbol], int] = {}
-        raw = doc["transitions"]
-        if not isinstance(raw, list):
-            raise InvalidFilterError("transitions", "expected a list of [state, symbol, target]")
-        for i, item in enumerate(raw):
-            if not isinstance(item, list) or len(item) != 3:
-                raise InvalidFilterError(
-                    f"transitions[{i}]", f"{item!r} is not a [state, symbol, target] triple"
-                )
-            s, y, t = item
-            if (s, y) in transitions:
-                raise InvalidFilterError(f"transitions[{i}]", f"duplicate key ({s!r}, {y!r})")
-            transitions[(s, y)] = t
-        if not isinstance(doc["outputs"], list):
-            raise InvalidFilterError("outputs", "expected a list")
-        if not isinstance(doc["alphabet"], list):
-            raise InvalidFilterError("alphabet", "expected a list")
-        labels = doc.get("state_labels")
-        return cls(
-            initial=doc["initial"],
-            alphabet=tuple(doc["alphabet"]),
-            transitions=transitions,
-            outputs=tuple(
-                _decode_value(v, f"outputs[{i}]") for i, v in enumerate(doc["outputs"])
-            ),
-            state_labels=tuple(labels) if labels is not None else None,
-        )
+        return cls(**filter_fields_from_json(doc))
 
     def to_dot(self, *, name: str = "question_filter") -> str:
         """Graphviz ``dot`` text: one node per state (label and output), parallel edges merged.
@@ -791,23 +743,7 @@ class QuestionFilter:
           "0" -> "0" [label="a, b"];
         }
         """
-        lines = [
-            f"digraph {_dot_id(name)} {{",
-            "  rankdir=LR;",
-            "  node [shape=circle];",
-            '  "__start" [shape=point, label=""];',
-            f'  "__start" -> "{self.initial}";',
-        ]
-        for s in range(self.n_states):
-            text = f"{self.label(s)}\n{format_output(self.outputs[s])}"
-            lines.append(f'  "{s}" [label={_dot_id(text)}];')
-        edges: dict[tuple[int, int], list[Symbol]] = {}
-        for (s, y), t in self.transitions.items():
-            edges.setdefault((s, t), []).append(y)
-        for (s, t), ys in edges.items():
-            lines.append(f'  "{s}" -> "{t}" [label={_dot_id(", ".join(ys))}];')
-        lines.append("}")
-        return "\n".join(lines)
+        return filter_to_dot(self, name)
 
 
 def _rebuild(
@@ -824,57 +760,3 @@ def _rebuild(
         outputs=outputs,
         state_labels=state_labels,
     )
-
-
-def format_output(value: Hashable) -> str:
-    """Short human-readable text for an output value (sets in braces, sorted).
-
-    Examples
-    --------
-    >>> format_output(frozenset({False, True}))
-    '{False, True}'
-    """
-    if isinstance(value, frozenset):
-        return "{" + ", ".join(sorted(format_output(v) for v in value)) + "}"
-    if isinstance(value, tuple):
-        return "(" + ", ".join(format_output(v) for v in value) + ")"
-    return str(value)
-
-
-def _dot_id(text: str) -> str:
-    escaped = text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
-    return f'"{escaped}"'
-
-
-def _encode_value(value: Hashable, where: str) -> Any:
-    if value is None or isinstance(value, bool | int | str):
-        return value
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            raise InvalidFilterError(where, f"{value!r} cannot be written as JSON")
-        return value
-    if value is IMPOSSIBLE:
-        return {"impossible": True}
-    if isinstance(value, tuple):
-        return {"tuple": [_encode_value(v, where) for v in value]}
-    if isinstance(value, frozenset):
-        items = [_encode_value(v, where) for v in value]
-        items.sort(key=lambda v: json.dumps(v, sort_keys=True))
-        return {"frozenset": items}
-    raise InvalidFilterError(
-        where, f"{value!r} ({type(value).__name__}) cannot be written as JSON"
-    )
-
-
-def _decode_value(value: Any, where: str) -> Hashable:
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    if isinstance(value, dict) and len(value) == 1:
-        ((kind, body),) = value.items()
-        if kind == "impossible" and body is True:
-            return IMPOSSIBLE
-        if kind == "tuple" and isinstance(body, list):
-            return tuple(_decode_value(v, where) for v in body)
-        if kind == "frozenset" and isinstance(body, list):
-            return frozenset(_decode_value(v, where) for v in body)
-    raise InvalidFilterError(where, f"cannot read output value {value!r}")
