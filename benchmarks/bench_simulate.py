@@ -19,6 +19,7 @@ user runs it.
 from __future__ import annotations
 
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -116,14 +117,22 @@ def cli_rows(steps: int) -> list[dict[str, Any]]:
             target = Path(tmp) / f"walk{len(out)}.out"
             cmd = [str(exe), "simulate", str(bf.examples.path("fig1")), "--steps", str(steps),
                    "--seed", "1", *extra]
+            cpu = _children_cpu()
             with target.open("w") as fh:
                 t, done = _timed(lambda c=cmd, f=fh: subprocess.run(c, stdout=f, check=False))
-            out.append({"output": label, "time": t, "ok": done.returncode == 0,
-                        "bytes": target.stat().st_size})
+            out.append({"output": label, "time": t, "cpu": _children_cpu() - cpu,
+                        "ok": done.returncode == 0, "bytes": target.stat().st_size})
+        cpu = _children_cpu()
         t, _ = _timed(lambda: subprocess.run([str(exe), "--help"], capture_output=True,
                                              check=False))
-        out.append({"output": "(--help: start-up only)", "time": t, "ok": True, "bytes": 0})
+        out.append({"output": "(--help: start-up only)", "time": t, "cpu": _children_cpu() - cpu,
+                    "ok": True, "bytes": 0})
     return out
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _fmt(t: float | None) -> str:
@@ -198,10 +207,13 @@ def run(quick: bool = False) -> dict[str, Any]:
     cli_steps = 10_000 if quick else CLI_STEPS
     lines += ["", f"`beamfilter simulate examples/fig1.geojson --steps {cli_steps:,} --seed 1` as "
                   "a user runs it (a new process; output to a file):", "",
-              "| output | time | bytes written |", "|---|---:|---:|"]
+              "| output | time | CPU | bytes written |", "|---|---:|---:|---:|"]
     cli = cli_rows(cli_steps)
     for r in cli:
         status = "" if r["ok"] else " (failed)"
-        lines.append(f"| {r['output']} | {_fmt(r['time'])}{status} | {r['bytes']:,} |")
+        lines.append(f"| {r['output']} | {_fmt(r['time'])}{status} | {_fmt(r['cpu'])} "
+                     f"| {r['bytes']:,} |")
+    lines += ["", "Most of `--json`'s time is Python's pure-Python JSON encoder writing a million "
+                  "points with indentation (the CLI's JSON printer, not the simulator)."]
     return {"markdown": "\n".join(lines), "rows": table, "agreement": check, "bodies": bodies,
             "cli": cli}
