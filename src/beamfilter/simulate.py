@@ -221,7 +221,7 @@ def simulate(d: Decomposition, steps: int = 20, *, seed: int | None = None,
     home = np.array(start, dtype=float)
     path, tris, hits = walk(playfield, home, steps - int(closed and steps > 0), rng)
     if closed and steps > 0:
-        tail, tail_hits = path_home(playfield, path[-1], int(tris[-1]), home, rng)
+        tail, tail_hits = path_home(playfield, path, tris, home, rng)
         hits = join_hits((hits, 0), (tail_hits, len(path) - 1))
         path = np.concatenate([path, tail])
     return _result(d, lookup, truth or lookup, path, hits)

@@ -219,19 +219,22 @@ def _chain(moves: np.ndarray, start: int, choice: np.ndarray) -> np.ndarray:
 
 
 def _settle(playfield: Playfield, pts: np.ndarray, tris: np.ndarray, traced: np.ndarray,
-            redraw: Redraw, rng: np.random.Generator) -> tuple[int, BeamHits]:
+            redraw: Redraw, rng: np.random.Generator,
+            goals: np.ndarray | None = None) -> tuple[int, BeamHits]:
     """Redraw points of refused segments until every segment may be taken.
 
     ``pts`` are the points of a path (changed in place), point ``k`` lies in triangle ``tris[k]``,
     segment ``k`` is traced through the mesh where ``traced[k]``, and ``redraw(idx, rng, pts)``
     draws new points for the indices ``idx`` it may move (the start, for one, is fixed) and says
-    which those were. Returns the number of segments that may be taken (all, or up to the first
-    that could not be mended) and their crossings in order.
+    which those were. A traced segment must end in the triangle of its end point, or in
+    ``goals[k]`` when given (``-1``: any). Returns the number of segments that may be taken (all,
+    or up to the first that could not be mended) and their crossings in order.
     """
     n = len(traced)
+    ends = tris[1:] if goals is None else goals
 
     def check(idx: np.ndarray) -> tuple[np.ndarray, BeamHits]:
-        bad, h = playfield.check(pts[idx], pts[idx + 1], tris[idx], tris[idx + 1], traced[idx])
+        bad, h = playfield.check(pts[idx], pts[idx + 1], tris[idx], ends[idx], traced[idx])
         return bad, BeamHits(idx[h.segment], h.t, h.beam, h.point, h.forward)
 
     bad, hits = check(np.arange(n))
@@ -318,15 +321,26 @@ def walk(playfield: Playfield, start: np.ndarray, steps: int,
     return np.concatenate(pieces), np.concatenate(states), join_hits(*found)
 
 
-def path_home(playfield: Playfield, here: np.ndarray, tri_here: int, home: np.ndarray,
+def path_home(playfield: Playfield, trail: np.ndarray, trail_tris: np.ndarray, home: np.ndarray,
               rng: np.random.Generator) -> tuple[np.ndarray, BeamHits]:
-    """Segments from ``here`` (in triangle ``tri_here``) back to ``home``: along a shortest chain
-    of moves (breadth first), then to a point of home's triangle and home. Returns the points
-    after ``here`` and their crossings."""
+    """Segments from the end of a walk (points ``trail``, in triangles ``trail_tris``) back to
+    ``home``: along a shortest chain of moves (breadth first), then to a point of home's triangle
+    and home. Returns the points after the walk's last and their crossings.
+
+    Moves that cross into another cell or jump across one need not have a move back, so the walk
+    may end where no chain of moves leads home; it then first retraces its own trail (segments
+    it has already taken, so free) to its latest point from which one does.
+    """
     moves, kinds_of = playfield.moves
     goal = playfield.mesh.locate(home)
-    back: dict[int, tuple[int, int]] = {tri_here: (-1, -1)}
-    queue = deque([tri_here])
+    reach = _reaching(moves, kinds_of, goal)
+    last = len(trail) - 1
+    stop = max(i for i in range(last + 1) if int(trail_tris[i]) in reach) if last else 0
+    # the points retraced (newest first) and the chain of moves from the last of them
+    retraced = list(range(last - 1, stop - 1, -1))
+    start = int(trail_tris[stop])
+    back: dict[int, tuple[int, int]] = {start: (-1, -1)}
+    queue = deque([start])
     while queue and goal not in back:
         k = queue.popleft()
         for nxt, kind in zip(moves[k].tolist(), kinds_of[k].tolist(), strict=True):
@@ -337,26 +351,57 @@ def path_home(playfield: Playfield, here: np.ndarray, tri_here: int, home: np.nd
         raise BeamfilterError("could not close the path back to its start")
     way: list[tuple[int, int]] = []  # (triangle the step starts in, kind of move)
     k = goal
-    while k != tri_here:
+    while k != start:
         prev, kind = back[k]
         way.append((prev, kind))
         k = prev
     way.reverse()
+    if way and way[0][1] >= 4 and playfield.mesh.has_room[start]:
+        # a traced move reaches its target often from the triangle, not from every point of
+        # it: first a step inside the triangle, to a point that can be drawn again
+        way.insert(0, (start, 0))
     if playfield.mesh.has_room[goal]:
         way.append((goal, 0))
-    tris = np.array([w[0] for w in way] + [goal, goal], dtype=np.int64)
+    r = len(retraced)
     kinds = np.array([w[1] for w in way], dtype=np.int64)
-    pts = np.empty((len(way) + 2, 2))
-    pts[0], pts[-1] = here, home
-    pts[1:-1] = playfield.points(tris[:len(way)], kinds, rng)
+    pts = np.empty((1 + r + len(way) + 1, 2))
+    pts[0], pts[-1] = trail[last], home
+    pts[1:1 + r] = trail[retraced]
+    if len(way):
+        pts[1 + r:-1] = playfield.points(np.array([w[0] for w in way], dtype=np.int64), kinds,
+                                         rng)
+    # the triangle of each point: a move's point lies where the next move starts
+    tris = np.array([int(trail_tris[last])] + [int(trail_tris[i]) for i in retraced]
+                    + [w[0] for w in way][1:] + ([goal] if way else []) + [goal],
+                    dtype=np.int64)
+    traced = np.concatenate([np.ones(r, dtype=bool), kinds >= 4, [False]])
 
     def redraw(idx: np.ndarray, rng: np.random.Generator, pts: np.ndarray) -> np.ndarray:
-        keep = (idx > 0) & (idx <= len(way))
-        j = idx[keep]
-        pts[j] = playfield.points(tris[j - 1], kinds[j - 1], rng)
+        keep = (idx > r) & (idx <= r + len(way))
+        j = idx[keep] - r
+        pts[idx[keep]] = playfield.points(np.array([way[i - 1][0] for i in j.tolist()],
+                                                   dtype=np.int64), kinds[j - 1], rng)
         return keep
 
-    ok, hits = _settle(playfield, pts, tris, np.append(kinds >= 4, False), redraw, rng)
-    if ok < len(way) + 1:
+    # a retraced segment was taken the other way: it may end on an edge, in either triangle
+    goals = np.concatenate([np.full(r, -1, dtype=np.int64), tris[1 + r:]])
+    ok, hits = _settle(playfield, pts, tris, traced, redraw, rng, goals)
+    if ok < len(traced):
         raise BeamfilterError("could not close the path back to its start")
     return pts[1:], hits
+
+
+def _reaching(moves: np.ndarray, kinds: np.ndarray, goal: int) -> set[int]:
+    """The triangles from which some chain of moves leads to ``goal``."""
+    into: dict[int, list[int]] = {}
+    for k in range(len(moves)):
+        for nxt, kind in zip(moves[k].tolist(), kinds[k].tolist(), strict=True):
+            if kind > 0:
+                into.setdefault(nxt, []).append(k)
+    seen, queue = {goal}, deque([goal])
+    while queue:
+        for k in into.get(queue.popleft(), []):
+            if k not in seen:
+                seen.add(k)
+                queue.append(k)
+    return seen

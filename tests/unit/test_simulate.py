@@ -149,3 +149,15 @@ def test_the_path_is_kept_as_an_array_and_given_as_tuples(fig1: Decomposition) -
     assert sim.xy.shape == (51, 2)
     assert sim.path == tuple((float(x), float(y)) for x, y in sim.xy)
     assert sim.to_json()["path"] == [list(p) for p in sim.path]
+
+
+def test_a_closed_walk_comes_home_when_its_last_point_cannot_see_the_way() -> None:
+    # the first move home was a traced segment from the walk's fixed last point, which reaches
+    # its target from most of the triangle but not from there (found by the homotopy truth test)
+    from beamfilter.testing import random_environment
+
+    d = bf.decompose(random_environment(198, "general", bounded=True, max_obstacles=4,
+                                        max_beams=7))
+    loop = simulate(d, 12, seed=1420, closed=True)
+    assert loop.path[0] == loop.path[-1]
+    assert [c.observation for c in polyline_crossings(d, loop.path)] == list(loop.word)

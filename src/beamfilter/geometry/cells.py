@@ -242,7 +242,8 @@ class Mesh:
               goal: np.ndarray) -> tuple[np.ndarray, BeamHits]:
         """Follow segments ``a[k] → b[k]`` from triangle ``start[k]`` through the triangles.
 
-        Returns which segments end in triangle ``goal[k]`` without leaving the mesh (and pass
+        Returns which segments end in triangle ``goal[k]`` (any, where ``-1``) without leaving the
+        mesh (and pass
         fewer than ``_MAX_PASSES`` triangles), and the beams crossed on the way: the beam edges
         passed, with the parameters computed from the beams themselves.
         """
@@ -264,7 +265,7 @@ class Mesh:
             leaving = side_b < 0
             out = leaving & (side_b < side_a)
             inside = ~leaving.any(axis=1)
-            ok[live[inside & (here == to)]] = True
+            ok[live[inside & ((here == to) | (to < 0))]] = True
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = np.where(out, side_a / (side_a - side_b), np.inf)
             j = np.argmin(t, axis=1)

@@ -203,7 +203,7 @@ def test_sample_path_spells_the_word_through_a_possible_sequence(seed: int) -> N
 
     g = GRAPHS[0]  # fig3b: obstacles, indistinguishable beams
     d = g.decomposition
-    sim = simulate(d, 10, seed=seed)
+    sim = simulate(d, 40, seed=seed)
     h = PossibleSequences(g, sim.word)
     seq, path = h.sample_path(seed=seed)
     assert h.contains(seq)
