@@ -54,7 +54,7 @@ def edge_paths(graph: RegionGraph) -> tuple[tuple[Point2, ...], ...]:
     >>> from beamfilter.environment import Beam, Environment
     >>> from beamfilter.geometry.decomposition import decompose
     >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate import polyline_crossings
+    >>> from beamfilter.geometry.crossings import polyline_crossings
     >>> env = Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a", directed=True),))
     >>> d = decompose(env)
@@ -113,7 +113,7 @@ def walk_path(graph: RegionGraph, edge_indices: Sequence[int], start: Point2 | N
     >>> from beamfilter.environment import Beam, Environment
     >>> from beamfilter.geometry.decomposition import decompose
     >>> from beamfilter.graph.region_graph import region_graph
-    >>> from beamfilter.simulate import polyline_crossings
+    >>> from beamfilter.geometry.crossings import polyline_crossings
     >>> env = Environment(boundary=((0, 0), (4, 0), (4, 2), (0, 2)),
     ...                   beams=(Beam("a", (2, 0), (2, 2), label="a", directed=True),))
     >>> d = decompose(env)

@@ -246,7 +246,7 @@ def _beam_basis_class(graph: RegionGraph, word: Any, x0: Point2, x1: Point2 | No
         stop = end  # closed by the straight segment, as the beam methods do themselves
     elif closing:
         # closed through the regions instead: that path's own crossings complete the loop's word
-        from beamfilter.simulate import polyline_crossings
+        from beamfilter.geometry.crossings import polyline_crossings
 
         obs += [c.observation for c in polyline_crossings(d, closing)]
     if method == "perfect":

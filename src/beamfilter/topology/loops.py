@@ -65,8 +65,8 @@ def class_loop(graph: RegionGraph, klass: FreeWord | str | Sequence[str],
     from shapely.geometry import LineString, Point
 
     from beamfilter.errors import PathError
+    from beamfilter.geometry.crossings import CLEARANCE, polyline_crossings
     from beamfilter.geometry.region_paths import TOP_CLEARANCE
-    from beamfilter.simulate import CLEARANCE, polyline_crossings
 
     b = basis if basis is not None else HomotopyBasis.of(graph)
     w = as_free_word(klass)
@@ -139,7 +139,7 @@ class _CutSpace:
         import shapely
         from shapely.geometry import LineString
 
-        from beamfilter.simulate import CLEARANCE
+        from beamfilter.geometry.crossings import CLEARANCE
 
         env = d.environment
         self.d = d
@@ -208,7 +208,7 @@ class _CutSpace:
         from shapely.geometry import LineString, Point
 
         from beamfilter.errors import PathError
-        from beamfilter.simulate import polyline_crossings
+        from beamfilter.geometry.crossings import polyline_crossings
 
         east, west = (ax + 3 * self.width, y), (ax - 3 * self.width, y)
         pe = self.tree.query(Point(east), predicate="within")
