@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from beamfilter.geometry.noding import close_pairs
+from beamfilter.geometry.noding import close_pairs, unique_values
 
 if TYPE_CHECKING:
     from beamfilter.environment import Beam
@@ -59,7 +59,7 @@ def place_ends(beams: tuple[Beam, ...], corners: Tree, edges: Tree, tol: float) 
     seg_b = np.concatenate([e_xy[:, 1], ends[1::2]])
     hit, seg, _ = close_pairs(ends, seg_a, seg_b, tol)
     own = seg - len(e_xy) == hit // 2
-    near = np.unique(hit[~own])
+    near = unique_values(hit[~own])
     if not len(near):
         return Placed(beams, contacts, on_rings, on_beams)
     sub = ends[near]
@@ -184,5 +184,7 @@ def inserted_ring(ring: np.ndarray, points: list[tuple[int, Point2]]) -> np.ndar
 
 def beam_polyline(b: Beam, points: set[Point2] | tuple[Point2, ...]) -> np.ndarray:
     """``p``, the other beams' ends lying on this beam in order, ``q``."""
+    if not points:  # most beams: nothing ends on them
+        return np.array((b.p, b.q), dtype=float)
     inner = sorted(set(points) - {b.p, b.q}, key=lambda pt: math.dist(b.p, pt))
     return np.array([b.p, *inner, b.q], dtype=float)

@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from html import escape
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from beamfilter.errors import BeamfilterError
 from beamfilter.filters.sequences import PossibleSequences
@@ -33,7 +33,11 @@ from beamfilter.live.counts import decimal_text, format_count
 from beamfilter.live.plan import PLAN_CSS, plan_svg
 from beamfilter.live.tracker import Tracker
 from beamfilter.observation import Observation, Word
+from beamfilter.plan import Plan
 from beamfilter.words import Alphabet, parse_word
+
+if TYPE_CHECKING:
+    from beamfilter.live.store import Store
 
 __all__ = ["ReportData", "build_report", "log_input", "report_html", "word_input"]
 
@@ -53,22 +57,52 @@ class ReportData:
     quarantined: list[dict[str, Any]] = field(default_factory=list)
 
 
-def word_input(text: str, alphabet: Alphabet) -> ReportData:
-    """A report of a sensor word given as text (docs/filters.md)."""
-    word = parse_word(text, alphabet)
+def word_input(text: str, reader: Plan | Alphabet, *, bounce: bool = False) -> ReportData:
+    """A report of a sensor word given as text (docs/filters.md), as the beams report it.
+
+    With a :class:`~beamfilter.plan.Plan` the word is read over :attr:`Plan.alphabet
+    <beamfilter.plan.Plan.alphabet>` and, for a plan with paired beams, paired as
+    :meth:`Plan.word <beamfilter.plan.Plan.word>` pairs it (``bounce`` drops half crossings), so
+    that it is a word over :attr:`Plan.graph <beamfilter.plan.Plan.graph>`; with an alphabet it
+    is read as it is.
+
+    Raises
+    ------
+    ParseError
+        For an unknown label or a bad direction mark; :class:`~beamfilter.errors.PairingError`
+        for a word paired beams cannot have produced.
+
+    Examples
+    --------
+    >>> import beamfilter as bf
+    >>> plan = bf.examples.plan("fig4")
+    >>> [e["observation"] for e in word_input("d a b", plan).events]
+    ['d', 'a']
+    """
+    if isinstance(reader, Plan):
+        return _paired(word_input(text, reader.alphabet), reader, bounce)
+    word = parse_word(text, reader)
     return ReportData(word, [{"observation": str(o)} for o in word], [], "word")
 
 
-def log_input(path: str | Path, alphabet: Alphabet) -> ReportData:
+def log_input(path: str | Path, reader: Plan | Alphabet, *, bounce: bool = False) -> ReportData:
     """A report of a log file (JSON Lines, CSV, word text) or of a watcher's state file.
 
-    Lines that cannot be read, unknown labels and bad directions are listed, not fatal.
+    Lines that cannot be read, unknown labels and bad directions are listed, not fatal. With a
+    :class:`~beamfilter.plan.Plan`, a log is paired like :func:`word_input`'s word, while a state
+    file, which holds the watcher's events over :attr:`Plan.graph
+    <beamfilter.plan.Plan.graph>` already, is read as it is.
     """
     p = Path(path)
     if not p.exists():
         raise BeamfilterError(f"log file {str(p)!r} does not exist")
     with p.open("rb") as fh:
         head = fh.read(len(_SQLITE_MAGIC))
+    if isinstance(reader, Plan):
+        if head == _SQLITE_MAGIC:
+            return _state_input(p, Alphabet.of(reader.paired_environment))
+        return _paired(log_input(p, reader.alphabet), reader, bounce)
+    alphabet = reader
     if head == _SQLITE_MAGIC:
         return _state_input(p, alphabet)
     from beamfilter.io.sources.files import FileSource
@@ -96,6 +130,17 @@ def log_input(path: str | Path, alphabet: Alphabet) -> ReportData:
     return ReportData(tuple(word), events, rejected, p.name)
 
 
+def _paired(data: ReportData, plan: Plan, bounce: bool) -> ReportData:
+    """``data`` (read as the beams report it) over ``plan.graph``: each pair's two crossings one
+    directed crossing, at the event that completed it."""
+    if not plan.paired:
+        return data
+    pairing = plan.pair(data.word, bounce=bounce)
+    events = [{**data.events[s], "observation": str(o)}
+              for s, o in zip(pairing.sources, pairing.word, strict=True)]
+    return replace(data, word=pairing.word, events=events)
+
+
 def _state_input(path: Path, alphabet: Alphabet) -> ReportData:
     import sqlite3
 
@@ -111,7 +156,7 @@ def _state_input(path: Path, alphabet: Alphabet) -> ReportData:
         store.close()
 
 
-def _read_state(store: Any, path: Path, alphabet: Alphabet) -> ReportData:
+def _read_state(store: Store, path: Path, alphabet: Alphabet) -> ReportData:
     word: list[Observation] = []
     events: list[dict[str, Any]] = []
     for ev in store.events_after(0):
@@ -120,7 +165,8 @@ def _read_state(store: Any, path: Path, alphabet: Alphabet) -> ReportData:
                        "source": ev.source, "position": ev.position})
     rejected = [{"position": f"{r['source']} {r['position']}", "raw": r["raw"],
                  "reason": r["reason"]} for r in store.latest_rejected(1000)]
-    return ReportData(tuple(word), events, rejected, path.name, store.gaps(),
+    return ReportData(tuple(word), events, rejected, path.name,
+                      [g.to_json() for g in store.gaps()],
                       store.quarantine(1000))
 
 
@@ -139,10 +185,15 @@ def _event_json(e: Event, obs: str, position: str) -> dict[str, Any]:
     return out
 
 
-def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str] | None = None,
+def build_report(plan: Plan | RegionGraph, data: ReportData, *,
+                 initial: Sequence[str] | None = None,
                  bounce: bool = False, policy: str = "reset",
                  basepoint: tuple[float, float] | None = None) -> dict[str, Any]:
     """Everything the page shows, as JSON-ready data.
+
+    ``plan`` is the plan the report answers in (its :attr:`~beamfilter.plan.Plan.graph`: for a
+    plan with paired beams, that of the paired environment, so ``data.word`` is a word over it),
+    or a region graph.
 
     Returns ``{"regions", "steps", "summary", "events", "rejected"}``; ``steps[k]`` (``k`` from
     0, the initial state, to the number of events) has ``possible`` and ``smoothed`` as hex
@@ -150,19 +201,15 @@ def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str]
 
     Examples
     --------
-    >>> from beamfilter.environment import Beam, Environment
-    >>> from beamfilter.geometry.decomposition import decompose
-    >>> from beamfilter.graph.region_graph import region_graph
-    >>> env = Environment(boundary=((0, 0), (6, 0), (6, 2), (0, 2)),
-    ...                   beams=(Beam("a", (2, 0), (2, 2), label="a"),
-    ...                          Beam("b", (4, 0), (4, 2), label="b")))
-    >>> g = region_graph(decompose(env))
-    >>> rep = build_report(g, word_input("a b", Alphabet.of(env)))
+    >>> import beamfilter as bf
+    >>> plan = bf.examples.plan("fig7")
+    >>> rep = build_report(plan, word_input("a b a'", plan.alphabet))
     >>> [s["possible"] for s in rep["steps"]], rep["summary"]["final"]
-    (['7', '3', '4'], ['r3'])
+    (['f', 'a', 'a', '5'], ['r1', 'r3'])
     >>> rep["summary"]["consistent"], rep["summary"]["sequences"]
-    (True, '1')
+    (True, '2')
     """
+    graph = plan.graph if isinstance(plan, Plan) else plan
     tracker = Tracker(graph, initial, bounce=bounce, policy=policy)
     steps: list[dict[str, Any]] = [{"possible": format(tracker.state.mask, "x"), "flag": None}]
     first_impossible: int | None = None
@@ -204,12 +251,10 @@ def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str]
 
 
 def _topology(graph: RegionGraph, word: Word, basepoint: tuple[float, float]) -> dict[str, Any]:
-    """Homotopy classes and winding numbers of the word as a loop at ``basepoint``, when the
-    topology layer is installed (an optional part: the report works without it)."""
-    try:
-        from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
-    except ImportError:
-        return {}
+    """Homotopy classes and winding numbers of the word as a loop at ``basepoint``."""
+    # imported here: the topology layer is only loaded when a basepoint asks for it
+    from beamfilter.topology.homotopy import homotopy_classes, winding_vectors
+
     try:
         classes = homotopy_classes(graph, word, basepoint)
         winding = winding_vectors(graph, word, basepoint)
@@ -309,8 +354,10 @@ def _fact(dt: str, dd: str, cls: str | None = None) -> str:
     return f"<dt>{escape(dt)}</dt><dd{attr}>{escape(dd)}</dd>"
 
 
-def report_html(graph: RegionGraph, report: dict[str, Any], *, title: str) -> str:
-    """The self-contained HTML page of a :func:`build_report` result."""
+def report_html(plan: Plan | RegionGraph, report: dict[str, Any], *, title: str) -> str:
+    """The self-contained HTML page of a :func:`build_report` result, over the same plan (or
+    region graph)."""
+    graph = plan.graph if isinstance(plan, Plan) else plan
     s = report["summary"]
     n = len(report["steps"]) - 1
     svg = plan_svg(graph.decomposition, element_id="plan", title=title)
