@@ -1,34 +1,32 @@
-"""``make demo``: the main job on the built-in examples, one section per capability.
+"""``make demo``: the main job on the shipped examples (:mod:`beamfilter.examples`), one section
+per capability.
 
-Run as ``python -m beamfilter.demo [OUTDIR]`` (default ``out/demo``). Each command group that has
-been built contributes a section through its ``demo(console, outdir)`` function.
+Run as ``python -m beamfilter.demo [OUTDIR]`` (default ``out/demo``). Each command group contributes
+a section through its ``demo(console, outdir)`` function.
 """
 
 from __future__ import annotations
 
-import importlib
 import sys
 from pathlib import Path
 
 from rich.console import Console
 from rich.rule import Rule
 
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
+from beamfilter import examples
+from beamfilter.cli import advise, bodies, filtering, homotopy, live
 from beamfilter.io.words import format_word
 from beamfilter.plotting import plot_environment, save_figure
 from beamfilter.simulate import simulate
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-SECTIONS = ("filtering", "homotopy", "bodies", "live", "advise")
+SECTIONS = {"filtering": filtering.demo, "homotopy": homotopy.demo, "bodies": bodies.demo,
+            "live": live.demo, "advise": advise.demo}
 
 
 def foundation(console: Console, outdir: Path) -> None:
     """Decompose fig1, simulate a body, print its word and true regions, draw the plan."""
-    env = load_environment(EXAMPLES / "fig1.geojson")
-    d = decompose(env)
-    g = region_graph(d)
+    plan = examples.plan("fig1")
+    env, d, g = plan.environment, plan.decomposition, plan.graph
     console.print(f"examples/fig1.geojson: {len(env.obstacles)} obstacles, {len(env.beams)} beams "
                   f"→ {len(d.regions)} regions, {len(d.intervals)} intervals, "
                   f"{len(g.edges)} edges of G")
@@ -50,16 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     console = Console(highlight=False)
     console.print(Rule("beamfilter demo: environments, regions, the region graph G"))
     foundation(console, outdir)
-    for name in SECTIONS:
-        try:
-            module = importlib.import_module(f"beamfilter.cli.{name}")
-        except ModuleNotFoundError as exc:  # a section not built; a missing dependency is not
-            if exc.name != f"beamfilter.cli.{name}":
-                raise
-            continue
-        section = getattr(module, "demo", None)
-        if section is None:
-            continue
+    for name, section in SECTIONS.items():
         console.print(Rule(f"beamfilter demo: {name}"))
         section(console, outdir)
     console.print(Rule())

@@ -25,6 +25,7 @@ The layer sits above ``io`` (it reads files) and below ``live`` and ``cli``, whi
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -52,6 +53,7 @@ from beamfilter.observation import Observation, Word
 if TYPE_CHECKING:
     from beamfilter.filters.region_filter import FilterRun
     from beamfilter.filters.sequences import PossibleSequences
+    from beamfilter.simulate import SimulatedPath
 
 __all__ = ["Plan", "PlanError", "Query"]
 
@@ -269,6 +271,43 @@ not exist
         ['a', 'c']
         """
         return self.pair(self.raw_word_from_log(source, fmt), bounce=bounce).word
+
+    # a simulated body --------------------------------------------------------------------------
+
+    def simulate(self, steps: int = 20, *, seed: int | None = None, start: Point2 | None = None,
+                 closed: bool = False) -> SimulatedPath:
+        """A body moved along a random polyline (:func:`beamfilter.simulate.simulate`) through
+        the beams as they are, so that its word is what the beams report (both members of a
+        pair crossed) and :meth:`word` pairs it; its true regions are named in the plan's
+        regions (:attr:`decomposition`), one after each raw observation.
+
+        Examples
+        --------
+        >>> import beamfilter as bf
+        >>> plan = bf.examples.plan("fig4")
+        >>> sim = plan.simulate(12, seed=3)
+        >>> set(sim.regions) <= set(plan.region_ids), len(sim.regions) == len(sim.word) + 1
+        (True, True)
+        """
+        from beamfilter.simulate import simulate
+
+        sim = simulate(self.beams_decomposition, steps, seed=seed, start=start, closed=closed)
+        if not self.pairs:
+            return sim
+        named = self._plan_region_of_beams_region
+        return dataclasses.replace(sim, regions=tuple(named[r] for r in sim.regions))
+
+    @cached_property
+    def _plan_region_of_beams_region(self) -> dict[str, str]:
+        """Each region of :attr:`beams_decomposition` → the region of :attr:`decomposition`
+        it lies in (the strip between a pair's members lies on the second member's side of the
+        virtual beam); by area of overlap, so that no sample point has to avoid a beam."""
+        out: dict[str, str] = {}
+        for raw in self.beams_decomposition.regions:
+            best = max(self.decomposition.regions,
+                       key=lambda r: r.polygon.intersection(raw.polygon).area)
+            out[raw.id] = best.id
+        return out
 
     # regions -----------------------------------------------------------------------------------
 

@@ -10,8 +10,9 @@ import subprocess
 import time
 from pathlib import Path
 
-from beamfilter.cli.common import Loaded, load
+from beamfilter.cli.common import load
 from beamfilter.io.sources import Source
+from beamfilter.plan import Plan as Loaded
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 MOSQUITTO = shutil.which("mosquitto") or (

@@ -28,11 +28,11 @@ HOME = str(EXAMPLES / "home.geojson")
 
 def test_devices_table_shows_availability_state_and_counts(chromium: Any, mosquitto: Broker,
                                                            tmp_path: Path) -> None:
-    home = prepare(HOME, load(HOME), EXAMPLES / "home-devices.json")
+    home = prepare(load(HOME), EXAMPLES / "home-devices.json")
     assert home is not None
     source = open_device_source(home, mosquitto.url("zigbee2mqtt/#"))
     assert source.wait_connected(10)  # type: ignore[attr-defined]
-    watcher = Watcher(home.loaded.graph, source, Store(None))
+    watcher = Watcher(home.plan.graph, source, Store(None))
     thread = threading.Thread(target=watcher.run, kwargs={"poll": 0.02}, daemon=True)
     thread.start()
     pub = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, protocol=mqtt.MQTTv311)
@@ -43,7 +43,7 @@ def test_devices_table_shows_availability_state_and_counts(chromium: Any, mosqui
         pub.publish(topic, payload, qos=1).wait_for_publish(10)
 
     try:
-        with Dashboard(watcher, home.loaded.decomposition, title="home") as dash:
+        with Dashboard(watcher, home.plan.decomposition, title="home") as dash:
             page = chromium.new_page()
             errors: list[str] = []
             page.on("pageerror", lambda exc: errors.append(str(exc)))

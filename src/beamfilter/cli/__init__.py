@@ -9,7 +9,16 @@ from __future__ import annotations
 
 import typer
 
-from beamfilter.cli import foundation
+from beamfilter.cli import (
+    advise,
+    batch,
+    bodies,
+    filtering,
+    foundation,
+    homotopy,
+    live,
+    smart_home,
+)
 
 app = typer.Typer(
     name="beamfilter",
@@ -42,14 +51,9 @@ def _root(
 ) -> None:
     """Combinatorial filters for binary detection beams (docs: README.md and docs/)."""
 
-_GROUPS = [foundation]
-for _extra in ("filtering", "homotopy", "bodies", "live", "batch", "advise", "smart_home"):
-    try:
-        _GROUPS.append(__import__(f"beamfilter.cli.{_extra}", fromlist=["register"]))
-    except ModuleNotFoundError as exc:  # a command group not built yet
-        if exc.name != f"beamfilter.cli.{_extra}":
-            raise
-for _group in _GROUPS:
+
+# the order of the commands in --help
+for _group in (foundation, filtering, homotopy, bodies, live, batch, advise, smart_home):
     _group.register(app)
 
 

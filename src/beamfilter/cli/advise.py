@@ -164,14 +164,13 @@ def _print(advice: Any) -> None:
 
 def demo(console: Console, outdir: Path) -> None:
     """The paper's figures advised: fix the enclosing region, perfect collections, pictures."""
+    from beamfilter import examples
     from beamfilter.advise import advise as run_advice
     from beamfilter.advise.picture import plot_advice
-    from beamfilter.demo import EXAMPLES
-    from beamfilter.io.geojson import load_environment
 
     for name, goal in (("insufficient", "sufficient"), ("fig1", "perfect"),
                        ("fig3b", "perfect")):
-        env = load_environment(EXAMPLES / f"{name}.geojson")
+        env = examples.plan(name).environment
         advice = run_advice(env, goal)
         beams = ", ".join(f"{a.beam.id} {a.joins[0]}→{a.joins[1]} ({a.length:.3g})"
                           for a in advice.added)

@@ -26,6 +26,7 @@ from beamfilter.cli.common import (
     handles_errors,
     load,
     print_json,
+    print_notes,
     read_text_arg,
     stderr,
     stdout,
@@ -38,6 +39,7 @@ from beamfilter.filters.questions import (
     parse_question,
 )
 from beamfilter.filters.reduction import Reduction, hopcroft_minimize, reduce_filter
+from beamfilter.plan import Plan
 
 BODIES = typer.Option(..., "--bodies", "-n", min=1, help="Number of bodies.")
 LABELLED = typer.Option(False, "--labelled",
@@ -82,10 +84,12 @@ def bodies_cmd(
     Exit 3 when the word is impossible from the initial state (the index of the first
     impossible observation and the last possible state are reported).
     """
-    loaded = load(env)
-    bf = BodiesFilter(loaded.graph, bodies, labelled=labelled)
+    plan = load(env)
+    bf = BodiesFilter(plan.graph, bodies, labelled=labelled)
     q = parse_question(question, bf) if question is not None else None
-    run = bf.run(read_text_arg(word), initial)
+    query = plan.query(read_text_arg(word))
+    print_notes(plan, query.pairing)
+    run = bf.run(query.word, initial)
     if json:
         doc: dict[str, Any] = {"bodies": bodies, "labelled": labelled,
                                "word": [str(y) for y in run.word], **run.to_json(limit)}
@@ -99,7 +103,9 @@ def bodies_cmd(
     if not run.consistent:
         assert run.failed_at is not None
         # counted from 1 like the table's steps; the JSON's failed_at is the 0-based index
-        stderr.print(f"[bold red]impossible:[/] observation {run.failed_at + 1} "
+        raw = ("" if not plan.paired
+               else f" (observation {query.raw_index(run.failed_at) + 1} of the raw word)")
+        stderr.print(f"[bold red]impossible:[/] observation {run.failed_at + 1}{raw} "
                      f"({run.word[run.failed_at]}) cannot be produced from {run.last_state}",
                      highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_IMPOSSIBLE)
@@ -164,10 +170,10 @@ REDUCTION_LEGEND = (
     "and body 2 in r2")
 
 
-def _reduce(loaded: Any, bodies: int, labelled: bool, initial: str, question: str,
+def _reduce(plan: Plan, bodies: int, labelled: bool, initial: str, question: str,
             method: str, time_limit: float, max_states: int
             ) -> tuple[QuestionFilter, Reduction, int]:
-    bf = BodiesFilter(loaded.graph, bodies, labelled=labelled)
+    bf = BodiesFilter(plan.graph, bodies, labelled=labelled)
     ex = explore_question(bf, initial, question, max_states=max_states)
     reduction = reduce_filter(ex.filter, method,  # type: ignore[arg-type]
                               time_limit=time_limit)
@@ -236,8 +242,9 @@ def reduce_cmd(
             raise typer.BadParameter(f"missing option {name} (needed with an environment)",
                                      param_hint=name)
     assert bodies is not None and initial is not None and question is not None
-    loaded = load(env)
-    original, r, hop = _reduce(loaded, bodies, labelled, initial, question, method,
+    plan = load(env)
+    print_notes(plan)
+    original, r, hop = _reduce(plan, bodies, labelled, initial, question, method,
                                time_limit, max_states)
     doc = {"states_before": r.states_before, "states_after": r.states_after,
            "minimal": r.minimal, "filter": r.filter.to_dict()}
@@ -262,7 +269,7 @@ def reduce_cmd(
     else:
         assert output is not None
         draw_filter(r.filter, output,
-                    title=f"{Path(env).name}: the question {question!r} for {bodies} bodies, "
+                    title=f"{plan.title}: the question {question!r} for {bodies} bodies, "
                           f"reduced to {r.states_after} states")
         text = None
     if output is None:
@@ -323,11 +330,8 @@ def _print_reduction(original: QuestionFilter, r: Reduction, hop: int, console: 
 
 def draw_filter(f: QuestionFilter, path: Path, *, title: str | None = None) -> None:
     """A picture of a filter: states on a circle with their outputs, labelled arrows."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import networkx as nx
+    from matplotlib.figure import Figure
 
     g = nx.MultiDiGraph()
     g.add_nodes_from(range(f.n_states))
@@ -335,7 +339,9 @@ def draw_filter(f: QuestionFilter, path: Path, *, title: str | None = None) -> N
     for (s, y), t in f.transitions.items():
         merged.setdefault((s, t), []).append(y)
     size = max(4.0, 1.6 * math.sqrt(f.n_states) + 2)
-    fig, ax = plt.subplots(figsize=(size, size))
+    # a Figure of its own (no pyplot): nothing global changes, whatever backend the user has
+    fig = Figure(figsize=(size, size))
+    ax = fig.subplots()
     pos = nx.circular_layout(g) if f.n_states > 1 else {0: (0.0, 0.0)}
     labels = {s: f"{s}\n{format_output(f.outputs[s])}" for s in range(f.n_states)}
     colors = ["#f4a259" if s == f.initial else "#eef3f8" for s in range(f.n_states)]
@@ -365,18 +371,14 @@ def draw_filter(f: QuestionFilter, path: Path, *, title: str | None = None) -> N
     ], loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, fontsize=8, frameon=False)
     ax.axis("off")
     fig.savefig(str(path), dpi=130, bbox_inches="tight")
-    plt.close(fig)
 
 
 def demo(console: Console, outdir: Path) -> None:
     """Fig. 11: two bodies in a ring of three rooms, "together?" reduced to 4 states."""
-    from beamfilter.cli.common import Loaded
-    from beamfilter.io.geojson import load_environment
+    from beamfilter import examples
 
-    examples = Path(__file__).resolve().parents[3] / "examples"
-    path = examples / "fig11.geojson"
-    loaded = Loaded(str(path), load_environment(path))
-    g = loaded.graph
+    plan = examples.plan("fig11")
+    g = plan.graph
     lab = BodiesFilter(g, 2, labelled=True)
     occ = BodiesFilter(g, 2)
     console.print(f"examples/fig11.geojson: {g.n_regions} rooms in a ring, beams "
@@ -387,12 +389,12 @@ def demo(console: Console, outdir: Path) -> None:
     together = parse_question("together", occ)
     steps = ", ".join(f"{s} {format_output(together(s))}" for s in run.states)
     console.print(f"word [bold]{word}[/] from r1,r1: {steps}")
-    original, r, hop = _reduce(loaded, 2, False, "r1,r1", "together", "auto", 10.0,
+    original, r, hop = _reduce(plan, 2, False, "r1,r1", "together", "auto", 10.0,
                                DEFAULT_MAX_STATES)
     _print_reduction(original, r, hop, console)
     from beamfilter.simulate_bodies import simulate_bodies
 
-    sim = simulate_bodies(loaded.decomposition, 2, steps=12, seed=6, start_regions=["r1", "r1"])
+    sim = simulate_bodies(plan.decomposition, 2, steps=12, seed=6, start_regions=["r1", "r1"])
     outputs = r.filter.run([str(y) for y in sim.word])
     agree = all(out == frozenset({a[0] == a[1]})
                 for out, a in zip(outputs, sim.assignments, strict=True))

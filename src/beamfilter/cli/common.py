@@ -1,4 +1,8 @@
-"""What every command shares: error handling, loading, points, JSON output."""
+"""What every command shares: error handling, the plan of ENV, points, pairing notes, JSON.
+
+A command module parses its options, asks the library with a :class:`~beamfilter.plan.Plan`
+(:func:`load`) and formats the answer; the work itself lives in the library.
+"""
 
 from __future__ import annotations
 
@@ -6,21 +10,16 @@ import functools
 import json
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
-from functools import cached_property
-from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 
-from beamfilter.environment import Environment, Point2
+from beamfilter.environment import Point2
 from beamfilter.errors import BeamfilterError
-from beamfilter.geometry.decomposition import Decomposition, decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet
+from beamfilter.filters.paired import PairedWord
+from beamfilter.plan import Plan
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -59,32 +58,53 @@ def handles_errors(func: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-@dataclass(frozen=True, eq=False)
-class Loaded:
-    """An environment file with its decomposition and region graph, computed once."""
-
-    path: str
-    environment: Environment
-
-    @cached_property
-    def decomposition(self) -> Decomposition:
-        return decompose(self.environment)
-
-    @cached_property
-    def graph(self) -> RegionGraph:
-        return region_graph(self.decomposition)
-
-    @property
-    def alphabet(self) -> Alphabet:
-        return Alphabet.of(self.environment)
+def load(env: str) -> Plan:
+    """The plan of the ENV argument (a file, or ``-`` for standard input); every command starts
+    here, and the plan computes its decomposition and graph once, when first asked."""
+    return Plan.load(env)
 
 
-def load(path: str) -> Loaded:
-    if path == "-":
-        return Loaded("-", load_environment(sys.stdin.read()))
-    if not Path(path).exists():
-        raise BeamfilterError(f"environment file {path!r} does not exist")
-    return Loaded(path, load_environment(path))
+def initial_options(initial: str | None, start: str | None) -> tuple[str | None, Point2 | None]:
+    """The ``--initial r1,r2`` / ``--start X,Y`` options, checked as usage (exit 2: both at once,
+    an empty list, a point that is not X,Y); :meth:`~beamfilter.plan.Plan.initial_regions`
+    resolves them (an unknown region is bad input, exit 1)."""
+    if initial is not None and start is not None:
+        raise typer.BadParameter("give at most one of --initial and --start")
+    if initial is not None and not any(t.strip() for t in initial.split(",")):
+        raise typer.BadParameter("no region given", param_hint="--initial")
+    return initial, parse_point(start, "--start") if start is not None else None
+
+
+def initial_ids(plan: Plan, initial: str | None, start: str | None) -> tuple[str, ...] | None:
+    """The same options as region ids (``None``: any region), for the live commands."""
+    indices = plan.initial_regions(*initial_options(initial, start))
+    return None if indices is None else tuple(plan.region_ids[i] for i in indices)
+
+
+def pairing_notes(plan: Plan, pairing: PairedWord | None = None) -> list[str]:
+    """What pairing did, in words for stderr (observations counted from 1); empty for a plan
+    without pairs. The one place that says so, for every command (docs/environments.md)."""
+    if not plan.paired:
+        return []
+    names = ", ".join(f"{'|'.join(p.labels)} → {p.label}" for p in plan.pairs)
+    notes = [f"paired beams act as one directed beam ({names}); regions are those of the "
+             "paired environment"]
+    if pairing is None:
+        return notes
+    for h in pairing.half_crossings:
+        back = "" if h.back is None else f" (back at observation {h.back + 1})"
+        notes.append(f"half crossing of {h.label!r} at observation {h.index + 1}{back} "
+                     "taken as a bounce")
+    if pairing.unfinished is not None:
+        notes.append(f"the word ends between paired beams (crossed {pairing.unfinished.label!r}"
+                     f" at observation {pairing.unfinished.index + 1}); that half is left out")
+    return notes
+
+
+def print_notes(plan: Plan, pairing: PairedWord | None = None) -> None:
+    """:func:`pairing_notes` on stderr."""
+    for note in pairing_notes(plan, pairing):
+        stderr.print(f"[yellow]note:[/] {escape(note)}", highlight=False, soft_wrap=True)
 
 
 def parse_point(text: str, what: str = "point") -> Point2:

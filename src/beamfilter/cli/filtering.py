@@ -1,9 +1,9 @@
 """Commands of the single-body region filter: ``filter``, ``sequences``, ``landmarks``, and the
 ``plot --word W --steps | --sample-path`` pictures (docs/filters.md).
 
-Environments that declare paired beams are filtered over their paired environment (each pair
-replaced by one directed beam, see :mod:`beamfilter.filters.paired`); region ids then refer to that
-environment, and a note on stderr says so.
+Every command answers in the regions of its :class:`~beamfilter.plan.Plan`: for a plan with paired
+beams those of the paired environment (docs/environments.md, "Paired beams"), with a note on stderr
+saying so.
 """
 
 from __future__ import annotations
@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import sys
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -22,27 +21,23 @@ from rich.table import Table
 from beamfilter.cli.common import (
     ENV,
     EXIT_IMPOSSIBLE,
-    Loaded,
     handles_errors,
+    initial_options,
     load,
-    parse_point,
     print_json,
+    print_notes,
     read_text_arg,
     stderr,
     stdout,
 )
 from beamfilter.environment import Point2
-from beamfilter.errors import BeamfilterError
-from beamfilter.filters.paired import PairedWord, beam_pairs, pair_word, paired_environment
-from beamfilter.filters.region_filter import FilterRun, RegionFilter
+from beamfilter.filters.region_filter import FilterRun
 from beamfilter.filters.sequences import PossibleSequences
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.logs import FORMATS, events_to_word, read_events
-from beamfilter.io.words import Alphabet, format_word, parse_word
-from beamfilter.observation import Word
+from beamfilter.io.logs import FORMATS
+from beamfilter.io.words import format_word
+from beamfilter.plan import Plan, Query
 
-__all__ = ["Prepared", "demo", "draw_sample_path", "draw_steps", "prepare", "register"]
+__all__ = ["demo", "draw_sample_path", "draw_steps", "register"]
 
 WORD = typer.Argument(None, metavar="WORD",
                       help="The sensor word, e.g. \"a b' c\" ('-' reads standard input).")
@@ -64,20 +59,7 @@ def register(app: typer.Typer) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# Shared preparation
-
-
-@dataclass
-class Prepared:
-    """The graph to filter over, the word, the initial regions, and what pairing did."""
-
-    graph: RegionGraph
-    word: Word
-    initial: list[int] | None
-    paired: PairedWord | None = None
-    notes: list[str] = field(default_factory=list)
-    #: Bounce tolerance for the filter: never for a pair's crossing, which needs both beams.
-    bounce: bool | frozenset[str] = False
+# Shared options
 
 
 @contextlib.contextmanager
@@ -91,85 +73,26 @@ def _unlimited_digits() -> Iterator[None]:
         sys.set_int_max_str_digits(old)
 
 
-def _raw_word(loaded: Loaded, word: str | None, log: Path | None, fmt: str) -> Word:
+def _query(env: str, word: str | None, log: Path | None, fmt: str, initial: str | None,
+           start: str | None, bounce: bool) -> Query:
+    """Load ENV and read the word, as the options shared by ``filter`` and ``sequences`` say."""
     if fmt not in FORMATS:
         raise typer.BadParameter(f"must be one of {', '.join(FORMATS)}", param_hint="--format")
     if (word is None) == (log is None):
         raise typer.BadParameter("give exactly one of WORD or --log FILE")
-    alphabet = loaded.alphabet
-    if log is not None:
-        source: Any = sys.stdin if str(log) == "-" else log
-        return events_to_word(read_events(source, fmt, alphabet=alphabet), alphabet)
-    assert word is not None
-    return parse_word(read_text_arg(word), alphabet)
+    regions, point = initial_options(initial, start)
+    plan = load(env)
+    raw = (plan.raw_word_from_log(sys.stdin if str(log) == "-" else log, fmt)
+           if log is not None else plan.raw_word(read_text_arg(word or "")))
+    return plan.query(raw, initial=regions, start=point, bounce=bounce)
 
 
-def prepare(loaded: Loaded, raw: Word, *, initial: str | None = None,
-            start: Point2 | None = None, bounce: bool = False) -> Prepared:
-    """Pair the word if the environment has pairs, and resolve the initial regions."""
-    if initial is not None and start is not None:
-        raise typer.BadParameter("give at most one of --initial and --start")
-    env = loaded.environment
-    graph = loaded.graph
-    notes: list[str] = []
-    paired = None
-    word = raw
-    if beam_pairs(env):
-        paired = pair_word(env, raw, bounce=bounce)
-        graph = region_graph(decompose(paired_environment(env)))
-        word = paired.word
-        names = ", ".join(f"{'|'.join(p.labels)} → {p.label}" for p in beam_pairs(env))
-        notes.append(f"paired beams act as one directed beam ({names}); regions are those of "
-                     "the paired environment")
-        # people count observations from 1; the library's indices are 0-based
-        for h in paired.half_crossings:
-            back = "" if h.back is None else f" (back at observation {h.back + 1})"
-            notes.append(f"half crossing of {h.label!r} at observation {h.index + 1}{back} "
-                         "taken as a bounce")
-        if paired.unfinished is not None:
-            notes.append(f"the word ends between paired beams (crossed {paired.unfinished.label!r}"
-                         f" at observation {paired.unfinished.index + 1}); that half is left out")
-    filter_bounce: bool | frozenset[str] = bounce
-    if bounce and paired is not None:
-        pair_labels = {p.label for p in beam_pairs(env)}
-        filter_bounce = frozenset(o.label for o in graph.alphabet) - pair_labels
-    start_regions: list[int] | None = None
-    if initial is not None:
-        d = graph.decomposition
-        start_regions = []
-        for token in (t.strip() for t in initial.split(",")):
-            if token:
-                try:
-                    start_regions.append(d.index_of(token))
-                except KeyError as exc:  # a region the plan lacks is bad input (exit 1)
-                    raise BeamfilterError(f"--initial: {exc.args[0]}") from None
-        if not start_regions:
-            raise typer.BadParameter("no region given", param_hint="--initial")
-    elif start is not None:
-        start_regions = [graph.decomposition.locate(*start).index]
-    return Prepared(graph, word, start_regions, paired, notes, filter_bounce)
-
-
-def _print_notes(prep: Prepared) -> None:
-    for note in prep.notes:
-        stderr.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
-
-
-def _prepare_options(env: str, word: str | None, log: Path | None, fmt: str,
-                     initial: str | None, start: str | None, bounce: bool) -> Prepared:
-    """Load ENV and read the word, as the options shared by ``filter`` and ``sequences`` say."""
-    loaded = load(env)
-    start_pt = parse_point(start, "--start") if start else None
-    return prepare(loaded, _raw_word(loaded, word, log, fmt), initial=initial, start=start_pt,
-                   bounce=bounce)
-
-
-def _impossible(prep: Prepared, index: int, last: Any) -> NoReturn:
+def _impossible(q: Query, index: int, last: Any) -> NoReturn:
     """Name the first impossible observation (counted from 1, as the table's steps are) on stderr
     and end with exit code 3; ``index`` is the 0-based index of the JSON's ``failed_at``."""
-    raw = ("" if prep.paired is None
-           else f" (observation {prep.paired.sources[index] + 1} of the raw word)")
-    stderr.print(f"[bold red]impossible:[/] observation {index + 1}{raw} ({prep.word[index]}) is "
+    raw = ("" if not q.plan.paired
+           else f" (observation {q.raw_index(index) + 1} of the raw word)")
+    stderr.print(f"[bold red]impossible:[/] observation {index + 1}{raw} ({q.word[index]}) is "
                  f"impossible from every possible region {last}", highlight=False, soft_wrap=True)
     raise typer.Exit(EXIT_IMPOSSIBLE)
 
@@ -190,19 +113,19 @@ def filter_cmd(
     json: bool = JSON,
 ) -> None:
     """The possible regions after each observation (exit 3 if the word is impossible)."""
-    prep = _prepare_options(env, word, log, fmt, initial, start, bounce)
-    run = RegionFilter(prep.graph, prep.initial, bounce=prep.bounce).run(prep.word)
-    _print_notes(prep)
+    q = _query(env, word, log, fmt, initial, start, bounce)
+    run = q.filter()
+    print_notes(q.plan, q.pairing)
     if json:
         doc = run.to_json()
-        if prep.paired is not None:
-            doc["paired"] = prep.paired.to_json()
+        if q.plan.paired:
+            doc["paired"] = q.pairing.to_json()
         print_json(doc)
     else:
         stdout.print(_filter_table(run))
     if not run.consistent:
         assert run.failed_at is not None
-        _impossible(prep, run.failed_at, run.last_state)
+        _impossible(q, run.failed_at, run.last_state)
 
 
 def _filter_table(run: FilterRun) -> Table:
@@ -246,11 +169,11 @@ def sequences(
     if sum(actions) != 1:
         raise typer.BadParameter("give exactly one of --count, --check, --list, --sample, "
                                  "--smooth")
-    prep = _prepare_options(env, word, log, fmt, initial, start, bounce)
-    h = PossibleSequences(prep.graph, prep.word, prep.initial, bounce=prep.bounce)
-    _print_notes(prep)
+    q = _query(env, word, log, fmt, initial, start, bounce)
+    h = q.sequences()
+    print_notes(q.plan, q.pairing)
     if check is not None:
-        _check(prep, h, check, json)
+        _check(q, h, check, json)
         return
     if not h.consistent:
         assert h.failed_at is not None
@@ -260,7 +183,7 @@ def sequences(
                         "last_state": list(last.ids)})
         else:
             stdout.print("0" if count else "impossible")
-        _impossible(prep, h.failed_at, last)
+        _impossible(q, h.failed_at, last)
     if count:
         n = h.count()
         with _unlimited_digits():
@@ -297,9 +220,9 @@ def _short(n: int) -> str:
     return text if len(text) <= 30 else f"{text[:6]}…({len(text)} digits)"
 
 
-def _check(prep: Prepared, h: PossibleSequences, check: str, json: bool) -> None:
+def _check(q: Query, h: PossibleSequences, check: str, json: bool) -> None:
     seq = [t.strip() for t in check.split(",") if t.strip()]
-    k = len(prep.word)
+    k = len(q.word)
     if len(seq) != k + 1:
         raise typer.BadParameter(f"a {k}-letter word needs {k + 1} regions (start first), "
                                  f"got {len(seq)}", param_hint="--check")
@@ -316,7 +239,7 @@ def _check(prep: Prepared, h: PossibleSequences, check: str, json: bool) -> None
         reason = f"{seq[0]} is not a possible start region"
         where = "start"
     else:
-        reason = (f"observation {brk} ({prep.word[brk - 1]}) cannot take {seq[brk - 1]} "
+        reason = (f"observation {brk} ({q.word[brk - 1]}) cannot take {seq[brk - 1]} "
                   f"to {seq[brk]}")
         where = f"step {brk}"
     if json:
@@ -370,7 +293,7 @@ def landmarks(
         raise typer.BadParameter("--undirected only applies to --mode south")
     env = landmark_environment(load(points).environment, mode,  # type: ignore[arg-type]
                                directed=not undirected)
-    n_regions = len(decompose(env).regions)
+    n_regions = len(Plan(env).decomposition.regions)
     text = dump_environment(env, output)
     if output is None:
         stdout.out(text)
@@ -383,18 +306,13 @@ def landmarks(
 # Pictures, called by `beamfilter plot --word W --steps | --sample-path`
 
 
-def _prepared_from_text(loaded: Loaded, word: str, start: Point2 | None) -> Prepared:
-    raw = parse_word(read_text_arg(word), Alphabet.of(loaded.environment))
-    return prepare(loaded, raw, start=start)
-
-
-def draw_steps(loaded: Loaded, word: str, output: Path, start: Point2 | None) -> None:
+def draw_steps(plan: Plan, word: str, output: Path, start: Point2 | None) -> None:
     """A grid of panels: the possible regions after each observation (paper Figs. 9, 10)."""
     from beamfilter.plotting import plot_steps, save_figure
 
-    prep = _prepared_from_text(loaded, word, start)
-    _print_notes(prep)
-    run = RegionFilter(prep.graph, prep.initial).run(prep.word)
+    q = plan.query(read_text_arg(word), start=start)
+    print_notes(plan, q.pairing)
+    run = q.filter()
     states = [list(s.ids) for s in run.states]
     labels = [f"R0 = {{{', '.join(run.states[0].ids)}}}" if len(run.states[0]) <= 4
               else f"R0: all {len(run.states[0])} regions"]
@@ -403,22 +321,22 @@ def draw_steps(loaded: Loaded, word: str, output: Path, start: Point2 | None) ->
     if run.failed_at is not None:
         states.append([])
         labels.append(f"crossing {run.word[run.failed_at]}: impossible")
-    title = f"{Path(loaded.path).name}: possible regions after each crossing of {word.strip()!r}"
-    save_figure(plot_steps(prep.graph.decomposition, states, labels, columns=3, title=title),
+    title = f"{plan.title}: possible regions after each crossing of {word.strip()!r}"
+    save_figure(plot_steps(plan.decomposition, states, labels, columns=3, title=title),
                 str(output))
 
 
-def draw_sample_path(loaded: Loaded, word: str, output: Path, start: Point2 | None) -> None:
+def draw_sample_path(plan: Plan, word: str, output: Path, start: Point2 | None) -> None:
     """One concrete path through a possible region sequence (the paper's Fig. 22b)."""
     from beamfilter.plotting import plot_environment, save_figure
 
-    prep = _prepared_from_text(loaded, word, None)
-    _print_notes(prep)
-    h = PossibleSequences(prep.graph, prep.word).check()
+    q = plan.query(read_text_arg(word))
+    print_notes(plan, q.pairing)
+    h = q.sequences().check()
     seq, path = h.sample_path(seed=0, start=start)
     shown = " ".join(seq) if len(seq) <= 12 else " ".join(seq[:12]) + " …"
-    ax = plot_environment(prep.graph.decomposition, highlight=[seq[0], seq[-1]], path=path,
-                          title=f"{Path(loaded.path).name}: a possible path for "
+    ax = plot_environment(plan.decomposition, highlight=[seq[0], seq[-1]], path=path,
+                          title=f"{plan.title}: a possible path for "
                                 f"{word.strip()!r}\nthrough {shown} (first and last region "
                                 "filled)")
     save_figure(ax, str(output))
@@ -442,45 +360,37 @@ def _logged_regions(log: Path) -> list[str | None]:
 def demo(console: Console, outdir: Path) -> None:
     """The filter on the example files: a simulated word, the possible regions, the count of
     possible sequences, and the Figs. 9/10 panels written into ``outdir``."""
-    from beamfilter.io.geojson import load_environment
-    from beamfilter.io.logs import read_word_log
+    from beamfilter import examples
     from beamfilter.plotting import plot_steps, save_figure
     from beamfilter.simulate import simulate
 
-    examples = Path(__file__).resolve().parents[3] / "examples"
     console.rule("[bold]Region filter (docs/filters.md)")
-    loaded = Loaded(str(examples / "fig3b.geojson"),
-                    load_environment(examples / "fig3b.geojson"))
-    sim = simulate(loaded.decomposition, 12, seed=4)
+    plan = examples.plan("fig3b")
+    sim = simulate(plan.decomposition, 12, seed=4)
     console.print(f"fig3b: simulated word [bold]{format_word(sim.word)}[/]")
     console.print(f"       true regions   {' '.join(sim.regions)}")
-    run = RegionFilter(loaded.graph).run(sim.word)
+    run = plan.query(sim.word).filter()
     console.print(_filter_table(run))
-    h = PossibleSequences(loaded.graph, sim.word)
+    h = plan.query(sim.word).sequences()
     console.print(f"possible region sequences: [bold]{h.count()}[/]; true one possible: "
                   f"{h.contains(sim.regions)}")
-    long_sim = simulate(loaded.decomposition, 400, seed=5)
-    n = PossibleSequences(loaded.graph, long_sim.word).count()
+    long_sim = simulate(plan.decomposition, 400, seed=5)
+    n = plan.query(long_sim.word).sequences().count()
     console.print(f"a {len(long_sim.word)}-crossing word: {_short(n)} possible sequences")
     outdir.mkdir(parents=True, exist_ok=True)
-    for name, log in (("fig9", "fig9_robot.jsonl"), ("fig10", "fig10_robot.jsonl")):
-        path = examples / f"{name}.geojson"
-        if not path.exists():
-            continue
-        env = load_environment(path)
-        d = decompose(env)
-        g = region_graph(d)
-        word = read_word_log(examples / log, Alphabet.of(env))
-        fr = RegionFilter(g).run(word)
+    for name in ("fig9", "fig10"):
+        robot = examples.plan(name)
+        log = examples.path(f"{name}_robot.jsonl")
+        fr = robot.query(robot.raw_word_from_log(log)).filter()
+        word = fr.word
         states = [list(s.ids) for s in fr.states]
         labels = ["R0: all regions"] + [f"R{i} = {{{', '.join(s)}}}, crossing {word[i - 1]}"
                                         for i, s in enumerate(states[1:], start=1)]
         target = outdir / f"{name}_steps.png"
-        truth = [None, *_logged_regions(examples / log)]
+        truth = [None, *_logged_regions(log)]
         title = (f"{name}.geojson: possible regions after each landmark crossing of the "
                  "robot's log (true region hatched)")
-        save_figure(plot_steps(d, states, labels, columns=3, truth=truth, title=title),
-                    str(target))
+        save_figure(plot_steps(robot.decomposition, states, labels, columns=3, truth=truth,
+                               title=title), str(target))
         console.print(f"{name}: {len(word)} landmark crossings, final possible regions "
                       f"{' '.join(fr.final.ids) or '—'} → {target}")
-

@@ -14,11 +14,11 @@ from beamfilter.cli.common import (
     load,
     parse_point,
     print_json,
+    print_notes,
     stderr,
     stdout,
 )
 from beamfilter.io.words import format_word
-from beamfilter.simulate import simulate
 
 
 def register(app: typer.Typer) -> None:
@@ -33,9 +33,10 @@ def register(app: typer.Typer) -> None:
 @handles_errors
 def validate(env: str = ENV) -> None:
     """Check an environment file; exit 1 with the offending feature if it is invalid."""
-    loaded = load(env)
-    d = loaded.decomposition
-    e = loaded.environment
+    plan = load(env)
+    d = plan.decomposition
+    e = plan.environment
+    print_notes(plan)
     stdout.print(f"{env}: valid — {len(e.obstacles)} obstacles, {len(e.beams)} beams, "
                  f"{len(d.regions)} regions, {len(d.intervals)} intervals")
 
@@ -43,8 +44,9 @@ def validate(env: str = ENV) -> None:
 @handles_errors
 def regions(env: str = ENV, json: bool = typer.Option(False, "--json", help="Print JSON.")) -> None:
     """List the regions and the edges of the region graph G."""
-    loaded = load(env)
-    g = loaded.graph
+    plan = load(env)
+    g = plan.graph
+    print_notes(plan)
     if json:
         print_json(g.to_json())
         return
@@ -69,8 +71,8 @@ def regions(env: str = ENV, json: bool = typer.Option(False, "--json", help="Pri
 def locate(env: str = ENV, x: float = typer.Argument(..., metavar="X", help="x coordinate"),
            y: float = typer.Argument(..., metavar="Y", help="y coordinate")) -> None:
     """Print the id of the region containing the point (X, Y)."""
-    loaded = load(env)
-    stdout.print(loaded.decomposition.locate(x, y).id)
+    plan = load(env)
+    stdout.print(plan.decomposition.locate(x, y).id)
 
 
 @handles_errors
@@ -96,7 +98,7 @@ def plot(
 
     if output.suffix.lower() not in (".png", ".svg", ".pdf"):
         raise typer.BadParameter("output must end in .png, .svg or .pdf", param_hint="-o")
-    loaded = load(env)
+    plan = load(env)
     start_pt = parse_point(start, "--start") if start else None
     if steps or sample_path:
         if word is None:
@@ -104,30 +106,31 @@ def plot(
         from beamfilter.cli.filtering import draw_sample_path, draw_steps
 
         if steps:
-            draw_steps(loaded, word, output, start_pt)
+            draw_steps(plan, word, output, start_pt)
         else:
-            draw_sample_path(loaded, word, output, start_pt)
+            draw_sample_path(plan, word, output, start_pt)
     elif klass is not None:
         if basepoint is None:
             raise typer.BadParameter("--class needs --basepoint X,Y")
         from beamfilter.cli.homotopy import draw_class
 
-        draw_class(loaded, klass, parse_point(basepoint, "--basepoint"), output)
+        draw_class(plan, klass, parse_point(basepoint, "--basepoint"), output)
     else:
         polyline = _read_polyline(path) if path is not None else None
-        name = Path(env).name if env != "-" else "standard input"
+        name = plan.title
+        print_notes(plan)
         if show_graph:
-            ax = plot_graph(loaded.graph, title=f"{name}: the region graph G")
+            ax = plot_graph(plan.graph, title=f"{name}: the region graph G")
         else:
             wanted = [h for h in highlight.split(",") if h]
             for h in wanted:
-                loaded.decomposition.index_of(h)
+                plan.region_index(h)
             shown = "regions, obstacles and beams"
             if wanted:
                 shown += f", {', '.join(wanted)} highlighted"
             if polyline:
                 shown += ", with a path"
-            ax = plot_environment(loaded.decomposition, highlight=wanted, path=polyline,
+            ax = plot_environment(plan.decomposition, highlight=wanted, path=polyline,
                                   title=f"{name}: {shown}")
         save_figure(ax, str(output))
     stderr.print(f"wrote {output}")
@@ -158,7 +161,9 @@ def graph(env: str = ENV,
     """Export the region graph G as Graphviz DOT or JSON."""
     if format not in ("dot", "json"):
         raise typer.BadParameter("format must be dot or json", param_hint="--format")
-    g = load(env).graph
+    plan = load(env)
+    g = plan.graph
+    print_notes(plan)
     if format == "json":
         print_json(g.to_json())
     else:
@@ -176,9 +181,13 @@ def simulate_cmd(
     json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Simulate a body: print its sensor word and true region sequence."""
-    loaded = load(env)
+    plan = load(env)
     start_pt = parse_point(start, "--start") if start else None
-    sim = simulate(loaded.decomposition, steps, seed=seed, start=start_pt, closed=closed)
+    sim = plan.simulate(steps, seed=seed, start=start_pt, closed=closed)
+    if plan.paired:
+        stderr.print("note: the word is what the beams report (both beams of a pair); the "
+                     "regions, one after each observation, are the plan's (those of the paired "
+                     "environment)", highlight=False, soft_wrap=True)
     if json:
         print_json(sim.to_json())
         return

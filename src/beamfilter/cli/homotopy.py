@@ -21,17 +21,18 @@ from rich.console import Console
 from beamfilter.cli.common import (
     ENV,
     EXIT_IMPOSSIBLE,
-    Loaded,
     handles_errors,
     load,
     parse_point,
     print_json,
+    print_notes,
     read_text_arg,
     stderr,
     stdout,
 )
 from beamfilter.environment import Point2
 from beamfilter.errors import BeamfilterError, InconsistentWordError
+from beamfilter.plan import Plan
 
 WORD = typer.Argument(..., metavar="WORD",
                       help="Sensor word, e.g. \"a b' c\" ('-' for standard input).")
@@ -132,18 +133,20 @@ def homotopy(
     modes = sum([count, check is not None, check_path is not None, list_ is not None])
     if modes > 1:
         raise typer.BadParameter("give only one of --count, --check, --check-path, --list")
-    loaded = load(env)
+    if basepoint is None and (check is not None or check_path is not None or end is not None):
+        raise typer.BadParameter("--check, --check-path and --end need --basepoint X,Y")
+    plan = load(env)
     text = _word_text(word)
+    q = plan.query(text)
+    print_notes(plan, q.pairing)
     if basepoint is None:
-        if check is not None or check_path is not None or end is not None:
-            raise typer.BadParameter("--check, --check-path and --end need --basepoint X,Y")
-        groups = homotopy_classes_by_regions(loaded.graph, text)
-        _print_groups(loaded, groups, list_, json)
+        groups = homotopy_classes_by_regions(plan.graph, q.word)
+        _print_groups(plan, groups, list_, json)
         return
     x0 = parse_point(basepoint, "--basepoint")
     x1 = parse_point(end, "--end") if end is not None else None
     try:
-        result = homotopy_classes(loaded.graph, text, x0, end=x1, method=method)
+        result = homotopy_classes(plan.graph, q.word, x0, end=x1, method=method)
     except InconsistentWordError as exc:
         stderr.print(f"[bold red]impossible:[/] {exc}", highlight=False)
         if json:
@@ -161,7 +164,7 @@ def homotopy(
             klass = FreeWord.parse(check or "")
         answer = result.check(klass)
         if plot is not None and answer == "possible":
-            _draw_representative(loaded, result, [klass], plot, text)
+            _draw_representative(plan, result, [klass], plot, text)
         if json:
             doc = result.to_json(JSON_LIMIT)
             doc["check"] = {"class": klass.to_json(), "answer": answer}
@@ -173,7 +176,7 @@ def homotopy(
         return
     limit = list_ if list_ is not None else JSON_LIMIT
     if plot is not None and result.count():
-        _draw_representative(loaded, result, list(result.classes.enumerate(max(1, limit or 1))),
+        _draw_representative(plan, result, list(result.classes.enumerate(max(1, limit or 1))),
                              plot, text)
     if json:
         print_json(result.to_json(limit))
@@ -188,15 +191,15 @@ def homotopy(
         stderr.print(f"({shown} of {result.count()} classes shown)")
 
 
-def _print_groups(loaded: Loaded, groups: dict[tuple[str, str], Any], list_: int | None,
+def _print_groups(plan: Plan, groups: dict[tuple[str, str], Any], list_: int | None,
                   json: bool) -> None:
     from beamfilter.topology.basis import HomotopyBasis
 
     limit = list_ if list_ is not None else JSON_LIMIT
     if json:
-        basis = HomotopyBasis.of(loaded.graph)
+        basis = HomotopyBasis.of(plan.graph)
         print_json({
-            "sufficient": loaded.decomposition.sufficient,
+            "sufficient": plan.decomposition.sufficient,
             "basis": basis.to_json(),
             "count": sum(r.count() for r in groups.values()),
             "groups": [{"start": s, "end": t, "count": r.count(),
@@ -211,7 +214,7 @@ def _print_groups(loaded: Loaded, groups: dict[tuple[str, str], Any], list_: int
         shown = [str(w) for w in r.classes.enumerate(list_ if list_ is not None else 5)]
         more = ", …" if len(shown) < r.count() else ""
         _out(f"  {s} -> {t}: {r.count()} class(es): {', '.join(shown)}{more}")
-    if not loaded.decomposition.sufficient:
+    if not plan.decomposition.sufficient:
         stderr.print("note: the environment is not sufficient; see --json for the "
                      "undetermined obstacles of each group", highlight=False)
 
@@ -220,7 +223,7 @@ def _print_groups(loaded: Loaded, groups: dict[tuple[str, str], Any], list_: int
 PICTURE_LOOPS = 6
 
 
-def _draw_representative(loaded: Loaded, result: Any, classes: list[Any], output: Path,
+def _draw_representative(plan: Plan, result: Any, classes: list[Any], output: Path,
                          word: str | None = None) -> None:
     """Representative paths of up to six classes, each with its colour, arrows and legend."""
     shown = classes[:PICTURE_LOOPS]
@@ -230,7 +233,7 @@ def _draw_representative(loaded: Loaded, result: Any, classes: list[Any], output
         letters = word.split()
         what += (f" of the word {word!r}" if len(letters) <= 8
                  else f" of the {len(letters)}-letter word '{' '.join(letters[:6])} …'")
-    _save_loops(loaded, loops, result.basepoint or x0_of(loops), what, output)
+    _save_loops(plan, loops, result.basepoint or x0_of(loops), what, output)
     stderr.print(f"wrote {output}")
 
 
@@ -239,17 +242,17 @@ def x0_of(loops: list[tuple[str, Any]]) -> Point2:
     return (float(loops[0][1][0][0]), float(loops[0][1][0][1]))
 
 
-def _save_loops(loaded: Loaded, loops: list[tuple[str, Any]], basepoint: Point2, what: str,
+def _save_loops(plan: Plan, loops: list[tuple[str, Any]], basepoint: Point2, what: str,
                 output: Path) -> None:
     """The loops on the plan with the imaginary rays of the homotopy basis (docs/homotopy-basis.md)
     dashed and labelled by their obstacles."""
     from beamfilter.plotting import plot_loops, save_figure
     from beamfilter.topology.basis import HomotopyBasis
 
-    basis = HomotopyBasis.of(loaded.graph)
-    name = Path(loaded.path).name if loaded.path != "-" else "standard input"
-    ax = plot_loops(loaded.decomposition, loops, anchors=basis.anchors, basepoint=basepoint,
-                    title=f"{name}: {what}, at the basepoint ({basepoint[0]:g}, {basepoint[1]:g})")
+    basis = HomotopyBasis.of(plan.graph)
+    ax = plot_loops(plan.decomposition, loops, anchors=basis.anchors, basepoint=basepoint,
+                    title=f"{plan.title}: {what}, at the basepoint "
+                          f"({basepoint[0]:g}, {basepoint[1]:g})")
     save_figure(ax, str(output))
 
 
@@ -268,12 +271,13 @@ def winding(
     """The possible winding vectors of the loops that produced WORD (docs/homotopy.md)."""
     from beamfilter.topology.homotopy import winding_vectors
 
-    loaded = load(env)
+    plan = load(env)
     x0 = parse_point(basepoint, "--basepoint")
     x1 = parse_point(end, "--end") if end is not None else None
+    q = plan.query(_word_text(word))
+    print_notes(plan, q.pairing)
     try:
-        result = winding_vectors(loaded.graph, _word_text(word), x0, end=x1, method=method,
-                                 order=order)
+        result = winding_vectors(plan.graph, q.word, x0, end=x1, method=method, order=order)
     except InconsistentWordError as exc:
         stderr.print(f"[bold red]impossible:[/] {exc}", highlight=False)
         if json:
@@ -307,7 +311,7 @@ def winding(
         _out("  " + " | ".join(parts))
 
 
-def draw_class(loaded: Loaded, klass: str, basepoint: Point2, output: Path) -> None:
+def draw_class(plan: Plan, klass: str, basepoint: Point2, output: Path) -> None:
     """Draw a loop at ``basepoint`` of homotopy class ``klass`` (``beamfilter plot --class``).
 
     The loop is built from the class alone (no sensor word): see
@@ -317,24 +321,24 @@ def draw_class(loaded: Loaded, klass: str, basepoint: Point2, output: Path) -> N
     from beamfilter.topology.homotopy import class_loop
 
     w = FreeWord.parse(klass)
-    loop = class_loop(loaded.graph, w, basepoint)
-    _save_loops(loaded, [(str(w), loop)], basepoint, f"a loop of class {w}", output)
+    loop = class_loop(plan.graph, w, basepoint)
+    _save_loops(plan, [(str(w), loop)], basepoint, f"a loop of class {w}", output)
 
 
 def demo(console: Console, outdir: Path) -> None:
     """The homotopy section of ``make demo``: the paper's Fig. 19 and an ambiguous fixture."""
+    from beamfilter import examples
     from beamfilter.topology.homotopy import homotopy_classes, invariants
 
-    examples = Path(__file__).resolve().parents[3] / "examples"
     console.rule("Paths up to homotopy and winding numbers (docs/homotopy.md)")
-    perfect = load(str(examples / "perfect.geojson"))
+    perfect = examples.plan("perfect")
     fig19 = "a b a' b'"
     r = homotopy_classes(perfect.graph, fig19, (0.5, 0.5))
     inv = invariants(perfect.graph, fig19, (0.5, 0.5), order=2)[0]
     console.print(f"perfect.geojson, word [bold]{fig19}[/] (the paper's Fig. 19), method "
                   f"{r.method}: class [bold]{next(iter(r.classes))}[/], winding "
                   f"{inv['winding']}, order-2 c(o1 o2) = {inv['order2']['o1 o2']}")
-    amb = load(str(examples / "ambiguous.geojson"))
+    amb = examples.plan("ambiguous")
     word = " ".join(["a"] * 24)
     r = homotopy_classes(amb.graph, word, (13, 7))
     assert r.walks is not None
@@ -344,12 +348,12 @@ def demo(console: Console, outdir: Path) -> None:
     out = outdir / "homotopy_ambiguous.png"
     classes = list(r.classes.enumerate(4))[1:4]
     _draw_representative(amb, r, classes, out, word)
-    ins = load(str(examples / "insufficient.geojson"))
+    ins = examples.plan("insufficient")
     r = homotopy_classes(ins.graph, "b' b", (1, 4))
     console.print(f"insufficient.geojson, word b' b from (1, 4): sufficient={r.sufficient}, "
                   f"undetermined obstacles {list(r.undetermined)}; classes through sample "
                   f"paths {[str(w) for w in r.classes]}, determined part "
                   f"{[str(w) for w in r.determined_classes]}")
     loop_out = outdir / "homotopy_class_fig1.png"
-    draw_class(load(str(examples / "fig1.geojson")), "o1 o2^-1", (1, 1), loop_out)
+    draw_class(examples.plan("fig1"), "o1 o2^-1", (1, 1), loop_out)
     console.print(f"pictures: {out}, {loop_out}")

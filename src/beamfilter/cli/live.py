@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import signal
 import sys
 import threading
@@ -15,17 +16,19 @@ from rich.console import Console
 
 from beamfilter.cli import smart_home
 from beamfilter.cli.common import (
-    Loaded,
     handles_errors,
+    initial_ids,
     load,
     parse_point,
     print_json,
+    print_notes,
     read_text_arg,
     stderr,
     stdout,
 )
 from beamfilter.cli.live_state import print_state, state_cmd, state_errors
 from beamfilter.errors import BeamfilterError
+from beamfilter.io.words import Alphabet
 
 ENV = typer.Argument(..., help="Environment GeoJSON file.")
 
@@ -37,18 +40,16 @@ def register(app: typer.Typer) -> None:
     app.command()(report)
 
 
-def _initial(loaded: Loaded, start: str | None, initial: str | None) -> tuple[str, ...] | None:
-    if start and initial:
-        raise typer.BadParameter("give --start or --initial, not both")
-    if start:
-        x, y = parse_point(start, "--start")
-        return (loaded.decomposition.locate(x, y).id,)
-    if initial:
-        ids = tuple(r.strip() for r in initial.split(",") if r.strip())
-        for r in ids:
-            loaded.decomposition.index_of(r)
-        return ids or None
-    return None
+#: The first bytes of a SQLite file: a watcher's state file given to ``report --log``.
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def _is_state_file(path: Path) -> bool:
+    try:
+        with path.open("rb") as fh:
+            return fh.read(len(_SQLITE_MAGIC)) == _SQLITE_MAGIC
+    except OSError:
+        return False  # the report says what is wrong with it
 
 
 @handles_errors
@@ -123,13 +124,12 @@ def watch(
     if dash_bind is not None:
         # before the state file is touched or the source opened (an MQTT session, a serial port)
         check_access(dash_bind[0], token)
-    loaded = load(env)
+    plan = load(env)
     kind = source_kind(source)
-    # smart-home devices (docs/smart-home.md): over the paired environment when there are pairs
-    home = smart_home.prepare(env, loaded, devices, debounce_ms=debounce, kind=kind)
-    if home is not None:
-        loaded = home.loaded
-    settings = WatcherSettings(_initial(loaded, start, initial), bounce, policy)
+    # smart-home devices (docs/smart-home.md) pair their own edges into the plan's paired beams
+    home = smart_home.prepare(plan, devices, debounce_ms=debounce, kind=kind)
+    settings = WatcherSettings(initial_ids(plan, initial, start), bounce, policy)
+    print_notes(plan)
     options: dict[str, Any] = {}
     if kind == "mqtt" and state is not None:
         from beamfilter.io.sources.mqtt import parse_mqtt_url, session_client_id
@@ -139,9 +139,18 @@ def watch(
             # the same state file resumes the same broker session (messages queued meanwhile)
             options["client_id"] = session_client_id(str(state.resolve()), spec.topic)
     src = smart_home.open_device_source(home, source, **options) if home is not None else \
-        open_source(source, alphabet=loaded.alphabet, charmap=charmap,
+        open_source(source, alphabet=plan.alphabet, charmap=charmap,
                     follow=True if follow else None,
                     format=None if log_format == "auto" else log_format, **options)
+    if plan.paired and home is None:
+        from beamfilter.io.sources.paired import PairedSource
+
+        # the beams report both members of a pair: one directed crossing, as `filter` reads it
+        src = PairedSource(src, plan.pairs, plan.alphabet)
+        if reorder:
+            stderr.print("warning: --reorder does not apply to a plan with paired beams: their "
+                         "events are paired in arrival order (docs/live.md)")
+        reorder = 0.0
     try:
         store = Store(state, synchronous="FULL" if durable else "NORMAL")
     except BaseException:
@@ -163,7 +172,7 @@ def watch(
     if basepoint is not None or bodies is not None:
         from beamfilter.live.answers import LiveAnswers
 
-        answers = LiveAnswers(loaded.graph, bodies=bodies, bodies_start=bodies_start,
+        answers = LiveAnswers(plan.graph, bodies=bodies, bodies_start=bodies_start,
                               basepoint=parse_point(basepoint, "--basepoint")
                               if basepoint else None)
     if kind == "mqtt" and not src.wait_connected(3.0):  # type: ignore[attr-defined]
@@ -175,14 +184,14 @@ def watch(
     try:
         with state_errors(state):
             # devices are debounced by their hold time (the mapping's, or --debounce) instead
-            watcher = Watcher(loaded.graph, src, store, settings=settings,
+            watcher = Watcher(plan.graph, src, store, settings=settings,
                               debounce=0.0 if home is not None else debounce / 1000.0,
                               checkpoint_every=checkpoint_every,
                               count=not no_count,
                               reorder=reorder if reorder is not None else
                               (2.0 if kind == "mqtt" else 0.0), answers=answers,
                               append=append)
-        publisher = smart_home.start_publisher(publish, store, loaded)
+        publisher = smart_home.start_publisher(publish, store, plan)
         if publisher is not None:
             watcher.on_change = smart_home.chain(watcher.on_change, publisher.on_change)
             publisher.update(watcher.snapshot())
@@ -190,7 +199,7 @@ def watch(
             stderr.print(f"resumed {state}: re-applied {watcher.replayed} logged event(s) "
                          "after the last checkpoint")
         if dash_bind is not None:
-            dashboard = Dashboard(watcher, loaded.decomposition, host=dash_bind[0],
+            dashboard = Dashboard(watcher, plan.decomposition, host=dash_bind[0],
                                   port=dash_bind[1], token=token,
                                   title=Path(env).stem).start()
             stderr.print(f"dashboard: {dashboard.url}")
@@ -214,7 +223,7 @@ def watch(
         with state_errors(state):
             watcher.checkpoint()
             # the same document as `beamfilter state --json` (exact counts at any size)
-            result = offline_state(loaded.graph, store)
+            result = offline_state(plan.graph, store)
         never = kind == "mqtt" and getattr(src, "connects", 1) == 0
     finally:
         if dashboard is not None:
@@ -266,7 +275,7 @@ def emulate(
     from beamfilter.io.words import format_word
     from beamfilter.live.emulator import emulate as run_emulator
 
-    loaded = load(env)
+    plan = load(env)
     if seed is None:
         import secrets
 
@@ -283,10 +292,11 @@ def emulate(
     def announce(path: str) -> None:
         stderr.print(f"pty: connect with --source serial:{path}")
 
-    res = smart_home.emulate_devices(env, loaded, to, dialect, devices, steps=steps, seed=seed,
+    # the hardware reports each beam, both members of a pair included: the beams as they are
+    res = smart_home.emulate_devices(plan, to, dialect, devices, steps=steps, seed=seed,
                                      events=events, rate=rate, flap=garbage) \
         if dialect is not None else \
-        run_emulator(loaded.decomposition, to, steps=steps, seed=seed, events=events,
+        run_emulator(plan.beams_decomposition, to, steps=steps, seed=seed, events=events,
                      rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
                      start_seq=start_seq, qos=qos, announce=announce, wait=wait)
     if json:
@@ -326,10 +336,20 @@ def report(
         raise typer.BadParameter("give a WORD or --log FILE (one of them)")
     if policy not in POLICIES:
         raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")
-    loaded = load(env)
-    data = (word_input(read_text_arg(word), loaded.alphabet) if word is not None
-            else log_input(log, loaded.alphabet) if log is not None else None)
+    plan = load(env)
+    start_ids = initial_ids(plan, initial, start)
+    # a state file holds the watcher's events, paired already; words and logs are raw
+    state_file = log is not None and _is_state_file(log)
+    alphabet = Alphabet.of(plan.paired_environment) if state_file else plan.alphabet
+    data = (word_input(read_text_arg(word), alphabet) if word is not None
+            else log_input(log, alphabet) if log is not None else None)
     assert data is not None
+    if plan.paired and not state_file:
+        q = plan.query(data.word, bounce=bounce)
+        print_notes(plan, q.pairing)
+        events = [{**data.events[s], "observation": str(o)}
+                  for s, o in zip(q.pairing.sources, q.word, strict=True)]
+        data = dataclasses.replace(data, word=q.word, events=events)
     if data.rejected and not data.events:
         # nothing to report but the errors: a report of an empty run would hide them
         first = data.rejected[0]
@@ -337,10 +357,10 @@ def report(
         raise BeamfilterError(f"{data.name}: no event could be read; {first['position']}: "
                               f"{first['reason']}{more}")
     bp = parse_point(basepoint, "--basepoint") if basepoint else None
-    rep = build_report(loaded.graph, data, initial=_initial(loaded, start, initial),
-                       bounce=bounce, policy=policy, basepoint=bp)
-    name = title or f"{Path(env).stem}: {data.name}"
-    output.write_text(report_html(loaded.graph, rep, title=name), encoding="utf-8")
+    rep = build_report(plan.graph, data, initial=start_ids, bounce=bounce, policy=policy,
+                       basepoint=bp)
+    name = title or f"{Path(plan.title).stem}: {data.name}"
+    output.write_text(report_html(plan.graph, rep, title=name), encoding="utf-8")
     s = rep["summary"]
     stderr.print(f"wrote {output}: {s['events']} event(s), "
                  f"{'consistent' if s['consistent'] else 'inconsistent'}, "
@@ -350,42 +370,13 @@ def report(
 # --------------------------------------------------------------------------------------------
 # make demo
 
-_DEMO_ENV = {
-    "type": "FeatureCollection",
-    "features": [
-        {"type": "Feature", "id": "boundary", "properties": {"kind": "boundary"},
-         "geometry": {"type": "Polygon",
-                      "coordinates": [[[0, 0], [12, 0], [12, 6], [0, 6], [0, 0]]]}},
-        {"type": "Feature", "id": "o1", "properties": {"kind": "obstacle"},
-         "geometry": {"type": "Polygon",
-                      "coordinates": [[[5, 2], [7, 2], [7, 4], [5, 4], [5, 2]]]}},
-        {"type": "Feature", "id": "a", "properties": {"kind": "beam", "directed": True},
-         "geometry": {"type": "LineString", "coordinates": [[6, 4], [6, 6]]}},
-        {"type": "Feature", "id": "b", "properties": {"kind": "beam"},
-         "geometry": {"type": "LineString", "coordinates": [[6, 0], [6, 2]]}},
-        {"type": "Feature", "id": "c", "properties": {"kind": "beam", "directed": True},
-         "geometry": {"type": "LineString", "coordinates": [[3, 0], [3, 6]]}},
-        {"type": "Feature", "id": "d", "properties": {"kind": "beam"},
-         "geometry": {"type": "LineString", "coordinates": [[9, 0], [9, 6]]}},
-    ],
-}
-
-
-def _demo_environment() -> tuple[str, Loaded]:
-    from beamfilter.io.geojson import load_environment
-
-    examples = Path(__file__).resolve().parents[3] / "examples" / "fig3b.geojson"
-    if examples.exists():
-        return "fig3b", Loaded(str(examples), load_environment(examples))
-    return "embedded", Loaded("<embedded>", load_environment(_DEMO_ENV))
-
-
 def demo(console: Console, outdir: Path) -> None:
     """A live run with no hardware and no broker: the emulator writes CPLD characters (with
     some line noise) into an in-process ``loop://`` serial port, the watcher reads them into a
     SQLite state file, and the state and an HTML report are written into ``outdir``."""
     import serial
 
+    from beamfilter import examples
     from beamfilter.io.sources.serial import CharMap, SerialSource
     from beamfilter.live.counts import format_count
     from beamfilter.live.emulator import emulate as run_emulator
@@ -394,23 +385,23 @@ def demo(console: Console, outdir: Path) -> None:
     from beamfilter.live.watcher import Watcher, offline_state
 
     outdir.mkdir(parents=True, exist_ok=True)
-    name, loaded = _demo_environment()
+    name, plan = "fig3b", examples.plan("fig3b")
     console.rule("[bold]Live run: emulator → serial loop:// → watcher → SQLite")
     state_path = outdir / "live-demo.sqlite"
     for suffix in ("", "-wal", "-shm"):
         Path(str(state_path) + suffix).unlink(missing_ok=True)
     port = serial.serial_for_url("loop://", timeout=0.05)
-    charmap = CharMap.parse(None, loaded.alphabet)
+    charmap = CharMap.parse(None, plan.alphabet)
     source = SerialSource(port, charmap, name="serial:loop://", quiet=0.05)
     store = Store(state_path, synchronous="NORMAL")
     result: dict[str, Any] = {}
 
     def hardware() -> None:
-        result["res"] = run_emulator(loaded.decomposition, port, seed=11, events=300, rate=3000,
+        result["res"] = run_emulator(plan.decomposition, port, seed=11, events=300, rate=3000,
                                      garbage=0.05)
 
     sender = threading.Thread(target=hardware, name="demo-emulator")
-    watcher = Watcher(loaded.graph, source, store, checkpoint_every=100)
+    watcher = Watcher(plan.graph, source, store, checkpoint_every=100)
     sender.start()
     # idle is no input for a while: on a busy machine the emulator may take longer than that to
     # start writing, so keep watching while it runs, and once more after it is done
@@ -423,7 +414,7 @@ def demo(console: Console, outdir: Path) -> None:
     res = result["res"]
     check = Store(state_path, readonly=True)
     try:
-        final = offline_state(loaded.graph, check)
+        final = offline_state(plan.graph, check)
     finally:
         check.close()
     console.print(f"{name}: the emulator sent {res.sent} crossings as characters "
@@ -437,9 +428,9 @@ def demo(console: Console, outdir: Path) -> None:
     data = ReportData(res.word, [{"observation": str(o)} for o in res.word[:60]], [],
                       "emulated")
     data.word = res.word[:60]
-    rep = build_report(loaded.graph, data)
+    rep = build_report(plan.graph, data)
     html = outdir / "live-report.html"
-    html.write_text(report_html(loaded.graph, rep, title=f"{name}: first 60 emulated events"),
+    html.write_text(report_html(plan.graph, rep, title=f"{name}: first 60 emulated events"),
                     encoding="utf-8")
     console.print(f"  wrote {html.name} (step slider over the first 60 events)")
     if sys.stdout.isatty():

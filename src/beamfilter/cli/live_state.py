@@ -131,27 +131,23 @@ def state_cmd(
 
 
 def offline_state_of(store: Any) -> dict[str, Any]:
-    """``offline_state`` of a store, with the environment it holds."""
-    from beamfilter.geometry.decomposition import decompose
-    from beamfilter.graph.region_graph import region_graph
-    from beamfilter.io.geojson import load_environment
+    """``offline_state`` of a store, with the environment it holds (the one the watcher filtered
+    over: a paired plan's paired environment)."""
     from beamfilter.live.watcher import offline_state
+    from beamfilter.plan import Plan
 
     # the parsed object: text that does not look like JSON must not be opened as a path
-    env = load_environment(store.environment_data())
-    return offline_state(region_graph(decompose(env)), store)
+    return offline_state(Plan.load(store.environment_data()).graph, store)
 
 
 def _check(file: Path, json: bool) -> None:
     from beamfilter.live.repair import check
 
     def replay(store: Any) -> dict[str, Any]:
-        from beamfilter.geometry.decomposition import decompose
-        from beamfilter.graph.region_graph import region_graph
-        from beamfilter.io.geojson import load_environment
         from beamfilter.live.watcher import offline_state
+        from beamfilter.plan import Plan
 
-        graph = region_graph(decompose(load_environment(store.environment_data())))
+        graph = Plan.load(store.environment_data()).graph
         a = offline_state(graph, store)
         b = offline_state(graph, store, from_start=True)
         return {"from_checkpoint": (a["possible"], a["impossible"]),

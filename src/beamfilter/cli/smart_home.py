@@ -16,10 +16,11 @@ from typing import Any
 import typer
 from rich.table import Table
 
-from beamfilter.cli.common import Loaded, handles_errors, load, print_json, stderr, stdout
+from beamfilter.cli.common import handles_errors, load, print_json, stderr, stdout
 from beamfilter.errors import BeamfilterError
 from beamfilter.io.sources.base import Source
 from beamfilter.io.sources.devices import DeviceMap, load_device_map
+from beamfilter.plan import Plan
 
 ENV = typer.Argument(..., help="Environment GeoJSON file.")
 #: The state file's ``meta`` key remembering where a watcher published (to clear it later).
@@ -34,15 +35,15 @@ def register(app: typer.Typer) -> None:
 
 @dataclass(frozen=True)
 class Home:
-    """A watch or emulation over devices: the mapping and the environment it filters over
-    (the paired environment when the plan declares pairs)."""
+    """A watch or emulation over devices: the mapping and the plan it filters over (whose graph
+    is that of the paired environment when the plan declares pairs)."""
 
     devices: DeviceMap
-    loaded: Loaded
+    plan: Plan
 
 
 def _plan_data(path: str) -> dict[str, Any] | None:
-    if path == "-":
+    if path in ("-", ""):
         return None
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
@@ -51,7 +52,7 @@ def _plan_data(path: str) -> dict[str, Any] | None:
     return data if isinstance(data, dict) else None
 
 
-def prepare(env: str, loaded: Loaded, devices: Path | None, *, debounce_ms: float = 0.0,
+def prepare(plan: Plan, devices: Path | None, *, debounce_ms: float = 0.0,
             site: str | None = None, kind: str = "mqtt") -> Home | None:
     """The device mapping of a run, or ``None`` when nothing maps a device (or the source is
     not MQTT, whose logs are beamfilter's own events)."""
@@ -61,17 +62,13 @@ def prepare(env: str, loaded: Loaded, devices: Path | None, *, debounce_ms: floa
                                      param_hint="--devices")
         return None
     hold = debounce_ms / 1000.0 if debounce_ms > 0 else None
-    mapping = load_device_map(loaded.environment, plan=_plan_data(env), path=devices, hold=hold,
-                              site=site)
+    mapping = load_device_map(plan.environment, plan=_plan_data(plan.name), path=devices,
+                              hold=hold, site=site)
     if mapping is None:
         if devices is not None:
             raise BeamfilterError(f"{devices}: maps no device")
         return None
-    from beamfilter.filters.paired import beam_pairs, paired_environment
-
-    if beam_pairs(loaded.environment):
-        loaded = Loaded(loaded.path, paired_environment(loaded.environment))
-    return Home(mapping, loaded)
+    return Home(mapping, plan)
 
 
 def open_device_source(home: Home, source: str, **options: Any) -> Source:
@@ -86,7 +83,7 @@ def open_device_source(home: Home, source: str, **options: Any) -> Source:
     return DeviceMqttSource(parse_mqtt_url(source), home.devices, **options)
 
 
-def start_publisher(publish: str | None, store: Any, loaded: Loaded) -> Any:
+def start_publisher(publish: str | None, store: Any, plan: Plan) -> Any:
     """Start publishing to ``publish``; without it, clear what this state file published last
     time (``--publish`` removed). Returns the :class:`~beamfilter.live.publish.Publisher` or
     ``None``."""
@@ -108,7 +105,7 @@ def start_publisher(publish: str | None, store: Any, loaded: Loaded) -> Any:
                          f"{len(topics)} retained topic(s) of {old.spec.name}")
     if target is None:
         return None
-    publisher = Publisher(target, [r.id for r in loaded.decomposition.regions],
+    publisher = Publisher(target, list(plan.region_ids),
                           version=__version__, timeout=3.0).start()
     if not publisher.connected.is_set():
         stderr.print(f"warning: {target.spec.name}: not connected yet "
@@ -129,16 +126,16 @@ def chain(first: Any, second: Any) -> Any:
     return both
 
 
-def emulate_devices(env: str, loaded: Loaded, to: str, dialect: str, devices: Path | None, *,
+def emulate_devices(plan: Plan, to: str, dialect: str, devices: Path | None, *,
                     steps: int, seed: int | None, events: int | None, rate: float,
                     flap: float) -> Any:
     """``emulate --dialect``: a simulated body's crossings as device messages."""
     from beamfilter.live.dialects import device_messages, send_device_messages
     from beamfilter.live.emulator import EmulationResult, emulation_path
 
-    home = prepare(env, loaded, devices)
+    home = prepare(plan, devices)
     if home is None:
-        raise BeamfilterError(f"{env}: --dialect needs devices: give --devices FILE or "
+        raise BeamfilterError(f"{plan.name}: --dialect needs devices: give --devices FILE or "
                               "'device' properties on the plan's beams")
     if rate <= 0:
         raise typer.BadParameter("devices need time between their states: give a rate > 0 "
@@ -149,7 +146,7 @@ def emulate_devices(env: str, loaded: Loaded, to: str, dialect: str, devices: Pa
     import time
 
     started = time.monotonic()
-    word, regions = emulation_path(home.loaded.decomposition, steps=steps, seed=seed,
+    word, regions = emulation_path(home.plan.decomposition, steps=steps, seed=seed,
                                    events=events)
     sent = send_device_messages(to, device_messages(home.devices, word, dialect, rate=rate,
                                                     seed=seed, flap=flap))
@@ -172,16 +169,16 @@ def devices(
     """Show the device mapping of a plan: devices, beams, topics, pairs (and discovery)."""
     from beamfilter.live.publish import discovery_configs, parse_publish_url
 
-    loaded = load(env)
-    home = prepare(env, loaded, devices_file)
+    plan = load(env)
+    home = prepare(plan, devices_file)
     if home is None:
         raise BeamfilterError(f"{env}: no beam has a device; give --devices FILE")
     if plot is not None:
-        _plot_devices(loaded, home, str(plot))
+        _plot_devices(home, str(plot))
         stderr.print(f"wrote {plot}")
     data: dict[str, Any] = home.devices.to_json()
     data["subscribe"] = home.devices.topics()
-    data["regions"] = [r.id for r in home.loaded.decomposition.regions]
+    data["regions"] = list(plan.region_ids)
     if publish is not None:
         from beamfilter import __version__
 
@@ -226,14 +223,14 @@ def unpublish(
         stdout.print(f"cleared {t}")
 
 
-def _plot_devices(raw: Loaded, home: Home, path: str) -> None:
+def _plot_devices(home: Home, path: str) -> None:
     """The plan the watcher filters over (pairs as one directed beam) with each device's name
     beside the beam it watches (a pair's two members drawn thin, where they really are)."""
     from beamfilter.plotting import plot_environment, save_figure
 
-    ax = plot_environment(home.loaded.decomposition,
+    ax = plot_environment(home.plan.decomposition,
                           title="regions the watcher reports, and the devices on the beams")
-    beams = {b.id: b for b in raw.environment.beams}
+    beams = {b.id: b for b in home.plan.environment.beams}
     xmin, xmax = ax.get_xlim()
     ymin, ymax = ax.get_ylim()
     size = max(xmax - xmin, ymax - ymin)
