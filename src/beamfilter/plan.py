@@ -294,14 +294,25 @@ not exist
         sim = simulate(self.beams_decomposition, steps, seed=seed, start=start, closed=closed)
         if not self.pairs:
             return sim
-        named = self._plan_region_of_beams_region
-        return dataclasses.replace(sim, regions=tuple(named[r] for r in sim.regions))
+        return dataclasses.replace(sim, regions=tuple(self.plan_region(r) for r in sim.regions))
+
+    def plan_region(self, beams_region: str) -> str:
+        """The id of the region of :attr:`decomposition` that region ``beams_region`` of
+        :attr:`beams_decomposition` lies in (the strip between a pair's two beams lies on the
+        second beam's side of the pair's one directed beam).
+
+        Examples
+        --------
+        >>> import beamfilter as bf
+        >>> plan = bf.examples.plan("fig4")
+        >>> [plan.plan_region(r.id) for r in plan.beams_decomposition.regions]
+        ['r1', 'r2', 'r3', 'r3']
+        """
+        return self._plan_region_of[beams_region]
 
     @cached_property
-    def _plan_region_of_beams_region(self) -> dict[str, str]:
-        """Each region of :attr:`beams_decomposition` → the region of :attr:`decomposition`
-        it lies in (the strip between a pair's members lies on the second member's side of the
-        virtual beam); by area of overlap, so that no sample point has to avoid a beam."""
+    def _plan_region_of(self) -> dict[str, str]:
+        # by area of overlap, so that no sample point has to keep off the paired beam
         out: dict[str, str] = {}
         for raw in self.beams_decomposition.regions:
             best = max(self.decomposition.regions,

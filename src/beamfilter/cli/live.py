@@ -299,6 +299,9 @@ def emulate(
         run_emulator(plan.beams_decomposition, to, steps=steps, seed=seed, events=events,
                      rate=rate, charmap=charmap, garbage=garbage, source_name=source_name,
                      start_seq=start_seq, qos=qos, announce=announce, wait=wait)
+    if plan.paired and dialect is None:
+        # the true regions, named as every other command names them
+        res = dataclasses.replace(res, regions=tuple(plan.plan_region(r) for r in res.regions))
     if json:
         print_json({"seed": seed, "sent": res.sent, "word": [str(o) for o in res.word[:res.sent]],
                     "regions": list(res.regions[:res.sent + 1]),
