@@ -8,8 +8,8 @@ from the environment file. None of these measurements goes through the label pla
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import matplotlib
@@ -21,14 +21,21 @@ from matplotlib.patches import FancyArrowPatch
 from shapely.geometry import LineString, MultiPoint, Polygon, box
 
 import beamfilter as bf
+from beamfilter import examples
+from beamfilter.plan import Plan
 from beamfilter.plotting import plot_environment, plot_graph, plot_loops, plot_steps
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-PLANS = sorted(p.stem for p in EXAMPLES.glob("*.geojson") if p.stem != "landmarks4")
+PLANS = [name for name in examples.names() if name != "landmarks4"]
 
 
 def _decomposition(name: str) -> Any:
-    return bf.decompose(bf.load_environment(EXAMPLES / f"{name}.geojson"))
+    return _plan(name).decomposition
+
+
+@functools.cache
+def _plan(name: str) -> Plan:
+    """Each shipped plan decomposed once for all the picture tests."""
+    return examples.plan(name)
 
 
 @pytest.fixture(autouse=True)
@@ -106,8 +113,7 @@ def test_plan_labels_clear_each_other_beams_and_arrows(name: str) -> None:
 
 @pytest.mark.parametrize("name", PLANS)
 def test_graph_edges_go_through_their_beams_and_never_through_an_obstacle(name: str) -> None:
-    d = _decomposition(name)
-    g = bf.region_graph(d)
+    d, g = _plan(name).decomposition, _plan(name).graph
     ax = plot_graph(g, title=f"{name}: G")
     curves = [line for line in ax.lines if line.get_gid() == "G-edge"]
     assert len(curves) == len(g.edges)
@@ -129,8 +135,7 @@ def test_graph_edges_go_through_their_beams_and_never_through_an_obstacle(name: 
 
 @pytest.mark.parametrize("name", ["fig3b", "fig9", "fig10"])
 def test_step_panels_read(name: str) -> None:
-    d = _decomposition(name)
-    g = bf.region_graph(d)
+    d, g = _plan(name).decomposition, _plan(name).graph
     sim = bf.simulate(d, 6, seed=2)
     run = bf.RegionFilter(g).run(sim.word)
     states = [list(s.ids) for s in run.states]
@@ -150,8 +155,7 @@ def test_loop_pictures_read(name: str, classes: list[str], basepoint: tuple[floa
     from beamfilter.topology.basis import HomotopyBasis
     from beamfilter.topology.homotopy import class_loop
 
-    d = _decomposition(name)
-    g = bf.region_graph(d)
+    d, g = _plan(name).decomposition, _plan(name).graph
     loops = [(c, class_loop(g, c, basepoint)) for c in classes]
     ax = plot_loops(d, loops, anchors=HomotopyBasis.of(g).anchors, basepoint=basepoint,
                     title=f"{name}: loops")

@@ -7,9 +7,9 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 runner = CliRunner()
 
 
@@ -19,14 +19,14 @@ def run(*args: str, input: str | None = None):
 
 def test_sufficient_writes_a_valid_plan_and_a_picture(tmp_path: Path) -> None:
     out, pic = tmp_path / "new.geojson", tmp_path / "ba.png"
-    res = run("advise", str(EXAMPLES / "insufficient.geojson"), "--goal", "sufficient",
+    res = run("advise", str(examples.path("insufficient")), "--goal", "sufficient",
               "-o", str(out), "--plot", str(pic))
     assert res.exit_code == 0, res.output
     assert "n1" in res.stdout and "o2" in res.stdout and "achieved: sufficient" in res.stdout
     assert f"wrote {out}" in res.stderr and f"wrote {pic}" in res.stderr
     assert pic.stat().st_size > 10_000
     plan = json.loads(out.read_text())
-    original = json.loads((EXAMPLES / "insufficient.geojson").read_text())
+    original = json.loads((examples.path("insufficient")).read_text())
     assert plan["features"][:len(original["features"])] == original["features"]
     assert [f["properties"].get("added") for f in plan["features"]][-1] is True
     check = run("validate", str(out))
@@ -36,7 +36,7 @@ def test_sufficient_writes_a_valid_plan_and_a_picture(tmp_path: Path) -> None:
 
 
 def test_json_is_one_document_and_names_every_beam() -> None:
-    res = run("advise", str(EXAMPLES / "fig1.geojson"), "--goal", "perfect", "--json")
+    res = run("advise", str(examples.path("fig1")), "--goal", "perfect", "--json")
     assert res.exit_code == 0
     doc = json.loads(res.stdout)
     assert doc["goal"] == "perfect" and doc["achieved"] == "perfect"
@@ -47,7 +47,7 @@ def test_json_is_one_document_and_names_every_beam() -> None:
 
 def test_perfect_plan_passes_homotopy_method_perfect(tmp_path: Path) -> None:
     out = tmp_path / "p.geojson"
-    assert run("advise", str(EXAMPLES / "fig3b.geojson"), "--goal", "perfect",
+    assert run("advise", str(examples.path("fig3b")), "--goal", "perfect",
                "-o", str(out)).exit_code == 0
     res = run("homotopy", str(out), "n1 n1", "--basepoint", "1,1", "--method", "perfect",
               "--json")
@@ -56,12 +56,12 @@ def test_perfect_plan_passes_homotopy_method_perfect(tmp_path: Path) -> None:
 
 
 def test_goal_already_met_says_so() -> None:
-    res = run("advise", str(EXAMPLES / "perfect.geojson"), "--goal", "perfect")
+    res = run("advise", str(examples.path("perfect")), "--goal", "perfect")
     assert res.exit_code == 0 and "already met" in res.stdout and "nothing added" in res.stdout
 
 
 def test_tight_prints_the_curve_and_reads_stdin() -> None:
-    text = (EXAMPLES / "insufficient.geojson").read_text()
+    text = (examples.path("insufficient")).read_text()
     res = run("advise", "-", "--goal", "tight", "--budget", "1", "--walks", "3", "--steps", "6",
               "--candidates", "15", "--json", input=text)
     assert res.exit_code == 0, res.output
@@ -70,7 +70,7 @@ def test_tight_prints_the_curve_and_reads_stdin() -> None:
 
 
 def test_usage_errors_exit_2() -> None:
-    env = str(EXAMPLES / "fig1.geojson")
+    env = str(examples.path("fig1"))
     for args in (["--goal", "nice"], ["--goal", "tight"], ["--goal", "sufficient", "--budget", "2"],
                  ["--goal", "ddd", "--keep"]):
         res = run("advise", env, *args)
@@ -111,7 +111,7 @@ def test_bad_file_exits_1(tmp_path: Path) -> None:
 
 def test_ddd_lists_relabels_and_pairs(tmp_path: Path) -> None:
     out = tmp_path / "d.geojson"
-    res = run("advise", str(EXAMPLES / "fig3b.geojson"), "--goal", "ddd", "-o", str(out))
+    res = run("advise", str(examples.path("fig3b")), "--goal", "ddd", "-o", str(out))
     assert res.exit_code == 0, res.output
     assert "relabel: beam b2" in res.stdout and "pairs with b1" in res.stdout
     assert run("validate", str(out)).exit_code == 0

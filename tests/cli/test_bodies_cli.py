@@ -9,12 +9,12 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
 from beamfilter.cli.bodies import demo
 from beamfilter.filters.automaton import QuestionFilter
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-FIG11 = str(EXAMPLES / "fig11.geojson")
+FIG11 = str(examples.path("fig11"))
 runner = CliRunner()
 
 
@@ -151,7 +151,7 @@ def test_reduce_usage_errors(tmp_path: Path) -> None:
 
 
 def test_reduce_explosion_is_a_clear_error() -> None:
-    res = run("reduce", str(EXAMPLES / "fig1.geojson"), "-n", "3", "--initial", "r1,r1,r1",
+    res = run("reduce", str(examples.path("fig1")), "-n", "3", "--initial", "r1,r1,r1",
               "-q", "occupied", "--max-states", "10")
     assert res.exit_code == 1
     assert "more than 10 reachable information states" in res.stderr
@@ -171,13 +171,13 @@ def test_demo_section(tmp_path: Path) -> None:
 
 def test_reduce_to_verilog_with_a_byte_map(tmp_path: Path) -> None:
     out = tmp_path / "f.v"
-    res = runner.invoke(app, ["reduce", str(EXAMPLES / "fig11.geojson"), "--bodies", "2",
+    res = runner.invoke(app, ["reduce", str(examples.path("fig11")), "--bodies", "2",
                               "--initial", "r1,r1", "--question", "together",
                               "--format", "verilog", "--labels", "a=1,b=2,c=3", "-o", str(out)])
     assert res.exit_code == 0, res.stderr
     text = out.read_text()
     assert "8'h31" in text or "8'd49" in text  # '1' is the byte of a
-    bad = runner.invoke(app, ["reduce", str(EXAMPLES / "fig11.geojson"), "--bodies", "2",
+    bad = runner.invoke(app, ["reduce", str(examples.path("fig11")), "--bodies", "2",
                               "--initial", "r1,r1", "--question", "together",
                               "--format", "verilog", "--labels", "a=12"])
     assert bad.exit_code == 2 and "OBS=CHAR" in bad.stderr

@@ -11,9 +11,9 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 runner = CliRunner()
 COMMANDS = sorted(typer.main.get_command(app).commands)  # type: ignore[attr-defined]
 
@@ -52,15 +52,15 @@ def test_plot_path_help_shows_the_polyline_format() -> None:
 
 
 def test_wrote_file_goes_to_stderr_for_every_command(tmp_path: Path) -> None:
-    fig11, fig1 = str(EXAMPLES / "fig11.geojson"), str(EXAMPLES / "fig1.geojson")
-    perfect = str(EXAMPLES / "perfect.geojson")
+    fig11, fig1 = str(examples.path("fig11")), str(examples.path("fig1"))
+    perfect = str(examples.path("perfect"))
     calls = {
         "plot": ["plot", fig1, "-o", str(tmp_path / "plan.png")],
         "plot --class": ["plot", fig1, "--class", "o1", "--basepoint", "1,1",
                          "-o", str(tmp_path / "loop.png")],
         "reduce -o": ["reduce", fig11, "--bodies", "2", "--initial", "r1,r1", "--question",
                       "together", "-o", str(tmp_path / "f.json")],
-        "landmarks -o": ["landmarks", str(EXAMPLES / "landmarks4.geojson"), "--mode",
+        "landmarks -o": ["landmarks", str(examples.path("landmarks4")), "--mode",
                          "left-right", "-o", str(tmp_path / "v.geojson")],
         "homotopy --plot": ["homotopy", perfect, "a b a' b'", "--basepoint", "4,1", "--list",
                             "1", "--plot", str(tmp_path / "h.png")],
@@ -72,7 +72,7 @@ def test_wrote_file_goes_to_stderr_for_every_command(tmp_path: Path) -> None:
 
 
 def test_bodies_and_reduce_tables_have_a_legend() -> None:
-    fig11 = str(EXAMPLES / "fig11.geojson")
+    fig11 = str(examples.path("fig11"))
     res = run("bodies", fig11, "b a c", "--bodies", "2", "--question", "together")
     assert res.exit_code == 0
     assert "r1*2" in res.stdout and "r1*2 = two bodies in r1" in res.stdout
@@ -89,7 +89,7 @@ def test_human_output_counts_from_1_and_json_from_0() -> None:
     crossed the same way again, so the third observation of "e a a" from r1 is impossible."""
     import json
 
-    fig3b = str(EXAMPLES / "fig3b.geojson")
+    fig3b = str(examples.path("fig3b"))
     word = "e a a"
     filt = run("filter", fig3b, word, "--initial", "r1")
     assert filt.exit_code == 3

@@ -9,15 +9,14 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import region_graph
 from beamfilter.io.geojson import dump_environment, load_environment
 from beamfilter.io.words import format_word
+from beamfilter.plan import Plan
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-FIG3B = str(EXAMPLES / "fig3b.geojson")
-FIG7 = str(EXAMPLES / "fig7.geojson")
+FIG3B = str(examples.path("fig3b"))
+FIG7 = str(examples.path("fig7"))
 runner = CliRunner()
 
 
@@ -28,7 +27,7 @@ def run(*args: str, input: str | None = None):  # type: ignore[no-untyped-def]
 def test_filter_table_and_json() -> None:
     from beamfilter.filters import RegionFilter
 
-    expected = RegionFilter(region_graph(decompose(load_environment(FIG3B)))).run("a b c")
+    expected = RegionFilter(examples.plan("fig3b").graph).run("a b c")
     res = run("filter", FIG3B, "a b c")
     assert res.exit_code == 0, res.stderr
     assert all(" ".join(s.ids) in res.stdout for s in expected.states)
@@ -59,7 +58,7 @@ def test_filter_inconsistent_word_exits_3_with_index() -> None:
 def test_filter_and_sequences_name_the_same_impossible_observation() -> None:
     from beamfilter.filters import RegionFilter
 
-    last = RegionFilter(region_graph(decompose(load_environment(FIG7)))).run("a a").last_state
+    last = RegionFilter(examples.plan("fig7").graph).run("a a").last_state
     expected = f"impossible: observation 2 (a) is impossible from every possible region {last}"
     for cmd in (["filter", FIG7, "a a"], ["sequences", FIG7, "a a", "--count"]):
         res = run(*cmd)
@@ -70,7 +69,7 @@ def test_filter_and_sequences_name_the_same_impossible_observation() -> None:
 def test_filter_initial_start_and_errors() -> None:
     from beamfilter.filters import RegionFilter
 
-    g = region_graph(decompose(load_environment(FIG3B)))
+    g = examples.plan("fig3b").graph
     doc = json.loads(run("filter", FIG3B, "a", "--initial", "r4,r6", "--json").stdout)
     expected = RegionFilter(g, ["r4", "r6"]).run("a").final.ids
     assert doc["initial"] == ["r4", "r6"] and doc["final"] == list(expected)
@@ -92,9 +91,9 @@ def test_filter_initial_start_and_errors() -> None:
 
 
 def test_filter_reads_logs_and_stdin(tmp_path: Path) -> None:
-    by_csv = json.loads(run("filter", FIG3B, "--log", str(EXAMPLES / "fig3b_log.csv"),
+    by_csv = json.loads(run("filter", FIG3B, "--log", str(examples.path("fig3b_log.csv")),
                             "--json").stdout)
-    rows = (EXAMPLES / "fig3b_log.csv").read_text().splitlines()[1:]
+    rows = (examples.path("fig3b_log.csv")).read_text().splitlines()[1:]
     truth = [r.split(",")[-1] for r in rows]
     assert len(by_csv["steps"]) == len(truth)
     assert all(t in s["possible"] for t, s in zip(truth, by_csv["steps"], strict=True))
@@ -141,10 +140,9 @@ def test_filter_on_paired_beams_reports_the_pairing(tmp_path: Path) -> None:
 
 def test_impossible_paired_words_name_the_raw_index(tmp_path: Path) -> None:
     env = _paired_environment(tmp_path)
-    from beamfilter.filters.paired import pair_word
 
     # x y then x y again: two positive crossings of the one virtual beam in a row
-    raw = pair_word(load_environment(env), "x y x y").sources[1]  # where the 2nd pair completes
+    raw = Plan.load(env).query("x y x y").raw_index(1)  # where the 2nd pair completes
     for cmd in (["filter", str(env), "x y x y"], ["sequences", str(env), "x y x y", "--count"]):
         res = run(*cmd)
         assert res.exit_code == 3, cmd
@@ -156,7 +154,7 @@ def test_impossible_paired_words_name_the_raw_index(tmp_path: Path) -> None:
 def test_sequences_count_check_list_sample_smooth() -> None:
     from beamfilter.filters import PossibleSequences
 
-    h = PossibleSequences(region_graph(decompose(load_environment(FIG3B))), "a b c b")
+    h = PossibleSequences(examples.plan("fig3b").graph, "a b c b")
     everything = [" ".join(x) for x in h.enumerate()]
     assert everything == ["r4 r5 r2 r3 r5", "r4 r5 r3 r2 r5"]  # read off the paper's Fig. 3b
     assert run("sequences", FIG3B, "a b c b", "--count").stdout.strip() == "2"
@@ -209,7 +207,7 @@ def test_sequences_count_beyond_the_int_string_limit(tmp_path: Path) -> None:
     env = Environment(boundary=((0, 0), (4, 0), (4, 4), (0, 4)), beams=tuple(beams))
     path = tmp_path / "grid.geojson"
     dump_environment(env, path)
-    g = region_graph(decompose(load_environment(path)))
+    g = Plan.load(path).graph
     rng = random.Random(1)
     here, word = 0, []
     for _ in range(25_000):
@@ -232,13 +230,13 @@ def test_sequences_count_beyond_the_int_string_limit(tmp_path: Path) -> None:
 
 
 def test_landmarks_command(tmp_path: Path) -> None:
-    points = str(EXAMPLES / "landmarks4.geojson")
+    points = str(examples.path("landmarks4"))
     out = tmp_path / "lr.geojson"
     res = run("landmarks", points, "--mode", "left-right", "-o", str(out))
     assert res.exit_code == 0 and "12 beams" in res.stderr and "11 regions" in res.stderr
     env = load_environment(out)
     assert len(env.beams) == 12 and all(b.directed for b in env.beams)
-    assert env.beams == load_environment(EXAMPLES / "fig9.geojson").beams
+    assert env.beams == load_environment(examples.path("fig9")).beams
     south = run("landmarks", points, "--mode", "south", "--undirected")
     assert south.exit_code == 0
     senv = load_environment(south.stdout)
@@ -255,7 +253,7 @@ def test_landmarks_command(tmp_path: Path) -> None:
 @pytest.mark.parametrize("flag", ["--steps", "--sample-path"])
 def test_plot_hooks_write_pictures(flag: str, tmp_path: Path) -> None:
     out = tmp_path / "p.png"
-    res = run("plot", str(EXAMPLES / "fig9.geojson"), "--word", "cd ab' db'", flag,
+    res = run("plot", str(examples.path("fig9")), "--word", "cd ab' db'", flag,
               "-o", str(out))
     assert res.exit_code == 0, res.stderr
     assert out.stat().st_size > 1000
@@ -300,6 +298,6 @@ def test_bounce_never_makes_a_paired_crossing_a_stay(tmp_path: Path) -> None:
 
 
 def test_unknown_initial_region_is_bad_input() -> None:
-    res = runner.invoke(app, ["sequences", str(EXAMPLES / "fig3b.geojson"), "a", "--count",
+    res = runner.invoke(app, ["sequences", str(examples.path("fig3b")), "a", "--count",
                               "--initial", "r9"])
     assert res.exit_code == 1 and "r9" in res.stderr

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 runner = CliRunner()
 
 
@@ -19,7 +19,7 @@ def run(*args: str, input: str | None = None):
 
 
 def test_validate_ok_and_bad(tmp_path: Path) -> None:
-    ok = run("validate", str(EXAMPLES / "fig3b.geojson"))
+    ok = run("validate", str(examples.path("fig3b")))
     assert ok.exit_code == 0 and "8 regions" in ok.stdout
     bad = tmp_path / "bad.geojson"
     bad.write_text(json.dumps({"type": "FeatureCollection", "features": [
@@ -36,7 +36,7 @@ def test_validate_line_is_not_wrapped_in_a_deep_directory(tmp_path: Path) -> Non
     deep = tmp_path.joinpath(*["a-rather-long-directory-name"] * 4)
     deep.mkdir(parents=True)
     plan = deep / "fig3b.geojson"
-    plan.write_text((EXAMPLES / "fig3b.geojson").read_text())
+    plan.write_text((examples.path("fig3b")).read_text())
     ok = run("validate", str(plan))
     assert ok.exit_code == 0
     assert ok.stdout.count("\n") == 1 and "8 regions, 14 intervals" in ok.stdout
@@ -48,7 +48,7 @@ def test_missing_file_exit_1() -> None:
 
 
 def test_regions_json_shape() -> None:
-    res = run("regions", str(EXAMPLES / "insufficient.geojson"), "--json")
+    res = run("regions", str(examples.path("insufficient")), "--json")
     assert res.exit_code == 0
     data = json.loads(res.stdout)
     assert [r["id"] for r in data["regions"]] == ["r1", "r2"]
@@ -59,37 +59,37 @@ def test_regions_json_shape() -> None:
 
 
 def test_regions_json_unbounded_area_is_null() -> None:
-    data = json.loads(run("regions", str(EXAMPLES / "unbounded_rays.geojson"), "--json").stdout)
+    data = json.loads(run("regions", str(examples.path("unbounded_rays")), "--json").stdout)
     assert all(r["area"] is None for r in data["regions"])
 
 
 def test_regions_from_stdin() -> None:
-    text = (EXAMPLES / "fig7.geojson").read_text()
+    text = (examples.path("fig7")).read_text()
     res = run("regions", "-", "--json", input=text)
     assert res.exit_code == 0 and len(json.loads(res.stdout)["regions"]) == 4
 
 
 def test_locate_prints_region_or_fails() -> None:
-    assert run("locate", str(EXAMPLES / "fig7.geojson"), "1", "5").stdout.strip() == "r2"
-    res = run("locate", str(EXAMPLES / "fig7.geojson"), "3", "1")
+    assert run("locate", str(examples.path("fig7")), "1", "5").stdout.strip() == "r2"
+    res = run("locate", str(examples.path("fig7")), "3", "1")
     assert res.exit_code == 1 and "on beam 'b'" in res.stderr
 
 
 def test_bad_usage_exits_2() -> None:
-    assert run("locate", str(EXAMPLES / "fig7.geojson"), "x", "1").exit_code == 2
-    assert run("graph", str(EXAMPLES / "fig7.geojson"), "--format", "xml").exit_code == 2
-    assert run("simulate", str(EXAMPLES / "fig7.geojson"), "--start", "1;2").exit_code == 2
+    assert run("locate", str(examples.path("fig7")), "x", "1").exit_code == 2
+    assert run("graph", str(examples.path("fig7")), "--format", "xml").exit_code == 2
+    assert run("simulate", str(examples.path("fig7")), "--start", "1;2").exit_code == 2
 
 
 def test_graph_dot_and_json() -> None:
-    dot = run("graph", str(EXAMPLES / "fig11.geojson"), "--format", "dot")
+    dot = run("graph", str(examples.path("fig11")), "--format", "dot")
     assert dot.exit_code == 0 and dot.stdout.count("->") == 6
-    js = json.loads(run("graph", str(EXAMPLES / "fig11.geojson"), "--format", "json").stdout)
+    js = json.loads(run("graph", str(examples.path("fig11")), "--format", "json").stdout)
     assert len(js["edges"]) == 6
 
 
 def test_simulate_json_is_reproducible() -> None:
-    args = ("simulate", str(EXAMPLES / "fig1.geojson"), "--steps", "8", "--seed", "5", "--json")
+    args = ("simulate", str(examples.path("fig1")), "--steps", "8", "--seed", "5", "--json")
     a, b = json.loads(run(*args).stdout), json.loads(run(*args).stdout)
     assert a == b
     assert set(a) == {"path", "word", "regions"}
@@ -97,23 +97,23 @@ def test_simulate_json_is_reproducible() -> None:
 
 
 def test_simulate_start_in_obstacle_is_bad_input() -> None:
-    res = run("simulate", str(EXAMPLES / "fig11.geojson"), "--start", "5,5")
+    res = run("simulate", str(examples.path("fig11")), "--start", "5,5")
     assert res.exit_code == 1 and "obstacle" in res.stderr
 
 
 @pytest.mark.parametrize("suffix", [".png", ".svg"])
 def test_plot_writes_picture(tmp_path: Path, suffix: str) -> None:
     out = tmp_path / f"plan{suffix}"
-    res = run("plot", str(EXAMPLES / "fig3b.geojson"), "-o", str(out), "--highlight", "r1,r5")
+    res = run("plot", str(examples.path("fig3b")), "-o", str(out), "--highlight", "r1,r5")
     assert res.exit_code == 0, res.stderr
     assert out.stat().st_size > 1000
     graph = tmp_path / f"graph{suffix}"
-    assert run("plot", str(EXAMPLES / "fig3b.geojson"), "-o", str(graph), "--graph").exit_code == 0
+    assert run("plot", str(examples.path("fig3b")), "-o", str(graph), "--graph").exit_code == 0
     assert graph.stat().st_size > 1000
 
 
 def test_plot_unknown_region_is_bad_input(tmp_path: Path) -> None:
-    res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(tmp_path / "x.png"),
+    res = run("plot", str(examples.path("fig7")), "-o", str(tmp_path / "x.png"),
               "--highlight", "r9")
     assert res.exit_code == 1 and "r9" in res.stderr
 
@@ -122,7 +122,7 @@ def test_plot_with_path(tmp_path: Path) -> None:
     path = tmp_path / "path.json"
     path.write_text(json.dumps([[1, 1], [5, 1], [5, 5]]))
     out = tmp_path / "p.png"
-    res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(out), "--path", str(path))
+    res = run("plot", str(examples.path("fig7")), "-o", str(out), "--path", str(path))
     assert res.exit_code == 0 and out.exists()
 
 
@@ -130,7 +130,7 @@ def test_plot_with_a_bad_path_file_is_bad_input(tmp_path: Path) -> None:
     for text, what in (("[[1, 1], [5", "not JSON"), ("[[1, 1], [3]]", "point 2 must be")):
         path = tmp_path / "path.json"
         path.write_text(text)
-        res = run("plot", str(EXAMPLES / "fig7.geojson"), "-o", str(tmp_path / "p.png"),
+        res = run("plot", str(examples.path("fig7")), "-o", str(tmp_path / "p.png"),
                   "--path", str(path))
         assert res.exit_code == 1 and what in res.stderr
         assert "Traceback" not in res.stderr

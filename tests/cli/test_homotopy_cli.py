@@ -7,17 +7,15 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.io.geojson import load_environment
 from beamfilter.simulate import simulate
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 runner = CliRunner()
-AMB = str(EXAMPLES / "ambiguous.geojson")
-PERFECT = str(EXAMPLES / "perfect.geojson")
-INSUFFICIENT = str(EXAMPLES / "insufficient.geojson")
+AMB = str(examples.path("ambiguous"))
+PERFECT = str(examples.path("perfect"))
+INSUFFICIENT = str(examples.path("insufficient"))
 
 
 def run(*args: str, input: str | None = None):
@@ -50,15 +48,14 @@ def test_check_exit_codes() -> None:
 
 
 def test_check_path_of_a_simulated_loop(tmp_path: Path) -> None:
-    env = load_environment(AMB)
-    d = decompose(env)
+    d = examples.plan("ambiguous").decomposition
     sim = simulate(d, 12, seed=4, closed=True, start=(13, 7))
     path = tmp_path / "loop.json"
     path.write_text(json.dumps(sim.to_json()))  # the output of `simulate --json` is accepted
     word = " ".join(str(o) for o in sim.word)
     res = run("homotopy", AMB, word, "--basepoint", "13,7", "--check-path", str(path))
     assert res.exit_code == 0 and res.stdout.strip() == "possible"
-    truth = crossing_word(HomotopyBasis.of(env), sim.path)
+    truth = crossing_word(HomotopyBasis.of(d.environment), sim.path)
     res = run("homotopy", AMB, word, "--basepoint", "13,7", "--check", str(truth))
     assert res.exit_code == 0
 
@@ -71,7 +68,7 @@ def test_open_path_and_method() -> None:
     res = run("homotopy", PERFECT, "a", "--basepoint", "0.5,0.5", "--end", "1.5,0.5",
               "--method", "general", "--list", "5", "--json")
     assert json.loads(res.stdout)["classes"] == [["o1"]]
-    bad = run("homotopy", str(EXAMPLES / "fig1.geojson"), "a", "--basepoint", "1,1",
+    bad = run("homotopy", str(examples.path("fig1")), "a", "--basepoint", "1,1",
               "--method", "perfect", "--count")
     assert bad.exit_code == 1 and "does not apply" in bad.stderr
 
@@ -110,11 +107,11 @@ def test_bad_usage() -> None:
 
 
 def test_grouped_without_basepoint() -> None:
-    res = run("homotopy", str(EXAMPLES / "fig11.geojson"), "b c", "--json")
+    res = run("homotopy", str(examples.path("fig11")), "b c", "--json")
     doc = json.loads(res.stdout)
     assert [(g["start"], g["end"], g["classes"]) for g in doc["groups"]] == [
         ("r2", "r3", [["o1"]])]
-    text = run("homotopy", str(EXAMPLES / "fig11.geojson"), "b c")
+    text = run("homotopy", str(examples.path("fig11")), "b c")
     assert text.exit_code == 0 and "r2" in text.stdout
 
 
@@ -139,7 +136,7 @@ def test_word_from_stdin() -> None:
 
 def test_plot_class_and_representatives(tmp_path: Path) -> None:
     out = tmp_path / "class.png"
-    res = run("plot", str(EXAMPLES / "fig1.geojson"), "--class", "o1 o2^-1", "--basepoint",
+    res = run("plot", str(examples.path("fig1")), "--class", "o1 o2^-1", "--basepoint",
               "1,1", "-o", str(out))
     assert res.exit_code == 0 and out.stat().st_size > 0
     rep = tmp_path / "rep.png"

@@ -7,14 +7,14 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
 from beamfilter.filters.reduction import verify_mealy
 from beamfilter.io.kiss2 import load_kiss2, parse_kiss2
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-OVERLAP = str(EXAMPLES / "overlap.kiss2")
-FIG11_KISS = str(EXAMPLES / "fig11_together.kiss2")
-FIG11 = str(EXAMPLES / "fig11.geojson")
+OVERLAP = str(examples.path("overlap.kiss2"))
+FIG11_KISS = str(examples.path("fig11_together.kiss2"))
+FIG11 = str(examples.path("fig11"))
 runner = CliRunner()
 
 

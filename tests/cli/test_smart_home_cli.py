@@ -7,11 +7,11 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-HOME = str(EXAMPLES / "home.geojson")
-MAPPING = str(EXAMPLES / "home-devices.json")
+HOME = str(examples.path("home"))
+MAPPING = str(examples.path("home-devices.json"))
 runner = CliRunner()
 
 
@@ -88,7 +88,7 @@ def test_dialects_need_a_rate() -> None:
 def test_the_mapping_shown_in_the_docs_is_the_shipped_one() -> None:
     import re
 
-    page = (EXAMPLES.parent / "docs" / "smart-home.md").read_text(encoding="utf-8")
+    page = (Path(__file__).parents[2] / "docs" / "smart-home.md").read_text(encoding="utf-8")
     shown = re.search(r"## 2\. The mapping file.*?```json\n(.*?)```", page, re.S)
     assert shown is not None
     assert json.loads(shown.group(1)) == json.loads(Path(MAPPING).read_text(encoding="utf-8"))

@@ -24,27 +24,31 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from beamfilter import examples
 from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.bodies import BodiesFilter
 from beamfilter.filters.export import default_labels, to_verilog, verilog_output_table
 from beamfilter.filters.questions import explore_question, question_filter
 from beamfilter.filters.reduction import hopcroft_minimize, reduce_filter
-from beamfilter.geometry.decomposition import Decomposition, decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
+from beamfilter.geometry.decomposition import Decomposition
+from beamfilter.graph.region_graph import RegionGraph
+from beamfilter.plan import Plan
 from beamfilter.simulate_bodies import ring_environment, simulate_bodies
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+@pytest.fixture(scope="module")
+def plan11() -> Plan:
+    return examples.plan("fig11")
 
 
 @pytest.fixture(scope="module")
-def fig11() -> Decomposition:
-    return decompose(load_environment(EXAMPLES / "fig11.geojson"))
+def fig11(plan11: Plan) -> Decomposition:
+    return plan11.decomposition
 
 
 @pytest.fixture(scope="module")
-def g11(fig11: Decomposition) -> RegionGraph:
-    return region_graph(fig11)
+def g11(plan11: Plan) -> RegionGraph:
+    return plan11.graph
 
 
 def sides(g: RegionGraph) -> dict[str, frozenset[str]]:
@@ -149,7 +153,7 @@ def test_fig12_counts(g11: RegionGraph) -> None:
 
 @pytest.mark.parametrize("m,n", [(3, 2), (3, 4), (5, 3), (7, 2), (2, 7)])
 def test_fig12_counts_in_general(m: int, n: int) -> None:
-    g = region_graph(decompose(ring_environment(m)))
+    g = Plan(ring_environment(m)).graph
     assert len(BodiesFilter(g, n, labelled=True).any()) == m**n
     assert len(BodiesFilter(g, n).any()) == math.comb(m + n - 1, n)
 
@@ -191,8 +195,8 @@ def parity_machine(g: RegionGraph, start_counts: tuple[int, ...]) -> QuestionFil
 
 @pytest.mark.parametrize("k,n", [(3, 2), (3, 3), (4, 2), (4, 3), (5, 2)])
 def test_parity_keeps_one_bit_per_region(k: int, n: int) -> None:
-    d = decompose(ring_environment(k))
-    g = region_graph(d)
+    ring = Plan(ring_environment(k))
+    d, g = ring.decomposition, ring.graph
     bf = BodiesFilter(g, n)
     start = ",".join(["r1"] * n)
     f = question_filter(bf, start, "parity")

@@ -7,19 +7,16 @@ and with the undirected beams of Fig. 1, where only the general method does.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
+from beamfilter import examples
 from beamfilter.environment import Beam, Environment, Obstacle
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
+from beamfilter.graph.region_graph import RegionGraph
+from beamfilter.plan import Plan
 from beamfilter.simulate import polyline_crossings
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.homotopy import class_loop, homotopy_classes, invariants, winding_vectors
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 COMMUTATOR = "o1 o2 o1^-1 o2^-1"
 
 
@@ -31,7 +28,7 @@ def fig19() -> RegionGraph:
                    Obstacle("o2", ((6, 2), (8, 2), (7, 3)))),
         beams=(Beam("a", (3, 3), (3, 6), label="a", directed=True),
                Beam("b", (7, 3), (7, 6), label="b", directed=True)))
-    return region_graph(decompose(env))
+    return Plan(env).graph
 
 
 @pytest.mark.parametrize("method", ["perfect", "forest", "general"])
@@ -58,7 +55,7 @@ def test_fig19_loop_is_not_null_homotopic_although_it_winds_zero_times() -> None
 
 
 def test_fig19_with_undirected_beams_by_the_general_method() -> None:
-    g = region_graph(decompose(load_environment(EXAMPLES / "fig1.geojson")))
+    g = examples.plan("fig1").graph
     loop = class_loop(g, COMMUTATOR, (1, 1))
     word = [str(c.observation) for c in polyline_crossings(g.decomposition, loop)]
     r = homotopy_classes(g, word, (1, 1))

@@ -5,40 +5,33 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 import pytest
 from shapely.geometry import Point
 
+from beamfilter import examples
 from beamfilter.environment import Environment
 from beamfilter.filters import PossibleSequences, RegionFilter
-from beamfilter.geometry.decomposition import Decomposition, decompose
-from beamfilter.graph.region_graph import region_graph
-from beamfilter.io.geojson import load_environment
-from beamfilter.io.logs import read_word_log
-from beamfilter.io.words import Alphabet
 from beamfilter.landmarks import landmark_environment, landmark_word, simulate_robot
 from beamfilter.observation import Word
+from beamfilter.plan import Plan
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
-
-def shipped(name: str) -> tuple[Environment, Decomposition, Word, list[dict[str, Any]]]:
-    env = load_environment(EXAMPLES / f"{name}.geojson")
-    d = decompose(env)
-    log = EXAMPLES / f"{name}_robot.jsonl"
-    word = read_word_log(log, Alphabet.of(env))
+def shipped(name: str) -> tuple[Environment, Plan, Word, list[dict[str, Any]]]:
+    plan = examples.plan(name)
+    log = examples.path(f"{name}_robot.jsonl")
+    word = plan.raw_word_from_log(log)
     extras = [json.loads(line) for line in log.read_text().splitlines()
               if line.strip() and not line.startswith("#")]
-    return env, d, word, extras
+    return plan.environment, plan, word, extras
 
 
 def test_shipped_environments_are_what_the_generator_makes() -> None:
-    points = load_environment(EXAMPLES / "landmarks4.geojson")
+    points = examples.plan("landmarks4").environment
     for name, mode in (("fig9", "left-right"), ("fig10", "pairs")):
         made = landmark_environment(points, mode)  # type: ignore[arg-type]
-        ship = load_environment(EXAMPLES / f"{name}.geojson")
+        ship = examples.plan(name).environment
         assert [(b.id, b.label, b.directed) for b in made.beams] == [
             (b.id, b.label, b.directed) for b in ship.beams]
         for a, b in zip(made.beams, ship.beams, strict=True):
@@ -56,9 +49,9 @@ def test_shipped_logs_cross_the_beams_they_name() -> None:
 
 
 def test_fig9_directed_distinguishable_beams_localise_the_robot() -> None:
-    _, d, word, extras = shipped("fig9")
+    _, plan, word, extras = shipped("fig9")
     truth = [ev["region"] for ev in extras]
-    g = region_graph(d)
+    d, g = plan.decomposition, plan.graph
     run = RegionFilter(g).run(word)
     assert run.consistent and len(run.states[0]) == len(d.regions) == 11
     for state, region in zip(run.states[1:], truth, strict=True):
@@ -71,14 +64,15 @@ def test_fig9_directed_distinguishable_beams_localise_the_robot() -> None:
 
 
 def test_fig10_pair_labels_keep_more_regions_but_contain_fig9() -> None:
-    _, d9, word9, _ = shipped("fig9")
-    _, d10, word10, extras = shipped("fig10")
+    _, plan9, word9, _ = shipped("fig9")
+    _, plan10, word10, extras = shipped("fig10")
+    d9, d10 = plan9.decomposition, plan10.decomposition
     # same rays, so the same regions; only what the camera reports differs
     assert [r.polygon.equals_exact(s.polygon, 1e-9) for r, s in
             zip(d9.regions, d10.regions, strict=True)] == [True] * len(d9.regions)
     assert [o.label for o in word10] == ["".join(sorted(o.label)) for o in word9]
-    run9 = RegionFilter(region_graph(d9)).run(word9)
-    run10 = RegionFilter(region_graph(d10)).run(word10)
+    run9 = RegionFilter(plan9.graph).run(word9)
+    run10 = RegionFilter(plan10.graph).run(word10)
     truth = [ev["region"] for ev in extras]
     for state, region in zip(run10.states[1:], truth, strict=True):
         assert region in state.ids
@@ -89,13 +83,13 @@ def test_fig10_pair_labels_keep_more_regions_but_contain_fig9() -> None:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_random_robots_directed_state_inside_undirected_state(seed: int) -> None:
-    points = load_environment(EXAMPLES / "landmarks4.geojson")
+    points = examples.plan("landmarks4").environment
     e9 = landmark_environment(points, "left-right")
-    e10 = landmark_environment(points, "pairs")
-    d10 = decompose(e10)
+    plan10 = Plan(landmark_environment(points, "pairs"))
+    d10 = plan10.decomposition
     robot = simulate_robot(e9, "left-right", steps=6, seed=seed)
     word10 = [e.observation for e in landmark_word(d10.environment, robot.path, "pairs")]
-    run9 = RegionFilter(region_graph(decompose(e9))).run(robot.word)
-    run10 = RegionFilter(region_graph(d10)).run(word10)
+    run9 = RegionFilter(Plan(e9).graph).run(robot.word)
+    run10 = RegionFilter(plan10.graph).run(word10)
     for s9, s10, region in zip(run9.states, run10.states, robot.regions, strict=True):
         assert region in s9.ids and s9 <= s10

@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
-from beamfilter.io.geojson import load_environment
+from beamfilter import examples
+from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.simulate import polyline_crossings, random_free_point, simulate
 from beamfilter.topology.basis import HomotopyBasis, crossing_word
 from beamfilter.topology.homotopy import homotopy_classes
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-
 
 def graph(name: str) -> RegionGraph:
-    return region_graph(decompose(load_environment(EXAMPLES / f"{name}.geojson")))
+    return examples.plan(name).graph
 
 
 def test_prop_5_2_same_intervals_same_class_in_a_sufficient_environment() -> None:
