@@ -81,7 +81,7 @@ class Beam:
     """A sensor beam: the open segment ``p → q`` (or the ray from ``p`` through ``q``).
 
     For a directed beam a crossing from the right side of ``p → q`` to its left side is positive.
-    ``pair`` names the other half of a paired-beam declaration (docs/filters.md), if any.
+    ``pair`` names the other half of a paired-beam declaration (docs/environments.md), if any.
     """
 
     id: str
@@ -508,7 +508,7 @@ def beam_segments(beams: tuple[Beam, ...]) -> np.ndarray:
 
 
 def _check_pairs(beams: tuple[Beam, ...]) -> tuple[Beam, ...]:
-    """Check paired-beam declarations (docs/filters.md) and make each pair symmetric."""
+    """Check paired-beam declarations (docs/environments.md) and make each pair symmetric."""
     by_id = {b.id: b for b in beams}
     users: dict[str, list[str]] = {}
     for b in beams:

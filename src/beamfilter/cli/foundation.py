@@ -130,6 +130,9 @@ def plot(
                 shown += f", {', '.join(wanted)} highlighted"
             if polyline:
                 shown += ", with a path"
+            if plan.paired:
+                shown += "; " + ", ".join(f"the pair {'|'.join(p.labels)} as one directed beam "
+                                          f"{p.label}" for p in plan.pairs)
             ax = plot_environment(plan.decomposition, highlight=wanted, path=polyline,
                                   title=f"{name}: {shown}")
         save_figure(ax, str(output))

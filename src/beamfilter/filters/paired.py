@@ -1,5 +1,5 @@
-"""Paired beams (docs/filters.md, paper Fig. 4): two close parallel undirected beams acting as one
-directed beam.
+"""Paired beams (docs/environments.md, paper Fig. 4): two close parallel undirected beams acting as
+one directed beam.
 
 A pair is declared in the environment file with the beam property ``"pair": "<other beam id>"``
 (on one member or both; both must be undirected and have different labels). The member that comes
