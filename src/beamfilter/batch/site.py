@@ -15,7 +15,6 @@ import json
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -31,17 +30,14 @@ from beamfilter.batch.reading import (
     pieces_in_order,
     read_piece,
 )
-from beamfilter.environment import Environment
 from beamfilter.errors import BeamfilterError, InconsistentWordError
-from beamfilter.filters.paired import beam_pairs, pair_word, paired_environment
 from beamfilter.filters.region_filter import RegionSet, encode_word
 from beamfilter.filters.sequences import PossibleSequences
-from beamfilter.geometry.decomposition import decompose
-from beamfilter.graph.region_graph import RegionGraph, region_graph
+from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.io.geojson import load_environment
-from beamfilter.io.words import Alphabet
 from beamfilter.live.counts import decimal_text
 from beamfilter.observation import Word
+from beamfilter.plan import Plan
 
 __all__ = [
     "Options",
@@ -121,30 +117,6 @@ class SiteResult:
 # Environments, once per worker
 
 
-@dataclass(eq=False)
-class Plan:
-    """An environment with its region graph (and that of its paired form), computed once."""
-
-    environment: Environment
-
-    @cached_property
-    def graph(self) -> RegionGraph:
-        _COUNTER["decompositions"] += 1
-        return region_graph(decompose(self.environment))
-
-    @cached_property
-    def paired_graph(self) -> RegionGraph:
-        return region_graph(decompose(paired_environment(self.environment)))
-
-    @cached_property
-    def alphabet(self) -> Alphabet:
-        return Alphabet.of(self.environment)
-
-    @cached_property
-    def paired(self) -> bool:
-        return bool(beam_pairs(self.environment))
-
-
 _PLANS: dict[str, Plan] = {}
 _LOCK = threading.Lock()
 _COUNTER = {"decompositions": 0}
@@ -160,8 +132,11 @@ def plan_for(path: Path, digest: str) -> Plan:
                 _PLANS.pop(next(iter(_PLANS)))
             if not path.is_file():
                 raise BeamfilterError(f"environment file {str(path)!r} does not exist")
-            plan = _PLANS[digest] = Plan(load_environment(path))
-        _ = plan.graph  # decompose under the lock: two tasks of one worker share the work
+            plan = _PLANS[digest] = Plan(load_environment(path), str(path))
+            # decompose under the lock: two tasks of one worker share the work (a paired plan
+            # decomposes its paired environment only, docs/environments.md)
+            _ = plan.graph
+            _COUNTER["decompositions"] += 1
         return plan
 
 
@@ -210,8 +185,7 @@ def _site_from_reads(site: Site, base: SiteResult, plan: Plan, reads: list[Piece
     graph = plan.graph
     word = raw
     if plan.paired:
-        paired = pair_word(plan.environment, raw)
-        graph = plan.paired_graph
+        paired = plan.pair(raw)
         word = paired.word
         times = times[list(paired.sources)] if paired.sources else np.zeros(0)
         files, lines = files[list(paired.sources)], lines[list(paired.sources)]
