@@ -179,3 +179,27 @@ def _payload(html: str) -> dict[str, Any]:
 def _mask(hex_text: str) -> set[str]:
     m = int(hex_text, 16)
     return {f"r{i + 1}" for i in range(m.bit_length()) if m >> i & 1}
+
+
+def test_bounce_tolerance_never_makes_a_pair_crossing_a_stay(tmp_path: Path) -> None:
+    """With --bounce, d may have been a bounce (r1 or r2), but the completed crossing a b needs
+    both beams: only r3, in the live commands as in `filter` (they once said r2 r3)."""
+    word = "d a b"
+    filtered = json.loads(run("filter", ENV, word, "--start", START, "--bounce",
+                              "--json").stdout)
+    assert [s["possible"] for s in filtered["steps"]] == [["r1", "r2"], ["r3"]]
+    log = tmp_path / "bounce.jsonl"
+    log.write_text("".join(json.dumps({"label": x}) + "\n" for x in word.split()))
+    state_file = tmp_path / "bounce.sqlite"
+    watched = json.loads(run("watch", ENV, "--source", f"file:{log}", "--state", str(state_file),
+                             "--until-idle", "0.3", "--start", START, "--bounce", "--no-view",
+                             "--json").stdout)
+    assert watched["possible"] == ["r3"]
+    assert json.loads(run("state", str(state_file), "--json").stdout)["possible"] == ["r3"]
+    out = tmp_path / "bounce.html"
+    run("report", ENV, word, "--start", START, "--bounce", "-o", str(out))
+    assert _payload(out.read_text(encoding="utf-8"))["summary"]["final"] == ["r3"]
+    from_state = tmp_path / "from-state.html"
+    run("report", ENV, "--log", str(state_file), "--start", START, "--bounce", "-o",
+        str(from_state))
+    assert _payload(from_state.read_text(encoding="utf-8"))["summary"]["final"] == ["r3"]

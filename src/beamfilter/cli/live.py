@@ -128,7 +128,9 @@ def watch(
     kind = source_kind(source)
     # smart-home devices (docs/smart-home.md) pair their own edges into the plan's paired beams
     home = smart_home.prepare(plan, devices, debounce_ms=debounce, kind=kind)
-    settings = WatcherSettings(initial_ids(plan, initial, start), bounce, policy)
+    # never a bounce for a pair's own crossing, as in `filter` (docs/environments.md)
+    settings = WatcherSettings(initial_ids(plan, initial, start), plan.bounce_labels(bounce),
+                               policy)
     print_notes(plan)
     options: dict[str, Any] = {}
     if kind == "mqtt" and state is not None:
@@ -360,8 +362,8 @@ def report(
         raise BeamfilterError(f"{data.name}: no event could be read; {first['position']}: "
                               f"{first['reason']}{more}")
     bp = parse_point(basepoint, "--basepoint") if basepoint else None
-    rep = build_report(plan.graph, data, initial=start_ids, bounce=bounce, policy=policy,
-                       basepoint=bp)
+    rep = build_report(plan.graph, data, initial=start_ids, bounce=plan.bounce_labels(bounce),
+                       policy=policy, basepoint=bp)
     name = title or f"{Path(plan.title).stem}: {data.name}"
     output.write_text(report_html(plan.graph, rep, title=name), encoding="utf-8")
     s = rep["summary"]

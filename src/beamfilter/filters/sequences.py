@@ -498,7 +498,7 @@ class SequenceCounter:
     """
 
     def __init__(self, graph: RegionGraph, initial: Iterable[str | int] | None = None, *,
-                 bounce: bool = False) -> None:
+                 bounce: bool | frozenset[str] = False) -> None:
         self.graph = graph
         self.filter = RegionFilter(graph, initial, bounce=bounce)
         self._succ = self.filter._tables.succ
@@ -509,7 +509,7 @@ class SequenceCounter:
 
     @classmethod
     def from_counts(cls, graph: RegionGraph, counts: Mapping[int | str, int], *,
-                    bounce: bool = False) -> SequenceCounter:
+                    bounce: bool | frozenset[str] = False) -> SequenceCounter:
         """Resume a counter from saved per-region counts (region indices or ids → count).
 
         Examples

@@ -140,7 +140,7 @@ def _event_json(e: Event, obs: str, position: str) -> dict[str, Any]:
 
 
 def build_report(graph: RegionGraph, data: ReportData, *, initial: Sequence[str] | None = None,
-                 bounce: bool = False, policy: str = "reset",
+                 bounce: bool | frozenset[str] = False, policy: str = "reset",
                  basepoint: tuple[float, float] | None = None) -> dict[str, Any]:
     """Everything the page shows, as JSON-ready data.
 

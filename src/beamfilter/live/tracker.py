@@ -49,7 +49,7 @@ class Step:
     impossible: bool
 
 
-def _counter(graph: RegionGraph, start: RegionSet, bounce: bool,
+def _counter(graph: RegionGraph, start: RegionSet, bounce: bool | frozenset[str],
              counts: list[int] | None = None) -> SequenceCounter:
     """A :class:`~beamfilter.filters.sequences.SequenceCounter` from ``start``, or resumed from
     per-region ``counts`` saved in a checkpoint."""
@@ -100,7 +100,8 @@ class Tracker:
     """
 
     def __init__(self, graph: RegionGraph, initial: Iterable[str] | None = None, *,
-                 bounce: bool = False, policy: str = "reset", count: bool = True) -> None:
+                 bounce: bool | frozenset[str] = False, policy: str = "reset",
+                 count: bool = True) -> None:
         if policy not in POLICIES:
             raise TrackerError(f"unknown policy {policy!r} for impossible events "
                                f"(known: {', '.join(POLICIES)})")

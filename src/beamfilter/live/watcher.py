@@ -54,12 +54,13 @@ class WatcherSettings:
     """Filter settings a state file is tied to (a restart must use the same)."""
 
     initial: tuple[str, ...] | None = None
-    bounce: bool = False
+    bounce: bool | frozenset[str] = False  # a label set: Plan.bounce_labels
     policy: str = "reset"
 
     def to_json(self) -> dict[str, Any]:
         return {"initial": None if self.initial is None else list(self.initial),
-                "bounce": self.bounce, "policy": self.policy}
+                "bounce": self.bounce if isinstance(self.bounce, bool) else sorted(self.bounce),
+                "policy": self.policy}
 
 
 class Watcher:
@@ -466,7 +467,8 @@ def offline_state(graph: RegionGraph, store: Store, *, from_start: bool = False
     settings = store.settings()
     initial = settings.get("initial")
     tracker = Tracker(graph, None if initial is None else tuple(initial),
-                      bounce=bool(settings.get("bounce", False)),
+                      bounce=(b if isinstance(b := settings.get("bounce", False), bool)
+                              else frozenset(b)),
                       policy=str(settings.get("policy", "reset")))
     cp = None if from_start else store.load_checkpoint()
     applied = 0
