@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+from beamfilter import examples
+
 sys.path.insert(0, str(Path(__file__).parent))
 
 # Environments are built from seeds and decomposed with GEOS, so examples are slower than
@@ -26,7 +28,7 @@ settings.register_profile(
 settings.load_profile(os.environ.get("BEAMFILTER_HYPOTHESIS")
                       or ("ci" if os.environ.get("CI") else "default"))
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EXAMPLES = examples.path("fig1").parent  # the shipped examples (package data)
 
 
 @pytest.fixture
