@@ -16,8 +16,8 @@ The package sits above the geometry, graph, filters and topology layers and belo
 
 Examples
 --------
->>> from beamfilter.io.geojson import load_environment
->>> advice = advise(load_environment("examples/insufficient.geojson"), "sufficient")
+>>> from beamfilter import examples
+>>> advice = advise(examples.plan("insufficient").environment, "sufficient")
 >>> [(a.beam.id, a.joins, round(a.length, 2)) for a in advice.added]
 [('n1', ('o2', 'wall'), 2.0)]
 >>> advice.achieved

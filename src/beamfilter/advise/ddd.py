@@ -68,8 +68,8 @@ def advise_ddd(env: Environment) -> Advice:
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> advice = advise_ddd(load_environment("examples/fig7.geojson"))
+    >>> from beamfilter import examples
+    >>> advice = advise_ddd(examples.plan("fig7").environment)
     >>> [(a.beam.pair, a.beam.directed) for a in advice.added], advice.achieved
     ([('b', False)], 'distinguishable and directed (not disjoint)')
     """

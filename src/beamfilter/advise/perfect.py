@@ -77,8 +77,8 @@ def advise_perfect(env: Environment, *, keep: bool = False,
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> advice = advise_perfect(load_environment("examples/fig1.geojson"))
+    >>> from beamfilter import examples
+    >>> advice = advise_perfect(examples.plan("fig1").environment)
     >>> [round(a.length, 3) for a in advice.added], advice.achieved, advice.removed
     ([2.0, 2.0], 'perfect', ('a', 'b', 'c', 'd', 'e', 'f'))
     """

@@ -56,8 +56,8 @@ def advise_sufficient(env: Environment, *, progress: Progress | None = None) -> 
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> advice = advise_sufficient(load_environment("examples/insufficient.geojson"))
+    >>> from beamfilter import examples
+    >>> advice = advise_sufficient(examples.plan("insufficient").environment)
     >>> [(a.joins, round(a.length, 3)) for a in advice.added], advice.achieved
     ([(('o2', 'wall'), 2.0)], 'sufficient')
     """

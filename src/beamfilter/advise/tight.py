@@ -241,8 +241,8 @@ def advise_tight(env: Environment, budget: int, *, n_walks: int = 20, steps: int
 
     Examples
     --------
-    >>> from beamfilter.io.geojson import load_environment
-    >>> advice = advise_tight(load_environment("examples/insufficient.geojson"), 1, n_walks=3,
+    >>> from beamfilter import examples
+    >>> advice = advise_tight(examples.plan("insufficient").environment, 1, n_walks=3,
     ...                       steps=8, limit=20)
     >>> len(advice.added), advice.curve[1]["share"] <= advice.curve[0]["share"]
     (1, True)

@@ -31,8 +31,9 @@ def random_walk(graph: RegionGraph, steps: int, seed: int,
 
     Examples
     --------
+    >>> from beamfilter import examples
     >>> from beamfilter.filters.region_filter import RegionFilter
-    >>> g = region_graph(decompose(load_environment("examples/fig7.geojson")))
+    >>> g = examples.plan("fig7").graph
     >>> start, word = random_walk(g, 5, seed=1)
     >>> len(word), RegionFilter(g, [start]).run(word).consistent
     (5, True)

@@ -50,7 +50,7 @@ def plot_graph(g: RegionGraph, *, ax: Any = None, title: str | None = None) -> A
     Examples
     --------
     >>> import beamfilter as bf
-    >>> g = bf.region_graph(bf.decompose(bf.load_environment("examples/fig7.geojson")))
+    >>> g = bf.examples.plan("fig7").graph
     >>> ax = plot_graph(g, title="fig7: G")
     >>> sum(1 for line in ax.lines if line.get_gid() == "G-edge") == len(g.edges)
     True

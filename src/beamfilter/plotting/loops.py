@@ -43,7 +43,7 @@ def plot_loops(d: Decomposition, loops: Sequence[tuple[str, Sequence[Point2]]], 
     >>> import beamfilter as bf
     >>> from beamfilter.topology.basis import HomotopyBasis
     >>> from beamfilter.topology.homotopy import class_loop
-    >>> g = bf.region_graph(bf.decompose(bf.load_environment("examples/fig1.geojson")))
+    >>> g = bf.examples.plan("fig1").graph
     >>> loop = class_loop(g, "o1", (1, 1))
     >>> basis = HomotopyBasis.of(g)
     >>> ax = plot_loops(g.decomposition, [("o1", loop)], anchors=basis.anchors, basepoint=(1, 1))

@@ -258,7 +258,7 @@ def plot_environment(d: Decomposition, *, ax: Any = None, highlight: Collection[
     Examples
     --------
     >>> import beamfilter as bf
-    >>> d = bf.decompose(bf.load_environment("examples/fig7.geojson"))
+    >>> d = bf.examples.plan("fig7").decomposition
     >>> ax = plot_environment(d, highlight=["r2"], title="fig7")
     >>> sorted(t.get_text() for t in ax.texts)
     ['a', 'b', 'r1', 'r2', 'r3', 'r4']
