@@ -27,14 +27,16 @@ from beamfilter.errors import (
     InconsistentWordError,
     InvalidEnvironmentError,
     LocationError,
+    MethodError,
     ParseError,
+    TooLargeError,
 )
 from beamfilter.geometry.decomposition import Decomposition, Region, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import dump_environment, load_environment
-from beamfilter.io.words import Alphabet, format_word, parse_word
 from beamfilter.observation import Observation
 from beamfilter.simulate import simulate
+from beamfilter.words import Alphabet, format_word, parse_word
 
 if TYPE_CHECKING:
     from beamfilter.filters.bodies import BodiesFilter
@@ -70,6 +72,7 @@ __all__ = [
     "InvalidEnvironmentError",
     "Landmark",
     "LocationError",
+    "MethodError",
     "Observation",
     "Obstacle",
     "ParseError",
@@ -78,6 +81,7 @@ __all__ = [
     "Region",
     "RegionFilter",
     "RegionGraph",
+    "TooLargeError",
     "decompose",
     "dump_environment",
     "examples",

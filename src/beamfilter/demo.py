@@ -15,9 +15,9 @@ from rich.rule import Rule
 
 from beamfilter import examples
 from beamfilter.cli import advise, bodies, filtering, homotopy, live
-from beamfilter.io.words import format_word
 from beamfilter.plotting import plot_environment, save_figure
 from beamfilter.simulate import simulate
+from beamfilter.words import format_word
 
 SECTIONS = {"filtering": filtering.demo, "homotopy": homotopy.demo, "bodies": bodies.demo,
             "live": live.demo, "advise": advise.demo}

@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from beamfilter.environment import Environment, Point2, validate
-from beamfilter.errors import BeamfilterError, InvalidEnvironmentError
+from beamfilter.errors import InvalidEnvironmentError, PlanError
 from beamfilter.filters.paired import (
     BeamPair,
     PairedWord,
@@ -47,20 +47,15 @@ from beamfilter.geometry.decomposition import Decomposition, decompose
 from beamfilter.graph.region_graph import RegionGraph, region_graph
 from beamfilter.io.geojson import load_environment
 from beamfilter.io.logs import FORMATS, events_to_word, read_events
-from beamfilter.io.words import Alphabet, parse_word
 from beamfilter.observation import Observation, Word
+from beamfilter.words import Alphabet, parse_word
 
 if TYPE_CHECKING:
     from beamfilter.filters.region_filter import FilterRun
     from beamfilter.filters.sequences import PossibleSequences
     from beamfilter.simulate import SimulatedPath
 
-__all__ = ["Plan", "PlanError", "Query"]
-
-
-class PlanError(BeamfilterError, ValueError):
-    """A request a plan cannot answer as asked: an unknown region, a missing file, a bad option
-    combination (both initial regions and a start point)."""
+__all__ = ["Plan", "Query"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -323,13 +318,9 @@ not exist
     # regions -----------------------------------------------------------------------------------
 
     def region_index(self, region_id: str) -> int:
-        """The index of region ``region_id`` (``"r3"`` → 2), or :class:`PlanError`."""
-        try:
-            return self.decomposition.index_of(region_id)
-        except KeyError as exc:
-            if isinstance(exc, BeamfilterError):
-                raise
-            raise PlanError(str(exc.args[0])) from None
+        """The index of region ``region_id`` (``"r3"`` → 2); an unknown id raises
+        :class:`~beamfilter.errors.UnknownNameError` naming the regions there are."""
+        return self.decomposition.index_of(region_id)
 
     def initial_regions(self, ids: str | Sequence[str] | None = None,
                         start: Point2 | None = None) -> tuple[int, ...] | None:
@@ -339,7 +330,9 @@ not exist
         Raises
         ------
         PlanError
-            For both ids and a start point, no id at all, or an unknown region.
+            For both ids and a start point, or no id at all.
+        UnknownNameError
+            For an unknown region.
         LocationError
             For a start point on a beam, in an obstacle or outside the wall.
 
@@ -352,7 +345,7 @@ not exist
         >>> plan.initial_regions("r4")
         Traceback (most recent call last):
         ...
-        beamfilter.plan.PlanError: unknown region 'r4' (regions are r1..r3)
+        beamfilter.errors.UnknownNameError: unknown region 'r4' (regions are r1..r3)
         """
         if ids is not None and start is not None:
             raise PlanError("give initial regions or a start point, not both")

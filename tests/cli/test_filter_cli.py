@@ -12,8 +12,8 @@ from typer.testing import CliRunner
 from beamfilter import examples
 from beamfilter.cli import app
 from beamfilter.io.geojson import dump_environment, load_environment
-from beamfilter.io.words import format_word
 from beamfilter.plan import Plan
+from beamfilter.words import format_word
 
 FIG3B = str(examples.path("fig3b"))
 FIG7 = str(examples.path("fig7"))

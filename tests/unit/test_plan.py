@@ -14,9 +14,14 @@ from hypothesis import strategies as st
 
 import beamfilter as bf
 import beamfilter.plan as plan_module
-from beamfilter.errors import BeamfilterError, InvalidEnvironmentError, ParseError
-from beamfilter.examples import ExampleError
-from beamfilter.plan import Plan, PlanError
+from beamfilter.errors import (
+    BeamfilterError,
+    InvalidEnvironmentError,
+    ParseError,
+    PlanError,
+    UnknownNameError,
+)
+from beamfilter.plan import Plan
 from beamfilter.simulate import simulate
 
 ROOT_EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -213,9 +218,9 @@ def test_other_shipped_files_and_bad_names() -> None:
     assert bf.examples.path("fig3b_log.csv").is_file()
     assert bf.examples.path("batch/manifest.csv").is_file()
     for bad in ("fig99", "../pyproject.toml", "/etc/passwd", "__init__"):
-        with pytest.raises(ExampleError):
+        with pytest.raises(UnknownNameError):
             bf.examples.path(bad)
-    with pytest.raises(LookupError, match="plans: ambiguous"):
+    with pytest.raises(LookupError, match="known: ambiguous"):
         bf.examples.plan("nope")
 
 

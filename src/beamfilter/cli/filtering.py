@@ -34,8 +34,8 @@ from beamfilter.environment import Point2
 from beamfilter.filters.region_filter import FilterRun
 from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.io.logs import FORMATS
-from beamfilter.io.words import format_word
 from beamfilter.plan import Plan, Query
+from beamfilter.words import format_word
 
 __all__ = ["demo", "draw_sample_path", "draw_steps", "register"]
 

@@ -18,7 +18,7 @@ from beamfilter.cli.common import (
     stderr,
     stdout,
 )
-from beamfilter.io.words import format_word
+from beamfilter.words import format_word
 
 
 def register(app: typer.Typer) -> None:

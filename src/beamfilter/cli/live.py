@@ -28,7 +28,7 @@ from beamfilter.cli.common import (
 )
 from beamfilter.cli.live_state import print_state, state_cmd, state_errors
 from beamfilter.errors import BeamfilterError
-from beamfilter.io.words import Alphabet
+from beamfilter.words import Alphabet
 
 ENV = typer.Argument(..., help="Environment GeoJSON file.")
 
@@ -274,8 +274,8 @@ def emulate(
                                         help="--dialect: the device mapping (JSON)."),
 ) -> None:
     """Play a simulated body as the paper's hardware would: serial characters, MQTT, JSON."""
-    from beamfilter.io.words import format_word
     from beamfilter.live.emulator import emulate as run_emulator
+    from beamfilter.words import format_word
 
     plan = load(env)
     if seed is None:

@@ -24,18 +24,14 @@ from importlib.resources import as_file, files
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from beamfilter.errors import BeamfilterError
+from beamfilter.errors import UnknownNameError
 
 if TYPE_CHECKING:
     from beamfilter.plan import Plan
 
-__all__ = ["ExampleError", "names", "path", "plan"]
+__all__ = ["names", "path", "plan"]
 
 _SUFFIX = ".geojson"
-
-
-class ExampleError(BeamfilterError, LookupError):
-    """A name that is not one of the shipped examples."""
 
 
 def _folder() -> Path:
@@ -62,7 +58,7 @@ def path(name: str) -> Path:
 
     Raises
     ------
-    ExampleError
+    UnknownNameError
         For a name that is not shipped (listing the plans there are).
 
     Examples
@@ -72,18 +68,18 @@ def path(name: str) -> Path:
     >>> path("fig99")
     Traceback (most recent call last):
     ...
-    beamfilter.examples.ExampleError: no example named 'fig99' (plans: ambiguous, \
+    beamfilter.errors.UnknownNameError: unknown example 'fig99' (known: ambiguous, \
 ambiguous_grid, fig1, fig10, fig11, fig3b, fig4, fig7, fig9, home, insufficient, landmarks4, \
 perfect, sufficient_tree, unbounded_rays)
     """
     folder = _folder()
     relative = Path(name)
     if relative.is_absolute() or ".." in relative.parts:
-        raise ExampleError(f"no example named {name!r} (give a name, not a path)")
+        raise UnknownNameError("example", name, "names, not paths")
     for candidate in (folder / f"{name}{_SUFFIX}", folder / relative):
         if candidate.is_file():
             return candidate
-    raise ExampleError(f"no example named {name!r} (plans: {', '.join(names())})")
+    raise UnknownNameError("example", name, names())
 
 
 def plan(name: str) -> Plan:

@@ -30,7 +30,7 @@ from beamfilter.errors import ParseError
 from beamfilter.filters.paired import BeamPair
 from beamfilter.io.logs import event_observation
 from beamfilter.io.sources.base import Item, Received, Rejected, Source
-from beamfilter.io.words import Alphabet
+from beamfilter.words import Alphabet
 
 __all__ = ["PairedSource"]
 
