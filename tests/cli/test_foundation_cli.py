@@ -127,10 +127,21 @@ def test_plot_with_path(tmp_path: Path) -> None:
 
 
 def test_plot_with_a_bad_path_file_is_bad_input(tmp_path: Path) -> None:
-    for text, what in (("[[1, 1], [5", "not JSON"), ("[[1, 1], [3]]", "point 2 must be")):
+    for text, what in (("[[1, 1], [5", "not JSON"), ("[[1, 1], [3]]", "point 2 must be"),
+                       ("[[1, 1], [true, 2]]", "point 2 must be"), ("[]", "no points")):
         path = tmp_path / "path.json"
         path.write_text(text)
         res = run("plot", str(examples.path("fig7")), "-o", str(tmp_path / "p.png"),
                   "--path", str(path))
         assert res.exit_code == 1 and what in res.stderr
         assert "Traceback" not in res.stderr
+
+
+def test_plot_and_homotopy_read_the_same_polylines(tmp_path: Path) -> None:
+    """One reader for --path and --check-path: `simulate --json` output works for both."""
+    sim = run("simulate", str(examples.path("fig7")), "--steps", "4", "--seed", "2", "--json")
+    path = tmp_path / "sim.json"
+    path.write_text(sim.stdout)
+    res = run("plot", str(examples.path("fig7")), "-o", str(tmp_path / "p.png"), "--path",
+              str(path))
+    assert res.exit_code == 0, res.stderr

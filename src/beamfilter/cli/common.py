@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
 import typer
@@ -114,6 +116,38 @@ def parse_point(text: str, what: str = "point") -> Point2:
         return (float(xs), float(ys))
     except ValueError:
         raise typer.BadParameter(f"{what} must be X,Y (two numbers), got {text!r}") from None
+
+
+def read_polyline(path: Path) -> list[Point2]:
+    """A JSON polyline file ``[[x, y], ...]`` (or the output of ``simulate --json``, whose
+    ``path`` it takes), or a clear error naming the file and the point (exit 1)."""
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise BeamfilterError(f"{path}: not JSON ({exc.msg} at line {exc.lineno})") from None
+    if isinstance(data, dict) and "path" in data:  # the output of `beamfilter simulate --json`
+        data = data["path"]
+    if not isinstance(data, list):
+        raise BeamfilterError(f"{path}: expected a polyline [[x, y], ...]")
+    pts: list[Point2] = []
+    for k, p in enumerate(data):
+        # [x, y, z] or [x] are mistakes, not points to truncate or pad
+        if not isinstance(p, (list, tuple)) or len(p) != 2:
+            raise BeamfilterError(f"{path}: point {k + 1} must be [x, y], got {json.dumps(p)}")
+        try:
+            if any(isinstance(c, bool) for c in p):
+                raise TypeError("a boolean is no coordinate")
+            x, y = float(p[0]), float(p[1])
+        except (TypeError, ValueError):
+            raise BeamfilterError(
+                f"{path}: point {k + 1} must be [x, y] (two numbers), got {json.dumps(p)}"
+            ) from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise BeamfilterError(f"{path}: point {k + 1} has a coordinate that is not finite")
+        pts.append((x, y))
+    if not pts:
+        raise BeamfilterError(f"{path}: the polyline has no points")
+    return pts
 
 
 def print_json(obj: Any) -> None:

@@ -9,12 +9,12 @@ from rich.table import Table
 
 from beamfilter.cli.common import (
     ENV,
-    fail,
     handles_errors,
     load,
     parse_point,
     print_json,
     print_notes,
+    read_polyline,
     stderr,
     stdout,
 )
@@ -116,7 +116,7 @@ def plot(
 
         draw_class(plan, klass, parse_point(basepoint, "--basepoint"), output)
     else:
-        polyline = _read_polyline(path) if path is not None else None
+        polyline = read_polyline(path) if path is not None else None
         name = plan.title
         print_notes(plan)
         if show_graph:
@@ -137,25 +137,6 @@ def plot(
                                   title=f"{name}: {shown}")
         save_figure(ax, str(output))
     stderr.print(f"wrote {output}")
-
-
-def _read_polyline(path: Path) -> list[tuple[float, float]]:
-    """A JSON polyline ``[[x, y], ...]``, or a clear error naming the file and the point."""
-    import json as _json
-
-    try:
-        data = _json.loads(path.read_text(encoding="utf-8"))
-    except _json.JSONDecodeError as exc:
-        fail(f"{path}: not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})")
-    if not isinstance(data, list):
-        fail(f"{path}: expected a list of [x, y] points")
-    out = []
-    for k, pt in enumerate(data):
-        if (not isinstance(pt, list) or len(pt) != 2
-                or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in pt)):
-            fail(f"{path}: point {k + 1} must be [x, y], got {pt!r}")
-        out.append((float(pt[0]), float(pt[1])))
-    return out
 
 
 @handles_errors

@@ -10,8 +10,6 @@ X,Y -o FILE`` draws a loop of class ``C`` (:func:`draw_class`). See docs/homotop
 
 from __future__ import annotations
 
-import json as _json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +24,7 @@ from beamfilter.cli.common import (
     parse_point,
     print_json,
     print_notes,
+    read_polyline,
     read_text_arg,
     stderr,
     stdout,
@@ -58,33 +57,6 @@ def _out(text: str) -> None:
 
 def _word_text(word: str) -> str:
     return read_text_arg(word).strip()
-
-
-def _read_polyline(path: Path) -> list[Point2]:
-    try:
-        data = _json.loads(path.read_text())
-    except _json.JSONDecodeError as exc:
-        raise BeamfilterError(f"{path}: not JSON ({exc.msg} at line {exc.lineno})") from None
-    if isinstance(data, dict) and "path" in data:  # the output of `beamfilter simulate --json`
-        data = data["path"]
-    if not isinstance(data, list):
-        raise BeamfilterError(f"{path}: expected a polyline [[x, y], ...]")
-    pts: list[Point2] = []
-    for k, p in enumerate(data):
-        # [x, y, z] or [x] are mistakes, not points to truncate or pad
-        if not isinstance(p, (list, tuple)) or len(p) != 2:
-            raise BeamfilterError(f"{path}: point {k + 1} is {_json.dumps(p)}, not [x, y]")
-        try:
-            x, y = float(p[0]), float(p[1])
-        except (TypeError, ValueError):
-            raise BeamfilterError(
-                f"{path}: point {k + 1} is {_json.dumps(p)}, not two numbers") from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise BeamfilterError(f"{path}: point {k + 1} has a coordinate that is not finite")
-        pts.append((x, y))
-    if not pts:
-        raise BeamfilterError(f"{path}: the polyline has no points")
-    return pts
 
 
 def _note_sufficiency(result: Any) -> None:
@@ -156,7 +128,7 @@ def homotopy(
         _note_sufficiency(result)
     if check is not None or check_path is not None:
         if check_path is not None:
-            polyline = _read_polyline(check_path)
+            polyline = read_polyline(check_path)
             klass = result.classes.path_class(polyline)
         else:
             from beamfilter.topology.freegroup import FreeWord
