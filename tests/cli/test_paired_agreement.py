@@ -154,6 +154,15 @@ def test_watch_report_and_emulate_agree(tmp_path: Path) -> None:
     run("report", ENV, "--log", str(log), "--start", START, "-o", str(from_log))
     assert _payload(from_log.read_text(encoding="utf-8"))["summary"]["final"] == [expected[-1]]
 
+    # a simulated body: its word is what the beams report, its regions the plan's
+    for seed in range(5):
+        sim = json.loads(run("simulate", ENV, "--steps", "15", "--seed", str(seed),
+                             "--json").stdout)
+        assert set(sim["regions"]) <= set(PLAN.region_ids)
+        assert len(sim["regions"]) == len(sim["word"]) + 1
+        res = run("filter", ENV, " ".join(sim["word"]), "--bounce", "--json")
+        assert sim["regions"][-1] in json.loads(res.stdout)["final"]
+
     # a simulated body as the hardware reports it: both beams of the pair
     sent = tmp_path / "emulated.jsonl"
     emu = json.loads(run("emulate", ENV, "--to", f"file:{sent}", "--steps", "25", "--seed", "5",
