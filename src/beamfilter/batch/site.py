@@ -4,8 +4,9 @@
 These functions are what the Dask tasks call; they run the same serially
 (:func:`compute_site`), which is how the tests compare the batch with the library.
 
-Each worker process keeps the environments it has decomposed (:func:`plan_for`), keyed by the
-digest of the file, so a fleet of many sites on a few plans decomposes each plan once per worker.
+Each worker process keeps the :class:`~beamfilter.plan.Plan` of every environment it has
+decomposed (:func:`plan_for`), keyed by the digest of the file, so a fleet of many sites on a
+few plans decomposes each plan once per worker.
 A site never raises: whatever goes wrong becomes its :attr:`SiteResult.error`.
 """
 
@@ -34,7 +35,6 @@ from beamfilter.errors import BeamfilterError, InconsistentWordError
 from beamfilter.filters.region_filter import RegionSet, encode_word
 from beamfilter.filters.sequences import PossibleSequences
 from beamfilter.graph.region_graph import RegionGraph
-from beamfilter.io.geojson import load_environment
 from beamfilter.live.counts import decimal_text
 from beamfilter.observation import Word
 from beamfilter.plan import Plan
@@ -132,11 +132,9 @@ def plan_for(path: Path, digest: str) -> Plan:
                 _PLANS.pop(next(iter(_PLANS)))
             if not path.is_file():
                 raise BeamfilterError(f"environment file {str(path)!r} does not exist")
-            plan = _PLANS[digest] = Plan(load_environment(path), str(path))
-            # decompose under the lock: two tasks of one worker share the work (a paired plan
-            # decomposes its paired environment only, docs/environments.md)
-            _ = plan.graph
+            plan = _PLANS[digest] = Plan.load(path)
             _COUNTER["decompositions"] += 1
+        _ = plan.graph  # decompose under the lock: two tasks of one worker share the work
         return plan
 
 
