@@ -9,13 +9,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from beamfilter import examples
 from beamfilter.errors import DeviceMapError, ReadingError
 from beamfilter.io.geojson import load_environment
 from beamfilter.io.sources.devices import Device, load_device_map
 from beamfilter.io.sources.edges import Crossing, EdgeDetector, Pairer, Unpaired
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
-HOME = EXAMPLES / "home.geojson"
+HOME = examples.path("home")
 
 
 def _home_map(tmp_path: Path, devices: dict[str, object], **extra: object) -> Path:
@@ -29,7 +29,7 @@ def _home_map(tmp_path: Path, devices: dict[str, object], **extra: object) -> Pa
 
 def test_the_shipped_mapping_reads_as_documented() -> None:
     env = load_environment(HOME)
-    m = load_device_map(env, path=EXAMPLES / "home-devices.json")
+    m = load_device_map(env, path=examples.path("home-devices.json"))
     assert m is not None
     topics = {d.name: (d.topic, d.field, d.broken, d.availability) for d in m.devices}
     assert topics == {
@@ -88,7 +88,7 @@ def test_bad_mappings_name_the_device_and_the_problem(tmp_path: Path, devices: d
 
 
 def test_a_directed_beam_cannot_take_one_device(tmp_path: Path) -> None:
-    env = load_environment(EXAMPLES / "fig7.geojson")  # beam a is directed
+    env = load_environment(examples.path("fig7"))  # beam a is directed
     path = tmp_path / "m.json"
     path.write_text(json.dumps({"devices": {"d": {"beam": "a", "zigbee2mqtt": "d"}}}))
     with pytest.raises(DeviceMapError, match="directed"):

@@ -9,11 +9,10 @@ from typing import Any
 
 import pytest
 
+from beamfilter import examples
 from beamfilter.errors import InvalidEnvironmentError
 from beamfilter.geometry.decomposition import decompose
 from beamfilter.io.geojson import dump_environment, environment_from_geojson, load_environment
-
-EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def feature(fid: Any, props: dict[str, Any] | None, geometry: dict[str, Any]) -> dict[str, Any]:
@@ -103,7 +102,7 @@ def test_boolean_id_is_still_refused() -> None:
 
 def test_round_trip_through_the_geojson_package() -> None:
     geojson = pytest.importorskip("geojson")
-    env = load_environment(EXAMPLES / "fig3b.geojson")
+    env = load_environment(examples.path("fig3b"))
     text = dump_environment(env)
     obj = geojson.loads(text)
     assert obj.is_valid, obj.errors()
