@@ -352,8 +352,8 @@ def report(
     if plan.paired and not state_file:
         q = plan.query(data.word, bounce=bounce)
         print_notes(plan, q.pairing)
-        events = [{**data.events[s], "observation": str(o)}
-                  for s, o in zip(q.pairing.sources, q.word, strict=True)]
+        events = [{**e, "observation": str(o)}
+                  for e, o in zip(q.pairing.completing(data.events), q.word, strict=True)]
         data = dataclasses.replace(data, word=q.word, events=events)
     if data.rejected and not data.events:
         # nothing to report but the errors: a report of an empty run would hide them

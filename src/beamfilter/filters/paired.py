@@ -25,9 +25,9 @@ records it in :attr:`PairedWord.unfinished`.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, TypeVar
 
 from shapely.geometry import Point
 
@@ -35,6 +35,8 @@ from beamfilter.environment import Beam, Environment, validate
 from beamfilter.errors import PairingError
 from beamfilter.observation import Observation, Word
 from beamfilter.words import Alphabet, parse_word
+
+T = TypeVar("T")
 
 __all__ = [
     "BeamPair",
@@ -85,6 +87,17 @@ class PairedWord:
     sources: tuple[int, ...]
     half_crossings: tuple[HalfCrossing, ...] = ()
     unfinished: HalfCrossing | None = None
+
+    def completing(self, items: Sequence[T]) -> list[T]:
+        """Of ``items`` (one per raw observation: log events, times, lines), those of the raw
+        observations that completed each observation of :attr:`word`.
+
+        Examples
+        --------
+        >>> PairedWord((), (1, 3)).completing(["x", "y", "y", "x"])
+        ['y', 'x']
+        """
+        return [items[s] for s in self.sources]
 
     def to_json(self) -> dict[str, Any]:
         return {
