@@ -212,3 +212,31 @@ def test_bounce_tolerance_never_makes_a_pair_crossing_a_stay(tmp_path: Path) -> 
     run("report", ENV, "--log", str(state_file), "--start", START, "--bounce", "-o",
         str(from_state))
     assert _payload(from_state.read_text(encoding="utf-8"))["summary"]["final"] == ["r3"]
+
+
+def test_a_state_file_of_an_earlier_watcher_stays_readable(tmp_path: Path) -> None:
+    """Watchers once filtered paired plans over the beams as drawn, storing that environment
+    and raw events: `state` still reads such a file, as it was written."""
+    from beamfilter.graph.region_graph import region_graph
+    from beamfilter.io.sources import open_source
+    from beamfilter.live.store import Store
+    from beamfilter.live.watcher import Watcher, WatcherSettings
+
+    log = tmp_path / "old.jsonl"
+    log.write_text("".join(json.dumps({"label": x}) + "\n" for x in RAW.split()))
+    state_file = tmp_path / "old.sqlite"
+    store = Store(state_file)
+    try:
+        raw_graph = region_graph(PLAN.beams_decomposition)
+        source = open_source(f"file:{log}", alphabet=PLAN.alphabet)
+        watcher = Watcher(raw_graph, source, store, settings=WatcherSettings(("r1",)))
+        watcher.run(until_idle=0.3)
+        watcher.checkpoint()
+        source.close()
+    finally:
+        store.close()
+    doc = json.loads(run("state", str(state_file), "--json").stdout)
+    assert doc["events"] == 5 and doc["possible"] == ["r1"]
+    # replaying its log from the start needs the labels it was written with
+    check = json.loads(run("state", str(state_file), "--check", "--json").stdout)
+    assert check["ok"] and check["problems"] == []

@@ -131,13 +131,23 @@ def state_cmd(
 
 
 def offline_state_of(store: Any) -> dict[str, Any]:
-    """``offline_state`` of a store, with the environment it holds (the one the watcher filtered
-    over: a paired plan's paired environment)."""
+    """``offline_state`` of a store, with the environment it holds."""
     from beamfilter.live.watcher import offline_state
+
+    return offline_state(stored_graph(store), store)
+
+
+def stored_graph(store: Any) -> Any:
+    """The region graph of the environment a state file holds: the one its watcher filtered
+    over (a paired plan's paired environment, which declares no pairs itself)."""
+    from beamfilter.graph.region_graph import region_graph
     from beamfilter.plan import Plan
 
     # the parsed object: text that does not look like JSON must not be opened as a path
-    return offline_state(Plan.load(store.environment_data()).graph, store)
+    plan = Plan.load(store.environment_data())
+    # a file written before watchers filtered paired plans over their paired environment holds
+    # the beams as drawn, and events over their own labels: read it as it was written
+    return region_graph(plan.beams_decomposition) if plan.paired else plan.graph
 
 
 def _check(file: Path, json: bool) -> None:
@@ -145,9 +155,8 @@ def _check(file: Path, json: bool) -> None:
 
     def replay(store: Any) -> dict[str, Any]:
         from beamfilter.live.watcher import offline_state
-        from beamfilter.plan import Plan
 
-        graph = Plan.load(store.environment_data()).graph
+        graph = stored_graph(store)
         a = offline_state(graph, store)
         b = offline_state(graph, store, from_start=True)
         return {"from_checkpoint": (a["possible"], a["impossible"]),
