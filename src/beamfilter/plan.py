@@ -96,6 +96,19 @@ class Plan:
         # the one place a plan's environment is checked: everything below may rely on it
         object.__setattr__(self, "environment", validate(self.environment))
 
+    def __repr__(self) -> str:
+        """A line, not the whole environment.
+
+        >>> import beamfilter as bf
+        >>> bf.examples.plan("fig4")
+        Plan('fig4.geojson': 1 obstacle, 4 beams, paired a|b)
+        """
+        env = self.environment
+        pairs = ", ".join("|".join(p.labels) for p in self.pairs)
+        return (f"Plan({self.title!r}: {len(env.obstacles)} obstacle"
+                f"{'' if len(env.obstacles) == 1 else 's'}, {len(env.beams)} beam"
+                f"{'' if len(env.beams) == 1 else 's'}{f', paired {pairs}' if pairs else ''})")
+
     # construction ------------------------------------------------------------------------------
 
     @classmethod
