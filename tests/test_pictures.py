@@ -153,7 +153,7 @@ def test_step_panels_read(name: str) -> None:
 ])
 def test_loop_pictures_read(name: str, classes: list[str], basepoint: tuple[float, float]) -> None:
     from beamfilter.topology.basis import HomotopyBasis
-    from beamfilter.topology.homotopy import class_loop
+    from beamfilter.topology.loops import class_loop
 
     d, g = _plan(name).decomposition, _plan(name).graph
     loops = [(c, class_loop(g, c, basepoint)) for c in classes]

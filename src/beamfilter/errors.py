@@ -36,6 +36,7 @@ __all__ = [
     "DeviceMapError",
     "DialectError",
     "EmulatorError",
+    "ExampleError",
     "FilterError",
     "FreeGroupError",
     "GoalImpossibleError",
@@ -79,6 +80,19 @@ class _Problem(BeamfilterError):
         self.problem = problem
         self.where = where
         super().__init__(f"{where}: {problem}" if where else problem)
+
+
+# --------------------------------------------------------------------------------------------
+# Plans and the shipped examples
+
+
+class PlanError(_Problem, ValueError):
+    """A request a plan cannot answer as asked: both start regions and a start point, no start
+    region at all, an unknown log format (an unknown region is an :class:`UnknownNameError`)."""
+
+
+class ExampleError(_Problem, LookupError):
+    """A name that is not one of the shipped examples."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -392,11 +406,6 @@ class WindingError(_Problem, ValueError):
 
 # --------------------------------------------------------------------------------------------
 # Planning beams (advise)
-
-
-class PlanError(_Problem, ValueError):
-    """A request a plan cannot answer as asked: both start regions and a start point, no start
-    region at all, an unknown log format (beamfilter.plan)."""
 
 
 class AdviseError(_Problem, ValueError):

@@ -16,10 +16,10 @@ import beamfilter as bf
 import beamfilter.plan as plan_module
 from beamfilter.errors import (
     BeamfilterError,
+    ExampleError,
     InvalidEnvironmentError,
     ParseError,
     PlanError,
-    UnknownNameError,
 )
 from beamfilter.plan import Plan
 from beamfilter.simulate import simulate
@@ -218,9 +218,9 @@ def test_other_shipped_files_and_bad_names() -> None:
     assert bf.examples.path("fig3b_log.csv").is_file()
     assert bf.examples.path("batch/manifest.csv").is_file()
     for bad in ("fig99", "../pyproject.toml", "/etc/passwd", "__init__"):
-        with pytest.raises(UnknownNameError):
+        with pytest.raises(ExampleError):
             bf.examples.path(bad)
-    with pytest.raises(LookupError, match="known: ambiguous"):
+    with pytest.raises(LookupError, match="plans: ambiguous"):
         bf.examples.plan("nope")
 
 

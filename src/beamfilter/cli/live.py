@@ -28,7 +28,6 @@ from beamfilter.cli.common import (
 )
 from beamfilter.cli.live_state import print_state, state_cmd, state_errors
 from beamfilter.errors import BeamfilterError
-from beamfilter.words import Alphabet
 
 ENV = typer.Argument(..., help="Environment GeoJSON file.")
 
@@ -38,18 +37,6 @@ def register(app: typer.Typer) -> None:
     app.command("state")(state_cmd)  # in cli/live_state.py
     app.command()(emulate)
     app.command()(report)
-
-
-#: The first bytes of a SQLite file: a watcher's state file given to ``report --log``.
-_SQLITE_MAGIC = b"SQLite format 3\x00"
-
-
-def _is_state_file(path: Path) -> bool:
-    try:
-        with path.open("rb") as fh:
-            return fh.read(len(_SQLITE_MAGIC)) == _SQLITE_MAGIC
-    except OSError:
-        return False  # the report says what is wrong with it
 
 
 @handles_errors
@@ -116,7 +103,8 @@ def watch(
     from beamfilter.live.server import Dashboard, check_access, parse_bind
     from beamfilter.live.store import Store
     from beamfilter.live.tracker import POLICIES
-    from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state, run_with_view
+    from beamfilter.live.view import run_with_view
+    from beamfilter.live.watcher import Watcher, WatcherSettings, offline_state
 
     if policy not in POLICIES:
         raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")
@@ -186,7 +174,7 @@ def watch(
     try:
         with state_errors(state):
             # devices are debounced by their hold time (the mapping's, or --debounce) instead
-            watcher = Watcher(plan.graph, src, store, settings=settings,
+            watcher = Watcher(plan, src, store, settings=settings,
                               debounce=0.0 if home is not None else debounce / 1000.0,
                               checkpoint_every=checkpoint_every,
                               count=not no_count,
@@ -343,18 +331,11 @@ def report(
         raise typer.BadParameter(f"must be one of {', '.join(POLICIES)}", param_hint="--policy")
     plan = load(env)
     start_ids = initial_ids(plan, initial, start)
-    # a state file holds the watcher's events, paired already; words and logs are raw
-    state_file = log is not None and _is_state_file(log)
-    alphabet = Alphabet.of(plan.paired_environment) if state_file else plan.alphabet
-    data = (word_input(read_text_arg(word), alphabet) if word is not None
-            else log_input(log, alphabet) if log is not None else None)
+    print_notes(plan)
+    # with the plan, words and logs are paired; a state file holds paired events already
+    data = (word_input(read_text_arg(word), plan, bounce=bounce) if word is not None
+            else log_input(log, plan, bounce=bounce) if log is not None else None)
     assert data is not None
-    if plan.paired and not state_file:
-        q = plan.query(data.word, bounce=bounce)
-        print_notes(plan, q.pairing)
-        events = [{**e, "observation": str(o)}
-                  for e, o in zip(q.pairing.completing(data.events), q.word, strict=True)]
-        data = dataclasses.replace(data, word=q.word, events=events)
     if data.rejected and not data.events:
         # nothing to report but the errors: a report of an empty run would hide them
         first = data.rejected[0]
@@ -362,8 +343,8 @@ def report(
         raise BeamfilterError(f"{data.name}: no event could be read; {first['position']}: "
                               f"{first['reason']}{more}")
     bp = parse_point(basepoint, "--basepoint") if basepoint else None
-    rep = build_report(plan.graph, data, initial=start_ids, bounce=plan.bounce_labels(bounce),
-                       policy=policy, basepoint=bp)
+    rep = build_report(plan, data, initial=start_ids, bounce=bounce, policy=policy,
+                       basepoint=bp)
     name = title or f"{Path(plan.title).stem}: {data.name}"
     output.write_text(report_html(plan.graph, rep, title=name), encoding="utf-8")
     s = rep["summary"]
@@ -406,7 +387,7 @@ def demo(console: Console, outdir: Path) -> None:
                                      garbage=0.05)
 
     sender = threading.Thread(target=hardware, name="demo-emulator")
-    watcher = Watcher(plan.graph, source, store, checkpoint_every=100)
+    watcher = Watcher(plan, source, store, checkpoint_every=100)
     sender.start()
     # idle is no input for a while: on a busy machine the emulator may take longer than that to
     # start writing, so keep watching while it runs, and once more after it is done
@@ -433,7 +414,7 @@ def demo(console: Console, outdir: Path) -> None:
     data = ReportData(res.word, [{"observation": str(o)} for o in res.word[:60]], [],
                       "emulated")
     data.word = res.word[:60]
-    rep = build_report(plan.graph, data)
+    rep = build_report(plan, data)
     html = outdir / "live-report.html"
     html.write_text(report_html(plan.graph, rep, title=f"{name}: first 60 emulated events"),
                     encoding="utf-8")

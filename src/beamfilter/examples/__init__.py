@@ -24,7 +24,7 @@ from importlib.resources import as_file, files
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from beamfilter.errors import UnknownNameError
+from beamfilter.errors import ExampleError
 
 if TYPE_CHECKING:
     from beamfilter.plan import Plan
@@ -58,7 +58,7 @@ def path(name: str) -> Path:
 
     Raises
     ------
-    UnknownNameError
+    ExampleError
         For a name that is not shipped (listing the plans there are).
 
     Examples
@@ -68,18 +68,18 @@ def path(name: str) -> Path:
     >>> path("fig99")
     Traceback (most recent call last):
     ...
-    beamfilter.errors.UnknownNameError: unknown example 'fig99' (known: ambiguous, \
+    beamfilter.errors.ExampleError: no example named 'fig99' (plans: ambiguous, \
 ambiguous_grid, fig1, fig10, fig11, fig3b, fig4, fig7, fig9, home, insufficient, landmarks4, \
 perfect, sufficient_tree, unbounded_rays)
     """
     folder = _folder()
     relative = Path(name)
     if relative.is_absolute() or ".." in relative.parts:
-        raise UnknownNameError("example", name, "names, not paths")
+        raise ExampleError(f"no example named {name!r} (give a name, not a path)")
     for candidate in (folder / f"{name}{_SUFFIX}", folder / relative):
         if candidate.is_file():
             return candidate
-    raise UnknownNameError("example", name, names())
+    raise ExampleError(f"no example named {name!r} (plans: {', '.join(names())})")
 
 
 def plan(name: str) -> Plan:

@@ -42,7 +42,7 @@ def plot_loops(d: Decomposition, loops: Sequence[tuple[str, Sequence[Point2]]], 
     --------
     >>> import beamfilter as bf
     >>> from beamfilter.topology.basis import HomotopyBasis
-    >>> from beamfilter.topology.homotopy import class_loop
+    >>> from beamfilter.topology.loops import class_loop
     >>> g = bf.examples.plan("fig1").graph
     >>> loop = class_loop(g, "o1", (1, 1))
     >>> basis = HomotopyBasis.of(g)
