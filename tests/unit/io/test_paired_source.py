@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -18,6 +18,7 @@ from beamfilter.cli import app
 from beamfilter.io.logs import Event
 from beamfilter.io.sources.base import Item, Received, Rejected, Source
 from beamfilter.io.sources.paired import PairedSource
+from beamfilter.simulate import simulate
 
 PLAN = bf.examples.plan("fig4")  # pair a|b (a first), c and d unpaired
 
@@ -72,7 +73,12 @@ def test_a_simulated_stream_pairs_as_the_word_does(seed: int, steps: int,
                                                    cuts: list[int]) -> None:
     """A body through the beams as drawn; however the stream is cut into polls, the source
     gives the word pair_word gives with bounce (a half crossing is never applied)."""
-    sim = PLAN.simulate(steps, seed=seed)
+    raw_d = PLAN.beams_decomposition
+    sim = simulate(raw_d, steps, seed=seed)
+    # a body that starts between the two beams of the pair crosses one of them to get out,
+    # which the pair model does not describe (pair_word refuses it)
+    start = raw_d.regions[raw_d.index_of(sim.regions[0])]
+    assume(not 5.9 < start.sample[0] < 6.1)
     labels = [o.label for o in sim.word]
     src = PairedSource(Feed(labels, cuts), PLAN.pairs, PLAN.alphabet)
     items = drain(src)
