@@ -181,6 +181,13 @@ def watch(
                               reorder=reorder if reorder is not None else
                               (2.0 if kind == "mqtt" else 0.0), answers=answers,
                               append=append)
+
+        def stop(signum: int, frame: Any) -> None:
+            watcher.stop()
+
+        # before anything is published or served: a SIGTERM from then on ends the run cleanly
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, stop)
         publisher = smart_home.start_publisher(publish, store, plan)
         if publisher is not None:
             watcher.on_change = smart_home.chain(watcher.on_change, publisher.on_change)
@@ -193,12 +200,6 @@ def watch(
                                   port=dash_bind[1], token=token,
                                   title=Path(env).stem).start()
             stderr.print(f"dashboard: {dashboard.url}")
-
-        def stop(signum: int, frame: Any) -> None:
-            watcher.stop()
-
-        if threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGTERM, stop)
         live = view and stdout.is_terminal and not json
         if dashboard is not None and until_idle is None and not src.finished:
             stderr.print("the dashboard stays up until Ctrl-C")
