@@ -14,8 +14,9 @@ from beamfilter import Plan, examples
 from beamfilter.batch.chunks import compose, summarise
 from beamfilter.batch.fleet import random_walk
 from beamfilter.environment import Environment
-from beamfilter.filters.region_filter import RegionSet, encode_word
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.filters.tables import encode_word
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.observation import Observation
 from strategies import environments, seeds

@@ -27,8 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beamfilter.filters.region_filter import RegionFilter, RegionSet
-from beamfilter.filters.sequences import _reduce_blocks
+from beamfilter.filters.counting import reduce_blocks
+from beamfilter.filters.region_filter import RegionFilter
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.graph.region_graph import RegionGraph
 
 __all__ = ["ChunkSummary", "Composed", "compose", "summarise"]
@@ -103,7 +104,7 @@ def summarise(graph: RegionGraph, codes: Sequence[int] | np.ndarray,
     graph
         The region graph.
     codes
-        The chunk's observation codes (:func:`~beamfilter.filters.region_filter.encode_word`).
+        The chunk's observation codes (:func:`~beamfilter.filters.tables.encode_word`).
     buckets
         Per observation, the time bucket its event falls in (``None`` / negative: no time);
         ``None`` for no occupancy at all.
@@ -206,7 +207,7 @@ def _count_matrix(graph: RegionGraph, codes: list[int]) -> tuple[tuple[int, ...]
         product[u, u] = 1
     arr = np.asarray(codes, dtype=np.int64)
     for lo in range(0, len(arr), _BATCH):
-        for block in _reduce_blocks(dense[arr[lo:lo + _BATCH]]):
+        for block in reduce_blocks(dense[arr[lo:lo + _BATCH]]):
             product = product.dot(block.astype(object))
     return tuple(tuple(int(x) for x in row) for row in product)
 

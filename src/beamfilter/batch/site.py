@@ -32,8 +32,9 @@ from beamfilter.batch.reading import (
     read_piece,
 )
 from beamfilter.errors import BeamfilterError, InconsistentWordError
-from beamfilter.filters.region_filter import RegionSet, encode_word
+from beamfilter.filters.region_set import RegionSet
 from beamfilter.filters.sequences import PossibleSequences
+from beamfilter.filters.tables import encode_word
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.live.counts import decimal_text
 from beamfilter.observation import Word

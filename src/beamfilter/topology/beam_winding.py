@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from beamfilter.errors import UnknownNameError
-from beamfilter.filters.region_filter import encode_word
+from beamfilter.filters.tables import encode_word
 from beamfilter.graph.region_graph import RegionGraph
 from beamfilter.observation import Observation
 from beamfilter.topology.basis import winding_around

@@ -55,7 +55,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from beamfilter.environment import Point2
 from beamfilter.errors import MethodError
-from beamfilter.filters.region_filter import encode_word
+from beamfilter.filters.tables import encode_word
 from beamfilter.topology import beam_basis as bb
 from beamfilter.topology.basis import HomotopyBasis
 from beamfilter.topology.beam_collections import ddd_problem, perfect_problem
