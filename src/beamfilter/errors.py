@@ -87,8 +87,8 @@ class _Problem(BeamfilterError):
 
 
 class PlanError(_Problem, ValueError):
-    """A request a plan cannot answer as asked: an unknown region, a missing file, a bad option
-    combination (both initial regions and a start point)."""
+    """A request a plan cannot answer as asked: both start regions and a start point, no start
+    region at all, an unknown log format (an unknown region is an :class:`UnknownNameError`)."""
 
 
 class ExampleError(_Problem, LookupError):

@@ -25,6 +25,7 @@ The layer sits above ``io`` (it reads files) and below ``live`` and ``cli``, whi
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -34,7 +35,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from beamfilter.environment import Environment, Point2, validate
-from beamfilter.errors import BeamfilterError, InvalidEnvironmentError, PlanError
+from beamfilter.errors import InvalidEnvironmentError, PlanError
 from beamfilter.filters.paired import (
     BeamPair,
     PairedWord,
@@ -52,6 +53,7 @@ from beamfilter.words import Alphabet, parse_word
 if TYPE_CHECKING:
     from beamfilter.filters.region_filter import FilterRun
     from beamfilter.filters.sequences import PossibleSequences
+    from beamfilter.simulate import SimulatedPath
 
 __all__ = ["Plan", "Query"]
 
@@ -93,6 +95,19 @@ class Plan:
     def __post_init__(self) -> None:
         # the one place a plan's environment is checked: everything below may rely on it
         object.__setattr__(self, "environment", validate(self.environment))
+
+    def __repr__(self) -> str:
+        """A line, not the whole environment.
+
+        >>> import beamfilter as bf
+        >>> bf.examples.plan("fig4")
+        Plan('fig4.geojson': 1 obstacle, 4 beams, paired a|b)
+        """
+        env = self.environment
+        pairs = ", ".join("|".join(p.labels) for p in self.pairs)
+        return (f"Plan({self.title!r}: {len(env.obstacles)} obstacle"
+                f"{'' if len(env.obstacles) == 1 else 's'}, {len(env.beams)} beam"
+                f"{'' if len(env.beams) == 1 else 's'}{f', paired {pairs}' if pairs else ''})")
 
     # construction ------------------------------------------------------------------------------
 
@@ -260,16 +275,60 @@ not exist
         """
         return self.pair(self.raw_word_from_log(source, fmt), bounce=bounce).word
 
+    # a simulated body --------------------------------------------------------------------------
+
+    def simulate(self, steps: int = 20, *, seed: int | None = None, start: Point2 | None = None,
+                 closed: bool = False) -> SimulatedPath:
+        """A body moved along a random polyline (:func:`beamfilter.simulate.simulate`) through
+        the beams as they are, so that its word is what the beams report (both members of a
+        pair crossed) and :meth:`word` pairs it; its true regions are named in the plan's
+        regions (:attr:`decomposition`), one after each raw observation.
+
+        Examples
+        --------
+        >>> import beamfilter as bf
+        >>> plan = bf.examples.plan("fig4")
+        >>> sim = plan.simulate(12, seed=3)
+        >>> set(sim.regions) <= set(plan.region_ids), len(sim.regions) == len(sim.word) + 1
+        (True, True)
+        """
+        from beamfilter.simulate import simulate
+
+        sim = simulate(self.beams_decomposition, steps, seed=seed, start=start, closed=closed)
+        if not self.pairs:
+            return sim
+        return dataclasses.replace(sim, regions=tuple(self.plan_region(r) for r in sim.regions))
+
+    def plan_region(self, beams_region: str) -> str:
+        """The id of the region of :attr:`decomposition` that region ``beams_region`` of
+        :attr:`beams_decomposition` lies in (the strip between a pair's two beams lies on the
+        second beam's side of the pair's one directed beam).
+
+        Examples
+        --------
+        >>> import beamfilter as bf
+        >>> plan = bf.examples.plan("fig4")
+        >>> [plan.plan_region(r.id) for r in plan.beams_decomposition.regions]
+        ['r1', 'r2', 'r3', 'r3']
+        """
+        return self._plan_region_of[beams_region]
+
+    @cached_property
+    def _plan_region_of(self) -> dict[str, str]:
+        # by area of overlap, so that no sample point has to keep off the paired beam
+        out: dict[str, str] = {}
+        for raw in self.beams_decomposition.regions:
+            best = max(self.decomposition.regions,
+                       key=lambda r: r.polygon.intersection(raw.polygon).area)
+            out[raw.id] = best.id
+        return out
+
     # regions -----------------------------------------------------------------------------------
 
     def region_index(self, region_id: str) -> int:
-        """The index of region ``region_id`` (``"r3"`` → 2), or :class:`PlanError`."""
-        try:
-            return self.decomposition.index_of(region_id)
-        except KeyError as exc:
-            if isinstance(exc, BeamfilterError):
-                raise
-            raise PlanError(str(exc.args[0])) from None
+        """The index of region ``region_id`` (``"r3"`` → 2); an unknown id raises
+        :class:`~beamfilter.errors.UnknownNameError` naming the regions there are."""
+        return self.decomposition.index_of(region_id)
 
     def initial_regions(self, ids: str | Sequence[str] | None = None,
                         start: Point2 | None = None) -> tuple[int, ...] | None:
@@ -279,7 +338,9 @@ not exist
         Raises
         ------
         PlanError
-            For both ids and a start point, no id at all, or an unknown region.
+            For both ids and a start point, or no id at all.
+        UnknownNameError
+            For an unknown region.
         LocationError
             For a start point on a beam, in an obstacle or outside the wall.
 

@@ -49,7 +49,8 @@ def offline_state(plan: Plan | RegionGraph, store: Store, *, from_start: bool = 
     settings = store.settings()
     initial = settings.get("initial")
     tracker = Tracker(graph, None if initial is None else tuple(initial),
-                      bounce=bool(settings.get("bounce", False)),
+                      bounce=(b if isinstance(b := settings.get("bounce", False), bool)
+                              else frozenset(b)),
                       policy=str(settings.get("policy", "reset")))
     cp = None if from_start else store.load_checkpoint()
     applied = 0

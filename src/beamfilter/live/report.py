@@ -187,7 +187,7 @@ def _event_json(e: Event, obs: str, position: str) -> dict[str, Any]:
 
 def build_report(plan: Plan | RegionGraph, data: ReportData, *,
                  initial: Sequence[str] | None = None,
-                 bounce: bool = False, policy: str = "reset",
+                 bounce: bool | frozenset[str] = False, policy: str = "reset",
                  basepoint: tuple[float, float] | None = None) -> dict[str, Any]:
     """Everything the page shows, as JSON-ready data.
 
@@ -210,6 +210,8 @@ def build_report(plan: Plan | RegionGraph, data: ReportData, *,
     (True, '2')
     """
     graph = plan.graph if isinstance(plan, Plan) else plan
+    if isinstance(plan, Plan):  # never a bounce for a pair's own crossing, as in `filter`
+        bounce = plan.bounce_labels(bool(bounce))
     tracker = Tracker(graph, initial, bounce=bounce, policy=policy)
     steps: list[dict[str, Any]] = [{"possible": format(tracker.state.mask, "x"), "flag": None}]
     first_impossible: int | None = None

@@ -75,12 +75,13 @@ class WatcherSettings:
     """Filter settings a state file is tied to (a restart must use the same)."""
 
     initial: tuple[str, ...] | None = None
-    bounce: bool = False
+    bounce: bool | frozenset[str] = False  # a label set: Plan.bounce_labels
     policy: str = "reset"
 
     def to_json(self) -> dict[str, Any]:
         return {"initial": None if self.initial is None else list(self.initial),
-                "bounce": self.bounce, "policy": self.policy}
+                "bounce": self.bounce if isinstance(self.bounce, bool) else sorted(self.bounce),
+                "policy": self.policy}
 
 
 class Watcher:
