@@ -12,13 +12,15 @@ The order, lowest first, and why the modules outside the main packages sit where
 - ``model``: ``environment`` (the frozen model and its validation) with ``geometry.noding`` and
   ``geometry.snapping``, the exact-linework helpers that validation nodes beams and walls with
   (they name the model's ``Beam`` in their types, so the three are one layer).
-- ``geometry``: decomposition, point location, sample points.
-- ``simulate``: ``simulate``, ``simulate_walk``, ``simulate_bodies`` and ``landmarks``: ground
-  truth computed from the geometry alone (the simulator knows nothing of ``G`` or the filters,
-  which is what makes it a truth to test them against), and landmark beams, which the simulator
-  reports.
+- ``geometry``: decomposition, point location, sample points, and the crossing reader and the
+  triangle mesh the simulator walks on (``geometry.crossings``, ``geometry.walk_mesh``).
 - ``graph``: the region graph, products for several bodies, sample paths embedded in ``G``.
-- ``filters``, ``topology``; ``plotting`` (figures of the layers below); ``io``; ``plan``
+- ``filters``, ``topology``.
+- ``simulate``: ``simulate``, ``simulate_walk``, ``simulate_bodies`` and ``landmarks``: ground
+  truth computed from the geometry alone (the simulator uses nothing of ``G`` or the filters,
+  which is what makes it a truth to test them against), and landmark beams, which the simulator
+  reports. It sits above the filters and topology so that none of them can lean on it.
+- ``plotting`` (figures of the layers below); ``io``; ``plan``
   (``plan`` and ``examples``: the one object commands start from); ``advise``; ``live``;
   ``batch`` (runs many watchers' worth of logs through ``live``'s tracker).
 - ``cli``: the typer app and ``demo`` (which ``cli`` runs).
@@ -44,11 +46,11 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("model", ("beamfilter.environment", "beamfilter.geometry.noding",
                "beamfilter.geometry.snapping")),
     ("geometry", ("beamfilter.geometry",)),
-    ("simulate", ("beamfilter.simulate", "beamfilter.simulate_walk", "beamfilter.simulate_bodies",
-                  "beamfilter.landmarks")),
     ("graph", ("beamfilter.graph",)),
     ("filters", ("beamfilter.filters",)),
     ("topology", ("beamfilter.topology",)),
+    ("simulate", ("beamfilter.simulate", "beamfilter.simulate_walk", "beamfilter.simulate_bodies",
+                  "beamfilter.landmarks")),
     ("plotting", ("beamfilter.plotting",)),
     ("io", ("beamfilter.io",)),
     ("plan", ("beamfilter.plan", "beamfilter.examples")),
