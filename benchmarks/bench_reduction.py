@@ -32,6 +32,7 @@ proven minimal in under 60 s.
 
 from __future__ import annotations
 
+import os
 import resource
 import shutil
 import subprocess
@@ -331,7 +332,6 @@ def _beside(rows: list[tuple[str, dict[str, Any]]]) -> list[str]:
 
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure every case; returns the rows and a ``"markdown"`` table."""
-    import os
 
     import pysat.solvers  # noqa: F401  # warm: the import is not part of any measurement
 
@@ -381,11 +381,12 @@ def run(quick: bool = False) -> dict[str, Any]:
         *_beside(random_rows + ring_rows),
         "",
         *summary,
-        f"- The machine was shared: 2 cores, with six other engineers building and testing at "
-        f"the same time (load average {load_before:.1f} at the start of this run, "
-        f"{load_after:.1f} at the end), so wall times are inflated several-fold and CPU times "
-        f"somewhat; the ratios, measured side by side in this one run, are what count. The "
-        f"time limits are wall-clock limits.",
+        f"- Machine: {os.cpu_count()} cores, load average {load_before:.1f} at the start of "
+        f"this run and {load_after:.1f} at the end"
+        + (" (shared with other work: wall times are inflated, CPU times somewhat; the ratios, "
+           "measured side by side in this one run, are what count)"
+           if max(load_before, load_after) > 1.5 else " (quiet)")
+        + ". The time limits are wall-clock limits.",
     ]
     return {"random": [r for _, r in random_rows], "rings": [r for _, r in ring_rows],
             "markdown": "\n".join(lines)}

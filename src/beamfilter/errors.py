@@ -53,6 +53,7 @@ __all__ = [
     "PairingError",
     "ParseError",
     "PathError",
+    "PictureError",
     "PlanError",
     "PublishError",
     "QuestionError",
@@ -63,6 +64,7 @@ __all__ = [
     "StateFileError",
     "TooLargeError",
     "TrackerError",
+    "UnknownFormatError",
     "UnknownNameError",
     "VerilogExportError",
     "WindingError",
@@ -194,6 +196,14 @@ class PathError(_Problem, ValueError):
     through a point it must wind around (an obstacle's anchor)."""
 
 
+class PictureError(_Problem, ValueError):
+    """A picture that cannot be drawn as asked (a label with no place inside the figure)."""
+
+
+class UnknownFormatError(_Problem, ValueError):
+    """A file format name that is not one of those known (a log format)."""
+
+
 class SamplePathError(_Problem, RuntimeError):
     """No sample path could be built (two points joined only through a passage narrower than the
     environment's tolerance, or a point too close to a beam or wall)."""
@@ -283,8 +293,8 @@ class FilterError(_Problem, ValueError):
 
 
 class InvalidFilterError(BeamfilterError, ValueError):
-    """A :class:`~beamfilter.filters.automaton.QuestionFilter` (or its JSON form) breaks the
-    automaton model.
+    """A :class:`~beamfilter.filters.automaton.QuestionFilter` (or its JSON form), or a
+    :class:`~beamfilter.filters.mealy.MealyMachine`, breaks the automaton model.
 
     Parameters
     ----------
@@ -348,7 +358,8 @@ class VerilogExportError(_Problem, ValueError):
 
 
 class MethodError(BeamfilterError, ValueError):
-    """A homotopy method that is unknown, or does not apply to the beams (it names why).
+    """A method (of the homotopy basis, or of a reduction) that is unknown, or does not apply
+    (it names why).
 
     ``method`` is the method asked for (``"perfect"``, ``"forest"`` ...); ``problem`` says why it
     does not apply, or is ``None`` for an unknown method, when ``known`` lists the methods there

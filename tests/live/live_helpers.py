@@ -10,11 +10,12 @@ import subprocess
 import time
 from pathlib import Path
 
+from beamfilter import examples
 from beamfilter.cli.common import load
 from beamfilter.io.sources import Source
 from beamfilter.plan import Plan as Loaded
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+EXAMPLES = examples.path("fig1").parent  # the shipped examples (package data)
 MOSQUITTO = shutil.which("mosquitto") or (
     "/usr/sbin/mosquitto" if os.path.exists("/usr/sbin/mosquitto") else None)
 CHROMIUM = shutil.which("chromium") or (

@@ -19,6 +19,7 @@ import pytest
 from live_helpers import MOSQUITTO, example, free_port, wait_for_port
 from typer.testing import CliRunner
 
+from beamfilter import examples
 from beamfilter.cli import app
 from beamfilter.filters.region_filter import RegionFilter
 from beamfilter.io.sources.mqtt import MqttSource, parse_mqtt_url
@@ -106,7 +107,7 @@ def test_a_wrong_password_or_an_unknown_certificate_is_a_clear_error(
 
 def test_the_cli_never_prints_the_password(tls_broker: TlsBroker, tmp_path: Path) -> None:
     res = CliRunner().invoke(app, [
-        "watch", str(Path(__file__).resolve().parents[2] / "examples" / "fig3b.geojson"),
+        "watch", str(examples.path("fig3b")),
         "--source", tls_broker.url("not-the-password"), "--state", str(tmp_path / "s.sqlite"),
         "--until-idle", "0.5", "--no-view"])
     # a run that never got in is an error (issue 16), and says why without the password
@@ -118,7 +119,7 @@ def test_the_cli_never_prints_the_password(tls_broker: TlsBroker, tmp_path: Path
 
 def test_the_emulator_reports_a_refused_login(tls_broker: TlsBroker) -> None:
     res = CliRunner().invoke(app, [
-        "emulate", str(Path(__file__).resolve().parents[2] / "examples" / "fig3b.geojson"),
+        "emulate", str(examples.path("fig3b")),
         "--to", tls_broker.url("wrong-one"), "--events", "5", "--rate", "0"])
     assert res.exit_code == 1
     assert "refused the connection" in res.stderr and "wrong-one" not in res.stderr

@@ -195,3 +195,38 @@ def test_an_edge_detector_refuses_a_negative_hold() -> None:
 
     with pytest.raises(errors.SourceError, match="hold time must be >= 0 seconds, got -1"):
         EdgeDetector(hold=-1)
+
+
+def test_machines_methods_logs_and_labels_raise_the_project_errors() -> None:
+    """Bare ValueErrors of public functions that became named classes with their fields."""
+    import io
+
+    from beamfilter import examples
+    from beamfilter.errors import (
+        FilterError,
+        InvalidFilterError,
+        UnknownFormatError,
+    )
+    from beamfilter.filters.bodies import BodiesFilter
+    from beamfilter.filters.mealy import MealyMachine, Row
+    from beamfilter.filters.questions import question_filter
+    from beamfilter.filters.reduction import reduce_filter
+    from beamfilter.io.logs import read_events
+
+    with pytest.raises(InvalidFilterError, match="initial: state 2 is out of range") as bad:
+        MealyMachine(1, 1, ("s0", "s1"), 2, ())
+    assert bad.value.where == "initial"
+    with pytest.raises(InvalidFilterError, match="names a state out of range"):
+        MealyMachine(1, 1, ("s0",), 0, (Row("1", 0, 3, "1"),))
+    with pytest.raises(InvalidFilterError, match="does not match 1 inputs"):
+        MealyMachine(1, 1, ("s0",), 0, (Row("11", 0, 0, "1"),))
+    f = question_filter(BodiesFilter(examples.plan("fig11").graph, 2), "r1,r1", "together")
+    with pytest.raises(MethodError, match="unknown method 'best'") as method:
+        reduce_filter(f, "best")  # type: ignore[arg-type]
+    assert method.value.known == ("auto", "exact", "heuristic")
+    with pytest.raises(FilterError, match="non-negative") as limit:
+        reduce_filter(f, "exact", time_limit=-1)
+    assert limit.value.where == "time_limit"
+    with pytest.raises(UnknownFormatError, match="unknown log format 'xml'") as fmt:
+        list(read_events(io.StringIO("a\n"), "xml"))
+    assert fmt.value.where == "format"

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from beamfilter import examples
 from beamfilter.cli.common import load
 from beamfilter.errors import BeamfilterError
 from beamfilter.filters.region_filter import RegionFilter
@@ -21,7 +21,7 @@ from beamfilter.live.watcher import Watcher
 from beamfilter.words import parse_word
 
 REGIONS = [f"r{k}" for k in range(1, 8)]
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+EXAMPLES = examples.path("fig1").parent  # the shipped examples (package data)
 
 
 def _render(template: str, state: dict[str, object]) -> str:

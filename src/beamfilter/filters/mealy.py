@@ -14,6 +14,7 @@ import math
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 
+from beamfilter.errors import InvalidFilterError
 from beamfilter.filters.automaton import QuestionFilter, format_output
 
 __all__ = ["MealyMachine", "Row", "cube_intersection", "cube_minus", "mealy_from_filter"]
@@ -66,13 +67,13 @@ class MealyMachine:
     def __post_init__(self) -> None:
         n = len(self.states)
         if not 0 <= self.initial < max(n, 1):
-            raise ValueError(f"initial state {self.initial} out of range")
+            raise InvalidFilterError("initial", f"state {self.initial} is out of range")
         for r in self.rows:
             if len(r.inputs) != self.n_inputs or len(r.outputs) != self.n_outputs:
-                raise ValueError(f"row {r} does not match {self.n_inputs} inputs and "
-                                 f"{self.n_outputs} outputs")
+                raise InvalidFilterError("rows", f"row {r} does not match {self.n_inputs} "
+                                         f"inputs and {self.n_outputs} outputs")
             if not 0 <= r.state < n or (r.next is not None and not 0 <= r.next < n):
-                raise ValueError(f"row {r} names a state out of range")
+                raise InvalidFilterError("rows", f"row {r} names a state out of range")
 
     @property
     def n_states(self) -> int:

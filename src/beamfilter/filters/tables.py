@@ -234,15 +234,6 @@ class TransitionTables:
         return bool((self.fixing_target >= 0).all())
 
     @cached_property
-    def source_table(self) -> np.ndarray:
-        """``source_table[c, u]``: whether region ``u`` has an edge observing code ``c``."""
-        out = np.zeros((self.n_codes, self.m), dtype=bool)
-        for c, s in enumerate(self.sources):
-            for u in mask_bits(s):
-                out[c, u] = True
-        return out
-
-    @cached_property
     def dense(self) -> np.ndarray:
         """``dense[c, u, v]`` (0/1, ``uint8``), padded with a zero row and column at index ``m``."""
         m = self.m

@@ -29,7 +29,7 @@ from os import PathLike
 from pathlib import Path
 from typing import TextIO
 
-from beamfilter.errors import ParseError
+from beamfilter.errors import ParseError, UnknownFormatError
 from beamfilter.io.events import (
     SEQ_LIMIT,
     Event,
@@ -181,7 +181,8 @@ def read_events(source: str | PathLike[str] | TextIO, format: str = "auto", *,
     [('a', -1), ('c', None)]
     """
     if format not in FORMATS:
-        raise ValueError(f"unknown log format {format!r} (known: {', '.join(FORMATS)})")
+        raise UnknownFormatError(f"unknown log format {format!r} (known: {', '.join(FORMATS)})",
+                                 where="format")
     name: str | None
     if isinstance(source, str | PathLike):
         if str(source) == "-":

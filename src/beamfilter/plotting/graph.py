@@ -9,7 +9,6 @@ half of the curve in its target region ("entering this side over the beam reads 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from shapely.geometry import LineString, Point
@@ -152,8 +151,3 @@ def _arrowhead(ax: Any, line: LineString, at: float, size: float) -> Any:
     return ax.add_patch(FancyArrowPatch((a.x, a.y), (b.x, b.y), arrowstyle="-|>",
                                         mutation_scale=8, color=EDGE, lw=0, zorder=11.5,
                                         shrinkA=0, shrinkB=0))
-
-
-def edge_curves(ax: Any) -> Sequence[Any]:
-    """The lines of ``G``'s edges drawn on ``ax`` (by :func:`plot_graph`)."""
-    return [line for line in ax.lines if line.get_gid() == "G-edge"]

@@ -21,6 +21,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from beamfilter.environment import Point2
+from beamfilter.errors import PictureError
 
 __all__ = ["LabelPlacer", "font_size", "line_candidates", "patch_shapes", "place_labels",
            "region_candidates", "text_boxes_overlap", "visible_part"]
@@ -118,10 +119,10 @@ class LabelPlacer:
             if cost < 1e-3:
                 break
         if best is None:
-            raise ValueError(f"no candidate position for label {text!r}")
+            raise PictureError(f"no candidate position for label {text!r}")
         cost, c, b = best
         if cost >= 1000.0:
-            raise ValueError(f"no place inside the picture for label {text!r}")
+            raise PictureError(f"no place inside the picture for label {text!r}")
         if cost >= 100.0:
             self.collisions += 1
         artist = self.ax.text(c[0], c[1], text, ha="center", va="center", **kw)

@@ -27,7 +27,7 @@ from beamfilter.plotting.labels import (
 if TYPE_CHECKING:
     from beamfilter.geometry.decomposition import Decomposition
 
-__all__ = ["Plan", "draw_plan", "plot_environment", "plot_steps", "save_figure"]
+__all__ = ["DrawnPlan", "draw_plan", "plot_environment", "plot_steps", "save_figure"]
 
 HIGHLIGHT = "#f4a259"
 REGION = "#eef3f8"
@@ -76,7 +76,7 @@ def _view(d: Decomposition) -> tuple[float, float, float, float]:
 
 
 @dataclass
-class Plan:
+class DrawnPlan:
     """What :func:`draw_plan` drew, for the labels and marks added on top of it."""
 
     ax: Any
@@ -102,7 +102,7 @@ class Plan:
 
 
 def draw_plan(d: Decomposition, ax: Any, *, highlight: Collection[str] = (),
-              truth: Collection[str] = ()) -> Plan:
+              truth: Collection[str] = ()) -> DrawnPlan:
     """Regions (``highlight`` filled, ``truth`` hatched), obstacles, wall, beams and arrows;
     the axes' limits set. No labels yet."""
     from matplotlib.lines import Line2D
@@ -112,7 +112,7 @@ def draw_plan(d: Decomposition, ax: Any, *, highlight: Collection[str] = (),
     env = d.environment
     xmin, ymin, xmax, ymax = _view(d)
     size = max(xmax - xmin, ymax - ymin)
-    plan = Plan(ax, d, size)
+    plan = DrawnPlan(ax, d, size)
     hl, true = set(highlight), set(truth)
 
     def fill(r: Any, z: float) -> None:
@@ -191,7 +191,7 @@ def draw_plan(d: Decomposition, ax: Any, *, highlight: Collection[str] = (),
     return plan
 
 
-def place_plan_labels(plan: Plan, placer: LabelPlacer, fontsize: float, *,
+def place_plan_labels(plan: DrawnPlan, placer: LabelPlacer, fontsize: float, *,
                       region_labels: bool = True) -> None:
     """Region ids inside their regions (the smallest regions first, they have least room),
     then beam labels beside their beams."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from beamfilter.errors import ReductionError
 from beamfilter.filters.pairs import StatePair, search_pairs
 from beamfilter.filters.reduction.compatibility import Spec
 
@@ -92,7 +93,7 @@ def shrink(spec: Spec, cover: Cover) -> tuple[Cover, dict[int, set[int]]]:
 
     found = search_pairs((spec.initial, cover.initial), moves)
     if found.problem is not None:
-        raise ValueError(found.problem)
+        raise ReductionError(found.problem)
     seen = found.pairs
     order: dict[int, int] = {}
     for _, c in seen:  # classes in the order the pairs reach them

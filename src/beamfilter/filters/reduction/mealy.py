@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from beamfilter.errors import Kiss2Error, ReductionError
+from beamfilter.errors import Kiss2Error, MethodError, ReductionError
 from beamfilter.filters.mealy import MealyMachine, Row, cube_intersection, cube_minus
 from beamfilter.filters.pairs import StatePair, search_pairs
 from beamfilter.filters.reduction.compatibility import Spec, propagate
@@ -196,7 +196,7 @@ def reduce_mealy(
     (1, True)
     """
     if method not in ("auto", "exact", "heuristic"):
-        raise ValueError(f"unknown method {method!r}; use 'auto', 'exact' or 'heuristic'")
+        raise MethodError(method, known=("auto", "exact", "heuristic"))
     deadline = time.monotonic() + time_limit if time_limit is not None else None
     order = _reachable(m)
     new = {s: i for i, s in enumerate(order)}

@@ -18,6 +18,7 @@ from typing import Final, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from beamfilter.errors import FilterError, MethodError
 from beamfilter.filters.automaton import QuestionFilter
 from beamfilter.filters.reduction.compatibility import Spec, propagate
 from beamfilter.filters.reduction.cover import Cover, shrink
@@ -231,9 +232,10 @@ def reduce_filter(
     (2, True, (0, 1, 0, 1))
     """
     if method not in ("auto", "exact", "heuristic"):
-        raise ValueError(f"unknown method {method!r}; use 'auto', 'exact' or 'heuristic'")
+        raise MethodError(method, known=("auto", "exact", "heuristic"))
     if time_limit is not None and time_limit < 0:
-        raise ValueError(f"time_limit must be non-negative, got {time_limit!r}")
+        raise FilterError(f"time_limit must be non-negative, got {time_limit!r}",
+                          where="time_limit")
     deadline = time.monotonic() + time_limit if time_limit is not None else None
 
     spec, state_block, _ = moore_quotient(f)
