@@ -9,6 +9,11 @@ decomposition polygonizes. Everything downstream works on resolved environments.
 
 Tolerances are relative to the environment's size (the diameter of everything it contains), so
 the same file behaves the same in millimetres or in metres, here or a thousand kilometres away.
+
+The module is a little over the house's ~500 lines: the model's value classes and the rules that
+validate them are read together (each rule names the field it checks), and the exact linework
+they rely on already lives in :mod:`beamfilter.geometry.noding` and
+:mod:`beamfilter.geometry.snapping`.
 """
 
 from __future__ import annotations

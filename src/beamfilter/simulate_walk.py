@@ -348,7 +348,7 @@ def path_home(playfield: Playfield, trail: np.ndarray, trail_tris: np.ndarray, h
                 back[nxt] = (k, kind)
                 queue.append(nxt)
     if goal not in back:
-        raise BeamfilterError("could not close the path back to its start")
+        return _retrace(playfield, trail, trail_tris, rng)
     way: list[tuple[int, int]] = []  # (triangle the step starts in, kind of move)
     k = goal
     while k != start:
@@ -387,6 +387,26 @@ def path_home(playfield: Playfield, trail: np.ndarray, trail_tris: np.ndarray, h
     goals = np.concatenate([np.full(r, -1, dtype=np.int64), tris[1 + r:]])
     ok, hits = _settle(playfield, pts, tris, traced, redraw, rng, goals)
     if ok < len(traced):
+        return _retrace(playfield, trail, trail_tris, rng)
+    return pts[1:], hits
+
+
+def _retrace(playfield: Playfield, trail: np.ndarray, trail_tris: np.ndarray,
+             rng: np.random.Generator) -> tuple[np.ndarray, BeamHits]:
+    """Home along the walk's whole trail, newest point first: the fallback of :func:`path_home`
+    when no chain of moves can be settled (the walk starts at home, and every segment of the
+    trail was taken already, so each is free the other way too)."""
+    last = len(trail) - 1
+    pts = np.array(trail[::-1], dtype=float)
+    tris = np.array(trail_tris[::-1], dtype=np.int64)
+    traced = np.ones(last, dtype=bool)
+
+    def fixed(idx: np.ndarray, rng: np.random.Generator, pts: np.ndarray) -> np.ndarray:
+        return np.zeros(len(idx), dtype=bool)  # the trail's points stay where they were
+
+    ok, hits = _settle(playfield, pts, tris, traced, fixed, rng,
+                       np.full(last, -1, dtype=np.int64))
+    if ok < last:
         raise BeamfilterError("could not close the path back to its start")
     return pts[1:], hits
 

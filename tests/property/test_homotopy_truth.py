@@ -11,7 +11,7 @@ an independent truth.
 from __future__ import annotations
 
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 
 import beamfilter as bf
 from beamfilter.environment import Environment
@@ -20,6 +20,7 @@ from beamfilter.geometry.region_paths import region_path
 from beamfilter.graph.region_graph import region_graph
 from beamfilter.graph.sample_paths import walk_path
 from beamfilter.simulate import SimulatedPath, simulate
+from beamfilter.testing import random_environment
 from beamfilter.topology.basis import HomotopyBasis, crossing_word, winding_by_angles
 from beamfilter.topology.beam_basis import edge_words
 from beamfilter.topology.freegroup import FreeWord, abelianize
@@ -72,6 +73,8 @@ def test_truth_on_random_sufficient_environments(env: Environment, seed: int) ->
 
 
 @given(environments("undirected"), seeds)
+# a closed walk no chain of moves could bring home: it now retraces its whole trail
+@example(random_environment(604800, "undirected", bounded=False), 604800)
 def test_truth_with_indistinguishable_beams(env: Environment, seed: int) -> None:
     assume(decompose(env).sufficient)
     check_truth(env, seed, 2)

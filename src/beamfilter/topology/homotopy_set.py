@@ -6,6 +6,11 @@ sensor word) to the free-group word of its sample path. There can be exponential
 exponentially many distinct classes, so a :class:`HomotopySet` never lists either: it holds the
 *reduced words* of all those classes as a minimal deterministic automaton, read left to right.
 
+The module is a little over the house's ~500 lines: the construction below and the queries on
+the automaton (count, enumerate, membership, a representative walk) share its private state
+layout; the walk graph and the word DAG it starts from already have their own modules
+(:mod:`beamfilter.topology.walks`, :mod:`beamfilter.topology.word_dag`).
+
 Construction
 ------------
 The input is a :class:`WalkLayers`: the alive states ``(layer, region)`` of ``H`` (those on some
