@@ -435,28 +435,3 @@ def _reachable(mesh: Mesh, pairs: set[tuple[int, int]], per_triangle: int,
             out[k, taken[k]] = dst[i]
             taken[k] += 1
     return out
-    src, dst = (np.array(v, dtype=np.int64) for v in zip(*sorted(pairs), strict=True))
-    # a body in a triangle is at a point of its room or of one of its edges (it came across
-    # it): the segment must get through often from each of these
-    usable = np.concatenate([mesh.has_room[:, None], mesh.edge_usable()], axis=1)
-    pair, start = np.nonzero(usable[src])
-    s2, d2 = np.repeat(src[pair], samples), np.repeat(dst[pair], samples)
-    kind = np.repeat(start, samples)
-    a = np.empty((len(s2), 2))
-    room = kind == 0
-    a[room] = mesh.room_points(s2[room], rng)
-    # an edge point is in the triangles on both sides; the walk reaches it from either
-    a[~room] = mesh.edge_points(mesh.edge_of[s2[~room], kind[~room] - 1], rng)
-    b = mesh.room_points(d2, rng)
-    ok, hits = mesh.trace(a, b, s2, d2)
-    ok &= ~mesh.refused(a, b, hits, clearance, min_angle)
-    rate = np.ones(len(src))
-    np.minimum.at(rate, pair, ok.reshape(-1, samples).mean(axis=1))
-    order = np.lexsort((-rate, src))
-    taken = np.zeros(n, dtype=np.int64)
-    for i in order.tolist():
-        k = int(src[i])
-        if rate[i] >= success and taken[k] < per_triangle:
-            out[k, taken[k]] = dst[i]
-            taken[k] += 1
-    return out
