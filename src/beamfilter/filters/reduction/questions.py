@@ -114,10 +114,19 @@ def _reduced_filter(
     for s, cs in enumerate(relation):
         for c in cs:
             stands[c].append(s)
+    # Built here rather than by ``f.quotient``, whose checks repeat what verify_reduction checks
+    # right after (each class's members share an output, its successors hold theirs); on the
+    # machines where the SAT search is quick they cost a third of the whole reduction.
     succ = cover.succ.tolist()
-    successors = {(c, f.alphabet[y]): new[d]
-                  for c_old, c in new.items() for y, d in enumerate(succ[c_old]) if d >= 0}
-    machine = f.quotient(stands, successors, initial=0)
+    transitions = {(c, f.alphabet[y]): new[d]
+                   for c, c_old in enumerate(order) for y, d in enumerate(succ[c_old]) if d >= 0}
+    labels = None
+    if f.state_labels is not None:
+        labels = tuple(f.state_labels[ms[0]] + (f" (+{len(ms) - 1})" if len(ms) > 1 else "")
+                       for ms in stands)
+    machine = QuestionFilter(initial=0, alphabet=f.alphabet, transitions=transitions,
+                             outputs=tuple(f.outputs[ms[0]] for ms in stands),
+                             state_labels=labels)
     return machine, relation
 
 

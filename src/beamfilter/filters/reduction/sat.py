@@ -139,6 +139,8 @@ class CoverSolver:
         self._activation: dict[int, int] = {}
         self._part: dict[int, int] = {}
         self._complete = False  # every closure clause of the classes so far is in
+        self.conflict_limit: int | None = None
+        """Solver conflicts (in all) after which solving gives up with :class:`Timeout`."""
 
     def _new(self, count: int) -> NDArray[np.int64]:
         first = self.n_vars + 1
@@ -152,6 +154,25 @@ class CoverSolver:
             self.n_clauses += len(rows)
 
     # -- building -------------------------------------------------------------------------------
+
+    def _add_pinned(self, stop: int) -> None:
+        """Pinned classes ``n_classes .. stop - 1`` at once (as :meth:`_add_class` would)."""
+        spec, start = self.spec, self.n_classes
+        pins = self.pins[start:stop]
+        allowed = ~spec.inc[:, pins]  # state x class
+        block = self.x[:, start:stop]
+        # numbered class by class, as one class at a time would
+        block.T[allowed.T] = self._new(int(allowed.sum()))
+        self.n_classes = stop
+        self._complete = False
+        self._add(block[pins, np.arange(len(pins))][:, None])
+        ii, jj = self._pairs
+        cc, pp = np.nonzero((allowed[ii] & allowed[jj]).T)
+        self._add(np.stack([-block[ii[pp], cc], -block[jj[pp], cc]], axis=1))
+        for y, grouped in enumerate(self.grouped):
+            cs = np.nonzero(grouped[:start])[0]
+            if len(cs):
+                self._targets(y, cs, np.arange(start, stop))
 
     def _add_class(self) -> None:
         """Class number ``n_classes``: its variables, pin, incompatibilities and symmetry."""
@@ -247,6 +268,8 @@ class CoverSolver:
         a = self._activation.get(k)
         if a is not None:
             return a
+        if self.n_classes < min(k, len(self.pins)):
+            self._add_pinned(min(k, len(self.pins)))
         while self.n_classes < k:
             self._add_class()
         a = self._activation[k] = int(self._new(1)[0])
@@ -257,6 +280,11 @@ class CoverSolver:
         return a
 
     # -- solving --------------------------------------------------------------------------------
+
+    def prepare(self, k: int) -> None:
+        """Every clause for up to ``k`` classes, at once (see :data:`EAGER_CLAUSES`)."""
+        self._activate(k)
+        self.complete()
 
     def close(self) -> None:
         """Free the solver."""
@@ -272,10 +300,15 @@ class CoverSolver:
         """
         while True:
             _check_time(self.deadline)
+            budget = _BUDGET if self._complete else _BUDGET // 10
+            if self.conflict_limit is not None:
+                budget = min(budget, self.conflict_limit - self.solver.accum_stats()["conflicts"])
+                if budget <= 0:
+                    raise Timeout
             if (not self._complete and self.eager_after is not None
                     and time.process_time() - started > self.eager_after):
                 self.complete()
-            self.solver.conf_budget(_BUDGET if self._complete else _BUDGET // 10)
+            self.solver.conf_budget(budget)
             status = self.solver.solve_limited(assumptions=assumptions)
             if status is not None:
                 return bool(status)
@@ -384,6 +417,13 @@ def estimate_clauses(spec: Spec, k: int) -> int:
     return pairs * k + transitions * k * k + spec.n_states + k * spec.n_symbols
 
 
+EAGER_CLAUSES: Final = 20_000
+"""Up to this many clauses (estimated), the whole encoding goes in before the first call.
+
+On small machines the lazy rounds cost more in Python than the clauses they save: one build
+for the largest ``k`` the search can ask for, then each ``k`` is one solver call.
+"""
+
 UPWARD_SHARE: Final = 0.75
 """Of a limited time, the share the upward search gets before the downward improvement."""
 
@@ -414,6 +454,8 @@ def exact_search(
             now = time.monotonic()
             solver.deadline = now + UPWARD_SHARE * max(0.0, deadline - now)
         k = lower
+        if estimate_clauses(spec, best.n_classes - 1) <= EAGER_CLAUSES:
+            solver.prepare(best.n_classes - 1)
         while k < best.n_classes:
             found = solver.solve(k)
             if found is None:
@@ -441,11 +483,22 @@ def exact_search(
         solver.close()
 
 
+PARTITION_CONFLICTS: Final = 100
+"""A partition of the minimum size is looked for only after a search this easy (conflicts).
+
+A partition reads better (each original state has one reduced state), but where the minimum
+needs overlapping classes, proving that no partition has its size can cost as much as the whole
+search; after an easy search the attempt is cheap and, on small machines, usually succeeds.
+"""
+
+
 def _prefer_partition(solver: CoverSolver, spec: Spec, found: Cover, k: int) -> Cover:
     """``found`` shrunk, or a partition of the same size when it overlaps and one is found."""
     shrunk = shrink(spec, found)[0]
-    if shrunk.is_partition:
+    spent = solver.solver.accum_stats()["conflicts"]
+    if shrunk.is_partition or spent > PARTITION_CONFLICTS:
         return shrunk
+    solver.conflict_limit = 2 * PARTITION_CONFLICTS
     try:
         part = solver.solve(k, partition=True)
     except Timeout:
