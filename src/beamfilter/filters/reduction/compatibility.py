@@ -137,10 +137,13 @@ def incompatibility_matrix(f: QuestionFilter) -> NDArray[np.bool_]:
 def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = None) -> list[int]:
     """A large set of pairwise incompatible states: a lower bound and the SAT symmetry breaker.
 
-    Greedy from up to ``tries`` start vertices (most incompatible first): each step adds the
-    candidate with the most incompatibilities among the remaining candidates, so that many
-    survive. The scores are updated by what each step removes, so a try costs ``O(n²)`` in all.
-    Stops early at ``target`` states (when a clique that large settles the question).
+    The first try *peels*: it drops the state with the fewest incompatibilities among those left
+    until the rest are pairwise incompatible, which takes few steps on the dense graphs of most
+    machines (where nearly every pair is incompatible). Each further try grows a clique from one
+    of the most incompatible states: each step adds the candidate with the most
+    incompatibilities among the remaining candidates, so that many survive (the scores are
+    updated by what each step removes, so a try costs ``O(n²)`` in all). Stops early at
+    ``target`` states (when a clique that large settles the question).
 
     Examples
     --------
@@ -152,12 +155,19 @@ def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = N
     m = inc.shape[0]
     if m == 0:
         return []
+    peeled = _peel(inc)
+    if tries <= 1 or (target is not None and len(peeled) >= target):
+        return peeled
+    # Grown cliques win ties: their states have many incompatibilities, so pinning them to
+    # classes leaves the SAT search fewer variables (on the benchmark's random machines the
+    # search takes up to twice as long with the peeled clique of the same size).
+    best: list[int] = []
     weights = inc.astype(np.int32)
     degree = weights.sum(axis=1)
     order = np.argsort(-degree, kind="stable")
-    best: list[int] = [int(order[0])]
-    for start in order[:tries].tolist():
-        if degree[start] + 1 <= len(best) or (target is not None and len(best) >= target):
+    for start in order[:tries - 1].tolist():
+        if degree[start] + 1 <= max(len(best), len(peeled) + 1) or (
+                target is not None and len(best) >= target):
             break
         clique = [start]
         cand = inc[start].copy()
@@ -170,4 +180,20 @@ def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = N
             scores -= weights[:, removed].sum(axis=1)
         if len(clique) > len(best):
             best = clique
-    return best
+    return best if len(best) >= len(peeled) else peeled
+
+
+def _peel(inc: NDArray[np.bool_]) -> list[int]:
+    """A clique left by dropping, one at a time, the state with the fewest incompatibilities."""
+    m = inc.shape[0]
+    alive = np.ones(m, dtype=bool)
+    degree = inc.sum(axis=1).astype(np.int64)
+    size = m
+    while True:
+        left = np.where(alive, degree, m + 1)
+        v = int(np.argmin(left))
+        if left[v] >= size - 1:  # every state left is incompatible with all the others
+            return np.nonzero(alive)[0].tolist()
+        alive[v] = False
+        size -= 1
+        degree -= inc[v]
