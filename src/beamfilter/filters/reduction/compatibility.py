@@ -66,10 +66,11 @@ _FLAT_PAIRS_MAX = 8_000_000
 def propagate(inc: NDArray[np.bool_], delta: NDArray[np.intp]) -> NDArray[np.bool_]:
     """The least fixpoint of "``inc``, or some input defined in both leads to an incompatible pair".
 
-    Every move ``(p, q) -y-> (δ(p, y), δ(q, y))`` is kept as a pair of flat indices into the
-    matrix, and each round drops the moves whose source pair is already incompatible: after the
-    first round few compatible pairs are left, so later rounds cost little. On machines too big
-    for that list, the rounds go a whole input at a time over the matrix instead.
+    Every move ``(p, q) -y-> (δ(p, y), δ(q, y))`` from a pair ``p < q`` not yet incompatible is
+    kept as a pair of flat indices into the (symmetric) matrix, and each round drops the moves
+    whose source pair has become incompatible: after the first round few are left, so later
+    rounds cost little. On machines too big for that list, the rounds go a whole input at a time
+    over the matrix instead.
     """
     n = inc.shape[0]
     defined = [np.nonzero(row >= 0)[0] for row in delta]
@@ -79,19 +80,22 @@ def propagate(inc: NDArray[np.bool_], delta: NDArray[np.intp]) -> NDArray[np.boo
     here_parts, there_parts = [], []
     for row, idx in zip(delta, defined, strict=True):
         if len(idx) > 1:
-            here_parts.append((idx[:, None] * n + idx[None, :]).ravel())
-            t = row[idx]
-            there_parts.append((t[:, None] * n + t[None, :]).ravel())
+            i, j = np.triu_indices(len(idx), 1)
+            p, q = idx[i], idx[j]
+            here = p * n + q
+            keep = ~flat[here]
+            here_parts.append(here[keep])
+            there_parts.append(row[p[keep]] * n + row[q[keep]])
     if not here_parts:
         return flat.reshape(n, n)
     here, there = np.concatenate(here_parts), np.concatenate(there_parts)
-    keep = ~flat[here]
-    here, there = here[keep], there[keep]
     while len(here):
         hit = flat[there]
         if not hit.any():
             break
-        flat[here[hit]] = True
+        new = here[hit]
+        flat[new] = True
+        flat[(new % n) * n + new // n] = True  # and (q, p)
         keep = ~flat[here]
         here, there = here[keep], there[keep]
     return flat.reshape(n, n)

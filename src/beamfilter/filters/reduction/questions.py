@@ -54,18 +54,24 @@ def moore_quotient(f: QuestionFilter) -> tuple[Spec, NDArray[np.intp], NDArray[n
     new[order] = np.arange(n)
     index = {y: i for i, y in enumerate(f.alphabet)}
     delta = np.full((len(f.alphabet), n), -1, dtype=np.intp)
-    for (s, y), t in f.transitions.items():
-        if new[s] >= 0:
-            delta[index[y], new[s]] = new[t]
+    moves = len(f.transitions)
+    src = np.fromiter((s for s, _ in f.transitions), dtype=np.intp, count=moves)
+    sym = np.fromiter((index[y] for _, y in f.transitions), dtype=np.intp, count=moves)
+    dst = np.fromiter(f.transitions.values(), dtype=np.intp, count=moves)
+    kept = new[src] >= 0
+    delta[sym[kept], new[src[kept]]] = new[dst[kept]]
     codes: dict[Hashable, int] = {}
     out = np.array([codes.setdefault(f.outputs[s], len(codes)) for s in order.tolist()],
                    dtype=np.intp)
     block, count = out, len(codes)
     while True:
         padded = np.append(block, -1)  # delta's -1 picks the dead state's block
-        sig = np.vstack([block, padded[delta]]).T
-        _, inverse = np.unique(sig, axis=0, return_inverse=True)
-        inverse = inverse.reshape(-1)
+        # the rank of each row (block, block of each successor) in lexicographic order, one
+        # column at a time: 1-D np.unique is many times quicker than np.unique(axis=0)
+        inverse = block
+        for column in padded[delta]:
+            inverse = np.unique(inverse * (n + 1) + (column + 1), return_inverse=True)[1]
+            inverse = inverse.reshape(-1)
         new_count = int(inverse.max()) + 1 if n else 0
         block = inverse
         if new_count == count:
