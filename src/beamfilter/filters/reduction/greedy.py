@@ -161,12 +161,12 @@ def first_bounds(spec: Spec, deadline: float | None,
     if len(clique) == spec.n_states:  # every pair incompatible: nothing can merge
         return partition_cover(spec, range(spec.n_states)), clique
     best = heuristic(spec, deadline, lower=len(clique), orders=1)
+    if len(clique) < best.n_classes and (orders > 1 or best.n_classes <= len(clique) + CLOSE):
+        best = heuristic(spec, deadline, lower=len(clique), orders=max(orders, 3), start=best)
     if best.n_classes > len(clique):
         # a larger clique pins more classes and saves unsatisfiable rounds of the SAT search,
         # which is worth many greedy tries on the larger machines
         tries = 4 if spec.n_states <= 120 else 64
         more = greedy_clique(spec.inc, tries=tries, target=best.n_classes)
         clique = more if len(more) >= len(clique) else clique
-    if len(clique) < best.n_classes and (orders > 1 or best.n_classes <= len(clique) + CLOSE):
-        best = heuristic(spec, deadline, lower=len(clique), orders=max(orders, 3), start=best)
     return best, clique
