@@ -36,8 +36,9 @@ from numpy.typing import NDArray
 
 from beamfilter.filters.reduction.compatibility import Spec
 from beamfilter.filters.reduction.cover import Cover, shrink
+from beamfilter.filters.reduction.strong import StrongSolver, Timeout
 
-__all__ = ["MAX_CLAUSES", "CoverSolver", "Timeout", "exact_search"]
+__all__ = ["HARD_AFTER", "MAX_CLAUSES", "CoverSolver", "Hard", "Timeout", "exact_search"]
 
 MAX_CLAUSES: Final = 6_000_000
 """Encodings estimated larger than this are not built (memory and build time, not solving)."""
@@ -50,7 +51,14 @@ _BUDGET: Final = 5_000
 _EAGER_AFTER: Final = 0.05
 """CPU seconds of lazy rounds for one ``k`` before all its closure clauses are added at once."""
 
+HARD_AFTER: Final = 1.0
+"""CPU seconds one ``k`` may take here before the search moves to the stronger encoding."""
+
 Clauses = NDArray[np.int64] | list[list[int]]
+
+
+class Hard(Exception):
+    """This ``k`` took longer than :data:`HARD_AFTER`."""
 
 
 def _fast_adder(solver: Any) -> Callable[[list[list[int]]], None]:
@@ -76,10 +84,6 @@ def _fast_adder(solver: Any) -> Callable[[list[list[int]]], None]:
         deque(map(raw, [handle] * len(clauses), clauses), maxlen=0)  # a loop in C
 
     return add_raw
-
-
-class Timeout(Exception):
-    """The deadline passed before the search finished."""
 
 
 def _check_time(deadline: float | None) -> None:
@@ -139,6 +143,8 @@ class CoverSolver:
         self._activation: dict[int, int] = {}
         self._part: dict[int, int] = {}
         self._complete = False  # every closure clause of the classes so far is in
+        self.hard_after: float | None = None
+        """CPU seconds one call of :meth:`solve` may take before it raises :class:`Hard`."""
         self.conflict_limit: int | None = None
         """Solver conflicts (in all) after which solving gives up with :class:`Timeout`."""
 
@@ -300,6 +306,8 @@ class CoverSolver:
         """
         while True:
             _check_time(self.deadline)
+            if self.hard_after is not None and time.process_time() - started > self.hard_after:
+                raise Hard
             budget = _BUDGET if self._complete else _BUDGET // 10
             if self.conflict_limit is not None:
                 budget = min(budget, self.conflict_limit - self.solver.accum_stats()["conflicts"])
@@ -456,11 +464,23 @@ def exact_search(
         k = lower
         if estimate_clauses(spec, best.n_classes - 1) <= EAGER_CLAUSES:
             solver.prepare(best.n_classes - 1)
+        solver.hard_after = HARD_AFTER
+        strong: StrongSolver | None = None
         while k < best.n_classes:
-            found = solver.solve(k)
+            if strong is not None:
+                found = strong.solve(k)
+            else:
+                try:
+                    found = solver.solve(k)
+                except Hard:
+                    # this k and those after it go to a fresh solver per k (strong.py)
+                    strong = StrongSolver(spec, clique, spec.outputs, deadline=solver.deadline)
+                    continue
             if found is None:
                 lower = k = k + 1
                 continue
+            if strong is not None:
+                return shrink(spec, found)[0], k, True
             return _prefer_partition(solver, spec, found, k), k, True
         return best, best.n_classes, True
     except Timeout:

@@ -1,0 +1,368 @@
+"""The exact search's second phase: a stronger encoding for the sizes the first cannot settle.
+
+The first phase (:mod:`~beamfilter.filters.reduction.sat`) is quick on most machines, but on a
+few a single unsatisfiable size takes minutes (MeMin, whose encoding it shares, gives up on them
+too). Those sizes are asked again here, each of a fresh CaDiCaL with the whole encoding and four
+sound strengthenings that remove symmetric and redundant solutions:
+
+(A) the unpinned classes come in non-increasing lexicographic order of their membership columns
+    (state 0 most significant), which implies "ordered by their smallest member";
+(B) an unpinned class that holds the pin of class ``i`` is lexicographically at most class ``i``;
+(C) for each automorphism ``g`` of the machine that maps the pinned clique onto itself, the
+    vector ``u[s, i]`` ("``s`` shares a class with pin ``i``") is lexicographically at most its
+    image under ``g`` (a lex-leader constraint);
+(D) where ``s`` is simulated by ``t`` (:func:`simulation`), every class holding ``t`` holds ``s``,
+    and ``s`` needs no "in some class" clause of its own.
+
+Why some minimum cover satisfies them all: take any closed cover with ``k`` classes and put it
+in a canonical form, each step keeping it a closed cover with ``k`` classes and the pins in
+their classes. (1) Close every class downwards under simulation: a word that tells ``s`` from
+``u`` is defined from ``t`` and tells ``t`` from ``u``, and ``δ(down C, a) ⊆ down δ(C, a)``, so
+the classes stay compatible and closed; now (D) holds. (2) Of its images under the automorphism
+group (closed covers again, the pinned classes renumbered as ``g`` permutes the pins), take one
+with the lexicographically least ``u``; ``u`` depends only on which states share a class with
+which pin, so (C) holds whatever the order of the classes. (3) The pins are pairwise
+incompatible, so a class holds at most one; swap class ``i`` with the greatest unpinned class
+holding pin ``i`` (it holds only states compatible with that pin): (B). (4) Sort the unpinned
+classes: (A). Steps 3 and 4 change neither ``u`` nor the classes as sets.
+
+Measured on ring m=9 n=2 (46 states; a minimum of 13): proving that 12 classes do not suffice
+takes CaDiCaL 47 s on the plain encoding and 7 s on this one (benchmarks/RESULTS.md).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Sequence
+from typing import Any, Final
+
+import numpy as np
+from numpy.typing import NDArray
+
+from beamfilter.filters.reduction.compatibility import Spec
+from beamfilter.filters.reduction.cover import Cover
+
+__all__ = ["StrongSolver", "automorphisms", "simulation"]
+
+_SOLVER: Final = "cadical195"
+_CONFIG: Final = {"stabilizeonly": 1}  # stable mode only: the quickest on the hard sizes
+_BUDGET: Final = 2_000
+"""Conflicts per solver call between two looks at the clock."""
+
+AUTOMORPHISM_NODES: Final = 20_000
+"""Search nodes the automorphism search may visit (it gives up, keeping what it found)."""
+
+
+class Timeout(Exception):
+    """The deadline passed before the search finished."""
+
+
+def simulation(spec: Spec, outputs: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """``sim[s, t]``: ``t`` simulates ``s`` (same output; every input defined in ``s`` is
+    defined in ``t``, and the successors are again simulated), the greatest such relation.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from beamfilter.filters.reduction.compatibility import Spec
+    >>> spec = Spec(np.array([[1, -1]]), np.zeros((2, 2), dtype=bool), 0)
+    >>> simulation(spec, np.array([0, 0])).astype(int)  # 1 has no move, 0 does
+    array([[1, 0],
+           [1, 1]])
+    """
+    delta = spec.delta
+    sim = (outputs[:, None] == outputs[None, :]) & ~spec.inc
+    for row in delta:
+        sim &= ~((row >= 0)[:, None] & (row < 0)[None, :])
+    while True:
+        new = sim.copy()
+        for row in delta:
+            ds = np.nonzero(row >= 0)[0]
+            new[np.ix_(ds, ds)] &= sim[np.ix_(row[ds], row[ds])]
+        if np.array_equal(new, sim):
+            return sim
+        sim = new
+
+
+def automorphisms(spec: Spec, limit: int = AUTOMORPHISM_NODES) -> list[NDArray[np.intp]]:
+    """State permutations ``π`` (with some input permutation ``σ``) that fix the initial state,
+    keep the incompatibility matrix and commute with the moves: ``δ(π s, σ y) = π δ(s, y)``.
+
+    A backtracking search over ``σ`` (``π`` follows from it, every state being reachable from
+    the initial one), visiting at most ``limit`` nodes. The identity is left out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from beamfilter.filters.reduction.compatibility import Spec
+    >>> # 0 -a-> 1, 0 -b-> 2: swapping a and b swaps 1 and 2
+    >>> spec = Spec(np.array([[1, -1, -1], [2, -1, -1]]), np.zeros((3, 3), dtype=bool), 0)
+    >>> [p.tolist() for p in automorphisms(spec)]
+    [[0, 2, 1]]
+    """
+    n, n_y, delta = spec.n_states, spec.n_symbols, spec.delta
+    moves = (delta >= 0).sum(axis=1)
+    found: set[tuple[int, ...]] = set()
+    nodes = 0
+
+    def extend(sigma: list[int]) -> NDArray[np.intp] | int | None:
+        """``π`` from ``σ``; ``None`` on a contradiction, an input to choose ``σ`` of next."""
+        pi = np.full(n, -1, dtype=np.intp)
+        pi[spec.initial] = spec.initial
+        queue = deque([spec.initial])
+        while queue:
+            s = queue.popleft()
+            for y in range(n_y):
+                u = int(delta[y, s])
+                if sigma[y] < 0:
+                    if u >= 0:
+                        return y
+                    continue
+                v = int(delta[sigma[y], pi[s]])
+                if (u < 0) != (v < 0):
+                    return None
+                if u < 0:
+                    continue
+                if pi[u] < 0:
+                    pi[u] = v
+                    queue.append(u)
+                elif pi[u] != v:
+                    return None
+        return pi
+
+    # a stack rather than recursion: machines may have many inputs
+    stack: list[list[int]] = [[-1] * n_y]
+    while stack and nodes < limit:
+        sigma = stack.pop()
+        nodes += 1
+        got = extend(sigma)
+        if got is None:
+            continue
+        if isinstance(got, int):
+            used = set(sigma)
+            for other in range(n_y):
+                if other not in used and moves[other] == moves[got]:
+                    stack.append([*sigma[:got], other, *sigma[got + 1:]])
+            continue
+        pi = got
+        if (pi < 0).any() or len(set(pi.tolist())) != n:
+            continue
+        if np.array_equal(spec.inc[np.ix_(pi, pi)], spec.inc) and (pi != np.arange(n)).any():
+            found.add(tuple(pi.tolist()))
+    return [np.asarray(p, dtype=np.intp) for p in sorted(found)]
+
+
+class _Formula:
+    """Variables and clauses (plain lists: CaDiCaL takes them one by one)."""
+
+    def __init__(self) -> None:
+        self.n_vars = 0
+        self.clauses: list[list[int]] = []
+
+    def new(self, count: int = 1) -> NDArray[np.int64]:
+        first = self.n_vars + 1
+        self.n_vars += count
+        return np.arange(first, first + count, dtype=np.int64)
+
+    def add(self, rows: NDArray[np.int64] | list[list[int]]) -> None:
+        self.clauses.extend(rows.tolist() if isinstance(rows, np.ndarray) else rows)
+
+    def lex_geq(self, a: NDArray[np.int64], d: NDArray[np.int64], guard: int = 0) -> None:
+        """Column ``a`` ≥ column ``d`` lexicographically (a 0 literal is constant false),
+        under ``guard`` (0: always)."""
+        equal = guard  # "equal so far" (0: trivially true)
+        last = len(a) - 1
+        for j, (x, y) in enumerate(zip(a.tolist(), d.tolist(), strict=True)):
+            pre = [-equal] if equal else []
+            if y == 0:
+                if x:
+                    nxt = int(self.new()[0])
+                    self.clauses.append([*pre, x, nxt])  # equal so far and x false: still equal
+                    equal = nxt
+                continue
+            if x == 0:
+                self.clauses.append([*pre, -y])
+                continue
+            self.clauses.append([*pre, -y, x])
+            if j == last:
+                break
+            nxt = int(self.new()[0])
+            self.clauses.append([*pre, x, y, nxt])
+            self.clauses.append([*pre, -x, -y, nxt])
+            equal = nxt
+
+    def lex_leq(self, a: list[int], b: list[int]) -> None:
+        """``a`` ≤ ``b`` lexicographically, for literal lists (0 is constant false)."""
+        equal = 0
+        for x, y in zip(a, b, strict=True):
+            if x == y:
+                continue
+            pre = [-equal] if equal else []
+            if x == 0:
+                nxt = int(self.new()[0])
+                self.clauses.append([*pre, y, nxt])
+                equal = nxt
+                continue
+            if y == 0:
+                self.clauses.append([*pre, -x])
+                continue
+            self.clauses.append([*pre, -x, y])
+            nxt = int(self.new()[0])
+            self.clauses.append([*pre, x, y, nxt])
+            self.clauses.append([*pre, -x, -y, nxt])
+            equal = nxt
+
+
+class StrongSolver:
+    """Closed covers with ``k`` classes, asked one ``k`` at a time of a fresh solver.
+
+    Parameters
+    ----------
+    spec
+        The machine.
+    clique
+        Pairwise incompatible states pinned to classes ``0, 1, …``; where the machine has
+        automorphisms that do not map it onto itself, (C) is left out.
+    outputs
+        The output of each state (a Moore machine), for (D); ``None`` leaves (D) out.
+    deadline
+        ``time.monotonic()`` value after which :meth:`solve` raises :class:`Timeout`.
+    """
+
+    def __init__(self, spec: Spec, clique: Sequence[int], outputs: NDArray[np.intp] | None,
+                 deadline: float | None) -> None:
+        self.spec = spec
+        self.pins = [int(s) for s in clique]
+        self.deadline = deadline
+        pinned = set(self.pins)
+        self.autos = [pi for pi in automorphisms(spec)
+                      if all(int(pi[q]) in pinned for q in self.pins)]
+        self.dominated: list[tuple[int, int]] = []
+        if outputs is not None:
+            sim = simulation(spec, outputs)
+            np.fill_diagonal(sim, False)
+            # mutually simulating states (none after the Nerode quotient) keep one undominated
+            s, t = np.nonzero(sim & ~(sim.T & (np.arange(len(sim))[None, :] > np.arange(
+                len(sim))[:, None])))
+            self.dominated = list(zip(s.tolist(), t.tolist(), strict=True))
+
+    def _build(self, k: int) -> tuple[_Formula, NDArray[np.int64]]:
+        spec, pins = self.spec, self.pins
+        n, p = spec.n_states, len(pins)
+        f = _Formula()
+        allowed = np.ones((n, k), dtype=bool)
+        allowed[:, :p] = ~spec.inc[:, pins]
+        x = np.zeros((n, k), dtype=np.int64)
+        x.T[allowed.T] = f.new(int(allowed.sum()))  # class by class
+        f.add(x[pins, np.arange(p)][:, None])
+        covered = np.ones(n, dtype=bool)
+        covered[[s for s, _ in self.dominated]] = False
+        f.add([[v for v in row if v] for row in x[covered].tolist()])
+        ii, jj = np.nonzero(np.triu(spec.inc, 1))
+        cc, pp = np.nonzero((allowed[ii] & allowed[jj]).T)
+        f.add(np.stack([-x[ii[pp], cc], -x[jj[pp], cc]], axis=1))
+        for row in spec.delta:  # closure: t[c, d] ∧ x[s, c] → x[δ(s), d]
+            src = np.nonzero(row >= 0)[0]
+            cs = np.nonzero(allowed[src].any(axis=0))[0]
+            if not len(cs):
+                continue
+            t = np.zeros((k, k), dtype=np.int64)
+            t[cs] = f.new(len(cs) * k).reshape(len(cs), k)
+            f.add(t[cs])
+            si, ci = np.nonzero(allowed[src])
+            s3 = np.repeat(src[si], k)
+            c3 = np.repeat(ci, k)
+            d3 = np.tile(np.arange(k), len(si))
+            target = x[row[s3], d3]
+            rows = np.stack([-x[s3, c3], -t[c3, d3], target], axis=1)
+            ok = target != 0
+            f.add(rows[ok])
+            f.add(rows[~ok][:, :2])
+        for c in range(p + 1, k):  # (A)
+            f.lex_geq(x[:, c - 1], x[:, c])
+        for i, q in enumerate(pins):  # (B)
+            for c in range(p, k):
+                if x[q, c]:
+                    f.lex_geq(x[:, i], x[:, c], int(x[q, c]))
+        for s, t_ in self.dominated:  # (D)
+            f.add([[-a, b] if b else [-a] for a, b in zip(x[t_].tolist(), x[s].tolist(),
+                                                            strict=True) if a])
+        if self.autos:  # (C)
+            self._lex_leader(f, x, k)
+        return f, x
+
+    def _lex_leader(self, f: _Formula, x: NDArray[np.int64], k: int) -> None:
+        """(C): ``u ≤ g·u`` for every automorphism ``g`` kept."""
+        n, pins, p = self.spec.n_states, self.pins, len(self.pins)
+        position = {q: i for i, q in enumerate(pins)}
+        true = int(f.new()[0])
+        f.clauses.append([true])
+        u = np.zeros((n, p), dtype=np.int64)
+        for i, q in enumerate(pins):
+            for s in range(n):
+                if not x[s, i]:
+                    continue
+                if s == q:
+                    u[s, i] = true
+                    continue
+                us = int(f.new()[0])
+                u[s, i] = us
+                both = []
+                for c in [i, *range(p, k)]:
+                    if x[q, c] and x[s, c]:
+                        z = int(f.new()[0])
+                        both.append(z)
+                        f.clauses += [[-z, int(x[q, c])], [-z, int(x[s, c])],
+                                      [z, -int(x[q, c]), -int(x[s, c])], [-z, us]]
+                f.clauses.append([-us, *both])
+        for pi in self.autos:
+            mine = u.ravel().tolist()
+            image = [int(u[pi[s], position[int(pi[q])]]) for s in range(n) for q in pins]
+            f.lex_leq(mine, image)
+
+    def solve(self, k: int) -> Cover | None:
+        """A closed cover with ``k`` classes, or ``None`` when there is none."""
+        from pysat.solvers import Solver
+
+        formula, x = self._build(k)
+        solver: Any = Solver(name=_SOLVER)
+        try:
+            solver.configure(_CONFIG)
+            solver.append_formula(formula.clauses)
+            while True:
+                if self.deadline is not None and time.monotonic() >= self.deadline:
+                    raise Timeout
+                solver.conf_budget(_BUDGET)
+                status = solver.solve_limited()
+                if status is not None:
+                    break
+            if not status:
+                return None
+            model = np.zeros(formula.n_vars + 1, dtype=bool)
+            lits = np.asarray(solver.get_model(), dtype=np.int64)
+            model[lits[lits > 0]] = True
+        finally:
+            solver.delete()
+        return cover_of(self.spec, model[x] & (x != 0))
+
+
+def cover_of(spec: Spec, inside: NDArray[np.bool_]) -> Cover:
+    """The cover whose class ``c`` holds the states ``s`` with ``inside[s, c]`` (must be closed).
+
+    Each class's successor on an input is the first class holding all its members' successors.
+    """
+    k = inside.shape[1]
+    succ = np.full((k, spec.n_symbols), -1, dtype=np.intp)
+    for y, row in enumerate(spec.delta):
+        src = np.nonzero(row >= 0)[0]
+        member = inside[src].astype(np.int32)  # member x class
+        missing = member.T @ (~inside[row[src]]).astype(np.int32)  # class x class
+        has = member.any(axis=0)
+        ok = missing == 0
+        succ[has, y] = np.argmax(ok[has], axis=1)
+        if not ok[has].any(axis=1).all():
+            raise AssertionError("the solver's cover is not closed")
+    members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
+    initial = int(np.nonzero(inside[spec.initial])[0][0])
+    return Cover(members, succ, initial)
