@@ -162,7 +162,7 @@ def test_fig11_minimum_with_the_second_phase() -> None:
 
 
 def test_mealy_machines_keep_their_minimum() -> None:
-    # Mealy machines carry no state outputs, so simulation (D) is left out; the rest applies.
+    # Mealy machines carry their outputs on transitions: (D) comes from the incompatibilities.
     rng = random.Random(7)
     for _ in range(40):
         m = random_machine(rng)
@@ -232,8 +232,7 @@ def simulated_by_pairs(f: QuestionFilter, s: int, t: int) -> bool:
 @settings(max_examples=80, deadline=None)
 def test_simulation_is_inclusion_of_behaviours(f: QuestionFilter) -> None:
     spec, _, rep = moore_quotient(f)
-    assert spec.outputs is not None
-    sim = simulation(spec, spec.outputs)
+    sim = simulation(spec)
     states = rep.tolist()
     for i, j in itertools.product(range(len(states)), repeat=2):
         assert sim[i, j] == simulated_by_pairs(f, states[i], states[j]), (i, j)

@@ -33,15 +33,11 @@ class Spec:
         The symmetric incompatibility matrix (``n_states × n_states``).
     initial
         The initial state.
-    outputs
-        The output of each state, as small integers, for a Moore machine (question filters);
-        ``None`` for a Mealy machine, whose outputs are on its transitions.
     """
 
     delta: NDArray[np.intp]
     inc: NDArray[np.bool_]
     initial: int
-    outputs: NDArray[np.intp] | None = None
 
     @property
     def n_states(self) -> int:

@@ -90,7 +90,7 @@ def moore_quotient(f: QuestionFilter) -> tuple[Spec, NDArray[np.intp], NDArray[n
     inc = propagate(out_q[:, None] != out_q[None, :], delta_q)
     state_block = np.full(f.n_states, -1, dtype=np.intp)
     state_block[order] = block
-    return Spec(delta_q, inc, 0, out_q), state_block, order[rep]
+    return Spec(delta_q, inc, 0), state_block, order[rep]
 
 
 def _bfs_classes(cover: Cover) -> list[int]:

@@ -27,16 +27,16 @@ solving, on most machines of the benchmark) while MeMin builds a whole formula p
 from __future__ import annotations
 
 import time
-from collections import deque
-from collections.abc import Callable, Sequence
-from typing import Any, Final
+from collections.abc import Sequence
+from typing import Final
 
 import numpy as np
 from numpy.typing import NDArray
 
 from beamfilter.filters.reduction.compatibility import Spec
 from beamfilter.filters.reduction.cover import Cover, shrink
-from beamfilter.filters.reduction.strong import StrongSolver, Timeout
+from beamfilter.filters.reduction.solving import Timeout, check_time, fast_adder
+from beamfilter.filters.reduction.strong import StrongSolver
 
 __all__ = ["HARD_AFTER", "MAX_CLAUSES", "CoverSolver", "Hard", "Timeout", "exact_search"]
 
@@ -59,36 +59,6 @@ Clauses = NDArray[np.int64] | list[list[int]]
 
 class Hard(Exception):
     """This ``k`` took longer than :data:`HARD_AFTER`."""
-
-
-def _fast_adder(solver: Any) -> Callable[[list[list[int]]], None]:
-    """Glucose's own clause adder mapped over a list, without python-sat's per-clause wrapper.
-
-    The wrapper costs about as much as the solver's own work per clause; the module-level
-    function it calls takes the same arguments. Falls back to ``add_clause``.
-    """
-    handle = getattr(getattr(solver, "solver", None), "glucose", None)
-    try:
-        import pysolvers  # type: ignore[import-not-found]  # python-sat's C extension
-
-        raw = pysolvers.glucose41_add_cl
-    except (ImportError, AttributeError):
-        handle = None
-    if handle is None:
-        def add_each(clauses: list[list[int]]) -> None:
-            deque(map(solver.add_clause, clauses), maxlen=0)
-
-        return add_each
-
-    def add_raw(clauses: list[list[int]]) -> None:
-        deque(map(raw, [handle] * len(clauses), clauses), maxlen=0)  # a loop in C
-
-    return add_raw
-
-
-def _check_time(deadline: float | None) -> None:
-    if deadline is not None and time.monotonic() >= deadline:
-        raise Timeout
 
 
 class CoverSolver:
@@ -117,7 +87,7 @@ class CoverSolver:
         self.eager_after = eager_after
         self.pins = np.asarray(clique, dtype=np.intp)
         self.solver = Solver(name=_SOLVER)
-        self._add_raw = _fast_adder(self.solver)
+        self._add_raw = fast_adder(self.solver)
         self.n_vars = 0
         self.n_clauses = 0
         self.n_classes = 0
@@ -305,7 +275,7 @@ class CoverSolver:
         :data:`_EAGER_AFTER` seconds all of them go in (:meth:`complete`).
         """
         while True:
-            _check_time(self.deadline)
+            check_time(self.deadline)
             if self.hard_after is not None and time.process_time() - started > self.hard_after:
                 raise Hard
             budget = _BUDGET if self._complete else _BUDGET // 10
@@ -474,7 +444,7 @@ def exact_search(
                     found = solver.solve(k)
                 except Hard:
                     # this k and those after it go to a fresh solver per k (strong.py)
-                    strong = StrongSolver(spec, clique, spec.outputs, deadline=solver.deadline)
+                    strong = StrongSolver(spec, clique, deadline=solver.deadline)
                     continue
             if found is None:
                 lower = k = k + 1

@@ -2,7 +2,7 @@
 
 The first phase (:mod:`~beamfilter.filters.reduction.sat`) is quick on most machines, but on a
 few a single unsatisfiable size takes minutes (MeMin, whose encoding it shares, gives up on them
-too). Those sizes are asked again here, each of a fresh CaDiCaL with the whole encoding and four
+too). Those sizes are asked again here, each of a fresh solver with the whole encoding and four
 sound strengthenings that remove symmetric and redundant solutions:
 
 (A) the unpinned classes come in non-increasing lexicographic order of their membership columns
@@ -11,14 +11,14 @@ sound strengthenings that remove symmetric and redundant solutions:
 (C) for each automorphism ``g`` of the machine that maps the pinned clique onto itself, the
     vector ``u[s, i]`` ("``s`` shares a class with pin ``i``") is lexicographically at most its
     image under ``g`` (a lex-leader constraint);
-(D) where ``s`` is simulated by ``t`` (:func:`simulation`), every class holding ``t`` holds ``s``,
-    and ``s`` needs no "in some class" clause of its own.
+(D) where ``t`` can stand in for ``s`` (:func:`simulation`), every class holding ``t`` holds
+    ``s``, and ``s`` needs no "in some class" clause of its own.
 
 Why some minimum cover satisfies them all: take any closed cover with ``k`` classes and put it
 in a canonical form, each step keeping it a closed cover with ``k`` classes and the pins in
-their classes. (1) Close every class downwards under simulation: a word that tells ``s`` from
-``u`` is defined from ``t`` and tells ``t`` from ``u``, and ``δ(down C, a) ⊆ down δ(C, a)``, so
-the classes stay compatible and closed; now (D) holds. (2) Of its images under the automorphism
+their classes. (1) Close every class downwards under the relation: a state incompatible with
+``s`` is incompatible with ``t``, and ``δ(down C, a) ⊆ down δ(C, a)``, so the classes stay
+compatible and closed; now (D) holds. (2) Of its images under the automorphism
 group (closed covers again, the pinned classes renumbered as ``g`` permutes the pins), take one
 with the lexicographically least ``u``; ``u`` depends only on which states share a class with
 which pin, so (C) holds whatever the order of the classes. (3) The pins are pairwise
@@ -27,12 +27,14 @@ holding pin ``i`` (it holds only states compatible with that pin): (B). (4) Sort
 classes: (A). Steps 3 and 4 change neither ``u`` nor the classes as sets.
 
 Measured on ring m=9 n=2 (46 states; a minimum of 13): proving that 12 classes do not suffice
-takes CaDiCaL 47 s on the plain encoding and 7 s on this one (benchmarks/RESULTS.md).
+takes a SAT solver about 50 s on the plain encoding and about 10 s on this one; the whole search
+is in benchmarks/RESULTS.md. A fresh solver per size beats one incremental solver here (the
+lex-leader clauses range over every class, so they would have to be rebuilt as classes are
+added), and so does the whole encoding at once (these sizes need every closure clause).
 """
 
 from __future__ import annotations
 
-import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any, Final
@@ -42,11 +44,13 @@ from numpy.typing import NDArray
 
 from beamfilter.filters.reduction.compatibility import Spec
 from beamfilter.filters.reduction.cover import Cover
+from beamfilter.filters.reduction.solving import check_time, fast_adder
 
 __all__ = ["StrongSolver", "automorphisms", "simulation"]
 
-_SOLVER: Final = "cadical195"
-_CONFIG: Final = {"stabilizeonly": 1}  # stable mode only: the quickest on the hard sizes
+_SOLVER: Final = "glucose4"
+"""The most even on the hard sizes: CaDiCaL in stable mode proves ring m=9 n=2 a little sooner
+but takes twice as long on the random machines."""
 _BUDGET: Final = 2_000
 """Conflicts per solver call between two looks at the clock."""
 
@@ -54,30 +58,32 @@ AUTOMORPHISM_NODES: Final = 20_000
 """Search nodes the automorphism search may visit (it gives up, keeping what it found)."""
 
 
-class Timeout(Exception):
-    """The deadline passed before the search finished."""
+def simulation(spec: Spec) -> NDArray[np.bool_]:
+    """``sim[s, t]``: ``t`` can stand in for ``s`` — they are compatible, every state
+    incompatible with ``s`` is incompatible with ``t``, every input defined in ``s`` is defined
+    in ``t``, and the successors are again related; the greatest such relation.
 
-
-def simulation(spec: Spec, outputs: NDArray[np.intp]) -> NDArray[np.bool_]:
-    """``sim[s, t]``: ``t`` simulates ``s`` (same output; every input defined in ``s`` is
-    defined in ``t``, and the successors are again simulated), the greatest such relation.
+    On a Moore machine this is simulation (every word possible from ``s`` is possible from ``t``
+    with the same outputs); it needs only the :class:`Spec`, so Mealy machines have it too.
+    Adding ``s`` to a class that holds ``t`` keeps the class compatible and closed.
 
     Examples
     --------
     >>> import numpy as np
     >>> from beamfilter.filters.reduction.compatibility import Spec
     >>> spec = Spec(np.array([[1, -1]]), np.zeros((2, 2), dtype=bool), 0)
-    >>> simulation(spec, np.array([0, 0])).astype(int)  # 1 has no move, 0 does
+    >>> simulation(spec).astype(int)  # 1 has no move, 0 does
     array([[1, 0],
            [1, 1]])
     """
-    delta = spec.delta
-    sim = (outputs[:, None] == outputs[None, :]) & ~spec.inc
-    for row in delta:
+    inc = spec.inc.astype(np.int32)
+    # inc[s] ⊆ inc[t]: no state incompatible with s but not with t
+    sim = ~spec.inc & ((inc @ (1 - inc).T) == 0)
+    for row in spec.delta:
         sim &= ~((row >= 0)[:, None] & (row < 0)[None, :])
     while True:
         new = sim.copy()
-        for row in delta:
+        for row in spec.delta:
             ds = np.nonzero(row >= 0)[0]
             new[np.ix_(ds, ds)] &= sim[np.ix_(row[ds], row[ds])]
         if np.array_equal(new, sim):
@@ -224,28 +230,25 @@ class StrongSolver:
     clique
         Pairwise incompatible states pinned to classes ``0, 1, …``; where the machine has
         automorphisms that do not map it onto itself, (C) is left out.
-    outputs
-        The output of each state (a Moore machine), for (D); ``None`` leaves (D) out.
     deadline
-        ``time.monotonic()`` value after which :meth:`solve` raises :class:`Timeout`.
+        ``time.monotonic()`` value after which :meth:`solve` raises
+        :class:`~beamfilter.filters.reduction.solving.Timeout`.
     """
 
-    def __init__(self, spec: Spec, clique: Sequence[int], outputs: NDArray[np.intp] | None,
-                 deadline: float | None) -> None:
+    def __init__(self, spec: Spec, clique: Sequence[int], deadline: float | None) -> None:
         self.spec = spec
         self.pins = [int(s) for s in clique]
         self.deadline = deadline
         pinned = set(self.pins)
         self.autos = [pi for pi in automorphisms(spec)
                       if all(int(pi[q]) in pinned for q in self.pins)]
-        self.dominated: list[tuple[int, int]] = []
-        if outputs is not None:
-            sim = simulation(spec, outputs)
-            np.fill_diagonal(sim, False)
-            # mutually simulating states (none after the Nerode quotient) keep one undominated
-            s, t = np.nonzero(sim & ~(sim.T & (np.arange(len(sim))[None, :] > np.arange(
-                len(sim))[:, None])))
-            self.dominated = list(zip(s.tolist(), t.tolist(), strict=True))
+        sim = simulation(spec)
+        np.fill_diagonal(sim, False)
+        # of two states that stand in for each other (none after the Nerode quotient), the
+        # smaller is kept undominated
+        later = np.arange(len(sim))[None, :] > np.arange(len(sim))[:, None]
+        s, t = np.nonzero(sim & ~(sim.T & later))
+        self.dominated = list(zip(s.tolist(), t.tolist(), strict=True))
 
     def _build(self, k: int) -> tuple[_Formula, NDArray[np.int64]]:
         spec, pins = self.spec, self.pins
@@ -325,14 +328,13 @@ class StrongSolver:
         """A closed cover with ``k`` classes, or ``None`` when there is none."""
         from pysat.solvers import Solver
 
+        check_time(self.deadline)
         formula, x = self._build(k)
         solver: Any = Solver(name=_SOLVER)
         try:
-            solver.configure(_CONFIG)
-            solver.append_formula(formula.clauses)
+            fast_adder(solver)(formula.clauses)
             while True:
-                if self.deadline is not None and time.monotonic() >= self.deadline:
-                    raise Timeout
+                check_time(self.deadline)
                 solver.conf_budget(_BUDGET)
                 status = solver.solve_limited()
                 if status is not None:
