@@ -17,6 +17,9 @@ anything on the others; the smallest one is the minimum of an incompletely speci
   merge under successors (fast, not always minimal);
 - :mod:`~beamfilter.filters.reduction.sat`: the exact search, a SAT solver asked for a closed
   cover by ``k`` classes (MeMin's encoding, one incremental solver for every ``k``);
+- :mod:`~beamfilter.filters.reduction.strong`: its second phase for the sizes the first cannot
+  settle quickly (a fresh solver per size, symmetry breaking, automorphisms, stand-in states);
+- :mod:`~beamfilter.filters.reduction.solving`: what both phases need of python-sat;
 - :mod:`~beamfilter.filters.reduction.verify`: :func:`verify_reduction`, the independent check
   every result passes;
 - :mod:`~beamfilter.filters.reduction.questions`: :func:`reduce_filter` for question filters;

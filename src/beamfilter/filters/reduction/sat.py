@@ -8,8 +8,9 @@ same "partial solution": a large clique of pairwise incompatible states is pinne
 ``0, 1, …``, which removes symmetric solutions and, since a state incompatible with the pinned
 member of a class can never join it, many variables before the solver starts.
 
-What differs, because clauses cost about 2 µs each to hand to the solver from Python (more than
-solving, on most machines of the benchmark) while MeMin builds a whole formula per ``k`` in C++:
+What differs, because clauses cost about a microsecond each to hand to the solver from Python
+(more than solving, on most machines of the benchmark) while MeMin builds a whole formula per
+``k`` in C++:
 
 - *one* incremental solver for the whole search: classes are added one at a time as ``k`` goes
   up, and the clauses that depend on ``k`` (every state in one of the first ``k`` classes, some
@@ -21,7 +22,12 @@ solving, on most machines of the benchmark) while MeMin builds a whole formula p
   never need their clauses, and an unsatisfiable answer without them is already a proof;
 - the classes beyond the pinned ones are ordered by their smallest member, which removes their
   symmetry;
-- clauses are built as numpy arrays, a whole class or input at a time.
+- clauses are built as numpy arrays, a whole class or input at a time; on small machines the
+  whole encoding goes in at once (:data:`EAGER_CLAUSES`).
+
+A ``k`` that takes longer than :data:`HARD_AFTER` moves the search to its second phase
+(:mod:`~beamfilter.filters.reduction.strong`): a fresh solver per ``k`` with symmetry breaking
+this incremental design cannot hold.
 """
 
 from __future__ import annotations
