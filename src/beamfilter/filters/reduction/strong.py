@@ -35,6 +35,7 @@ added), and so does the whole encoding at once (these sizes need every closure c
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any, Final
@@ -56,6 +57,10 @@ _BUDGET: Final = 2_000
 
 AUTOMORPHISM_NODES: Final = 20_000
 """Search nodes the automorphism search may visit (it gives up, keeping what it found)."""
+
+AUTOMORPHISM_SECONDS: Final = 1.0
+"""CPU seconds it may take (each node follows the whole machine): fewer automorphisms only
+leave more symmetric solutions, never a wrong answer."""
 
 
 def simulation(spec: Spec) -> NDArray[np.bool_]:
@@ -139,7 +144,8 @@ def automorphisms(spec: Spec, limit: int = AUTOMORPHISM_NODES) -> list[NDArray[n
 
     # a stack rather than recursion: machines may have many inputs
     stack: list[list[int]] = [[-1] * n_y]
-    while stack and nodes < limit:
+    stop = time.process_time() + AUTOMORPHISM_SECONDS
+    while stack and nodes < limit and time.process_time() < stop:
         sigma = stack.pop()
         nodes += 1
         got = extend(sigma)
