@@ -180,46 +180,26 @@ class _Formula:
     def add(self, rows: NDArray[np.int64] | list[list[int]]) -> None:
         self.clauses.extend(rows.tolist() if isinstance(rows, np.ndarray) else rows)
 
-    def lex_geq(self, a: NDArray[np.int64], d: NDArray[np.int64], guard: int = 0) -> None:
-        """Column ``a`` ≥ column ``d`` lexicographically (a 0 literal is constant false),
-        under ``guard`` (0: always)."""
+    def lex_leq(self, a: list[int], b: list[int], guard: int = 0) -> None:
+        """``a`` ≤ ``b`` lexicographically, for literal lists (0 is constant false), under
+        ``guard`` (0: always)."""
         equal = guard  # "equal so far" (0: trivially true)
         last = len(a) - 1
-        for j, (x, y) in enumerate(zip(a.tolist(), d.tolist(), strict=True)):
-            pre = [-equal] if equal else []
-            if y == 0:
-                if x:
-                    nxt = int(self.new()[0])
-                    self.clauses.append([*pre, x, nxt])  # equal so far and x false: still equal
-                    equal = nxt
-                continue
-            if x == 0:
-                self.clauses.append([*pre, -y])
-                continue
-            self.clauses.append([*pre, -y, x])
-            if j == last:
-                break
-            nxt = int(self.new()[0])
-            self.clauses.append([*pre, x, y, nxt])
-            self.clauses.append([*pre, -x, -y, nxt])
-            equal = nxt
-
-    def lex_leq(self, a: list[int], b: list[int]) -> None:
-        """``a`` ≤ ``b`` lexicographically, for literal lists (0 is constant false)."""
-        equal = 0
-        for x, y in zip(a, b, strict=True):
+        for j, (x, y) in enumerate(zip(a, b, strict=True)):
             if x == y:
                 continue
             pre = [-equal] if equal else []
             if x == 0:
                 nxt = int(self.new()[0])
-                self.clauses.append([*pre, y, nxt])
+                self.clauses.append([*pre, y, nxt])  # equal so far and y false: still equal
                 equal = nxt
                 continue
             if y == 0:
                 self.clauses.append([*pre, -x])
                 continue
             self.clauses.append([*pre, -x, y])
+            if j == last:
+                break
             nxt = int(self.new()[0])
             self.clauses.append([*pre, x, y, nxt])
             self.clauses.append([*pre, -x, -y, nxt])
@@ -288,12 +268,13 @@ class StrongSolver:
             ok = target != 0
             f.add(rows[ok])
             f.add(rows[~ok][:, :2])
+        columns = x.T.tolist()
         for c in range(p + 1, k):  # (A)
-            f.lex_geq(x[:, c - 1], x[:, c])
+            f.lex_leq(columns[c], columns[c - 1])
         for i, q in enumerate(pins):  # (B)
             for c in range(p, k):
                 if x[q, c]:
-                    f.lex_geq(x[:, i], x[:, c], int(x[q, c]))
+                    f.lex_leq(columns[c], columns[i], int(x[q, c]))
         for s, t_ in self.dominated:  # (D)
             f.add([[-a, b] if b else [-a] for a, b in zip(x[t_].tolist(), x[s].tolist(),
                                                             strict=True) if a])
