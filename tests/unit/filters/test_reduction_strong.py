@@ -16,6 +16,7 @@ from contextlib import contextmanager
 from unittest import mock
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from test_kiss2 import random_machine, smallest_machine
 from test_reduction import exists_smaller, fig11_filter, in_room, partial_moore, random_filter
@@ -236,3 +237,14 @@ def test_simulation_is_inclusion_of_behaviours(f: QuestionFilter) -> None:
     states = rep.tolist()
     for i, j in itertools.product(range(len(states)), repeat=2):
         assert sim[i, j] == simulated_by_pairs(f, states[i], states[j]), (i, j)
+
+
+@pytest.mark.slow
+def test_ring_of_nine_rooms_is_proven_minimal() -> None:
+    # The instance the first phase (and MeMin) cannot settle: 46 states after the quotient, a
+    # clique of 9, a minimum of 13. That 12 classes do not suffice was also shown by the plain
+    # encoding alone, whole, given to CaDiCaL (about 50 s), independently of these clauses.
+    with strong_phase_only() as asked:
+        r = reduce_filter(ring(9, 2), "exact", time_limit=None)
+    assert (r.states_after, r.minimal, r.lower_bound) == (13, True, 13)
+    assert 12 in asked
