@@ -19,7 +19,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from test_kiss2 import random_machine, smallest_machine
-from test_reduction import exists_smaller, fig11_filter, in_room, partial_moore, random_filter
+from test_reduction import (
+    OVERLAP_JSON,
+    exists_smaller,
+    fig11_filter,
+    in_room,
+    partial_moore,
+    random_filter,
+)
 
 import beamfilter.filters.reduction.sat as sat_module
 from beamfilter.filters.automaton import QuestionFilter
@@ -248,3 +255,21 @@ def test_ring_of_nine_rooms_is_proven_minimal() -> None:
         r = reduce_filter(ring(9, 2), "exact", time_limit=None)
     assert (r.states_after, r.minimal, r.lower_bound) == (13, True, 13)
     assert 12 in asked
+
+
+def test_a_partition_attempt_that_runs_long_keeps_the_cover() -> None:
+    # After an easy search a partition of the minimum size is looked for; if that attempt runs
+    # past the first phase's time for one size, the overlapping cover found stands (it used to
+    # escape as an error).
+    f = QuestionFilter.from_json(OVERLAP_JSON)
+    solve = sat_module.CoverSolver.solve
+
+    def slow_partitions(self: sat_module.CoverSolver, k: int, *, partition: bool = False
+                        ) -> object:
+        if partition:
+            raise sat_module.Hard
+        return solve(self, k, partition=partition)
+
+    with mock.patch.object(sat_module.CoverSolver, "solve", slow_partitions):
+        r = reduce_filter(f, "exact")
+    assert (r.states_after, r.minimal, r.is_partition) == (7, True, False)

@@ -497,6 +497,6 @@ def _prefer_partition(solver: CoverSolver, spec: Spec, found: Cover, k: int) -> 
     solver.conflict_limit = 2 * PARTITION_CONFLICTS
     try:
         part = solver.solve(k, partition=True)
-    except Timeout:
+    except (Timeout, Hard):  # the cover found stands
         part = None
     return shrink(spec, part)[0] if part is not None else shrunk
