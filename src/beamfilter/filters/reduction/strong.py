@@ -43,6 +43,7 @@ from typing import Any, Final
 import numpy as np
 from numpy.typing import NDArray
 
+from beamfilter.errors import ReductionError
 from beamfilter.filters.reduction.compatibility import Spec
 from beamfilter.filters.reduction.cover import Cover
 from beamfilter.filters.reduction.solving import check_time, fast_adder
@@ -350,8 +351,8 @@ def cover_of(spec: Spec, inside: NDArray[np.bool_]) -> Cover:
         has = member.any(axis=0)
         ok = missing == 0
         succ[has, y] = np.argmax(ok[has], axis=1)
-        if not ok[has].any(axis=1).all():
-            raise AssertionError("the solver's cover is not closed")
+        if not ok[has].any(axis=1).all():  # a bug; never expected
+            raise ReductionError(f"the solver's cover is not closed on input {y}")
     members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
     initial = int(np.nonzero(inside[spec.initial])[0][0])
     return Cover(members, succ, initial)
