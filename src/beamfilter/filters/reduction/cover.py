@@ -19,7 +19,7 @@ from beamfilter.errors import ReductionError
 from beamfilter.filters.pairs import StatePair, search_pairs
 from beamfilter.filters.reduction.compatibility import Spec
 
-__all__ = ["Cover", "partition_cover", "shrink"]
+__all__ = ["Cover", "partition_cover", "shrink", "successor_table"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +50,28 @@ class Cover:
     def is_partition(self) -> bool:
         """Whether no state is in two classes."""
         return sum(len(m) for m in self.members) == len({s for m in self.members for s in m})
+
+
+def successor_table(spec: Spec, inside: NDArray[np.bool_]
+                    ) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+    """For classes ``inside[:, c]``: each one's successor on each input, and where it has none.
+
+    The successor of class ``c`` on input ``y`` is the first class holding the ``y``-successors
+    of all its members (``-1`` when no member has one). Returns that table (shape
+    ``(n_classes, n_symbols)``) and ``broken[y, c]``: some member has a ``y``-successor but no
+    class holds them all, so the classes are not closed there.
+    """
+    k = inside.shape[1]
+    ys, src = np.nonzero(spec.delta >= 0)
+    # every input at once: per input, class x move times move x "successor not in d"
+    by_input = np.zeros((spec.n_symbols, len(src), k), dtype=np.float32)
+    by_input[ys, np.arange(len(src))] = inside[src]
+    miss = by_input.transpose(0, 2, 1) @ ~inside[spec.delta[ys, src]]  # (input, c, d)
+    has = by_input.any(axis=1)
+    ok = miss == 0
+    fine = ok.any(axis=2)
+    succ = np.where(has & fine, np.argmax(ok, axis=2), -1).T.astype(np.intp)
+    return succ, has & ~fine
 
 
 def partition_cover(spec: Spec, block: Sequence[int]) -> Cover:

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from beamfilter.filters.reduction.compatibility import Spec
-from beamfilter.filters.reduction.cover import Cover, shrink
+from beamfilter.filters.reduction.cover import Cover, shrink, successor_table
 from beamfilter.filters.reduction.solving import Timeout, check_time, fast_adder
 from beamfilter.filters.reduction.strong import StrongSolver
 
@@ -105,10 +105,6 @@ class CoverSolver:
         self._pairs = (ii, jj)
         self._src = [np.nonzero(row >= 0)[0] for row in spec.delta]
         self._dst = [row[src] for row, src in zip(spec.delta, self._src, strict=True)]
-        self._all_src = np.concatenate(self._src)
-        self._all_dst = np.concatenate(self._dst)
-        self._all_y = np.repeat(np.arange(len(self._src)), [len(v) for v in self._src])
-        self._all_t = np.arange(len(self._all_src))
         self._pending: dict[int, list[int]] = {}
         # per input: t[c, d], the literal "class c goes to d" of each added group (0: none),
         # and which groups (classes) have their closure clauses
@@ -138,7 +134,8 @@ class CoverSolver:
     # -- building -------------------------------------------------------------------------------
 
     def _add_pinned(self, stop: int) -> None:
-        """Pinned classes ``n_classes .. stop - 1`` at once (as :meth:`_add_class` would)."""
+        """Pinned classes ``n_classes .. stop - 1``: their variables, pins and
+        incompatibilities, and successor literals towards them."""
         spec, start = self.spec, self.n_classes
         pins = self.pins[start:stop]
         allowed = ~spec.inc[:, pins]  # state x class
@@ -157,20 +154,17 @@ class CoverSolver:
                 self._targets(y, cs, np.arange(start, stop))
 
     def _add_class(self) -> None:
-        """Class number ``n_classes``: its variables, pin, incompatibilities and symmetry."""
+        """Unpinned class number ``n_classes`` (the pinned ones come first, from
+        :meth:`_add_pinned`): its variables, incompatibilities and symmetry."""
         spec, c = self.spec, self.n_classes
         m = spec.n_states
-        pinned = c < len(self.pins)
-        allowed = ~spec.inc[:, self.pins[c]] if pinned else np.ones(m, dtype=bool)
+        assert c >= len(self.pins), "pinned classes are added by _add_pinned"
         col = self.x[:, c]
-        col[allowed] = self._new(int(allowed.sum()))
+        col[:] = self._new(m)
         self.n_classes = c + 1
         self._complete = False
-        if pinned:
-            self._add([[int(col[self.pins[c]])]])
         ii, jj = self._pairs
-        both = allowed[ii] & allowed[jj]
-        self._add(np.stack([-col[ii[both]], -col[jj[both]]], axis=1))
+        self._add(np.stack([-col[ii], -col[jj]], axis=1))
         if c - 1 >= len(self.pins):
             # unpinned classes ordered, min(c - 1) <= min(c): "some member of c - 1 at or
             # below s" for every member s of c
@@ -311,18 +305,9 @@ class CoverSolver:
 
         Returns the successor table and whether some group was violated (and is now added).
         """
-        k = inside.shape[1]
-        n_y = self.spec.n_symbols
-        # every input at once: per input, class x member times member x "successor not in d"
-        by_input = np.zeros((n_y, len(self._all_src), k), dtype=np.float32)
-        by_input[self._all_y, self._all_t] = inside[self._all_src]
-        miss = by_input.transpose(0, 2, 1) @ ~inside[self._all_dst]  # (input, c, d)
-        has = by_input.any(axis=1)
-        ok = miss == 0
-        fine = ok.any(axis=2)
-        succ = np.where(has & fine, np.argmax(ok, axis=2), -1).T.astype(np.intp)
+        succ, broken = successor_table(self.spec, inside)
         violated = False
-        for y, c in zip(*np.nonzero(has & ~fine), strict=True):
+        for y, c in zip(*np.nonzero(broken), strict=True):
             violated = True
             self._pending.setdefault(int(y), []).append(int(c))
         for y, bad_list in self._pending.items():

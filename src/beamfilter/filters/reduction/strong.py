@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 
 from beamfilter.errors import ReductionError
 from beamfilter.filters.reduction.compatibility import Spec
-from beamfilter.filters.reduction.cover import Cover
+from beamfilter.filters.reduction.cover import Cover, successor_table
 from beamfilter.filters.reduction.solving import check_time, fast_adder
 
 __all__ = ["StrongSolver", "automorphisms", "simulation"]
@@ -342,17 +342,10 @@ def cover_of(spec: Spec, inside: NDArray[np.bool_]) -> Cover:
 
     Each class's successor on an input is the first class holding all its members' successors.
     """
-    k = inside.shape[1]
-    succ = np.full((k, spec.n_symbols), -1, dtype=np.intp)
-    for y, row in enumerate(spec.delta):
-        src = np.nonzero(row >= 0)[0]
-        member = inside[src].astype(np.int32)  # member x class
-        missing = member.T @ (~inside[row[src]]).astype(np.int32)  # class x class
-        has = member.any(axis=0)
-        ok = missing == 0
-        succ[has, y] = np.argmax(ok[has], axis=1)
-        if not ok[has].any(axis=1).all():  # a bug; never expected
-            raise ReductionError(f"the solver's cover is not closed on input {y}")
-    members = tuple(tuple(np.nonzero(inside[:, c])[0].tolist()) for c in range(k))
+    succ, broken = successor_table(spec, inside)
+    if broken.any():  # a bug; never expected
+        y = int(np.nonzero(broken)[0][0])
+        raise ReductionError(f"the solver's cover is not closed on input {y}")
+    members = tuple(tuple(np.nonzero(column)[0].tolist()) for column in inside.T)
     initial = int(np.nonzero(inside[spec.initial])[0][0])
     return Cover(members, succ, initial)
