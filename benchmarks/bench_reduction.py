@@ -15,8 +15,10 @@ its process (parse, solve, write ``result.kiss``; the floor of starting it is me
 one-state machine and shown below the tables), ours those of the ``reduce_filter`` call in a
 warm process. Both are shown as wall time and as CPU time (user + system: the process's own for
 ours, the child's for MeMin); on a shared, loaded machine CPU time is the steadier of the two,
-and the ratio is taken on it. Both take the best of up to 5 runs while the runs take under a
-second in all; both get the same time limit.
+and the ratio is taken on it. The runs of the two alternate (ours, MeMin's, ours, …), so that
+both see the machine in the same state (a shared virtual machine's speed drifts by up to 2×
+over minutes), and each side takes the best of up to 9 runs while its runs take under a second
+in all; both get the same time limit.
 
 Random machines: ``n`` states, every state reachable through a random spanning tree from state 0,
 then each other (state, observation) defined with probability 0.3 over 3 observations, so most
@@ -65,7 +67,7 @@ LONG_LIMIT = 60.0  # the two instances the goal wants proven in under 60 s
 LONG_CASES = {"random n=200", "ring m=9 n=2"}
 EXACT_MAX_STATES = 600  # beyond this the exact encoding is not even built (see MAX_CLAUSES)
 REPEAT_BUDGET = 1.0  # seconds: repeat a measurement while the runs so far take less
-REPEATS = 5
+REPEATS = 9
 _ROOT = Path(__file__).resolve().parents[1]
 # ../shared/peers/MeMin beside the checkout; a git worktree one level deeper finds it one up
 MEMIN_SOURCE = next((p for p in (_ROOT.parent / "shared" / "peers" / "MeMin",
@@ -217,18 +219,30 @@ def measure(f: QuestionFilter, time_limit: float, memin: MeMin | None) -> dict[s
         "limit": time_limit,
     }
     if hop.without_dead().n_states <= EXACT_MAX_STATES:
-        exact: Reduction
-        exact, t_exact, c_exact = _best_of(
-            lambda: reduce_filter(f, "exact", time_limit=time_limit))
-        row.update(exact=exact.states_after, t_exact=t_exact, c_exact=c_exact,
-                   proven=exact.minimal, lower=exact.lower_bound)
-        if memin is not None and memin.binary is not None:
-            runs = [memin.run(f, time_limit)]
-            while (runs[0][0] is not None and len(runs) < REPEATS
-                   and sum(r[1] for r in runs) < REPEAT_BUDGET):
-                runs.append(memin.run(f, time_limit))
-            row.update(memin=runs[0][0], t_memin=min(r[1] for r in runs),
-                       c_memin=min(r[2] for r in runs))
+        with_memin = memin is not None and memin.binary is not None
+        ours: list[tuple[Reduction, float, float]] = []
+        theirs: list[tuple[int | None, float, float]] = []
+        # alternating, so that a drift in the machine's speed hits both sides alike
+        for _ in range(REPEATS):
+            if not ours or sum(r[1] for r in ours) < REPEAT_BUDGET:
+                c0, t0 = time.process_time(), time.perf_counter()
+                exact = reduce_filter(f, "exact", time_limit=time_limit)
+                ours.append((exact, time.perf_counter() - t0, time.process_time() - c0))
+            if with_memin and (not theirs or (theirs[0][0] is not None
+                                              and sum(r[1] for r in theirs) < REPEAT_BUDGET)):
+                assert memin is not None
+                theirs.append(memin.run(f, time_limit))
+            if (sum(r[1] for r in ours) >= REPEAT_BUDGET
+                    and (not with_memin or theirs[0][0] is None
+                         or sum(r[1] for r in theirs) >= REPEAT_BUDGET)):
+                break
+        exact = ours[0][0]
+        row.update(exact=exact.states_after, t_exact=min(r[1] for r in ours),
+                   c_exact=min(r[2] for r in ours), proven=exact.minimal,
+                   lower=exact.lower_bound)
+        if theirs:
+            row.update(memin=theirs[0][0], t_memin=min(r[1] for r in theirs),
+                       c_memin=min(r[2] for r in theirs))
     return row
 
 

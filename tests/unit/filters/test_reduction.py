@@ -27,6 +27,7 @@ from beamfilter.filters.reduction import (
     reduce_filter,
     verify_reduction,
 )
+from beamfilter.filters.reduction.questions import moore_quotient
 
 T = frozenset({True})
 F = frozenset({False})
@@ -373,6 +374,37 @@ def random_filter(
     return QuestionFilter(initial=0, alphabet=alphabet, transitions=transitions, outputs=outputs)
 
 
+def nerode_blocks(f: QuestionFilter) -> list[int]:
+    """Moore's refinement in plain Python, an impossible observation counting as a dead state."""
+    block = {s: f.outputs[s] for s in range(f.n_states)}
+    while True:
+        keys = {s: (block[s], *(block.get(f.transitions.get((s, y)), "dead") for y in f.alphabet))
+                for s in range(f.n_states)}
+        ids: dict[object, int] = {}
+        new = {s: ids.setdefault(k, len(ids)) for s, k in keys.items()}
+        if len(ids) == len(set(block.values())):
+            return [new[s] for s in range(f.n_states)]
+        block = new
+
+
+@pytest.mark.parametrize(("n", "symbols"), [(30, 3), (255, 8)])
+def test_moore_quotient_merges_exactly_the_nerode_equivalent_states(n: int, symbols: int) -> None:
+    rng = np.random.default_rng(n)
+    letters = tuple("abcdefgh"[:symbols])
+    f = random_filter(rng, n, letters, 0.3, 2)
+    if n == 255:
+        # 256 = 2^8 values per column, 8 columns: packed without ranking midway, the output
+        # column would be shifted out of 64 bits, and two states with no moves but different
+        # outputs (there are, with this seed) would share a signature
+        stuck = [s for s in range(n) if not any((s, y) in f.transitions for y in letters)]
+        assert len({f.outputs[s] for s in stuck}) == 2
+    spec, state_block, _ = moore_quotient(f)
+    expected = nerode_blocks(f)
+    same = {(p, q) for p in range(n) for q in range(n) if state_block[p] == state_block[q]}
+    assert same == {(p, q) for p in range(n) for q in range(n) if expected[p] == expected[q]}
+    assert spec.n_states == len(set(expected)) and state_block[f.initial] == 0
+
+
 @st.composite
 def partial_moore(
     draw: st.DrawFn, max_states: int = 7, alphabets: tuple[tuple[str, ...], ...] | None = None
@@ -399,6 +431,39 @@ def partial_moore(
         transitions=transitions,
         outputs=outputs,
     )
+
+
+def distinguished_pairs(f: QuestionFilter) -> set[tuple[int, int]]:
+    """Pairs some word possible from both leads to different outputs: a forward search from
+    each pair over the moves both states have, independent of ``propagate``."""
+    found = set()
+    for p, q in itertools.combinations(range(f.n_states), 2):
+        seen, queue = {(p, q)}, deque([(p, q)])
+        while queue:
+            a, b = queue.popleft()
+            if f.outputs[a] != f.outputs[b]:
+                found |= {(p, q), (q, p)}
+                break
+            for y in f.alphabet:
+                a2, b2 = f.transitions.get((a, y)), f.transitions.get((b, y))
+                if a2 is not None and b2 is not None and (a2, b2) not in seen:
+                    seen.add((a2, b2))
+                    queue.append((a2, b2))
+    return found
+
+
+@given(partial_moore(max_states=9), st.booleans())
+@settings(max_examples=150)
+def test_incompatibility_matrix_is_the_set_of_distinguished_pairs(
+    f: QuestionFilter, dense: bool
+) -> None:
+    # dense: the path for machines too big to list every move (forced by a limit of 0)
+    with pytest.MonkeyPatch.context() as mp:
+        if dense:
+            mp.setattr("beamfilter.filters.reduction.compatibility._FLAT_PAIRS_MAX", -1)
+        inc = incompatibility_matrix(f)
+    assert {(int(p), int(q)) for p, q in zip(*np.nonzero(inc), strict=True)} == (
+        distinguished_pairs(f))
 
 
 def accepted_words(

@@ -66,44 +66,36 @@ _FLAT_PAIRS_MAX = 8_000_000
 def propagate(inc: NDArray[np.bool_], delta: NDArray[np.intp]) -> NDArray[np.bool_]:
     """The least fixpoint of "``inc``, or some input defined in both leads to an incompatible pair".
 
-    Every move ``(p, q) -y-> (δ(p, y), δ(q, y))`` from a pair ``p < q`` not yet incompatible is
-    kept as a pair of flat indices into the (symmetric) matrix, and each round drops the moves
-    whose source pair has become incompatible: after the first round few are left, so later
-    rounds cost little. On machines too big for that list, the rounds go a whole input at a time
-    over the matrix instead.
+    Every move ``(p, q) -y-> (δ(p, y), δ(q, y))`` from a pair ``p < q`` not yet incompatible,
+    between two different states, is kept as an index into those pairs and a flat index into the
+    (symmetric) matrix, all inputs at once; each round drops the moves whose source pair has
+    become incompatible: after the first round few are left, so later rounds cost little. On
+    machines too big for that list, the rounds go a whole input at a time over the matrix instead.
     """
     n = inc.shape[0]
-    defined = [np.nonzero(row >= 0)[0] for row in delta]
-    if sum(len(d) ** 2 for d in defined) > _FLAT_PAIRS_MAX:
-        return _propagate_dense(inc, delta, defined)
+    p, q = np.nonzero(np.triu(~inc, 1))
+    if len(p) * len(delta) > _FLAT_PAIRS_MAX:
+        return _propagate_dense(inc, delta)
+    dp, dq = delta[:, p], delta[:, q]
+    ys, here = np.nonzero((dp >= 0) & (dq >= 0) & (dp != dq))
+    there = dp[ys, here] * n + dq[ys, here]
+    pq, qp = p * n + q, q * n + p
     flat = inc.copy().ravel()
-    here_parts, there_parts = [], []
-    for row, idx in zip(delta, defined, strict=True):
-        if len(idx) > 1:
-            i, j = np.triu_indices(len(idx), 1)
-            p, q = idx[i], idx[j]
-            here = p * n + q
-            keep = ~flat[here]
-            here_parts.append(here[keep])
-            there_parts.append(row[p[keep]] * n + row[q[keep]])
-    if not here_parts:
-        return flat.reshape(n, n)
-    here, there = np.concatenate(here_parts), np.concatenate(there_parts)
     while len(here):
         hit = flat[there]
         if not hit.any():
             break
         new = here[hit]
-        flat[new] = True
-        flat[(new % n) * n + new // n] = True  # and (q, p)
-        keep = ~flat[here]
+        flat[pq[new]] = True
+        flat[qp[new]] = True
+        keep = ~flat[pq[here]]
         here, there = here[keep], there[keep]
     return flat.reshape(n, n)
 
 
-def _propagate_dense(inc: NDArray[np.bool_], delta: NDArray[np.intp],
-                     defined: list[NDArray[np.intp]]) -> NDArray[np.bool_]:
+def _propagate_dense(inc: NDArray[np.bool_], delta: NDArray[np.intp]) -> NDArray[np.bool_]:
     inc = inc.copy()
+    defined = [np.nonzero(row >= 0)[0] for row in delta]
     moves = [(np.ix_(idx, idx), np.ix_(row[idx], row[idx]))
              for row, idx in zip(delta, defined, strict=True) if len(idx) > 1]
     count = int(inc.sum())

@@ -66,12 +66,17 @@ def moore_quotient(f: QuestionFilter) -> tuple[Spec, NDArray[np.intp], NDArray[n
     block, count = out, len(codes)
     while True:
         padded = np.append(block, -1)  # delta's -1 picks the dead state's block
-        # the rank of each row (block, block of each successor) in lexicographic order, one
-        # column at a time: 1-D np.unique is many times quicker than np.unique(axis=0)
-        inverse = block
+        # the rank of each row (block, block of each successor) in lexicographic order: the
+        # columns are packed into one integer while it fits in 62 bits, and ranked by 1-D
+        # np.unique (many times quicker than np.unique(axis=0)) only when it would not
+        inverse, bound = block, count
         for column in padded[delta]:
-            inverse = np.unique(inverse * (n + 1) + (column + 1), return_inverse=True)[1]
-            inverse = inverse.reshape(-1)
+            if bound * (n + 1) >= 1 << 62:
+                inverse = np.unique(inverse, return_inverse=True)[1].reshape(-1)
+                bound = n
+            inverse = inverse * (n + 1) + (column + 1)
+            bound *= n + 1
+        inverse = np.unique(inverse, return_inverse=True)[1].reshape(-1)
         new_count = int(inverse.max()) + 1 if n else 0
         block = inverse
         if new_count == count:

@@ -16,10 +16,11 @@ What differs, because clauses cost about a microsecond each to hand to the solve
   up, and the clauses that depend on ``k`` (every state in one of the first ``k`` classes, some
   successor class among them) carry an activation literal of that ``k``, assumed when solving,
   so what the solver learns for one ``k`` carries over to the next;
-- closure clauses are added *lazily* (counterexample-guided): the solver first sees only the
-  cover and incompatibility clauses; each model is checked for closure, the clauses of every
-  violated (class, input) pair are added and the solver runs again. Most (class, input) pairs
-  never need their clauses, and an unsatisfiable answer without them is already a proof;
+- the closure clauses of the pinned classes go in with them (they hold few states), those of
+  the other classes *lazily* (counterexample-guided): each model is checked for closure, the
+  clauses of every violated (class, input) pair are added and the solver runs again. Most
+  (class, input) pairs never need their clauses, and an unsatisfiable answer without them is
+  already a proof;
 - the classes beyond the pinned ones are ordered by their smallest member, which removes their
   symmetry;
 - clauses are built as numpy arrays, a whole class or input at a time; on small machines the
@@ -115,6 +116,7 @@ class CoverSolver:
         self._activation: dict[int, int] = {}
         self._part: dict[int, int] = {}
         self._complete = False  # every closure clause of the classes so far is in
+        self._preparing = False
         self.hard_after: float | None = None
         """CPU seconds one call of :meth:`solve` may take before it raises :class:`Hard`."""
         self.conflict_limit: int | None = None
@@ -134,8 +136,13 @@ class CoverSolver:
     # -- building -------------------------------------------------------------------------------
 
     def _add_pinned(self, stop: int) -> None:
-        """Pinned classes ``n_classes .. stop - 1``: their variables, pins and
-        incompatibilities, and successor literals towards them."""
+        """Pinned classes ``n_classes .. stop - 1``: their variables, pins, incompatibilities,
+        successor literals towards them, and all their closure clauses.
+
+        A pinned class can only hold states compatible with its pin, a few on most machines, so
+        its closure clauses are few, and nearly all of them are needed: with them in, an
+        unsatisfiable size is usually proven in one call instead of several lazy rounds.
+        """
         spec, start = self.spec, self.n_classes
         pins = self.pins[start:stop]
         allowed = ~spec.inc[:, pins]  # state x class
@@ -148,10 +155,17 @@ class CoverSolver:
         ii, jj = self._pairs
         cc, pp = np.nonzero((allowed[ii] & allowed[jj]).T)
         self._add(np.stack([-block[ii[pp], cc], -block[jj[pp], cc]], axis=1))
+        new = np.arange(start, stop)
         for y, grouped in enumerate(self.grouped):
             cs = np.nonzero(grouped[:start])[0]
             if len(cs):
-                self._targets(y, cs, np.arange(start, stop))
+                self._targets(y, cs, new)
+            src = self._src[y]
+            ms, cc = np.nonzero(block[src] != 0)
+            if len(ms) and not self._preparing:
+                fresh = np.unique(new[cc])
+                self._open(y, fresh[~grouped[fresh]])
+                self._link(y, src[ms], new[cc])
 
     def _add_class(self) -> None:
         """Unpinned class number ``n_classes`` (the pinned ones come first, from
@@ -259,7 +273,11 @@ class CoverSolver:
 
     def prepare(self, k: int) -> None:
         """Every clause for up to ``k`` classes, at once (see :data:`EAGER_CLAUSES`)."""
-        self._activate(k)
+        self._preparing = True  # complete() adds the pinned classes' closure clauses too
+        try:
+            self._activate(k)
+        finally:
+            self._preparing = False
         self.complete()
 
     def close(self) -> None:
