@@ -151,6 +151,18 @@ class QuestionFilter:
         succ: list[dict[Symbol, int]] = [{} for _ in range(n)]
         items: list[tuple[tuple[int, Symbol], int]] = []
         for key, target in self.transitions.items():
+            # the usual case, plain ints and known str symbols, checked inline: the calls
+            # below cost more than the rest of building a filter of a few hundred states
+            if (type(key) is tuple and len(key) == 2 and type(key[0]) is int
+                    and type(target) is int and 0 <= key[0] < n and 0 <= target < n
+                    and type(key[1]) is str and key[1] in known):
+                src, sym, dst = key[0], key[1], target
+                if sym in succ[src]:
+                    raise InvalidFilterError(
+                        "transitions", f"two transitions from state {src} on {sym!r}")
+                succ[src][sym] = dst
+                items.append(((src, sym), dst))
+                continue
             if not isinstance(key, tuple) or len(key) != 2:
                 raise InvalidFilterError(
                     "transitions", f"key {key!r} is not a (state, symbol) pair"

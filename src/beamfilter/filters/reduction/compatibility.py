@@ -130,7 +130,8 @@ def incompatibility_matrix(f: QuestionFilter) -> NDArray[np.bool_]:
     return propagate(out[:, None] != out[None, :], delta_of_filter(f))
 
 
-def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = None) -> list[int]:
+def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = None,
+                  peeled: list[int] | None = None) -> list[int]:
     """A large set of pairwise incompatible states: a lower bound and the SAT symmetry breaker.
 
     The first try *peels*: it drops the state with the fewest incompatibilities among those left
@@ -139,7 +140,8 @@ def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = N
     of the most incompatible states: each step adds the candidate with the most
     incompatibilities among the remaining candidates, so that many survive (the scores are
     updated by what each step removes, so a try costs ``O(n²)`` in all). Stops early at
-    ``target`` states (when a clique that large settles the question).
+    ``target`` states (when a clique that large settles the question). ``peeled``: the first
+    try's result, from an earlier call.
 
     Examples
     --------
@@ -151,7 +153,8 @@ def greedy_clique(inc: NDArray[np.bool_], tries: int = 6, target: int | None = N
     m = inc.shape[0]
     if m == 0:
         return []
-    peeled = _peel(inc)
+    if peeled is None:
+        peeled = _peel(inc)
     if tries <= 1 or (target is not None and len(peeled) >= target):
         return peeled
     # Grown cliques win ties: their states have many incompatibilities, so pinning them to

@@ -167,6 +167,6 @@ def first_bounds(spec: Spec, deadline: float | None,
         # a larger clique pins more classes and saves unsatisfiable rounds of the SAT search,
         # which is worth many greedy tries on the larger machines
         tries = 4 if spec.n_states <= 120 else 64
-        more = greedy_clique(spec.inc, tries=tries, target=best.n_classes)
+        more = greedy_clique(spec.inc, tries=tries, target=best.n_classes, peeled=clique)
         clique = more if len(more) >= len(clique) else clique
     return best, clique

@@ -55,8 +55,11 @@ _SOLVER: Final = "glucose4"  # supports conflict budgets, which the time limit r
 _BUDGET: Final = 5_000
 """Conflicts per solver call between two looks at the clock."""
 
-_EAGER_AFTER: Final = 0.05
-"""CPU seconds of lazy rounds for one ``k`` before all its closure clauses are added at once."""
+_EAGER_AFTER: Final = 3_000
+"""Conflicts of lazy rounds for one ``k`` before all its closure clauses are added at once.
+
+Counted in conflicts rather than seconds so that the search, and its time, do not depend on
+how busy the machine is."""
 
 HARD_AFTER: Final = 1.0
 """CPU seconds one ``k`` may take here before the search moves to the stronger encoding."""
@@ -80,13 +83,13 @@ class CoverSolver:
     deadline
         ``time.monotonic()`` value after which solving gives up with :class:`Timeout`.
     eager_after
-        CPU seconds one ``k`` may take in lazy rounds before every closure clause goes in
+        Conflicts one ``k`` may take in lazy rounds before every closure clause goes in
         (:meth:`complete`); ``None``: stay lazy (for sizes far above the minimum, where models
         are easy and the whole encoding is huge).
     """
 
     def __init__(self, spec: Spec, clique: Sequence[int], *, deadline: float | None,
-                 eager_after: float | None = _EAGER_AFTER) -> None:
+                 eager_after: int | None = _EAGER_AFTER) -> None:
         from pysat.solvers import Solver
 
         self.spec = spec
@@ -284,25 +287,27 @@ class CoverSolver:
         """Free the solver."""
         self.solver.delete()
 
-    def _run(self, assumptions: list[int], started: float) -> bool:
+    def _run(self, assumptions: list[int], started: float, first: int) -> bool:
         """Solve in slices of conflicts, checking the clock between slices.
 
         Slices rather than a timer thread that interrupts the solver: starting and joining a
         thread per search costs more than the whole search on small machines. While the
         closure clauses are lazy, slices are short, and once this ``k`` has taken
-        :data:`_EAGER_AFTER` seconds all of them go in (:meth:`complete`).
+        :data:`_EAGER_AFTER` conflicts (counted from ``first``) all of them go in
+        (:meth:`complete`).
         """
         while True:
             check_time(self.deadline)
             if self.hard_after is not None and time.process_time() - started > self.hard_after:
                 raise Hard
             budget = _BUDGET if self._complete else _BUDGET // 10
+            spent = self.solver.accum_stats()["conflicts"]
             if self.conflict_limit is not None:
-                budget = min(budget, self.conflict_limit - self.solver.accum_stats()["conflicts"])
+                budget = min(budget, self.conflict_limit - spent)
                 if budget <= 0:
                     raise Timeout
             if (not self._complete and self.eager_after is not None
-                    and time.process_time() - started > self.eager_after):
+                    and spent - first > self.eager_after):
                 self.complete()
             self.solver.conf_budget(budget)
             status = self.solver.solve_limited(assumptions=assumptions)
@@ -370,8 +375,9 @@ class CoverSolver:
             q = self._part.setdefault(k, int(self._new(1)[0]))
             assumptions.append(q)
         started = time.process_time()
+        first = self.solver.accum_stats()["conflicts"]
         while True:
-            if not self._run(assumptions, started):
+            if not self._run(assumptions, started, first):
                 return None
             before = self.n_clauses
             inside = self._model(k)

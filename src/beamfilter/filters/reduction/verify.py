@@ -92,7 +92,8 @@ def _check_simulation(
     original: QuestionFilter, reduced: QuestionFilter, rel: Mapping[int, frozenset[int]]
 ) -> None:
     n_red = reduced.n_states
-    for s in original.reachable_states():
+    reachable = original.reachable_states()
+    for s in reachable:
         cs = rel.get(s)
         if not cs:
             raise ReductionError(f"reachable original state {s} is not mapped")
@@ -107,7 +108,6 @@ def _check_simulation(
             f"the reduced initial state {reduced.initial} does not stand for the original "
             f"initial state {original.initial} (mapped to {sorted(rel[original.initial])})"
         )
-    reachable = original.reachable_states()
     for s in reachable:
         for c in sorted(rel[s]):
             if original.outputs[s] != reduced.outputs[c]:
