@@ -163,9 +163,11 @@ class CoverSolver:
             cs = np.nonzero(grouped[:start])[0]
             if len(cs):
                 self._targets(y, cs, new)
+            if self._preparing:  # complete() adds every closure clause right after
+                continue
             src = self._src[y]
             ms, cc = np.nonzero(block[src] != 0)
-            if len(ms) and not self._preparing:
+            if len(ms):
                 fresh = np.unique(new[cc])
                 self._open(y, fresh[~grouped[fresh]])
                 self._link(y, src[ms], new[cc])
@@ -276,7 +278,7 @@ class CoverSolver:
 
     def prepare(self, k: int) -> None:
         """Every clause for up to ``k`` classes, at once (see :data:`EAGER_CLAUSES`)."""
-        self._preparing = True  # complete() adds the pinned classes' closure clauses too
+        self._preparing = True
         try:
             self._activate(k)
         finally:
