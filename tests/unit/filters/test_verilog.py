@@ -11,11 +11,11 @@ from __future__ import annotations
 import random
 import shutil
 import subprocess
-from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from test_reduction_strong import ring
 
 from beamfilter.errors import VerilogExportError
 from beamfilter.filters.automaton import QuestionFilter
@@ -33,37 +33,7 @@ needs_iverilog = pytest.mark.skipif(
 
 def fig11_reduced() -> QuestionFilter:
     """The paper's Fig. 11 question filter (two bodies, ring of three rooms), reduced."""
-    beams = {"a": (0, 1), "b": (1, 2), "c": (2, 0)}
-    start = frozenset({(2, 0, 0)})
-    index = {start: 0}
-    infos = [start]
-    transitions = {}
-    queue = deque([start])
-    while queue:
-        info = queue.popleft()
-        for y, (u, w) in beams.items():
-            nxt = set()
-            for v in info:
-                for src, dst in ((u, w), (w, u)):
-                    if v[src]:
-                        x = list(v)
-                        x[src] -= 1
-                        x[dst] += 1
-                        nxt.add(tuple(x))
-            if nxt:
-                key = frozenset(nxt)
-                if key not in index:
-                    index[key] = len(infos)
-                    infos.append(key)
-                    queue.append(key)
-                transitions[(index[info], y)] = index[key]
-    f = QuestionFilter(
-        initial=0,
-        alphabet=tuple(beams),
-        transitions=transitions,
-        outputs=tuple(frozenset(max(v) == 2 for v in i) for i in infos),
-    )
-    r = reduce_filter(f, "exact")
+    r = reduce_filter(ring(3, 2), "exact")
     assert r.states_after == 4
     return r.filter
 
