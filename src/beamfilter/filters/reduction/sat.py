@@ -119,7 +119,6 @@ class CoverSolver:
         self._activation: dict[int, int] = {}
         self._part: dict[int, int] = {}
         self._complete = False  # every closure clause of the classes so far is in
-        self._preparing = False
         self.hard_after: float | None = None
         """CPU seconds one call of :meth:`solve` may take before it raises :class:`Hard`."""
         self.conflict_limit: int | None = None
@@ -138,9 +137,9 @@ class CoverSolver:
 
     # -- building -------------------------------------------------------------------------------
 
-    def _add_pinned(self, stop: int) -> None:
+    def _add_pinned(self, stop: int, closure: bool) -> None:
         """Pinned classes ``n_classes .. stop - 1``: their variables, pins, incompatibilities,
-        successor literals towards them, and all their closure clauses.
+        successor literals towards them, and (``closure``) all their closure clauses.
 
         A pinned class can only hold states compatible with its pin, a few on most machines, so
         its closure clauses are few, and nearly all of them are needed: with them in, an
@@ -163,7 +162,7 @@ class CoverSolver:
             cs = np.nonzero(grouped[:start])[0]
             if len(cs):
                 self._targets(y, cs, new)
-            if self._preparing:  # complete() adds every closure clause right after
+            if not closure:
                 continue
             src = self._src[y]
             ms, cc = np.nonzero(block[src] != 0)
@@ -258,13 +257,16 @@ class CoverSolver:
         self.linked[y][ss, cs] = True
         self._member_clauses(y, ss, cs, np.arange(self.n_classes))
 
-    def _activate(self, k: int) -> int:
-        """The literal under which every state is in, and every group moves to, classes < k."""
+    def _activate(self, k: int, closure: bool = True) -> int:
+        """The literal under which every state is in, and every group moves to, classes < k.
+
+        ``closure``: new pinned classes get their closure clauses now (see :meth:`_add_pinned`).
+        """
         a = self._activation.get(k)
         if a is not None:
             return a
         if self.n_classes < min(k, len(self.pins)):
-            self._add_pinned(min(k, len(self.pins)))
+            self._add_pinned(min(k, len(self.pins)), closure)
         while self.n_classes < k:
             self._add_class()
         a = self._activation[k] = int(self._new(1)[0])
@@ -278,11 +280,7 @@ class CoverSolver:
 
     def prepare(self, k: int) -> None:
         """Every clause for up to ``k`` classes, at once (see :data:`EAGER_CLAUSES`)."""
-        self._preparing = True
-        try:
-            self._activate(k)
-        finally:
-            self._preparing = False
+        self._activate(k, closure=False)  # complete() adds every closure clause right after
         self.complete()
 
     def close(self) -> None:
@@ -495,7 +493,8 @@ PARTITION_CONFLICTS: Final = 100
 
 A partition reads better (each original state has one reduced state), but where the minimum
 needs overlapping classes, proving that no partition has its size can cost as much as the whole
-search; after an easy search the attempt is cheap and, on small machines, usually succeeds.
+search; after an easy search the attempt is cheap (a few ms on random machines of 30–80 states,
+where it finds a partition about one time in three).
 """
 
 
